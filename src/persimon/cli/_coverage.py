@@ -1,0 +1,1 @@
+"""persimon coverage command(s): registered on the shared typer app."""

@@ -1,0 +1,1 @@
+"""persimon demo command(s): registered on the shared typer app."""

@@ -1,0 +1,1 @@
+"""persimon runtime command(s): registered on the shared typer app."""

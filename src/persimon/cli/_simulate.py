@@ -1,0 +1,1 @@
+"""persimon simulate command(s): registered on the shared typer app."""

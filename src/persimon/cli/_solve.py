@@ -1,0 +1,1 @@
+"""persimon solve command(s): registered on the shared typer app."""

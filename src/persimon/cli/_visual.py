@@ -1,0 +1,1 @@
+"""persimon visual command(s): registered on the shared typer app."""

@@ -1,0 +1,1 @@
+"""persimon zones command(s): registered on the shared typer app."""
