@@ -1,0 +1,133 @@
+"""Sampling smooth closed curves into arc-length polylines with a stated error bound.
+
+The bound.  Let a curve piece between two consecutive samples have arc length ``h`` and
+curvature at most ``κ`` in absolute value.  With ``σ`` the arc length from the first sample,
+``g(σ) = c(σ) - c_0 - (σ / h)(c_1 - c_0)`` (curve point minus the chord point at the same
+fraction) vanishes at both ends and ``|g''| = |c''| = |κ(σ)| ≤ κ``, so every component of
+``g`` along any unit vector is at most ``κ σ (h - σ) / 2 ≤ κ h² / 8``.  Hence each curve point
+is within ``κ h² / 8`` of a chord point and vice versa: the (Fréchet, hence Hausdorff)
+distance between the piece and its chord is at most ``κ h² / 8``.
+
+:func:`sample_curve` refines pieces until ``κ̂ h² / 8 ≤ tolerance`` for every piece, with
+``κ̂`` the largest ``|κ|`` among 17 parameter samples of the piece (the exact maximum when the
+curvature is monotone on the piece, as it is for an ellipse between its vertices, which are
+always knots).  The largest ``κ̂ h² / 8`` is reported as the polyline's ``source_error``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from persimon.errors import ScenarioError
+
+__all__ = ["sample_curve"]
+
+FloatArray = NDArray[np.float64]
+Curve = Callable[[FloatArray, int], FloatArray]
+
+# 5-point Gauss–Legendre nodes/weights on [0, 1]: exact for polynomials of degree 9, far
+# more than enough for the speed |c'(t)| of a cubic or an ellipse over a fine-grid cell.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
+_GL_X = 0.5 * (_GL_X + 1.0)
+_GL_W = 0.5 * _GL_W
+
+_GRID_PER_KNOT = 32  # fine grid for the arc-length table
+_SUBSAMPLES = 16  # curvature samples per piece (17 points with both ends)
+_MAX_VERTICES = 2_000_000
+
+
+def _speed(curve: Curve, t: FloatArray) -> FloatArray:
+    d = curve(t, 1)
+    return np.asarray(np.hypot(d[..., 0], d[..., 1]))
+
+
+def _curvature(curve: Curve, t: FloatArray) -> FloatArray:
+    d1 = curve(t, 1)
+    d2 = curve(t, 2)
+    cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+    return np.asarray(cross / np.hypot(d1[..., 0], d1[..., 1]) ** 3)
+
+
+def sample_curve(
+    curve: Curve, knots: FloatArray, tolerance: float, what: str
+) -> tuple[FloatArray, FloatArray, float]:
+    """Sample a closed parametric curve so the polyline is within ``tolerance`` of it.
+
+    Parameters
+    ----------
+    curve : callable ``(t, order) -> (..., 2)``
+        Position (order 0) and its first and second derivatives with respect to ``t``.
+    knots : ndarray, shape (K + 1,)
+        Increasing parameter values from the start to the end of one period; they always become
+        vertices (the curve need only be smooth between knots).
+    tolerance : float
+        Largest allowed distance between the polyline and the curve, metres.
+    what : str
+        Name of the curve for error messages.
+
+    Returns
+    -------
+    vertices : ndarray, shape (M, 2)
+        Samples of the curve, metres (the end of the period is not repeated).
+    curvature : ndarray, shape (M,)
+        Signed curvature of the curve at each vertex, 1/m (positive turning left).
+    bound : float
+        The stated error bound ``max κ̂ h² / 8`` over all pieces, metres (``≤ tolerance``).
+    """
+    knots = np.asarray(knots, dtype=np.float64)
+    # Fine grid and arc-length table S(t) at its nodes.
+    frac = np.arange(_GRID_PER_KNOT) / _GRID_PER_KNOT
+    tg = (knots[:-1, None] + frac[None, :] * np.diff(knots)[:, None]).ravel()
+    tg = np.append(tg, knots[-1])
+    dt = np.diff(tg)
+    nodes = tg[:-1, None] + _GL_X[None, :] * dt[:, None]
+    cell_len = (_speed(curve, nodes) @ _GL_W) * dt
+    Sg = np.concatenate(([0.0], np.cumsum(cell_len)))
+
+    def arclen(t: FloatArray) -> FloatArray:
+        i = np.clip(np.searchsorted(tg, t, side="right") - 1, 0, tg.size - 2)
+        step = t - tg[i]
+        pts = tg[i][:, None] + _GL_X[None, :] * step[:, None]
+        return np.asarray(Sg[i] + (_speed(curve, pts) @ _GL_W) * step)
+
+    tk = knots.copy()
+    sub = np.linspace(0.0, 1.0, _SUBSAMPLES + 1)
+    while True:
+        S = arclen(tk)
+        h = np.diff(S)
+        ts = tk[:-1, None] + sub[None, :] * np.diff(tk)[:, None]
+        kmax = np.max(np.abs(_curvature(curve, ts)), axis=1)
+        err = kmax * h**2 / 8.0
+        if not np.all(np.isfinite(err)):
+            msg = (
+                f"{what} has a cusp or a point where it stops (infinite curvature); "
+                "move the control points apart"
+            )
+            raise ScenarioError(msg)
+        bad = err > tolerance
+        if not np.any(bad):
+            break
+        # Split a failing piece into k pieces of equal arc length: the bound scales with h²,
+        # so k = ceil(sqrt(err / tol)) pieces would do if κ̂ stayed the same; 10 % extra
+        # absorbs the change of κ̂ on the sub-pieces, and the loop re-checks anyway.
+        k = np.where(bad, np.ceil(np.sqrt(err / tolerance) * 1.1), 1.0).astype(np.intp)
+        if int(k.sum()) > _MAX_VERTICES:
+            msg = (
+                f"{what} needs more than {_MAX_VERTICES} vertices to stay within the tolerance "
+                f"{tolerance} m; use a larger tolerance"
+            )
+            raise ScenarioError(msg)
+        piece = np.repeat(np.arange(k.size), k)
+        j = np.arange(piece.size) - np.repeat(np.cumsum(k) - k, k)
+        s_new = S[piece] + (j / k[piece]) * h[piece]
+        # Invert S(t) on the fine table (piecewise linear: exact enough for placing samples;
+        # the bound is re-evaluated on the actual samples).
+        t_new = np.interp(s_new, Sg, tg)
+        # Keep the knots exactly (j == 0 is the piece start).
+        t_new = np.where(j == 0, tk[piece], t_new)
+        tk = np.append(t_new, tk[-1])
+    t_vert = tk[:-1]
+    return curve(t_vert, 0), _curvature(curve, t_vert), float(np.max(err))
