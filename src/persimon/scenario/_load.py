@@ -1,0 +1,389 @@
+"""Reading scenario files (YAML, TOML, JSON) into the frozen :class:`Scenario` model."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from pydantic import ValidationError
+
+from persimon.errors import InputError, ScenarioError
+from persimon.scenario._messages import show, validation_message
+from persimon.scenario._model import AvoidanceSettings, BasisSpec, Points, Robot, Scenario
+from persimon.scenario._schema import (
+    PathSchema,
+    PointsSchema,
+    ProductionFieldSchema,
+    RobotSchema,
+    ScenarioSchema,
+)
+from persimon.scenario._sources import (
+    bump_production,
+    grid_points,
+    read_path_file,
+    read_points_csv,
+)
+from persimon.scenario._speed import build_speed_limits
+
+__all__ = ["SUFFIXES", "load_scenario", "parse_scenario_text", "scenario_from_dict"]
+
+#: Scenario file suffixes and their formats.
+SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".toml": "toml", ".json": "json"}
+
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe YAML loader with YAML 1.2 floats (``1e-3`` is a number) and no duplicate keys."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
+            try:
+                duplicate = key in seen
+                seen.add(key)
+            except TypeError:
+                continue  # an unhashable key; the base constructor reports it
+            if duplicate:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark,
+                    f"found duplicate key {key!r}", key_node.start_mark,
+                )
+        return super().construct_mapping(node, deep=deep)  # type: ignore[no-untyped-call]
+
+
+# PyYAML implements YAML 1.1, where "1e-3" (no dot) is a string; scenario files are written by
+# people who expect it to be a number, so the float resolver is replaced by a YAML 1.2 one.
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != _FLOAT_TAG]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    _FLOAT_TAG,
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+        |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _json_object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            msg = f"found duplicate key {k!r}"
+            raise ValueError(msg)
+        out[k] = v
+    return out
+
+
+def parse_scenario_text(text: str, fmt: str, source: str) -> Any:
+    """Parse ``text`` as ``fmt`` ("yaml", "toml" or "json"); syntax errors name the line."""
+    if fmt == "yaml":
+        try:
+            return yaml.load(text, Loader=_Loader)  # noqa: S506 -- _Loader is a SafeLoader
+        except yaml.MarkedYAMLError as e:
+            mark = e.problem_mark or e.context_mark
+            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+            what = e.problem or e.context or "syntax error"
+            msg = f"{source}: malformed YAML{where}: {what}"
+            raise ScenarioError(msg) from None
+        except yaml.YAMLError as e:
+            msg = f"{source}: malformed YAML: {' '.join(str(e).split())}"
+            raise ScenarioError(msg) from None
+    if fmt == "toml":
+        try:
+            return tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            msg = f"{source}: malformed TOML: {e}"
+            raise ScenarioError(msg) from None
+    if fmt == "json":
+        try:
+            return json.loads(text, object_pairs_hook=_json_object)
+        except json.JSONDecodeError as e:
+            msg = f"{source}: malformed JSON at line {e.lineno}, column {e.colno}: {e.msg}"
+            raise ScenarioError(msg) from None
+        except ValueError as e:
+            msg = f"{source}: malformed JSON: {e}"
+            raise ScenarioError(msg) from None
+    msg = f"unknown scenario format {fmt!r} (expected yaml, toml or json)"
+    raise ScenarioError(msg)
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read, validate and build a scenario from a YAML, TOML or JSON file.
+
+    Relative file names inside the scenario (``points.csv``, ``path.file``) are taken relative
+    to the scenario file's folder.
+
+    Raises
+    ------
+    ScenarioError
+        With one line naming the field path, what was expected and what came
+        (CLI exit status 2). See ``docs/scenario.md``.
+    """
+    p = Path(path)
+    fmt = SUFFIXES.get(p.suffix.lower())
+    if fmt is None:
+        msg = (
+            f"{p}: unsupported scenario file suffix {p.suffix or '(none)'!r} "
+            "(expected .yaml, .yml, .toml or .json)"
+        )
+        raise ScenarioError(msg)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        msg = f"scenario file not found: {p}"
+        raise ScenarioError(msg) from None
+    except IsADirectoryError:
+        msg = f"scenario file expected, got a directory: {p}"
+        raise ScenarioError(msg) from None
+    except (OSError, UnicodeDecodeError) as e:
+        msg = f"cannot read scenario file {p}: {e}"
+        raise ScenarioError(msg) from e
+    data = parse_scenario_text(text, fmt, str(p))
+    return scenario_from_dict(data, base_dir=p.parent, source=str(p))
+
+
+def _plain(obj: Any) -> Any:
+    # Accept numpy arrays and scalars from library callers; pydantic's list types do not.
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+def scenario_from_dict(
+    data: Any, *, base_dir: str | os.PathLike[str] | None = None, source: str | None = None
+) -> Scenario:
+    """Validate a parsed scenario document and build the frozen :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : mapping
+        The document, as parsed from YAML/TOML/JSON (see ``docs/scenario.md``).
+    base_dir : path, optional
+        Folder that relative file names are resolved against (default: the working folder).
+    source : str, optional
+        Name of the file the data came from; prefixes error messages and is kept on the model.
+
+    Examples
+    --------
+    >>> sc = scenario_from_dict({
+    ...     "points": {"xy": [[0, 0], [1, 0]], "production": 0.1},
+    ...     "robots": [{"name": "r1", "path": {"waypoints": [[-1, -1], [2, -1], [2, 1], [-1, 1]]},
+    ...                 "footprint": {"radius": 1.5}, "consumption": 2.0,
+    ...                 "speed": {"min": 0.1, "max": 1.0}, "basis": {"kind": "aligned"}}]})
+    >>> sc.robots[0].path.length, sc.robots[0].consumption.tolist()
+    (10.0, [2.0, 2.0])
+    """
+    prefix = f"{source}: " if source else ""
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    if not isinstance(data, dict):
+        what = "an empty document" if data is None else show(data)
+        msg = f"{prefix}scenario: must be a mapping with keys points, robots (got {what})"
+        raise ScenarioError(msg)
+    try:
+        schema = ScenarioSchema.model_validate(_plain(data))
+    except ValidationError as e:
+        raise ScenarioError(prefix + validation_message(e, ScenarioSchema)) from None
+    try:
+        return _build(schema, base, source)
+    except ScenarioError as e:
+        raise ScenarioError(prefix + str(e)) from None
+
+
+def _build(schema: ScenarioSchema, base: Path, source: str | None) -> Scenario:
+    points = _build_points(schema.points, base)
+    n = len(points)
+    seen: dict[str, int] = {}
+    robots = []
+    for i, rs in enumerate(schema.robots):
+        if rs.name in seen:
+            msg = (
+                f"robots[{i}].name: duplicate robot name {rs.name!r} (also robots[{seen[rs.name]}]"
+                ".name); give every robot a unique name"
+            )
+            raise ScenarioError(msg)
+        seen[rs.name] = i
+        robots.append(_build_robot(rs, i, n, base))
+    a = schema.avoidance
+    avoidance = AvoidanceSettings(
+        safety_distance=a.safety_distance,
+        braking_deceleration=a.braking_deceleration,
+        reaction_latency=a.reaction_latency,
+    )
+    return Scenario(points=points, robots=tuple(robots), avoidance=avoidance, source=source)
+
+
+def _resolve_file(base: Path, name: str) -> Path:
+    p = Path(name).expanduser()
+    return p if p.is_absolute() else base / p
+
+
+def _build_points(ps: PointsSchema, base: Path) -> Points:
+    csv_production = None
+    if ps.xy is not None:
+        xy = np.array(ps.xy, dtype=np.float64).reshape(-1, 2)
+        if xy.shape[0] == 0:
+            msg = "points.xy: must list at least one point (got an empty list)"
+            raise ScenarioError(msg)
+    elif ps.csv is not None:
+        xy, csv_production = read_points_csv(_resolve_file(base, ps.csv), "points.csv")
+        if csv_production is not None and ps.production is not None:
+            msg = (
+                "points.production: the CSV file already has a production column; give one or "
+                "the other (got both)"
+            )
+            raise ScenarioError(msg)
+        if csv_production is None and ps.production is None:
+            msg = (
+                "points.production: required when the CSV file has no production column "
+                "(got neither)"
+            )
+            raise ScenarioError(msg)
+    else:
+        g = ps.grid
+        assert g is not None
+        xy = grid_points(rectangle=g.rectangle, polygon=g.polygon, spacing=g.spacing,
+                         where="points.grid")
+    n = xy.shape[0]
+    prod = ps.production
+    if csv_production is not None:
+        production = csv_production
+    elif isinstance(prod, ProductionFieldSchema):
+        bumps = [(b.center, b.sigma, b.amplitude) for b in prod.bumps]
+        production = bump_production(xy, prod.base, bumps)
+        if np.any(production < 0):
+            i = int(np.argmin(production))
+            msg = (
+                f"points.production.bumps: the bumps give a negative production at "
+                f"points[{i}] ({xy[i, 0]:g}, {xy[i, 1]:g}) (got {production[i]:.4g}); production "
+                "must be >= 0 everywhere — raise base or reduce the negative amplitudes"
+            )
+            raise ScenarioError(msg)
+    elif isinstance(prod, list):
+        if len(prod) != n:
+            msg = f"points.production: expected one value per point, {n} (got {len(prod)})"
+            raise ScenarioError(msg)
+        production = np.array(prod, dtype=np.float64)
+    else:
+        assert prod is not None
+        production = np.full(n, float(prod))
+    return Points(xy, production)
+
+
+def _build_path(ps: PathSchema, where: str, base: Path) -> Any:
+    from persimon.geometry import ClosedPath
+
+    tol = ps.tolerance
+    try:
+        if ps.waypoints is not None or ps.file is not None:
+            if ps.file is not None:
+                wp = read_path_file(_resolve_file(base, ps.file), f"{where}.file")
+                key = f"{where}.file"
+            else:
+                wp = np.array(ps.waypoints, dtype=np.float64).reshape(-1, 2)
+                key = f"{where}.waypoints"
+            distinct = np.unique(wp, axis=0).shape[0] if wp.size else 0
+            if distinct < 3:
+                msg = (
+                    f"{key}: a closed path needs at least 3 distinct waypoints "
+                    f"(got {distinct})"
+                )
+                raise ScenarioError(msg)
+            return ClosedPath.polyline(wp)
+        if ps.circle is not None:
+            c = ps.circle
+            return ClosedPath.circle(c.center, c.radius, tolerance=tol)
+        if ps.ellipse is not None:
+            e = ps.ellipse
+            return ClosedPath.ellipse(e.center, e.a, e.b, e.angle, tolerance=tol)
+        if ps.rounded_rectangle is not None:
+            r = ps.rounded_rectangle
+            return ClosedPath.rounded_rectangle(
+                r.center, r.width, r.height, r.corner_radius, r.angle, tolerance=tol
+            )
+        assert ps.spline is not None
+        cp = np.array(ps.spline.control_points, dtype=np.float64)
+        distinct = np.unique(cp, axis=0).shape[0]
+        if distinct < 3:
+            msg = (
+                f"{where}.spline.control_points: a closed spline needs at least 3 distinct "
+                f"control points (got {distinct})"
+            )
+            raise ScenarioError(msg)
+        return ClosedPath.spline(cp, tolerance=tol)
+    except ScenarioError as e:
+        if str(e).startswith(where):
+            raise
+        msg = f"{where}: {e}"
+        raise ScenarioError(msg) from None
+    except InputError as e:
+        msg = f"{where}: {e}"
+        raise ScenarioError(msg) from None
+
+
+def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:
+    where = f"robots[{i}]"
+    path = _build_path(rs.path, f"{where}.path", base)
+    length = float(path.length)
+    if isinstance(rs.consumption, list):
+        if len(rs.consumption) != n:
+            msg = (
+                f"{where}.consumption: expected one value per point, {n} "
+                f"(got a list of {len(rs.consumption)})"
+            )
+            raise ScenarioError(msg)
+        consumption = np.array(rs.consumption, dtype=np.float64)
+    else:
+        consumption = np.full(n, float(rs.consumption))
+    sp = rs.speed
+    curvature = getattr(path, "curvature", None)
+    speed = build_speed_limits(
+        where=f"{where}.speed",
+        length=length,
+        v_min=sp.min,
+        v_max=sp.max,
+        overrides=[(o.from_, o.to, o.min, o.max) for o in sp.overrides],
+        lateral_acceleration=sp.lateral_acceleration,
+        vertex_s=None if curvature is None else np.asarray(path.cumulative),
+        vertex_curvature=None if curvature is None else np.asarray(curvature),
+    )
+    if rs.start >= length:
+        msg = f"{where}.start: must be in [0, {length:g}) m, the path length (got {rs.start:g})"
+        raise ScenarioError(msg)
+    b = rs.basis
+    basis = BasisSpec(
+        kind=b.kind,
+        count=b.count,
+        degree=3 if b.degree is None else b.degree,
+        merge_tolerance=1e-6 if b.merge_tolerance is None else b.merge_tolerance,
+    )
+    return Robot(
+        name=rs.name,
+        path=path,
+        footprint_radius=rs.footprint.radius,
+        consumption=consumption,
+        speed=speed,
+        basis=basis,
+        start=rs.start,
+        body_radius=rs.body_radius,
+    )
