@@ -1,0 +1,327 @@
+"""The exact event-driven field integrator (array level).
+
+Between two events (a footprint entering or leaving a point, a production deposit, a
+sample time, a chunk end) the net rate at a point is constant, so the clamped field obeys
+the Lindley recursion ``Z_n = max(0, Z_{n-1} + x_n)`` with ``x_n = J_n + R_n Δ_n`` (a
+deposit ``J_n >= 0`` at the start of the stretch, then rate ``R_n`` for ``Δ_n`` seconds).
+Its closed form ``Z_n = S_n - min(-Z_0, min_{k<=n} S_k)`` (``S`` the running sum of ``x``)
+turns the recursion into two cumulative scans along each row of a padded
+(points x events) matrix, so every point of a block is integrated at once.
+Time is processed in chunks carrying ``Z``, so memory stays bounded on long horizons.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from persimon.motion import Trajectory
+
+__all__ = ["ArcsLike", "DepositSource", "Outcome", "coverage_intervals", "integrate"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: Number of matrix cells (points x columns) integrated at once; bounds peak memory
+#: to a few tens of MB independent of horizon and point count.
+_CELL_BUDGET = 1 << 20
+#: Target mean number of coverage/deposit events per point in one time chunk.
+_EVENTS_PER_CHUNK = 24.0
+
+
+class ArcsLike(Protocol):
+    """What the integrator needs from :class:`persimon.geometry.CoverageArcs`."""
+
+    @property
+    def length(self) -> float: ...
+    @property
+    def n_points(self) -> int: ...
+    @property
+    def indptr(self) -> NDArray[Any]: ...
+    @property
+    def start(self) -> NDArray[Any]: ...
+    @property
+    def end(self) -> NDArray[Any]: ...
+
+
+def arc_points(arcs: ArcsLike) -> IntArray:
+    """Point index of every arc row, shape (K,)."""
+    indptr = np.asarray(arcs.indptr, dtype=np.intp)
+    return np.repeat(np.arange(indptr.size - 1, dtype=np.intp), np.diff(indptr))
+
+
+def coverage_intervals(
+    arcs: ArcsLike, traj: Trajectory, ta: float, tb: float, points: IntArray | None = None
+) -> tuple[IntArray, FloatArray, FloatArray, int]:
+    """Time intervals in ``[ta, tb]`` during which the footprint covers each point.
+
+    For arc ``[a, b]`` and lap ``k`` the robot covers the point while
+    ``a + kL <= s(t) <= b + kL``; since ``s`` is non-decreasing that set is the interval
+    from the first time ``s`` reaches ``a + kL`` to the last time ``s <= b + kL`` (a stop
+    inside the arc keeps the point covered).
+
+    Returns
+    -------
+    point, entry, exit : ndarray, shape (M,)
+        Point index and clipped entry/exit times (s) with ``entry < exit``.
+    n_events : int
+        Entries and exits that are real footprint events (not clipping at ``ta``/``tb``).
+    """
+    L = float(arcs.length)
+    a = np.asarray(arcs.start, dtype=np.float64)
+    b = np.asarray(arcs.end, dtype=np.float64)
+    pt = arc_points(arcs) if points is None else points
+    s_lo = float(np.interp(ta, traj.t, traj.s))
+    s_hi = float(np.interp(tb, traj.t, traj.s))
+    # One extra lap on each side absorbs rounding in the lap bounds; empty intervals
+    # are dropped below.
+    k_min = np.ceil((s_lo - b) / L).astype(np.int64) - 1
+    k_max = np.floor((s_hi - a) / L).astype(np.int64) + 1
+    n_k = np.maximum(k_max - k_min + 1, 0)
+    total = int(n_k.sum())
+    rows = np.repeat(np.arange(a.size), n_k)
+    offs = np.arange(total) - np.repeat(np.cumsum(n_k) - n_k, n_k)
+    k = (k_min[rows] + offs).astype(np.float64)
+    lo = a[rows] + k * L
+    hi = b[rows] + k * L
+    entry_raw = traj.time_at(lo)
+    exit_raw = traj.last_time_at(hi)
+    entry = np.maximum(entry_raw, ta)
+    exit_ = np.minimum(exit_raw, tb)
+    keep = exit_ > entry
+    entry_raw, exit_raw = entry_raw[keep], exit_raw[keep]
+    n_events = int(np.count_nonzero(entry_raw >= ta) + np.count_nonzero(exit_raw <= tb))
+    return pt[rows[keep]], entry[keep], exit_[keep], n_events
+
+
+class DepositSource:
+    """Compound Poisson production: reproducible deposits at every point.
+
+    Deposits at point ``i`` arrive as a Poisson process of rate ``λ_i = rate_scale · p_i``
+    per second with exponential sizes of mean ``1 / rate_scale`` field units, so the mean
+    production rate is ``p_i``. Time is cut into fixed windows aligned to ``t = 0`` and
+    each window draws from its own generator seeded by ``(seed, window)``, so a run split
+    in two draws exactly the deposits of the single run.
+    """
+
+    def __init__(self, production: FloatArray, rate_scale: float, seed: int | None) -> None:
+        self.rate = rate_scale * np.asarray(production, dtype=np.float64)
+        self.mean_size = 1.0 / rate_scale
+        self.seed = int(np.random.SeedSequence().entropy if seed is None else seed)  # type: ignore[arg-type]
+        total = float(self.rate.sum())
+        # Window length: a power of two near 2e5 deposits per window over all points.
+        self.window = 2.0 ** np.round(np.log2(2e5 / total)) if total > 0 else np.inf
+        self._cache: tuple[int, IntArray, FloatArray, FloatArray] | None = None
+
+    @property
+    def total_rate(self) -> float:
+        """Expected deposits per second over all points."""
+        return float(self.rate.sum())
+
+    def _window(self, w: int) -> tuple[IntArray, FloatArray, FloatArray]:
+        if self._cache is not None and self._cache[0] == w:
+            return self._cache[1], self._cache[2], self._cache[3]
+        key = (0, w) if w >= 0 else (1, -w)
+        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=key))
+        counts = rng.poisson(self.rate * self.window)
+        pt = np.repeat(np.arange(self.rate.size, dtype=np.intp), counts)
+        t = (w + rng.random(pt.size)) * self.window
+        size = rng.exponential(self.mean_size, pt.size)
+        self._cache = (w, pt, t, size)
+        return pt, t, size
+
+    def between(self, ta: float, tb: float) -> tuple[IntArray, FloatArray, FloatArray]:
+        """Deposits with ``ta <= t < tb``: point index, time (s), size (field units)."""
+        if not np.isfinite(self.window):
+            e = np.empty(0)
+            return np.empty(0, dtype=np.intp), e, e
+        parts = []
+        for w in range(int(np.floor(ta / self.window)), int(np.floor(tb / self.window)) + 1):
+            pt, t, size = self._window(w)
+            m = (t >= ta) & (t < tb)
+            parts.append((pt[m], t[m], size[m]))
+        return (
+            np.concatenate([p[0] for p in parts]),
+            np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]),
+        )
+
+
+@dataclass
+class Outcome:
+    """Raw result of :func:`integrate` (all arrays per point unless stated)."""
+
+    final: FloatArray
+    peak: FloatArray
+    peak_time: FloatArray
+    first_zero: FloatArray
+    sample_max: FloatArray  # (S,)
+    snapshots: FloatArray | None  # (n_snap, N)
+    n_coverage_events: int
+    n_deposits: int
+
+
+def integrate(
+    arcs: Sequence[ArcsLike],
+    consumption: FloatArray,
+    production: FloatArray,
+    trajectories: Sequence[Trajectory],
+    t_start: float,
+    t_end: float,
+    z0: FloatArray,
+    sample_times: FloatArray,
+    *,
+    deposits: DepositSource | None = None,
+    snapshot_index: IntArray | None = None,
+    chunk_duration: float | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Outcome:
+    """Integrate the clamped field exactly on ``[t_start, t_end]``.
+
+    ``production`` is the deterministic rate (0 with ``deposits``), ``consumption`` is
+    (R, N), ``sample_times`` sorted within ``[t_start, t_end]``; ``snapshot_index`` picks
+    the sample times at which the whole field is kept.
+    """
+    N = int(production.size)
+    R = len(arcs)
+    pts = [arc_points(a) for a in arcs]
+    if chunk_duration is None:
+        rate = 0.0  # expected events per second over all points
+        for r in range(R):
+            tr = trajectories[r]
+            laps = (tr.position(t_end) - tr.position(t_start)) / arcs[r].length
+            rate += 2.0 * pts[r].size * max(float(laps), 1.0) / (t_end - t_start)
+        if deposits is not None:
+            rate += deposits.total_rate
+        per_point = rate / max(N, 1)
+        chunk_duration = (t_end - t_start) if per_point <= 0 else _EVENTS_PER_CHUNK / per_point
+    n_chunks = max(1, int(np.ceil((t_end - t_start) / chunk_duration - 1e-9)))
+    edges = np.linspace(t_start, t_end, n_chunks + 1)
+
+    z = np.array(z0, dtype=np.float64, copy=True)
+    peak = z.copy()
+    peak_time = np.full(N, float(t_start))
+    first_zero = np.where(z == 0, float(t_start), np.inf)
+    S_all = sample_times.size
+    sample_max = np.zeros(S_all)
+    snap_rows = None if snapshot_index is None else np.asarray(snapshot_index, dtype=np.intp)
+    snapshots = None if snap_rows is None else np.zeros((snap_rows.size, N))
+    n_cov = 0
+    n_dep = 0
+
+    for c in range(n_chunks):
+        ta, tb = float(edges[c]), float(edges[c + 1])
+        last = c == n_chunks - 1
+        js = int(np.searchsorted(sample_times, ta, side="left"))
+        je = int(np.searchsorted(sample_times, tb, side="right" if last else "left"))
+        ts = sample_times[js:je]
+        ev_p, ev_t, ev_d, ev_j = [], [], [], []
+        for r in range(R):
+            p_i, t_in, t_out, n_ev = coverage_intervals(arcs[r], trajectories[r], ta, tb, pts[r])
+            n_cov += n_ev
+            cr = consumption[r, p_i]
+            ev_p += [p_i, p_i]
+            ev_t += [t_in, t_out]
+            ev_d += [-cr, cr]
+            ev_j += [np.zeros(p_i.size), np.zeros(p_i.size)]
+        if deposits is not None:
+            d_p, d_t, d_s = deposits.between(ta, tb)
+            n_dep += d_p.size
+            ev_p.append(d_p)
+            ev_t.append(d_t)
+            ev_d.append(np.zeros(d_p.size))
+            ev_j.append(d_s)
+        P = np.concatenate(ev_p) if ev_p else np.empty(0, dtype=np.intp)
+        Tm = np.concatenate(ev_t) if ev_t else np.empty(0)
+        D = np.concatenate(ev_d) if ev_d else np.empty(0)
+        Jm = np.concatenate(ev_j) if ev_j else np.empty(0)
+        order = np.lexsort((Tm, P))
+        P, Tm, D, Jm = P[order], Tm[order], D[order], Jm[order]
+        counts = np.bincount(P, minlength=N)
+        eptr = np.concatenate(([0], np.cumsum(counts)))
+        width = int(counts.max(initial=0)) + 2
+        block = max(1, _CELL_BUDGET // (width + ts.size + 1))
+        for i0 in range(0, N, block):
+            i1 = min(N, i0 + block)
+            _block(
+                i0, i1, ta, tb, P[eptr[i0]:eptr[i1]], Tm[eptr[i0]:eptr[i1]],
+                D[eptr[i0]:eptr[i1]], Jm[eptr[i0]:eptr[i1]], eptr[i0:i1 + 1], counts[i0:i1],
+                production[i0:i1], z, peak, peak_time, first_zero, ts, js,
+                sample_max, snap_rows, snapshots,
+            )
+        if progress is not None:
+            progress((tb - t_start) / (t_end - t_start))
+    return Outcome(z, peak, peak_time, first_zero, sample_max, snapshots, n_cov, n_dep)
+
+
+def _block(
+    i0: int, i1: int, ta: float, tb: float, P: IntArray, Tm: FloatArray, D: FloatArray,
+    Jm: FloatArray, eptr: IntArray, counts: IntArray, p: FloatArray, z: FloatArray,
+    peak: FloatArray, peak_time: FloatArray, first_zero: FloatArray, ts: FloatArray,
+    js: int, sample_max: FloatArray, snap_rows: IntArray | None,
+    snapshots: FloatArray | None,
+) -> None:
+    """Integrate rows ``i0:i1`` over one chunk, updating the per-point arrays in place."""
+    B = i1 - i0
+    W = int(counts.max(initial=0)) + 2
+    T = np.full((B, W), tb)
+    T[:, 0] = ta
+    Dm = np.zeros((B, W))
+    Jx = np.zeros((B, W))
+    if P.size:
+        row = P - i0
+        col = np.arange(P.size) - (eptr[row] - eptr[0]) + 1
+        T[row, col] = Tm
+        Dm[row, col] = D
+        Jx[row, col] = Jm
+    rate = p[:, None] + np.cumsum(Dm, axis=1)  # rate on the stretch after each column
+    x = Jx[:, :-1] + rate[:, :-1] * np.diff(T, axis=1)
+    S = np.cumsum(x, axis=1)
+    z0 = z[i0:i1]
+    m = np.minimum(np.minimum.accumulate(S, axis=1), -z0[:, None])
+    zpre = np.empty((B, W))
+    zpre[:, 0] = z0
+    zpre[:, 1:] = S - m
+    zpost = zpre + Jx
+    # The clamped field is max(0, linear) between columns, so its maximum over the chunk
+    # is at a column (just after a deposit, or at an event).
+    k = np.argmax(zpost, axis=1)
+    r_idx = np.arange(B)
+    pk = zpost[r_idx, k]
+    better = pk > peak[i0:i1]
+    peak[i0:i1] = np.where(better, pk, peak[i0:i1])
+    peak_time[i0:i1] = np.where(better, T[r_idx, k], peak_time[i0:i1])
+    # First time the field is 0: inside the first stretch whose end value is 0.
+    fz = first_zero[i0:i1]
+    todo = ~np.isfinite(fz)
+    if np.any(todo):
+        hit = zpre[:, 1:] == 0
+        has = todo & hit.any(axis=1)
+        n = np.argmax(hit, axis=1)
+        zs = zpost[r_idx, n]
+        rs = rate[r_idx, n]
+        tz = np.where(zs == 0, T[r_idx, n], T[r_idx, n] + zs / np.where(rs < 0, -rs, 1.0))
+        first_zero[i0:i1] = np.where(has, tz, fz)
+    z[i0:i1] = zpre[:, -1]
+    if ts.size:
+        # Last column at or before each sample: the key row*(S+1) + #samples < T is sorted
+        # (rows in order, T sorted within a row), so one searchsorted finds them all.
+        nS = ts.size
+        Tc = T[:, :-1]
+        key = (r_idx[:, None] * (nS + 1) + np.searchsorted(ts, Tc, side="left")).ravel()
+        q = (r_idx[:, None] * (nS + 1) + np.arange(nS)[None, :]).ravel()
+        pos = np.searchsorted(key, q, side="right") - 1
+        zf = zpost[:, :-1].ravel()[pos]
+        rf = rate[:, :-1].ravel()[pos]
+        tf = Tc.ravel()[pos]
+        zs_all = np.maximum(0.0, zf + rf * (np.tile(ts, B) - tf)).reshape(B, nS)
+        sl = slice(js, js + nS)
+        sample_max[sl] = np.maximum(sample_max[sl], zs_all.max(axis=0))
+        if snap_rows is not None and snapshots is not None:
+            sel = np.flatnonzero((snap_rows >= js) & (snap_rows < js + nS))
+            if sel.size:
+                snapshots[sel, i0:i1] = zs_all[:, snap_rows[sel] - js].T

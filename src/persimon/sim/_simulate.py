@@ -1,0 +1,307 @@
+"""Public simulation entry points: scenario level and array level."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from persimon.errors import InputError
+from persimon.motion import SpeedProfile, Trajectory
+from persimon.sim._events import ArcsLike, DepositSource, integrate
+from persimon.sim._result import SimulationResult
+
+__all__ = ["as_trajectories", "field_inputs", "simulate", "simulate_arrays"]
+
+FloatArray = NDArray[np.float64]
+
+
+def field_inputs(
+    n_points: int,
+    production: ArrayLike,
+    initial_field: ArrayLike,
+    true_production: ArrayLike | None,
+) -> tuple[FloatArray, FloatArray]:
+    """Validate and broadcast (initial field, production used by the field), each (N,)."""
+    p = np.asarray(production, dtype=np.float64)
+    if p.shape != (n_points,):
+        msg = f"production must have one rate per point, shape ({n_points},) (got {p.shape})"
+        raise InputError(msg)
+    if true_production is not None:
+        p = np.asarray(true_production, dtype=np.float64)
+        if p.ndim == 0:
+            p = np.full(n_points, float(p))
+        if p.shape != (n_points,):
+            msg = (
+                f"true production must have one rate per point, shape ({n_points},) "
+                f"(got {p.shape})"
+            )
+            raise InputError(msg)
+    if not np.all(np.isfinite(p)) or np.any(p < 0):
+        i = int(np.flatnonzero(~(np.isfinite(p) & (p >= 0)))[0])
+        msg = f"production at points[{i}] must be a finite rate >= 0 (got {p[i]})"
+        raise InputError(msg)
+    z0 = np.asarray(initial_field, dtype=np.float64)
+    if z0.ndim == 0:
+        z0 = np.full(n_points, float(z0))
+    if z0.shape != (n_points,):
+        msg = (
+            f"initial field must be one number or one value per point, shape ({n_points},) "
+            f"(got {z0.shape})"
+        )
+        raise InputError(msg)
+    if not np.all(np.isfinite(z0)) or np.any(z0 < 0):
+        i = int(np.flatnonzero(~(np.isfinite(z0) & (z0 >= 0)))[0])
+        msg = f"initial field at points[{i}] must be finite and >= 0 (got {z0[i]})"
+        raise InputError(msg)
+    return z0, p
+
+
+def simulate_arrays(
+    arcs: Sequence[ArcsLike],
+    consumption: ArrayLike,
+    production: ArrayLike,
+    trajectories: Sequence[Trajectory],
+    duration: float,
+    *,
+    t_start: float | None = None,
+    initial_field: ArrayLike = 0.0,
+    true_production: ArrayLike | None = None,
+    random_production: float | None = None,
+    seed: int | None = None,
+    samples: int = 500,
+    snapshot_times: ArrayLike | None = None,
+    names: Sequence[str] | None = None,
+    progress: Callable[[float], None] | None = None,
+    chunk_duration: float | None = None,
+) -> SimulationResult:
+    """Exact event-driven simulation on arrays, without a Scenario.
+
+    Parameters
+    ----------
+    arcs : sequence of CoverageArcs, length R
+        Coverage arcs of each robot (any object with ``length, n_points, indptr, start,
+        end``), all over the same N points.
+    consumption : array_like, shape (R, N) or (R,)
+        Consumption rate ``c_r(q)`` (field units per second) while covered.
+    production : array_like, shape (N,)
+        Design production ``p(q)`` (field units per second).
+    trajectories : sequence of Trajectory, length R
+        Each must span ``[t_start, t_start + duration]``.
+    duration : float
+        Simulated time in seconds (> 0).
+    t_start : float, optional
+        Start time; default the first knot of ``trajectories[0]``.
+    initial_field : float or array_like (N,)
+        Field at ``t_start`` (>= 0).
+    true_production : array_like (N,), optional
+        The production the field really sees (model error); default ``production``.
+    random_production : float, optional
+        Rate scale ``k`` of compound Poisson production: deposits at rate ``k · p(q)`` per
+        second with exponential sizes of mean ``1/k``, so the mean rate is ``p(q)`` (the
+        true production). Exact between deposits.
+    seed : int, optional
+        Seed of the deposits (same seed, same run).
+    samples : int
+        Number of equally spaced sample times for ``max_field`` (>= 2), t_start and t_end
+        included.
+    snapshot_times : array_like, optional
+        Times at which to keep the whole field (``result.snapshots``).
+    names : sequence of str, optional
+        Robot names (default ``robot0``, ...).
+    progress : callable, optional
+        Called with the completed fraction after each time chunk.
+    chunk_duration : float, optional
+        Length of one time chunk in seconds (default: about 24 events per point).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    R = len(arcs)
+    if R == 0 or len(trajectories) != R:
+        msg = f"need one trajectory per robot: {R} arc sets, {len(trajectories)} trajectories"
+        raise InputError(msg)
+    N = int(arcs[0].n_points)
+    for r, a in enumerate(arcs):
+        if int(a.n_points) != N:
+            msg = f"arcs[{r}] covers {a.n_points} points; arcs[0] covers {N}"
+            raise InputError(msg)
+        if abs(float(a.length) - trajectories[r].length) > 1e-9 * max(1.0, float(a.length)):
+            msg = (
+                f"robots[{r}] trajectory is on a path of length {trajectories[r].length} m "
+                f"but its coverage arcs are on a path of length {a.length} m"
+            )
+            raise InputError(msg)
+    c = np.asarray(consumption, dtype=np.float64)
+    if c.ndim == 1 and c.shape == (R,):
+        c = np.repeat(c[:, None], N, axis=1)
+    if c.shape != (R, N) or not np.all(np.isfinite(c)) or np.any(c < 0):
+        msg = f"consumption must be finite rates >= 0 of shape ({R}, {N}) (got {c.shape})"
+        raise InputError(msg)
+    z0, p_true = field_inputs(N, production, initial_field, true_production)
+    duration = float(duration)
+    if not (np.isfinite(duration) and duration > 0):
+        msg = f"duration must be a time > 0 s (got {duration})"
+        raise InputError(msg)
+    t0 = trajectories[0].t0 if t_start is None else float(t_start)
+    t1 = t0 + duration
+    for r, tr in enumerate(trajectories):
+        if tr.t0 > t0 + 1e-12 * max(1.0, abs(t0)) or tr.t_end < t1 - 1e-9 * max(1.0, abs(t1)):
+            msg = (
+                f"robots[{r}] trajectory spans [{tr.t0}, {tr.t_end}] s but the run needs "
+                f"[{t0}, {t1}] s; extend the trajectory or shorten the duration"
+            )
+            raise InputError(msg)
+    samples = int(samples)
+    if samples < 2:
+        msg = f"samples must be >= 2 (got {samples})"
+        raise InputError(msg)
+    times = np.linspace(t0, t1, samples)
+    snap_idx = None
+    snap_t = None
+    if snapshot_times is not None:
+        snap_t = np.sort(np.asarray(snapshot_times, dtype=np.float64).ravel())
+        if snap_t.size and (snap_t[0] < t0 or snap_t[-1] > t1):
+            msg = f"snapshot times must lie in [{t0}, {t1}] s"
+            raise InputError(msg)
+        times = np.union1d(times, snap_t)
+        snap_idx = np.searchsorted(times, snap_t)
+    deposits = None
+    meta: dict[str, Any] = {"production": "deterministic"}
+    p_det = p_true
+    if random_production is not None:
+        k = float(random_production)
+        if not (np.isfinite(k) and k > 0):
+            msg = f"random production rate scale must be > 0 (got {random_production})"
+            raise InputError(msg)
+        deposits = DepositSource(p_true, k, seed)
+        p_det = np.zeros(N)
+        meta = {"production": "compound-poisson", "rate_scale": k, "seed": deposits.seed}
+    # Clip trajectories to the run so the output carries only what was simulated.
+    trs = tuple(_clip(tr, t0, t1) for tr in trajectories)
+    out = integrate(
+        arcs, c, p_det, trs, t0, t1, z0, times, deposits=deposits, snapshot_index=snap_idx,
+        chunk_duration=chunk_duration, progress=progress,
+    )
+    names = tuple(names) if names is not None else tuple(f"robot{r}" for r in range(R))
+    return SimulationResult(
+        duration=duration,
+        peak_field=float(out.peak.max(initial=0.0)),
+        final_field=out.final,
+        peak_per_point=out.peak,
+        times=times,
+        max_field=out.sample_max,
+        robot_names=names,
+        trajectories=trs,
+        t_start=t0,
+        peak_time=out.peak_time,
+        n_coverage_events=out.n_coverage_events,
+        n_deposits=out.n_deposits,
+        snapshot_times=snap_t,
+        snapshots=out.snapshots,
+        metadata=meta,
+    )
+
+
+def _clip(tr: Trajectory, t0: float, t1: float) -> Trajectory:
+    if tr.t0 >= t0 and tr.t_end <= t1:
+        return tr
+    t0 = max(t0, tr.t0)
+    t1 = min(t1, tr.t_end)
+    inner = (tr.t > t0) & (tr.t < t1)
+    t = np.concatenate(([t0], tr.t[inner], [t1]))
+    s = np.interp(t, tr.t, tr.s)
+    return Trajectory(t, np.maximum.accumulate(s), tr.length)
+
+
+def as_trajectories(
+    scenario: Any, motion: Any, duration: float
+) -> tuple[tuple[str, ...], tuple[Trajectory, ...]]:
+    """Names and trajectories of the scenario's robots from profiles or trajectories.
+
+    ``motion`` is a Solution (``.robots[r].profile``), a mapping name -> SpeedProfile or
+    Trajectory, or a sequence of them in scenario order. Profiles start at each robot's
+    ``start`` at t = 0 and last ``duration`` seconds.
+    """
+    robots = scenario.robots
+    names = tuple(str(r.name) for r in robots)
+    items: list[Any]
+    if hasattr(motion, "robots") and not isinstance(motion, Mapping):
+        by_name = {str(rs.name): rs.profile for rs in motion.robots}
+        motion = by_name
+    if isinstance(motion, Mapping):
+        missing = [n for n in names if n not in motion]
+        if missing:
+            msg = (
+                f"no speed profile or trajectory for robot {missing[0]!r}; expected one for "
+                f"each of {list(names)} (got {sorted(map(str, motion))})"
+            )
+            raise InputError(msg)
+        items = [motion[n] for n in names]
+    else:
+        items = list(motion)
+        if len(items) != len(names):
+            msg = f"need one profile or trajectory per robot ({len(names)}), got {len(items)}"
+            raise InputError(msg)
+    trs = []
+    for r, (robot, item) in enumerate(zip(robots, items, strict=True)):
+        L = float(robot.path.length)
+        if isinstance(item, SpeedProfile):
+            if abs(item.length - L) > 1e-6 * max(1.0, L):
+                msg = (
+                    f"robots[{r}] ({robot.name!r}) speed profile ends at {item.length} m but "
+                    f"the path is {L} m long; solve again for this scenario"
+                )
+                raise InputError(msg)
+            prof = SpeedProfile(np.append(item.breakpoints[:-1], L), item.speed)
+            trs.append(Trajectory.from_profile(prof, float(robot.start), duration))
+        elif isinstance(item, Trajectory):
+            trs.append(item)
+        else:
+            msg = f"robots[{r}] motion must be a SpeedProfile or a Trajectory (got {type(item)})"
+            raise InputError(msg)
+    return names, tuple(trs)
+
+
+def simulate(
+    scenario: Any,
+    motion: Any,
+    duration: float,
+    *,
+    initial_field: ArrayLike = 0.0,
+    true_production: ArrayLike | None = None,
+    random_production: float | None = None,
+    seed: int | None = None,
+    samples: int = 500,
+    snapshot_times: ArrayLike | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimulationResult:
+    """Simulate the field of a scenario exactly, from event to event.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Gives points, production, consumption and coverage arcs.
+    motion : Solution, mapping or sequence
+        Speed profiles (robots start at ``robot.start`` at t = 0) or trajectories (e.g.
+        with stops from the collision supervisor), by robot name or in scenario order.
+    duration : float
+        Seconds to simulate from t = 0 (trajectories: from their first knot).
+    initial_field, true_production, random_production, seed, samples, snapshot_times, progress
+        As in :func:`simulate_arrays`.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    names, trs = as_trajectories(scenario, motion, float(duration))
+    arcs = scenario.coverage()
+    c = np.stack([np.asarray(r.consumption, dtype=np.float64) for r in scenario.robots])
+    return simulate_arrays(
+        arcs, c, scenario.points.production, trs, duration, initial_field=initial_field,
+        true_production=true_production, random_production=random_production, seed=seed,
+        samples=samples, snapshot_times=snapshot_times, names=names, progress=progress,
+    )
