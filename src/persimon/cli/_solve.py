@@ -1,1 +1,104 @@
-"""persimon solve command(s): registered on the shared typer app."""
+"""``persimon solve SCENARIO -o FILE``: optimal speed controllers (theory §4)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from persimon.cli._app import command
+
+__all__ = ["solve_command"]
+
+
+def _fmt(x: float | None, digits: int = 6) -> str:
+    if x is None or not np.isfinite(x):
+        return "-" if x is None else str(x)
+    return f"{x:.{digits}g}"
+
+
+@command("solve")
+def solve_command(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Solution file to write (JSON).")],
+    objective: Annotated[str, typer.Option(
+        "--objective", help="margin (any number of robots) or minmax (one robot).")] = "margin",
+    min_margin: Annotated[float, typer.Option(
+        "--min-margin", help="minmax: required stability margin δ >= 0 (field units/s).")] = 0.0,
+    basis: Annotated[str | None, typer.Option(
+        "--basis", help="Override every robot's basis: rectangular, aligned or bspline.")] = None,
+    count: Annotated[int | None, typer.Option(
+        "--count", help="Override the number of cells / basis functions.")] = None,
+    degree: Annotated[int | None, typer.Option(
+        "--degree", help="Override the B-spline degree.")] = None,
+    csv: Annotated[Path | None, typer.Option(
+        "--csv", help="Directory for <robot>_speed.csv (s_start, s_end, speed).")] = None,
+    trajectory_rate: Annotated[float | None, typer.Option(
+        "--trajectory-rate",
+        help="Also write <robot>_trajectory.csv (t, x, y, heading, speed) for one lap at this "
+             "rate in Hz (into --csv DIR, else beside the output).")] = None,
+) -> None:
+    """Compute speed controllers that keep the field bounded, verify them, write them as JSON.
+
+    The margin objective maximises the stability margin (the largest uniform error in the
+    production rates the robots tolerate) for any number of robots; each robot runs its own
+    controller with its own period, no communication needed. The minmax objective minimises the
+    steady-state peak field of one robot. Exit status 2 for invalid input, 3 if no controller
+    within the speed limits can keep every point bounded (the message names the points and the
+    limit that binds), 4 if the solver fails or its answer does not survive recomputation.
+    Nothing is written on error.
+    """
+    from rich.console import Console
+    from rich.table import Table
+
+    from persimon.controllers import (
+        Status,
+        solve,
+        write_solution,
+        write_speed_csv,
+        write_trajectory_csv,
+    )
+    from persimon.errors import InfeasibleError, InputError, SolverError
+    from persimon.scenario import check_coverable, load_scenario
+
+    if trajectory_rate is not None and not (np.isfinite(trajectory_rate) and trajectory_rate > 0):
+        msg = f"--trajectory-rate must be a rate > 0 Hz (got {trajectory_rate})"
+        raise InputError(msg)
+    sc = load_scenario(scenario)
+    check_coverable(sc)
+    sol = solve(sc, objective, min_margin=min_margin, basis=basis, count=count, degree=degree)
+    if sol.status is Status.INFEASIBLE:
+        raise InfeasibleError(sol.message, sol.infeasible_points)
+    if sol.status is not Status.OPTIMAL:
+        msg = f"solve failed with status {sol.status.value}: {sol.message}"
+        raise SolverError(msg)
+
+    write_solution(sol, output)
+    if csv is not None:
+        write_speed_csv(sol, csv)
+    if trajectory_rate is not None:
+        where = csv if csv is not None else output.parent
+        write_trajectory_csv(sol, [r.path for r in sc.robots], [r.start for r in sc.robots],
+                             trajectory_rate, where)
+
+    table = Table(title=f"persimon solve ({sol.objective}) → {output}")
+    table.add_column("robot")
+    table.add_column("period (s)", justify="right")
+    table.add_column("min speed (m/s)", justify="right")
+    table.add_column("max speed (m/s)", justify="right")
+    table.add_column("period at v_max (s)", justify="right")
+    cs = sol.constant_speed
+    for k, r in enumerate(sol.robots):
+        table.add_row(r.name, _fmt(r.period), _fmt(float(r.profile.speed.min())),
+                      _fmt(float(r.profile.speed.max())),
+                      _fmt(float(cs.periods[k])) if cs is not None else "-")
+    console = Console()
+    console.print(table)
+    console.print(f"stability margin: {_fmt(sol.stability_margin)} field units/s "
+                  f"(constant max speed: {_fmt(cs.stability_margin if cs else None)})")
+    if sol.predicted_max_field is not None:
+        console.print(f"predicted max field: {_fmt(sol.predicted_max_field)} "
+                      f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)})")
+    console.print(f"binding points: {len(sol.binding)}; status {sol.status.value} (verified)")

@@ -1,1 +1,43 @@
-"""persimon.controllers."""
+"""Optimal speed controllers: bases, the LPs of theory §4, verification, solution files.
+
+>>> from types import SimpleNamespace
+>>> arcs = SimpleNamespace(length=4.0, n_points=1, indptr=[0, 1], start=[0.0], end=[1.0])
+>>> robot = RobotProblem.constant_limits("a", arcs, [2.0], 0.5, 1.0, count=4)
+>>> sol = solve(ControlProblem([0.5], (robot,)))
+>>> sol.status.value, round(sol.stability_margin, 6)   # 2 * (1/0.5) / (2 + 3) - 0.5
+('optimal', 0.3)
+"""
+
+from persimon.controllers._basis import Basis, build_basis
+from persimon.controllers._highs import Status
+from persimon.controllers._problem import ControlProblem, RobotProblem
+from persimon.controllers._solution import (
+    ConstantSpeedComparison,
+    RobotSolution,
+    Solution,
+    load_solution,
+    write_solution,
+    write_speed_csv,
+    write_trajectory_csv,
+)
+from persimon.controllers._solve import solve
+from persimon.controllers._verify import point_slack, stability_margin, steady_state_peak
+
+__all__ = [
+    "Basis",
+    "ConstantSpeedComparison",
+    "ControlProblem",
+    "RobotProblem",
+    "RobotSolution",
+    "Solution",
+    "Status",
+    "build_basis",
+    "load_solution",
+    "point_slack",
+    "solve",
+    "stability_margin",
+    "steady_state_peak",
+    "write_solution",
+    "write_speed_csv",
+    "write_trajectory_csv",
+]

@@ -1,0 +1,227 @@
+r"""The maximum-stability-margin LP for any number of robots (theory §4.1).
+
+One Charnes–Cooper change of variables per robot, ``y_r = α_r / T_r`` and ``t_r = 1/T_r``, makes
+the ratio ``τ_r / T_r`` linear. Each robot keeps its own period: no common or fixed period and no
+communication at run time.
+
+.. math::
+
+    \max_{y, t, B} \; B \quad \text{s.t.} \quad
+    \sum_r c_r(q) \sum_j Φ_{rj}(q)\, y_{rj} - B \ge p(q) \;\; \forall q, \qquad
+    \sum_j Λ_{rj}\, y_{rj} = 1 \;\; \forall r,
+
+    y_{rj} - t_r / v_{\max,rj} \ge 0, \qquad y_{rj} - t_r / v_{\min,rj} \le 0, \qquad
+    y \ge 0,\; t \ge 0,\; B \text{ free.}
+
+The period variable ``t_r`` appears only in the two box rows per cell, so the point rows stay as
+sparse as ``Φ``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+from persimon.controllers._basis import Basis
+from persimon.controllers._highs import (
+    LinearProgram,
+    Status,
+    add_rows,
+    new_highs,
+    pass_lp,
+    status_of,
+)
+
+__all__ = ["MarginResult", "dedupe_rows", "solve_margin_lp"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: Above this many distinct point rows the LP is solved by row generation.
+ROW_GENERATION_THRESHOLD = 20_000
+
+
+@dataclass(frozen=True, eq=False)
+class MarginResult:
+    """Raw LP outcome: per-robot coefficients ``α_r`` and periods, and ``B*``."""
+
+    status: Status
+    message: str
+    coefficients: tuple[FloatArray, ...]
+    periods: FloatArray
+    margin: float
+    rows_used: int
+    rows_total: int
+    rounds: int
+    iterations: int
+    seconds: float
+
+
+def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatArray, IntArray]:
+    """Merge points whose rows ``c Φ`` are identical, keeping the largest ``p`` (it dominates).
+
+    Fully covered and barely touched points often share rows exactly. Rows are grouped by two
+    random projections and the number of non-zeros; identical rows give bitwise-identical
+    projections (same indices, same data, same summation order).
+
+    Returns the distinct rows, their ``p``, and the group of every original row.
+    """
+    G = sps.csr_array(G)
+    G.sum_duplicates()
+    G.sort_indices()
+    rng = np.random.default_rng(12345)
+    w = rng.standard_normal((G.shape[1], 2))
+    proj = G @ w
+    nnz = np.diff(G.indptr).astype(np.float64)
+    key = np.column_stack((proj, nnz))
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    p_group = np.full(first.size, -np.inf)
+    np.maximum.at(p_group, inverse, p)
+    return sps.csr_array(G[first]), p_group, inverse
+
+
+def _fixed_rows(bases: list[Basis], offsets: list[int], n_y: int) -> tuple[
+        sps.csr_array, FloatArray, FloatArray]:
+    """``Σ Λ y = 1`` per robot and the two box rows per coefficient."""
+    n = len(bases)
+    n_col = n_y + n + 1
+    rows, cols, vals, lo, hi = [], [], [], [], []
+    r0 = 0
+    for r, (b, off) in enumerate(zip(bases, offsets, strict=True)):
+        J = b.size
+        rows.append(np.full(J, r0))
+        cols.append(off + np.arange(J))
+        vals.append(b.Lambda)
+        lo.append([1.0])
+        hi.append([1.0])
+        r0 += 1
+        # y_j - t/v_max >= 0
+        idx = r0 + np.arange(J)
+        rows += [idx, idx]
+        cols += [off + np.arange(J), np.full(J, n_y + r)]
+        vals += [np.ones(J), -b.lower]
+        lo.append(np.zeros(J))
+        hi.append(np.full(J, np.inf))
+        r0 += J
+        # y_j - t/v_min <= 0 where v_min > 0
+        fin = np.flatnonzero(np.isfinite(b.upper))
+        idx = r0 + np.arange(fin.size)
+        rows += [idx, idx]
+        cols += [off + fin, np.full(fin.size, n_y + r)]
+        vals += [np.ones(fin.size), -b.upper[fin]]
+        lo.append(np.full(fin.size, -np.inf))
+        hi.append(np.zeros(fin.size))
+        r0 += fin.size
+    A = sps.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(r0, n_col))
+    return A, np.concatenate([np.asarray(x, dtype=float) for x in lo]), np.concatenate(
+        [np.asarray(x, dtype=float) for x in hi])
+
+
+def _point_rows(G: sps.csr_array, n_extra: int) -> sps.csr_array:
+    """Point rows ``G y − B`` padded with the ``t`` columns."""
+    k = G.shape[0]
+    minus_b = sps.csr_array((-np.ones(k), (np.arange(k), np.zeros(k, dtype=np.intp))),
+                            shape=(k, 1))
+    zeros_t = sps.csr_array((k, n_extra - 1))
+    return sps.csr_array(sps.hstack([G, zeros_t, minus_b], format="csr"))
+
+
+def solve_margin_lp(
+    G: sps.csr_array,
+    p: FloatArray,
+    bases: list[Basis],
+    *,
+    row_generation: bool | None = None,
+    tolerance: float = 1e-9,
+    initial_rows: int = 2000,
+    max_rounds: int = 200,
+) -> MarginResult:
+    """Solve §4.1 for point rows ``G = [c_1 Φ_1, ..., c_n Φ_n]`` (N, Σ J_r) and productions ``p``.
+
+    ``row_generation`` (default: automatic above :data:`ROW_GENERATION_THRESHOLD` distinct
+    rows) solves on a subset of points, computes every point's slack with one sparse mat-vec,
+    adds the most violated rows and warm-starts the dual simplex, until no point is violated
+    by more than ``tolerance`` times the scale of ``p`` and ``c``.
+    """
+    t0 = time.perf_counter()
+    n = len(bases)
+    offsets = np.concatenate(([0], np.cumsum([b.size for b in bases]))).astype(int)
+    n_y = int(offsets[-1])
+    n_col = n_y + n + 1
+    Gd, pd, _ = dedupe_rows(G, np.asarray(p, dtype=np.float64))
+    N = Gd.shape[0]
+    scale = max(float(np.max(np.abs(pd), initial=0.0)), float(np.max(np.abs(Gd.data),
+                                                                     initial=0.0)), 1e-300)
+    tol = tolerance * scale
+    if row_generation is None:
+        row_generation = N > ROW_GENERATION_THRESHOLD
+
+    A_fix, lo_fix, hi_fix = _fixed_rows(bases, list(offsets[:-1]), n_y)
+    cost = np.zeros(n_col)
+    cost[-1] = -1.0  # maximise B
+    col_lo = np.zeros(n_col)
+    col_lo[-1] = -np.inf
+    col_hi = np.full(n_col, np.inf)
+
+    if row_generation and initial_rows < N:
+        # Start from a stratified sample plus the worst points at v = v_max everywhere.
+        y_ref = np.concatenate([b.lower / float(b.Lambda @ b.lower) for b in bases])
+        ref_slack = Gd @ y_ref - pd
+        worst = np.argpartition(ref_slack, initial_rows // 2)[: initial_rows // 2]
+        stride = np.linspace(0, N - 1, initial_rows // 2).astype(np.intp)
+        active = np.unique(np.concatenate((worst, stride)))
+    else:
+        active = np.arange(N)
+    in_active = np.zeros(N, dtype=bool)
+    in_active[active] = True
+
+    A = sps.csr_array(sps.vstack([A_fix, _point_rows(Gd[active], n + 1)], format="csr"))
+    h = new_highs()
+    pass_lp(h, LinearProgram(cost, col_lo, col_hi, A, np.concatenate((lo_fix, pd[active])),
+                             np.concatenate((hi_fix, np.full(active.size, np.inf)))))
+    rounds = 0
+    iterations = 0
+    while True:
+        h.run()
+        rounds += 1
+        iterations += int(h.getInfo().simplex_iteration_count)
+        status, text = status_of(h)
+        if status is not Status.OPTIMAL:
+            break
+        x = np.asarray(h.getSolution().col_value, dtype=np.float64)
+        if not row_generation:
+            break
+        slack = Gd @ x[:n_y] - x[-1] - pd
+        viol = np.flatnonzero((slack < -tol) & ~in_active)
+        if viol.size == 0 or rounds >= max_rounds:
+            if viol.size:
+                status, text = Status.LIMIT, f"row generation stopped after {rounds} rounds"
+            break
+        batch = max(initial_rows, int(in_active.sum()) // 2)
+        if viol.size > batch:
+            viol = viol[np.argpartition(slack[viol], batch)[:batch]]
+        in_active[viol] = True
+        add_rows(h, _point_rows(Gd[viol], n + 1), pd[viol], np.full(viol.size, np.inf))
+
+    seconds = time.perf_counter() - t0
+    if status is not Status.OPTIMAL:
+        empty = tuple(np.zeros(0) for _ in bases)
+        return MarginResult(status, text, empty, np.full(n, np.nan), float("nan"),
+                            int(in_active.sum()), N, rounds, iterations, seconds)
+    coefs = []
+    periods = np.empty(n)
+    for r, b in enumerate(bases):
+        t_r = float(x[n_y + r])
+        y_r = x[offsets[r]:offsets[r + 1]]
+        # Tiny solver noise can put α a hair outside its box; the box is the speed limit.
+        alpha = np.clip(y_r / t_r, b.lower, b.upper)
+        coefs.append(alpha)
+        periods[r] = float(b.Lambda @ alpha)
+    return MarginResult(Status.OPTIMAL, text, tuple(coefs), periods, float(x[-1]),
+                        int(in_active.sum()), N, rounds, iterations, seconds)

@@ -1,0 +1,153 @@
+r"""Minimum steady-state peak field for ONE robot, with exact window rows (theory §4.2).
+
+For a point ``q`` covered by arcs ``I_1..I_m`` (cyclic order by start), the steady-state field
+just before the footprint enters ``I_{k+1}`` is, by the Lindley (reflected-walk) formula,
+
+.. math::  Z = \max_{u} \int_u^{t} (p - c\,1_{\text{covered}}) \,dt' ,
+
+the largest net production over windows ending at that entry. Between events the integrand is
+constant, so the maximising ``u`` is where the rate switches from ``p − c < 0`` to ``p``, i.e. the
+END of an arc ``I_s``; windows longer than one lap only add the non-positive net change per lap
+``pT − cτ``. The peak over a lap is the maximum over entries (the field only rises in gaps), so
+
+.. math::  \bar Z(q) = \max_{s, k}\; p\, t(e_s \to a_{k+1}) - c \sum_{i=s+1}^{k} t(I_i)
+
+over the ``m²`` cyclic pairs ``(s, k)``, ``k = s..s+m−1`` (``s = k`` is the gap after ``I_k``;
+for ``m = 1`` the single row is ``p(T − τ)``). Each travel time is linear in the slowness
+coefficients ``α``, so with ``T = Σ_j Λ_j α_j`` as an explicit variable:
+
+.. math::
+
+    \min_{α, T, \bar Z} \bar Z \quad\text{s.t.}\quad
+    \text{window}_{q,s,k}(α, T) \le \bar Z, \quad
+    c\,Φ(q)\,α - (p(q) + δ)\, T \ge 0, \quad
+    T = Λ α, \quad 1/v_{\max} \le α \le 1/v_{\min}.
+
+A window stretch longer than half the loop is written as ``T`` minus its complement so that
+every row stays sparse.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+from persimon.controllers._basis import Basis
+from persimon.controllers._highs import LinearProgram, Status, new_highs, pass_lp, status_of
+from persimon.controllers._problem import RobotProblem
+
+__all__ = ["MinmaxResult", "solve_minmax_lp", "window_rows"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+@dataclass(frozen=True, eq=False)
+class MinmaxResult:
+    """Raw LP outcome: coefficients ``α``, period and the optimal peak ``Z̄*``."""
+
+    status: Status
+    message: str
+    coefficients: tuple[FloatArray, ...]
+    period: float
+    peak: float
+    rows: int
+    iterations: int
+    seconds: float
+
+
+def window_rows(
+    robot: RobotProblem, basis: Basis, production: FloatArray, points: IntArray
+) -> tuple[sps.csr_array, FloatArray, IntArray]:
+    """All ``m²`` window rows of the given points: ``(W (R, J), coefficient of T (R,), owner)``.
+
+    Row ``w`` of ``W α + t_w T`` is the net production over window ``w`` (field units).
+    """
+    arcs = robot.arcs
+    L = robot.length
+    indptr = np.asarray(arcs.indptr, dtype=np.intp)
+    a = np.asarray(arcs.start, dtype=np.float64)
+    e = np.asarray(arcs.end, dtype=np.float64)
+    pts = np.asarray(points, dtype=np.intp)
+    m = np.diff(indptr)[pts]
+    pts, m = pts[m > 0], m[m > 0]
+    J = basis.size
+    if pts.size == 0:
+        return sps.csr_array((0, J)), np.zeros(0), np.zeros(0, dtype=np.intp)
+    n_pairs = m * m
+    owner_local = np.repeat(np.arange(pts.size), n_pairs)
+    q = pts[owner_local]
+    mm = m[owner_local]
+    first = indptr[q]
+    loc = np.arange(int(n_pairs.sum())) - np.repeat(np.cumsum(n_pairs) - n_pairs, n_pairs)
+    s_idx = loc // mm
+    o = loc % mm  # k = s + o
+    nxt = s_idx + o + 1
+    win_lo = e[first + s_idx]
+    win_hi = a[first + nxt % mm] + L * (nxt >= mm)
+    p = production[q]
+    c = robot.consumption[q]
+    long = (win_hi - win_lo) > 0.5 * L
+    lo = np.where(long, win_hi, win_lo)
+    hi = np.where(long, win_lo + L, win_hi)
+    stretch = basis.integrate(lo, hi)
+    sign = np.where(long, -p, p)
+    W = sps.csr_array(sps.diags_array(sign) @ stretch)
+    t_coef = np.where(long, p, 0.0)
+    # Arcs strictly inside the window: I_{s+1} .. I_{s+o}.
+    n_in = o
+    row_of = np.repeat(np.arange(q.size), n_in)
+    inner = np.arange(int(n_in.sum())) - np.repeat(np.cumsum(n_in) - n_in, n_in) + 1
+    arc_idx = first[row_of] + (s_idx[row_of] + inner) % mm[row_of]
+    if arc_idx.size:
+        uniq, inv = np.unique(arc_idx, return_inverse=True)
+        arc_int = basis.integrate(a[uniq], e[uniq])
+        S = sps.csr_array((c[row_of], (row_of, inv.ravel())), shape=(q.size, uniq.size))
+        W = sps.csr_array(W - S @ arc_int)
+    return W, t_coef, q
+
+
+def solve_minmax_lp(
+    robot: RobotProblem, basis: Basis, phi: sps.csr_array, production: FloatArray,
+    counted: NDArray[np.bool_], min_margin: float,
+) -> MinmaxResult:
+    """Build and solve the §4.2 LP (variables ``α (J)``, ``T``, ``Z̄``)."""
+    t0 = time.perf_counter()
+    J = basis.size
+    iZ = J + 1
+    n_col = J + 2
+    pts = np.flatnonzero(counted & (production > 0))
+    W, t_coef, _ = window_rows(robot, basis, production, pts)
+    R = W.shape[0]
+    win = sps.hstack([W, sps.csr_array(t_coef[:, None]), sps.csr_array(-np.ones((R, 1)))],
+                     format="csr")
+    stab_pts = np.flatnonzero(counted & (production + min_margin > 0))
+    k = stab_pts.size
+    cphi = sps.csr_array(sps.diags_array(robot.consumption[stab_pts]) @ phi[stab_pts])
+    stab = sps.hstack([cphi, sps.csr_array(-(production[stab_pts] + min_margin)[:, None]),
+                       sps.csr_array((k, 1))], format="csr")
+    period = sps.csr_array(np.concatenate((-basis.Lambda, [1.0, 0.0]))[None, :])
+    A = sps.csr_array(sps.vstack([period, stab, win], format="csr"))
+    lo = np.concatenate(([0.0], np.zeros(k), np.full(R, -np.inf)))
+    hi = np.concatenate(([0.0], np.full(k, np.inf), np.zeros(R)))
+    cost = np.zeros(n_col)
+    cost[iZ] = 1.0
+    col_lo = np.concatenate((basis.lower, [0.0, 0.0]))
+    col_hi = np.concatenate((basis.upper, [np.inf, np.inf]))
+    h = new_highs()
+    pass_lp(h, LinearProgram(cost, col_lo, col_hi, A, lo, hi))
+    h.run()
+    status, text = status_of(h)
+    iters = int(h.getInfo().simplex_iteration_count)
+    seconds = time.perf_counter() - t0
+    if status is not Status.OPTIMAL:
+        return MinmaxResult(status, text, (np.zeros(0),), float("nan"), float("nan"),
+                            A.shape[0], iters, seconds)
+    x = np.asarray(h.getSolution().col_value, dtype=np.float64)
+    alpha = np.clip(x[:J], basis.lower, basis.upper)
+    return MinmaxResult(Status.OPTIMAL, text, (alpha,), float(basis.Lambda @ alpha),
+                        float(x[iZ]), A.shape[0], iters, seconds)

@@ -1,0 +1,329 @@
+"""The solution object and its JSON file (format in docs/solution.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from persimon._io import atomic_write, write_json
+from persimon.controllers._highs import Status
+from persimon.errors import InputError, SolutionFileError
+from persimon.motion import SpeedProfile
+
+__all__ = [
+    "ConstantSpeedComparison",
+    "RobotSolution",
+    "Solution",
+    "load_solution",
+    "write_solution",
+    "write_speed_csv",
+    "write_trajectory_csv",
+]
+
+FloatArray = NDArray[np.float64]
+FORMAT = "persimon-solution"
+VERSION = 1
+
+
+def _ro(a: ArrayLike | None) -> Any:
+    if a is None:
+        return None
+    out = np.array(a, dtype=np.float64, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class RobotSolution:
+    """One robot's controller.
+
+    Attributes
+    ----------
+    name : str
+    path_length : float
+        ``L_r`` (m).
+    profile : SpeedProfile
+        The executed piecewise-constant speed (m/s); for a smooth basis, its fine rendering.
+    period : float
+        ``T_r`` (s) of ``profile``.
+    basis : dict
+        ``kind``, ``count``, ``degree``, ``merge_tolerance`` of the basis used.
+    coefficients : ndarray or None
+        Slowness coefficients ``α_j`` (s/m) of a smooth basis (None for cells).
+    knots : ndarray or None
+        The uniform knots of a smooth basis (m).
+    """
+
+    name: str
+    path_length: float
+    profile: SpeedProfile
+    period: float
+    basis: dict[str, Any] = field(default_factory=dict)
+    coefficients: FloatArray | None = None
+    knots: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "coefficients", _ro(self.coefficients))
+        object.__setattr__(self, "knots", _ro(self.knots))
+        object.__setattr__(self, "basis", dict(self.basis))
+
+
+@dataclass(frozen=True, eq=False)
+class ConstantSpeedComparison:
+    """The same figures for every robot at ``v = v_max`` everywhere."""
+
+    stability_margin: float
+    predicted_max_field: float | None
+    periods: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "periods", _ro(self.periods))
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """Result of :func:`persimon.controllers.solve`.
+
+    Attributes
+    ----------
+    objective : str
+        ``"margin"`` or ``"minmax"``.
+    status : Status
+        ``OPTIMAL`` only if the LP solved AND the recomputation from the speeds agreed.
+    stability_margin : float
+        ``min_q Σ_r c_r τ_r/T_r − p`` recomputed from the profiles (field units / s).
+    predicted_max_field : float or None
+        minmax: the steady-state peak recomputed by exact simulation of one lap; else None.
+    robots : tuple of RobotSolution
+    slack : ndarray, shape (N,)
+        Tolerable production error per point (field units / s).
+    binding : ndarray of int
+        Points whose slack is within tolerance of the margin.
+    constant_speed : ConstantSpeedComparison or None
+    message : str
+        Human-readable status detail (the diagnosis when not optimal).
+    infeasible_points : tuple of int
+        Points that cannot be stabilised (status INFEASIBLE).
+    lp_objective : float
+        The LP's own optimum (``B*`` or ``Z̄*``) before recomputation.
+    stats : dict
+        Solver statistics (seconds, rounds, rows used, iterations).
+    """
+
+    objective: str
+    status: Status
+    stability_margin: float
+    predicted_max_field: float | None
+    robots: tuple[RobotSolution, ...]
+    slack: FloatArray
+    binding: NDArray[np.intp]
+    constant_speed: ConstantSpeedComparison | None = None
+    message: str = ""
+    infeasible_points: tuple[int, ...] = ()
+    lp_objective: float = float("nan")
+    min_margin: float = 0.0
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "slack", _ro(self.slack))
+        b = np.array(self.binding, dtype=np.intp, copy=True)
+        b.setflags(write=False)
+        object.__setattr__(self, "binding", b)
+        object.__setattr__(self, "robots", tuple(self.robots))
+        object.__setattr__(self, "infeasible_points", tuple(int(i) for i in
+                                                            self.infeasible_points))
+        object.__setattr__(self, "stats", dict(self.stats))
+
+    @property
+    def profiles(self) -> tuple[SpeedProfile, ...]:
+        """The executed profile of every robot, in order."""
+        return tuple(r.profile for r in self.robots)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document of docs/solution.md."""
+        cs = self.constant_speed
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "objective": self.objective,
+            "status": self.status.value,
+            "message": self.message,
+            "stability_margin": self.stability_margin,
+            "predicted_max_field": self.predicted_max_field,
+            "min_margin": self.min_margin,
+            "lp_objective": self.lp_objective,
+            "robots": [
+                {
+                    "name": r.name,
+                    "path_length": r.path_length,
+                    "period": r.period,
+                    "min_speed": float(np.min(r.profile.speed)),
+                    "max_speed": float(np.max(r.profile.speed)),
+                    "basis": r.basis,
+                    "breakpoints": r.profile.breakpoints,
+                    "speed": r.profile.speed,
+                    "coefficients": r.coefficients,
+                    "knots": r.knots,
+                }
+                for r in self.robots
+            ],
+            "slack": self.slack,
+            "binding_points": self.binding,
+            "infeasible_points": list(self.infeasible_points),
+            "constant_speed": None if cs is None else {
+                "stability_margin": cs.stability_margin,
+                "predicted_max_field": cs.predicted_max_field,
+                "periods": cs.periods,
+            },
+            "stats": self.stats,
+        }
+
+
+def write_solution(solution: Solution, path: str | os.PathLike[str]) -> Path:
+    """Write ``solution`` as JSON atomically (nothing is written on error)."""
+    return write_json(path, solution.to_dict())
+
+
+def _fail(path: Any, where: str, expected: str, got: Any) -> SolutionFileError:
+    return SolutionFileError(f"{path}: {where} must be {expected} (got {got!r})")
+
+
+def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solution:
+    """Read a solution file; only ``robots[i].name/breakpoints/speed`` are required.
+
+    With ``scenario`` (a Scenario or ControlProblem), robot names must match the scenario's in
+    order, breakpoints must end at that robot's path length (1e-6 relative) and the margin and
+    slack are recomputed from the speeds.
+
+    Raises
+    ------
+    SolutionFileError
+        With the field path (``robots[1].speed[3]``) of the first problem found.
+    """
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        msg = f"{path}: cannot read a JSON solution file ({e})"
+        raise SolutionFileError(msg) from e
+    if not isinstance(doc, dict) or not isinstance(doc.get("robots"), list) or not doc["robots"]:
+        raise _fail(path, "robots", "a non-empty list of robots", type(doc.get("robots")
+                                                                      if isinstance(doc, dict)
+                                                                      else doc).__name__)
+    robots = []
+    for i, rd in enumerate(doc["robots"]):
+        if not isinstance(rd, dict):
+            raise _fail(path, f"robots[{i}]", "an object", rd)
+        name = rd.get("name")
+        if not isinstance(name, str) or not name:
+            raise _fail(path, f"robots[{i}].name", "a non-empty string", name)
+        for key in ("breakpoints", "speed"):
+            v = rd.get(key)
+            if not isinstance(v, list) or not all(isinstance(x, int | float) and
+                                                  not isinstance(x, bool) for x in v):
+                raise _fail(path, f"robots[{i}].{key}", "a list of numbers", v)
+        speed = np.asarray(rd["speed"], dtype=np.float64)
+        bad = np.flatnonzero(~(np.isfinite(speed) & (speed > 0)))
+        if bad.size:
+            raise _fail(path, f"robots[{i}].speed[{int(bad[0])}]", "a speed > 0 m/s",
+                        float(speed[bad[0]]))
+        try:
+            prof = SpeedProfile(rd["breakpoints"], speed)
+        except InputError as e:
+            msg = f"{path}: robots[{i}]: {e}"
+            raise SolutionFileError(msg) from e
+        coef = rd.get("coefficients")
+        knots = rd.get("knots")
+        robots.append(RobotSolution(name, prof.length, prof, prof.period,
+                                    dict(rd.get("basis") or {}), coef, knots))
+    n_pts = len(doc.get("slack") or [])
+    slack = np.asarray(doc.get("slack") or [], dtype=np.float64)
+    margin = doc.get("stability_margin")
+    if scenario is not None:
+        from persimon.controllers._problem import ControlProblem
+        from persimon.controllers._verify import point_slack, stability_margin
+
+        problem = scenario if isinstance(scenario, ControlProblem) else \
+            ControlProblem.from_scenario(scenario)
+        names = [r.name for r in problem.robots]
+        if [r.name for r in robots] != names:
+            raise _fail(path, "robots[*].name", f"the scenario's robots in order {names}",
+                        [r.name for r in robots])
+        for i, (rs, rp) in enumerate(zip(robots, problem.robots, strict=True)):
+            if abs(rs.path_length - rp.length) > 1e-6 * rp.length:
+                raise _fail(path, f"robots[{i}].breakpoints[-1]",
+                            f"the path length {rp.length:.9g} m", rs.path_length)
+        fixed = []
+        for rs, rp in zip(robots, problem.robots, strict=True):
+            b = np.array(rs.profile.breakpoints)
+            b[-1] = rp.length
+            prof = SpeedProfile(b, rs.profile.speed)
+            fixed.append(RobotSolution(rs.name, rp.length, prof, prof.period, rs.basis,
+                                       rs.coefficients, rs.knots))
+        robots = fixed
+        slack = point_slack(problem, [r.profile for r in robots])
+        margin = stability_margin(problem, [r.profile for r in robots])
+        n_pts = slack.size
+    try:
+        status = Status(doc.get("status", "optimal"))
+    except ValueError:
+        status = Status.ERROR
+    binding = doc.get("binding_points") or []
+    return Solution(
+        objective=str(doc.get("objective", "margin")),
+        status=status,
+        stability_margin=float("nan") if margin is None else float(margin),
+        predicted_max_field=doc.get("predicted_max_field"),
+        robots=tuple(robots),
+        slack=slack if slack.size == n_pts else np.zeros(0),
+        binding=np.asarray(binding, dtype=np.intp),
+        message=str(doc.get("message", "")),
+    )
+
+
+def write_speed_csv(solution: Solution, directory: str | os.PathLike[str]) -> list[Path]:
+    """``<robot>_speed.csv`` per robot: ``s_start, s_end, speed`` (m, m, m/s)."""
+    out = []
+    for r in solution.robots:
+        b, v = r.profile.breakpoints, r.profile.speed
+        lines = ["s_start,s_end,speed"] + [
+            f"{b[j]:.12g},{b[j + 1]:.12g},{v[j]:.12g}" for j in range(v.size)]
+        text = "\n".join(lines) + "\n"
+        out.append(atomic_write(Path(directory) / f"{r.name}_speed.csv",
+                                lambda p, t=text: p.write_text(t, encoding="utf-8")))
+    return out
+
+
+def write_trajectory_csv(solution: Solution, paths: list[Any], starts: list[float],
+                         rate_hz: float, directory: str | os.PathLike[str]) -> list[Path]:
+    """``<robot>_trajectory.csv``: ``t, x, y, heading, speed`` sampled at ``rate_hz`` for one lap.
+
+    ``t`` in s from leaving ``start``; ``x, y`` in m; ``heading`` in rad; ``speed`` in m/s.
+    """
+    if not (rate_hz > 0 and np.isfinite(rate_hz)):
+        msg = f"--trajectory-rate must be a rate > 0 Hz (got {rate_hz})"
+        raise InputError(msg)
+    out = []
+    for r, path, start in zip(solution.robots, paths, starts, strict=True):
+        if path is None:
+            msg = f"robot {r.name}: no path available to export a trajectory"
+            raise InputError(msg)
+        T = r.period
+        t = np.arange(0.0, T, 1.0 / rate_hz)
+        s = r.profile.position_after(t, start)
+        xy = np.asarray(path.point_at(s))
+        head = np.asarray(path.heading_at(s))
+        v = r.profile.speed_at(s)
+        rows = np.column_stack((t, xy[:, 0], xy[:, 1], head, v))
+        text = "t,x,y,heading,speed\n" + "\n".join(
+            ",".join(f"{x:.9g}" for x in row) for row in rows) + "\n"
+        out.append(atomic_write(Path(directory) / f"{r.name}_trajectory.csv",
+                                lambda p, tx=text: p.write_text(tx, encoding="utf-8")))
+    return out
+
+
