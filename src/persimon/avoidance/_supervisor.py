@@ -1,0 +1,529 @@
+"""The stop-and-go supervisor: an exact discrete-event simulation of who waits.
+
+Every robot follows its speed profile exactly (piecewise-linear ``s(t)``). Along its path it
+meets, per zone, a *request* event at the stop point and a *release* event at the exit.
+
+* A request is granted at once if the zone is free; otherwise the robot stops exactly at the
+  stop point and joins the zone's queue. Braking is modelled as instantaneous at the stop
+  point: the braking distance (plus the distance covered during the reaction latency) lies
+  between the stop point and the entry, so a real robot that starts braking at the stop
+  point comes to rest before the entry.
+* The holder releases the zone at its exit; the zone is then granted to the queued robot
+  the policy ranks first, which restarts at once.
+* While a robot waits, its footprint keeps acting (the trajectory has a flat stretch).
+
+Policies (the key is computed once, when the robot requests; smallest key first):
+
+``fcfs``
+    First come, first served: the order in which robots reach their stop points, which the
+    supervisor predicts exactly from the trajectories. Ties: the earlier predicted
+    (unimpeded) arrival at the entry, then scenario order of the robots.
+``tightest-margin``
+    Priority to the robot whose margin is tightest, with ageing: a robot's priority after
+    waiting ``w`` seconds is ``w - θ_r`` with handicap ``θ_r = A (m_r - m_min) /
+    (m_max - m_min)`` in seconds (``m_r`` the robot's margin, ``A`` the ageing horizon), so
+    the key is the *virtual request time* ``t_request + θ_r``. The robot with the tightest
+    margin has no handicap; any other robot is overtaken only by requests made less than
+    ``A`` seconds after its own, so nobody starves (bound in ``_margin.py``).
+
+Deadlock: with merged zones (stop points outside every zone, non-overlapping zones along
+each path) a robot holds at most one zone and never waits while holding one, so every
+waiting robot waits for a *moving* robot that leaves the zone within its traversal time:
+the wait-for graph has no cycle (docs/avoidance.md). The runtime still builds the wait-for
+chain whenever a robot stops and raises :class:`~persimon.errors.DeadlockError` naming the
+cycle, so a broken zone table fails loudly instead of hanging.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from persimon.avoidance._distance import min_distance_exact
+from persimon.avoidance._zones import Zone, find_zones
+from persimon.errors import DeadlockError, InputError, ScenarioError
+from persimon.motion import SpeedProfile, Trajectory
+
+__all__ = ["POLICIES", "Policy", "Stop", "SupervisedRun", "Supervisor", "supervise"]
+
+FloatArray = NDArray[np.float64]
+Policy = Literal["fcfs", "tightest-margin"]
+POLICIES: tuple[str, ...] = ("fcfs", "tightest-margin")
+
+_RELEASE, _REQUEST = 0, 1  # releases first when two events coincide
+
+
+@dataclass(frozen=True)
+class Stop:
+    """One wait of a robot at a stop point.
+
+    Attributes
+    ----------
+    where_s : float
+        Unwrapped arc length (m) where the robot waits (``where_s mod L`` on the path).
+    at_t : float
+        Time (s) the wait starts.
+    duration_s : float
+        Length of the wait (s), > 0 (the last wait may be cut by the end of the run).
+    zone_id : int
+        The zone the robot waits for.
+    """
+
+    where_s: float
+    at_t: float
+    duration_s: float
+    zone_id: int
+
+
+@dataclass(frozen=True, eq=False)
+class SupervisedRun:
+    """Result of :func:`supervise`.
+
+    Attributes
+    ----------
+    duration : float
+        Simulated time (s).
+    policy : str
+        The policy used.
+    zones : tuple of Zone
+        The zone table.
+    trajectories : dict of str to Trajectory
+        Exact trajectories with the stops inserted.
+    stops : dict of str to tuple of Stop
+        Every wait, per robot, in time order.
+    min_distance : dict of str to dict of str to float
+        Exact minimum centre distance (m) reached to every other robot over the run.
+    laps_completed : dict of str to int
+        Full laps from the start position.
+    grants : dict of int to int
+        Number of times each zone was granted.
+    """
+
+    duration: float
+    policy: str
+    zones: tuple[Zone, ...]
+    trajectories: dict[str, Trajectory]
+    stops: dict[str, tuple[Stop, ...]]
+    min_distance: dict[str, dict[str, float]]
+    laps_completed: dict[str, int]
+    grants: dict[int, int] = field(default_factory=dict)
+
+    def stop_time(self, name: str) -> float:
+        """Total waiting time (s) of robot ``name``."""
+        return float(sum(s.duration_s for s in self.stops[name]))
+
+    def stop_time_per_lap(self, name: str, start: float, length: float) -> FloatArray:
+        """Waiting time (s) of robot ``name`` in each lap counted from ``start`` (m).
+
+        Lap ``k`` holds the waits at unwrapped ``s`` in ``[start + kL, start + (k+1)L)``;
+        shape (laps_completed + 1,).
+        """
+        n = self.laps_completed[name] + 1
+        out = np.zeros(n)
+        for s in self.stops[name]:
+            k = math.floor((s.where_s - start) / length + 1e-12)
+            if 0 <= k < n:
+                out[k] += s.duration_s
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary: per robot the stops and the minimum distances."""
+        return {
+            "policy": self.policy,
+            "duration": self.duration,
+            "robots": {
+                name: {
+                    "laps_completed": self.laps_completed[name],
+                    "stop_time": self.stop_time(name),
+                    "stops": [
+                        {"where": s.where_s, "at": s.at_t, "duration": s.duration_s,
+                         "zone": s.zone_id}
+                        for s in self.stops[name]
+                    ],
+                    "min_distance": dict(self.min_distance[name]),
+                }
+                for name in self.trajectories
+            },
+        }
+
+
+# --------------------------------------------------------------------------- the engine
+
+
+@dataclass
+class _Robot:
+    index: int
+    name: str
+    profile: SpeedProfile
+    L: float
+    start: float
+    events: list[tuple[float, int, int]]  # (position in [0, L), kind, zone id), sorted
+    # state
+    ptr: int = 0
+    lap: int = 0
+    t_a: float = 0.0  # start of the current moving piece
+    s_a: float = 0.0
+    tau_a: float = 0.0  # profile time_to(s_a)
+    waiting_for: int | None = None
+    wait_since: float = 0.0
+    held: set[int] = field(default_factory=set)
+    pieces: list[tuple[float, float, float, float]] = field(default_factory=list)
+    stops: list[Stop] = field(default_factory=list)
+
+    def next_event(self) -> tuple[float, float, int, int]:
+        """(time, unwrapped position, kind, zone) of the next event on the path."""
+        pos, kind, z = self.events[self.ptr]
+        u = self.lap * self.L + pos
+        t = self.t_a + float(self.profile.time_to(u)) - self.tau_a
+        return t, u, kind, z
+
+    def advance(self) -> None:
+        self.ptr += 1
+        if self.ptr == len(self.events):
+            self.ptr = 0
+            self.lap += 1
+
+    def move_from(self, t: float, s: float) -> None:
+        self.t_a, self.s_a = t, s
+        self.tau_a = float(self.profile.time_to(s))
+
+
+@dataclass
+class _ZoneState:
+    holder: int | None = None
+    queue: list[tuple[tuple[float, float, int], int]] = field(default_factory=list)
+    grants: int = 0
+
+
+class Supervisor:
+    """Zone table plus policy: runs the stop-and-go supervision of a team.
+
+    Parameters
+    ----------
+    zones : sequence of Zone
+        The zone table (:func:`~persimon.avoidance.find_zones`).
+    policy : {"fcfs", "tightest-margin"}
+        Who gets a contended zone (module docstring).
+    margins : mapping of str to float, optional
+        Per-robot margin ``m_r`` (field units/s) for ``tightest-margin``; robots missing from
+        it get the largest given margin (no priority). Ignored by ``fcfs``.
+    ageing : float, optional
+        Ageing horizon ``A`` in seconds for ``tightest-margin`` (> 0): the largest handicap.
+        Default: the mean of the profiles' periods divided by 4.
+    """
+
+    def __init__(self, zones: Sequence[Zone], policy: str = "fcfs", *,
+                 margins: Mapping[str, float] | None = None,
+                 ageing: float | None = None) -> None:
+        if policy not in POLICIES:
+            msg = f"policy must be one of {', '.join(POLICIES)} (got {policy!r})"
+            raise InputError(msg)
+        if ageing is not None and not (math.isfinite(ageing) and ageing > 0):
+            msg = f"ageing horizon must be a time > 0 s (got {ageing})"
+            raise InputError(msg)
+        self.zones = tuple(zones)
+        self.policy = policy
+        self.margins = dict(margins or {})
+        self.ageing = ageing
+
+    def handicaps(self, names: Sequence[str], periods: Sequence[float]) -> dict[str, float]:
+        """Handicap ``θ_r`` (s) of every robot under the policy (all 0 for ``fcfs``)."""
+        if self.policy == "fcfs" or not self.margins:
+            return dict.fromkeys(names, 0.0)
+        A = self.ageing if self.ageing is not None else float(np.mean(periods)) / 4.0
+        m = {n: float(self.margins.get(n, max(self.margins.values()))) for n in names}
+        lo, hi = min(m.values()), max(m.values())
+        if hi - lo <= 0:
+            return dict.fromkeys(names, 0.0)
+        return {n: A * (m[n] - lo) / (hi - lo) for n in names}
+
+    def run(self, names: Sequence[str], profiles: Sequence[SpeedProfile],
+            starts: Sequence[float], duration: float,
+            paths: Sequence[Any] | None = None) -> SupervisedRun:
+        """Simulate ``duration`` seconds of supervised motion.
+
+        Parameters
+        ----------
+        names : sequence of str
+            Robot names, in scenario order (the last tie-break).
+        profiles : sequence of SpeedProfile
+            Each robot's speed controller.
+        starts : sequence of float
+            Start arc length of each robot (m).
+        duration : float
+            Simulated time (s), > 0.
+        paths : sequence of ClosedPath, optional
+            Needed for the exact minimum distances (left empty without).
+
+        Raises
+        ------
+        ScenarioError
+            If two robots start inside the same zone.
+        DeadlockError
+            If robots wait for each other in a cycle (only with an invalid zone table).
+        """
+        duration = float(duration)
+        if not (math.isfinite(duration) and duration > 0):
+            msg = f"duration must be a time > 0 s (got {duration})"
+            raise InputError(msg)
+        index = {n: i for i, n in enumerate(names)}
+        robots = [
+            _Robot(i, n, p, p.length, float(s0), [])
+            for i, (n, p, s0) in enumerate(zip(names, profiles, starts, strict=True))
+        ]
+        handicap = self.handicaps(names, [p.period for p in profiles])
+        zstate = {z.id: _ZoneState() for z in self.zones}
+        zone_by_id = {z.id: z for z in self.zones}
+        initial_requests: list[tuple[int, int]] = []
+        for zn in self.zones:
+            for m in zn.members:
+                if m.name not in index:
+                    msg = (f"zone {zn.id} names robot {m.name!r}, which is not in the team "
+                           f"({', '.join(names)})")
+                    raise InputError(msg)
+                rb = robots[index[m.name]]
+                L = rb.L
+                rb.events.append((m.stop % L, _REQUEST, zn.id))
+                rb.events.append((m.exit % L, _RELEASE, zn.id))
+                # Where the start lies in the cycle stop -> entry -> exit of this zone.
+                delta = (rb.start - m.stop) % L
+                a = (m.entry - m.stop) % L
+                e = a + (m.exit - m.entry)
+                if a <= delta < e:
+                    st = zstate[zn.id]
+                    if st.holder is not None:
+                        msg = (
+                            f"robots {names[st.holder]!r} and {m.name!r} both start inside "
+                            f"zone {zn.id}; at most one robot may be inside a zone — move one "
+                            f"start (robots[{index[m.name]}].start) outside it"
+                        )
+                        raise ScenarioError(msg)
+                    st.holder = rb.index
+                    rb.held.add(zn.id)
+                elif 0 < delta < a:
+                    initial_requests.append((rb.index, zn.id))
+        for rb in robots:
+            rb.events.sort(key=lambda ev: (ev[0], ev[1]))
+            rb.move_from(0.0, rb.start)
+            if rb.events:
+                # First event at or after the start (an event exactly at the start fires).
+                rb.lap = math.floor(rb.start / rb.L)
+                pos = rb.start - rb.lap * rb.L
+                k = next((i for i, ev in enumerate(rb.events) if ev[0] >= pos), None)
+                if k is None:
+                    rb.ptr, rb.lap = 0, rb.lap + 1
+                else:
+                    rb.ptr = k
+
+        def key(rb: _Robot, t: float, s: float, z: int) -> tuple[float, float, int]:
+            m = zone_by_id[z].member(rb.name)
+            # Unimpeded arrival at the entry from where the robot requests (tie-break).
+            d_entry = (m.entry - s) % rb.L
+            ahead = float(rb.profile.time_to(s + d_entry)) - float(rb.profile.time_to(s))
+            if self.policy == "fcfs":
+                return (t, t + ahead, rb.index)
+            return (t + handicap[rb.name], t + ahead, rb.index)
+
+        def request(rb: _Robot, t: float, s: float, z: int) -> None:
+            st = zstate[z]
+            if st.holder is None or st.holder == rb.index:
+                if st.holder is None:
+                    st.grants += 1
+                st.holder = rb.index
+                rb.held.add(z)
+                return
+            rb.pieces.append((rb.t_a, rb.s_a, t, s))
+            rb.waiting_for, rb.wait_since = z, t
+            rb.t_a, rb.s_a = t, s
+            st.queue.append((key(rb, t, s, z), rb.index))
+            check_cycle(rb)
+
+        def check_cycle(rb: _Robot) -> None:
+            chain = [rb.index]
+            x = rb
+            while x.waiting_for is not None:
+                h = zstate[x.waiting_for].holder
+                assert h is not None
+                if h in chain:
+                    cyc = chain[chain.index(h):]
+                    parts = []
+                    for i in cyc:
+                        zw = robots[i].waiting_for
+                        assert zw is not None
+                        holder = zstate[zw].holder
+                        assert holder is not None
+                        parts.append(f"{names[i]} waits for zone {zw} held by {names[holder]}")
+                    desc = ", ".join(parts)
+                    msg = (
+                        f"deadlock at t = {rb.wait_since:.6g} s: {desc}; the zone table lets a "
+                        f"robot hold one zone while waiting for another — rebuild it with "
+                        f"find_zones (stop points outside every zone)"
+                    )
+                    raise DeadlockError(msg)
+                chain.append(h)
+                x = robots[h]
+
+        def release(rb: _Robot, t: float, z: int) -> None:
+            st = zstate[z]
+            if st.holder != rb.index:
+                return
+            rb.held.discard(z)
+            st.holder = None
+            if st.queue:
+                st.queue.sort()
+                _, w = st.queue.pop(0)
+                wr = robots[w]
+                st.holder = w
+                st.grants += 1
+                wr.held.add(z)
+                if t > wr.wait_since:
+                    wr.stops.append(Stop(wr.s_a, wr.wait_since, t - wr.wait_since, z))
+                wr.waiting_for = None
+                wr.move_from(t, wr.s_a)
+
+        def initial_key(iz: tuple[int, int]) -> tuple[float, float, int]:
+            return key(robots[iz[0]], 0.0, robots[iz[0]].start, iz[1])
+
+        for i, zi in sorted(initial_requests, key=initial_key):
+            request(robots[i], 0.0, robots[i].start, zi)
+
+        while True:
+            best: tuple[float, int, int, float, int] | None = None
+            for rb in robots:
+                if rb.waiting_for is not None or not rb.events:
+                    continue
+                t, u, kind, z = rb.next_event()
+                cand = (t, kind, rb.index, u, z)
+                if best is None or cand < best:
+                    best = cand
+            if best is None or best[0] > duration:
+                break
+            t, kind, i, u, z = best
+            rb = robots[i]
+            rb.advance()
+            if kind == _RELEASE:
+                release(rb, t, z)
+            else:
+                request(rb, t, u, z)
+
+        trajectories: dict[str, Trajectory] = {}
+        stops: dict[str, tuple[Stop, ...]] = {}
+        laps: dict[str, int] = {}
+        for rb in robots:
+            if rb.waiting_for is not None:
+                if duration > rb.wait_since:
+                    rb.stops.append(Stop(rb.s_a, rb.wait_since, duration - rb.wait_since,
+                                         rb.waiting_for))
+                rb.pieces.append((rb.t_a, rb.s_a, rb.t_a, rb.s_a))
+                t_end, s_end = duration, rb.s_a
+            else:
+                s_end = float(rb.profile.position_after(duration - rb.t_a, rb.s_a))
+                rb.pieces.append((rb.t_a, rb.s_a, duration, s_end))
+                t_end = duration
+            trajectories[rb.name] = _knots(rb, t_end, s_end)
+            stops[rb.name] = tuple(rb.stops)
+            laps[rb.name] = math.floor((s_end - rb.start) / rb.L + 1e-12)
+        mind: dict[str, dict[str, float]] = {n: {} for n in names}
+        if paths is not None:
+            for a in range(len(names)):
+                for b in range(a + 1, len(names)):
+                    d, _ = min_distance_exact(paths[a], trajectories[names[a]], paths[b],
+                                              trajectories[names[b]])
+                    mind[names[a]][names[b]] = d
+                    mind[names[b]][names[a]] = d
+        return SupervisedRun(
+            duration=duration, policy=self.policy, zones=self.zones,
+            trajectories=trajectories, stops=stops, min_distance=mind, laps_completed=laps,
+            grants={zid: st.grants for zid, st in zstate.items()},
+        )
+
+
+def _knots(rb: _Robot, t_end: float, s_end: float) -> Trajectory:
+    """Exact knots of the moving pieces (cell-boundary crossings) and the waits between."""
+    p = rb.profile
+    b = p.breakpoints[:-1]
+    ts: list[FloatArray] = []
+    ss: list[FloatArray] = []
+    for t_a, s_a, t_b, s_b in rb.pieces:
+        ts.append(np.array([t_a]))
+        ss.append(np.array([s_a]))
+        if s_b > s_a:
+            k0, k1 = math.floor(s_a / rb.L), math.floor(s_b / rb.L)
+            laps = np.arange(k0, k1 + 1, dtype=np.float64)
+            marks = (laps[:, None] * rb.L + b[None, :]).ravel()
+            marks = marks[(marks > s_a) & (marks < s_b)]
+            tau_a = float(p.time_to(s_a))
+            ts.append(t_a + p.time_to(marks) - tau_a)
+            ss.append(marks)
+        ts.append(np.array([t_b]))
+        ss.append(np.array([s_b]))
+    t = np.concatenate(ts)
+    s = np.concatenate(ss)
+    # Rounding can make neighbouring knots coincide; keep the later one of equal times.
+    keep = np.concatenate((np.diff(t) > 0, [True]))
+    t, s = t[keep], np.maximum.accumulate(s[keep])
+    if t.size < 2:
+        t = np.array([0.0, t_end])
+        s = np.array([s_end, s_end])
+    return Trajectory(t, s, rb.L)
+
+
+def supervise(
+    scenario: Any,
+    profiles: Mapping[str, SpeedProfile],
+    duration: float,
+    *,
+    policy: str = "fcfs",
+    zones: Sequence[Zone] | None = None,
+    margins: Mapping[str, float] | None = None,
+    ageing: float | None = None,
+) -> SupervisedRun:
+    """Run the stop-and-go supervisor on a scenario for ``duration`` seconds.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The team (paths, starts, body radii, avoidance settings).
+    profiles : mapping of robot name to SpeedProfile
+        Each robot's controller (e.g. from a solution).
+    duration : float
+        Simulated time in seconds.
+    policy : {"fcfs", "tightest-margin"}
+        Who waits (see :class:`Supervisor`).
+    zones : sequence of Zone, optional
+        The zone table; default :func:`~persimon.avoidance.find_zones` of the scenario.
+    margins : mapping of str to float, optional
+        Per-robot margins for ``tightest-margin``; default :func:`robot_margins` of the
+        scenario with these profiles.
+    ageing : float, optional
+        Ageing horizon (s) of ``tightest-margin``.
+
+    Returns
+    -------
+    SupervisedRun
+        Trajectories with stops, the stops, exact minimum distances and laps.
+    """
+    names = [r.name for r in scenario.robots]
+    missing = [n for n in names if n not in profiles]
+    if missing:
+        msg = f"no speed profile for robot(s) {', '.join(missing)}; give one per robot"
+        raise InputError(msg)
+    for r in scenario.robots:
+        if abs(profiles[r.name].length - r.path.length) > 1e-6 * max(1.0, r.path.length):
+            msg = (f"the profile of robot {r.name!r} is for a path of length "
+                   f"{profiles[r.name].length} m, but its path is {r.path.length} m long")
+            raise InputError(msg)
+    if zones is None:
+        zones = find_zones(scenario)
+    if policy == "tightest-margin" and margins is None:
+        from persimon.avoidance._margin import robot_margins
+
+        margins = robot_margins(scenario, profiles)
+    sup = Supervisor(zones, policy, margins=margins, ageing=ageing)
+    return sup.run(names, [profiles[n] for n in names], [float(r.start) for r in scenario.robots],
+                   duration, paths=[r.path for r in scenario.robots])
