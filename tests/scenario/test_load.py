@@ -31,7 +31,8 @@ def test_minimal_form_is_the_same_model_in_every_format(
     assert loaded.points.production.tolist() == [0.1, 0.1, 0.1]
     assert r.speed.v_min.tolist() == [0.1]
     assert r.speed.v_max.tolist() == [1.0]
-    assert loaded.source is not None and loaded.source.endswith(suffix)
+    assert loaded.source is not None
+    assert loaded.source.endswith(suffix)
 
 
 def test_defaults(doc: dict[str, Any]) -> None:
@@ -123,85 +124,169 @@ BAD_VALUES = [
     ("robots.0.speed.max", -1, "robots[0].speed.max: must be > 0 m/s (got -1)"),
     ("robots.0.footprint.radius", 0, "robots[0].footprint.radius: must be > 0 m (got 0)"),
     ("robots.0.footprint.radius", -2.0, "robots[0].footprint.radius: must be > 0 m (got -2.0)"),
-    ("points.production", -0.1,
-     "points.production: must be >= 0 field units/s (got -0.1)"),
+    ("points.production", -0.1, "points.production: must be >= 0 field units/s (got -0.1)"),
     ("points.production", math.nan, "points.production: must be a finite number"),
-    ("points.production", [0.1, -1.0, 0.1],
-     "points.production[1]: must be >= 0 field units/s (got -1.0)"),
-    ("points.production", [0.1, math.nan, 0.1],
-     "points.production[1]: must be a finite number field units/s (got nan)"),
-    ("robots.0.consumption", -2.0,
-     "robots[0].consumption: must be >= 0 field units/s (got -2.0)"),
+    (
+        "points.production",
+        [0.1, -1.0, 0.1],
+        "points.production[1]: must be >= 0 field units/s (got -1.0)",
+    ),
+    (
+        "points.production",
+        [0.1, math.nan, 0.1],
+        "points.production[1]: must be a finite number (got nan)",
+    ),
+    ("robots.0.consumption", -2.0, "robots[0].consumption: must be >= 0 field units/s (got -2.0)"),
     ("robots.0.consumption", math.nan, "robots[0].consumption: must be a finite number"),
-    ("robots.0.consumption", [1.0, 2.0],
-     "robots[0].consumption: expected one value per point, 3 (got a list of 2)"),
-    ("robots.0.consumption", [1.0, 2.0, 3.0, 4.0],
-     "robots[0].consumption: expected one value per point, 3 (got a list of 4)"),
-    ("points.production", [0.1, 0.1],
-     "points.production: expected one value per point, 3 (got 2)"),
-    ("robots.0.speed.min", "fast", "robots[0].speed.min: must be a number m/s (got 'fast')"),
-    ("robots.0.speed.min", True, "robots[0].speed.min: must be a number m/s (got true)"),
-    ("robots.0.speed.min", 2.0,
-     "robots[0].speed.min: must be <= robots[0].speed.max = 1 m/s (got 2)"),
+    (
+        "robots.0.consumption",
+        {"base": 1},
+        "robots[0].consumption: must be a number or a list of numbers, one per point "
+        "(got a mapping with keys {base})",
+    ),
+    ("points.production", "high", "points.production: must be a number (got 'high')"),
+    (
+        "points.production",
+        {"bumps": [{"center": [0, 0], "sigma": 0, "amplitude": 1}]},
+        "points.production.bumps[0].sigma: must be > 0 m (got 0)",
+    ),
+    (
+        "robots.0.consumption",
+        [1.0, 2.0],
+        "robots[0].consumption: expected one value per point, 3 (got a list of 2)",
+    ),
+    (
+        "robots.0.consumption",
+        [1.0, 2.0, 3.0, 4.0],
+        "robots[0].consumption: expected one value per point, 3 (got a list of 4)",
+    ),
+    ("points.production", [0.1, 0.1], "points.production: expected one value per point, 3 (got 2)"),
+    ("robots.0.speed.min", "fast", "robots[0].speed.min: must be a number (got 'fast')"),
+    ("robots.0.speed.min", True, "robots[0].speed.min: must be a number (got true)"),
+    (
+        "robots.0.speed.min",
+        2.0,
+        "robots[0].speed.min: must be <= robots[0].speed.max = 1 m/s (got 2)",
+    ),
     ("robots.0.start", -1.0, "robots[0].start: must be >= 0 m (got -1.0)"),
     ("robots.0.start", 16.0, "robots[0].start: must be in [0, 16) m, the path length (got 16)"),
     ("robots.0.body_radius", 0.0, "robots[0].body_radius: must be > 0 m (got 0.0)"),
     ("robots.0.name", "", "robots[0].name: must be a non-empty string"),
-    ("robots.0.path.waypoints", [[0, 0], [1, 0], [0, 0]],
-     "robots[0].path.waypoints: a closed path needs at least 3 distinct waypoints (got 2)"),
-    ("robots.0.path.waypoints", [[0, 0], [1, 0]],
-     "robots[0].path.waypoints: a closed path needs at least 3 distinct waypoints (got 2)"),
-    ("robots.0.path.waypoints", [[0, 0, 1], [1, 0], [1, 1]],
-     "robots[0].path.waypoints[0]: must be a pair [x, y] (got [0, 0, 1])"),
-    ("robots.0.basis", {"kind": "triangular", "count": 3},
-     "robots[0].basis.kind: must be one of 'rectangular', 'aligned' or 'bspline' "
-     "(got 'triangular')"),
-    ("robots.0.basis", {"kind": "rectangular"},
-     "robots[0].basis: basis kind 'rectangular' needs 'count'"),
-    ("robots.0.basis", {"kind": "aligned", "count": 4},
-     "robots[0].basis: 'count' does not apply to basis kind 'aligned'"),
-    ("robots.0.basis", {"kind": "bspline", "count": 3},
-     "robots[0].basis: a periodic B-spline basis of degree 3 needs count > 3 (got 3)"),
-    ("robots.0.basis", {"kind": "rectangular", "count": 2.5},
-     "robots[0].basis.count: must be an integer (got 2.5)"),
-    ("robots.0.basis", {"kind": "rectangular", "count": 0},
-     "robots[0].basis.count: must be >= 1 (got 0)"),
-    ("robots.0.path", {},
-     "robots[0].path: give exactly one of 'waypoints', 'circle', 'ellipse', "
-     "'rounded_rectangle', 'spline', 'file' (got none)"),
-    ("robots.0.path", {"circle": {"center": [0, 0], "radius": 1}, "waypoints": [[0, 0]]},
-     "robots[0].path: give exactly one of 'waypoints', 'circle', 'ellipse', "
-     "'rounded_rectangle', 'spline', 'file' (got 'waypoints' and 'circle')"),
-    ("robots.0.path", {"circle": {"center": [0, 0], "radius": -1}},
-     "robots[0].path.circle.radius: must be > 0 m (got -1)"),
-    ("robots.0.path", {"waypoints": [[0, 0], [1, 0], [1, 1]], "tolerance": 0},
-     "robots[0].path.tolerance: must be > 0 m (got 0)"),
+    (
+        "robots.0.path.waypoints",
+        [[0, 0], [1, 0], [0, 0]],
+        "robots[0].path.waypoints: a closed path needs at least 3 distinct waypoints (got 2)",
+    ),
+    (
+        "robots.0.path.waypoints",
+        [[0, 0], [1, 0]],
+        "robots[0].path.waypoints: a closed path needs at least 3 distinct waypoints (got 2)",
+    ),
+    (
+        "robots.0.path.waypoints",
+        [[0, 0, 1], [1, 0], [1, 1]],
+        "robots[0].path.waypoints[0]: must be a pair [x, y] (got [0, 0, 1])",
+    ),
+    (
+        "robots.0.basis",
+        {"kind": "triangular", "count": 3},
+        "robots[0].basis.kind: must be one of 'rectangular', 'aligned' or 'bspline' "
+        "(got 'triangular')",
+    ),
+    (
+        "robots.0.basis",
+        {"kind": "rectangular"},
+        "robots[0].basis: basis kind 'rectangular' needs 'count'",
+    ),
+    (
+        "robots.0.basis",
+        {"kind": "aligned", "count": 4},
+        "robots[0].basis: 'count' does not apply to basis kind 'aligned'",
+    ),
+    (
+        "robots.0.basis",
+        {"kind": "bspline", "count": 3},
+        "robots[0].basis: a periodic B-spline basis of degree 3 needs count > 3 (got 3)",
+    ),
+    (
+        "robots.0.basis",
+        {"kind": "rectangular", "count": 2.5},
+        "robots[0].basis.count: must be an integer (got 2.5)",
+    ),
+    (
+        "robots.0.basis",
+        {"kind": "rectangular", "count": 0},
+        "robots[0].basis.count: must be >= 1 (got 0)",
+    ),
+    (
+        "robots.0.path",
+        {},
+        "robots[0].path: give exactly one of 'waypoints', 'circle', 'ellipse', "
+        "'rounded_rectangle', 'spline', 'file' (got none)",
+    ),
+    (
+        "robots.0.path",
+        {"circle": {"center": [0, 0], "radius": 1}, "waypoints": [[0, 0]]},
+        "robots[0].path: give exactly one of 'waypoints', 'circle', 'ellipse', "
+        "'rounded_rectangle', 'spline', 'file' (got 'waypoints' and 'circle')",
+    ),
+    (
+        "robots.0.path",
+        {"circle": {"center": [0, 0], "radius": -1}},
+        "robots[0].path.circle.radius: must be > 0 m (got -1)",
+    ),
+    (
+        "robots.0.path",
+        {"waypoints": [[0, 0], [1, 0], [1, 1]], "tolerance": 0},
+        "robots[0].path.tolerance: must be > 0 m (got 0)",
+    ),
     ("robots", [], "robots: must have at least 1 items (got 0)"),
     ("points.xy", [], "points.xy: must list at least one point (got an empty list)"),
     ("points.xy", [[0, math.inf], [1, 1], [2, 2]], "points.xy[0][1]: must be a finite number"),
-    ("avoidance", {"safety_distance": -0.1},
-     "avoidance.safety_distance: must be >= 0 m (got -0.1)"),
-    ("avoidance", {"braking_deceleration": 0},
-     "avoidance.braking_deceleration: must be > 0 m/s² (got 0)"),
-    ("robots.0.speed", {"min": 0.1, "max": 1.0, "lateral_acceleration": 1.0},
-     "robots[0].speed.lateral_acceleration: needs a smooth path"),
-    ("robots.0.speed", {"min": 0.1, "max": 1.0, "overrides": [{"from": 1, "to": 2}]},
-     "robots[0].speed.overrides[0]: an override needs 'min', 'max' or both (got neither)"),
-    ("robots.0.speed", {"min": 0.1, "max": 1.0, "overrides": [{"from": 1, "to": 20, "max": 2}]},
-     "robots[0].speed.overrides[0].to: must be within the path length [0, 16] m (got 20)"),
-    ("robots.0.speed", {"min": 0.1, "max": 1.0, "overrides": [{"from": 1, "to": 2, "max": 0.05}]},
-     "robots[0].speed.overrides[0]: the minimum speed 0.1 m/s exceeds the maximum 0.05 m/s "
-     "on [1, 2) m"),
-    ("robots.0.speed", {"min": 0.1, "max": 1.0, "overrides": [{"from": 3, "to": 3, "max": 2}]},
-     "robots[0].speed.overrides[0]: 'from' and 'to' must differ (got both 3 m)"),
-    ("robots.0.speed", {"min": 0.1},
-     "robots[0].speed.max: required key is missing"),
-    ("points", {"production": 0.1},
-     "points: give exactly one of 'xy', 'csv' or 'grid' (got none)"),
-    ("points", {"xy": [[0, 0]]},
-     "points: 'production' is required with 'xy' or 'grid'"),
-    ("points", [[0, 0]],
-     "points: must be a mapping with keys xy, csv, grid, production (got [[0, 0]])"),
+    (
+        "avoidance",
+        {"safety_distance": -0.1},
+        "avoidance.safety_distance: must be >= 0 m (got -0.1)",
+    ),
+    (
+        "avoidance",
+        {"braking_deceleration": 0},
+        "avoidance.braking_deceleration: must be > 0 m/s² (got 0)",
+    ),
+    (
+        "robots.0.speed",
+        {"min": 0.1, "max": 1.0, "lateral_acceleration": 1.0},
+        "robots[0].speed.lateral_acceleration: needs a smooth path",
+    ),
+    (
+        "robots.0.speed",
+        {"min": 0.1, "max": 1.0, "overrides": [{"from": 1, "to": 2}]},
+        "robots[0].speed.overrides[0]: an override needs 'min', 'max' or both (got neither)",
+    ),
+    (
+        "robots.0.speed",
+        {"min": 0.1, "max": 1.0, "overrides": [{"from": 1, "to": 20, "max": 2}]},
+        "robots[0].speed.overrides[0].to: must be within the path length [0, 16] m (got 20)",
+    ),
+    (
+        "robots.0.speed",
+        {"min": 0.1, "max": 1.0, "overrides": [{"from": 1, "to": 2, "max": 0.05}]},
+        "robots[0].speed.overrides[0]: the minimum speed 0.1 m/s exceeds the maximum 0.05 m/s "
+        "on [1, 2) m",
+    ),
+    (
+        "robots.0.speed",
+        {"min": 0.1, "max": 1.0, "overrides": [{"from": 3, "to": 3, "max": 2}]},
+        "robots[0].speed.overrides[0]: 'from' and 'to' must differ (got both 3 m)",
+    ),
+    ("robots.0.speed", {"min": 0.1}, "robots[0].speed.max: required key is missing"),
+    ("points", {"production": 0.1}, "points: give exactly one of 'xy', 'csv' or 'grid' (got none)"),
+    ("points", {"xy": [[0, 0]]}, "points: 'production' is required with 'xy' or 'grid'"),
+    (
+        "points",
+        [[0, 0]],
+        "points: must be a mapping with keys xy, csv, grid, production (got [[0, 0]])",
+    ),
 ]
 
 
@@ -251,7 +336,9 @@ def test_duplicate_robot_names(doc: dict[str, Any]) -> None:
 
 
 def test_not_a_mapping() -> None:
-    with pytest.raises(ScenarioError, match=r"scenario: must be a mapping with keys points, robots"):
+    with pytest.raises(
+        ScenarioError, match=r"scenario: must be a mapping with keys points, robots"
+    ):
         scenario_from_dict([1, 2])  # type: ignore[arg-type]
     with pytest.raises(ScenarioError, match=r"\(got an empty document\)"):
         scenario_from_dict(None)  # type: ignore[arg-type]
@@ -269,8 +356,11 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_unsupported_suffix(tmp_path: Path) -> None:
     p = tmp_path / "s.txt"
     p.write_text("points: {}")
-    with pytest.raises(ScenarioError, match=r"unsupported scenario file suffix '\.txt' "
-                       r"\(expected \.yaml, \.yml, \.toml or \.json\)"):
+    with pytest.raises(
+        ScenarioError,
+        match=r"unsupported scenario file suffix '\.txt' "
+        r"\(expected \.yaml, \.yml, \.toml or \.json\)",
+    ):
         load_scenario(p)
 
 
@@ -350,5 +440,7 @@ def test_json_duplicate_key(tmp_path: Path) -> None:
 def test_empty_yaml(tmp_path: Path) -> None:
     p = tmp_path / "s.yaml"
     p.write_text("# nothing here\n")
-    with pytest.raises(ScenarioError, match=r"s\.yaml: scenario: must be a mapping .*empty document"):
+    with pytest.raises(
+        ScenarioError, match=r"s\.yaml: scenario: must be a mapping .*empty document"
+    ):
         load_scenario(p)

@@ -56,13 +56,14 @@ def coverage(
     sc = load_scenario(scenario)
     check_coverable(sc)
     doc = coverage_document(sc)
-    write_json(output, doc)
+    # Compact JSON: one arc list per point and robot grows quickly with the number of points.
+    write_json(output, doc, indent=None)
 
     table = Table(title=f"coverage of {len(sc.points)} points → {output}")
     table.add_column("robot")
     table.add_column("path length (m)", justify="right")
     table.add_column("points covered", justify="right")
-    table.add_column("mean arcs per covered point", justify="right")
+    table.add_column("arcs per covered point (mean)", justify="right")
     for robot, arcs in zip(sc.robots, sc.coverage(), strict=True):
         counts = np.asarray(arcs.counts())
         covered = int(np.count_nonzero(counts))

@@ -122,4 +122,8 @@ def dump_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:
             "(expected .yaml, .yml, .toml or .json)"
         )
         raise ScenarioError(msg)
-    return atomic_write(p, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+    def write(tmp: Path) -> None:
+        tmp.write_text(text, encoding="utf-8")
+
+    return atomic_write(p, write)

@@ -39,13 +39,13 @@ SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".toml": "toml", ".json": "json"}
 _FLOAT_TAG = "tag:yaml.org,2002:float"
 
 
-class _Loader(yaml.SafeLoader):
+class _Loader(yaml.SafeLoader):  # type: ignore[misc]  # yaml has no type stubs here
     """Safe YAML loader with YAML 1.2 floats (``1e-3`` is a number) and no duplicate keys."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: set[Any] = set()
         for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
+            key = self.construct_object(key_node, deep=True)
             try:
                 duplicate = key in seen
                 seen.add(key)
@@ -53,10 +53,13 @@ class _Loader(yaml.SafeLoader):
                 continue  # an unhashable key; the base constructor reports it
             if duplicate:
                 raise yaml.constructor.ConstructorError(
-                    "while constructing a mapping", node.start_mark,
-                    f"found duplicate key {key!r}", key_node.start_mark,
+                    "while constructing a mapping",
+                    node.start_mark,
+                    f"found duplicate key {key!r}",
+                    key_node.start_mark,
                 )
-        return super().construct_mapping(node, deep=deep)  # type: ignore[no-untyped-call]
+        mapping: dict[Any, Any] = super().construct_mapping(node, deep=deep)
+        return mapping
 
 
 # PyYAML implements YAML 1.1, where "1e-3" (no dot) is a string; scenario files are written by
@@ -93,7 +96,7 @@ def parse_scenario_text(text: str, fmt: str, source: str) -> Any:
     """Parse ``text`` as ``fmt`` ("yaml", "toml" or "json"); syntax errors name the line."""
     if fmt == "yaml":
         try:
-            return yaml.load(text, Loader=_Loader)  # noqa: S506 -- _Loader is a SafeLoader
+            return yaml.load(text, Loader=_Loader)
         except yaml.MarkedYAMLError as e:
             mark = e.problem_mark or e.context_mark
             where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -262,8 +265,9 @@ def _build_points(ps: PointsSchema, base: Path) -> Points:
     else:
         g = ps.grid
         assert g is not None
-        xy = grid_points(rectangle=g.rectangle, polygon=g.polygon, spacing=g.spacing,
-                         where="points.grid")
+        xy = grid_points(
+            rectangle=g.rectangle, polygon=g.polygon, spacing=g.spacing, where="points.grid"
+        )
     n = xy.shape[0]
     prod = ps.production
     if csv_production is not None:
@@ -304,10 +308,7 @@ def _build_path(ps: PathSchema, where: str, base: Path) -> Any:
                 key = f"{where}.waypoints"
             distinct = np.unique(wp, axis=0).shape[0] if wp.size else 0
             if distinct < 3:
-                msg = (
-                    f"{key}: a closed path needs at least 3 distinct waypoints "
-                    f"(got {distinct})"
-                )
+                msg = f"{key}: a closed path needs at least 3 distinct waypoints (got {distinct})"
                 raise ScenarioError(msg)
             return ClosedPath.polyline(wp)
         if ps.circle is not None:

@@ -157,7 +157,11 @@ def _tuple_shape(tp: Any) -> str | None:
 
 def validation_message(error: ValidationError, root: type[BaseModel]) -> str:
     """One line for the first error in ``error``: ``field.path: expected (got value)``."""
-    first = error.errors(include_url=False)[0]
+    errors = error.errors(include_url=False)
+    # A misspelt key also shows up as a missing required key; the unknown key explains both,
+    # so it is reported first.
+    unknown = [e for e in errors if e["type"] == "extra_forbidden"]
+    first = (unknown or errors)[0]
     loc = _strip_tags(tuple(first["loc"]))
     kind = first["type"]
     ctx = first.get("ctx", {}) or {}
@@ -180,6 +184,10 @@ def validation_message(error: ValidationError, root: type[BaseModel]) -> str:
     unit = _unit_in(tp, info)
     where = field_path(loc)
     shape = _tuple_shape(tp)
+    if kind == "missing" and loc and isinstance(loc[-1], int):
+        parent_shape = _tuple_shape(_resolve(root, loc[:-1])[0])
+        if parent_shape is not None:
+            return f"{field_path(loc[:-1])}: must be {parent_shape}{got}"
     if kind == "missing":
         return f"{where}: required key is missing"
     if kind == "value_error":
@@ -194,9 +202,9 @@ def validation_message(error: ValidationError, root: type[BaseModel]) -> str:
         shown = f"{bound:g}" if isinstance(bound, float) else show(bound)
         return f"{where}: must be {op} {shown}{unit}{got}"
     if kind == "finite_number":
-        return f"{where}: must be a finite number{unit}{got}"
+        return f"{where}: must be a finite number{got}"
     if kind in ("float_type", "float_parsing"):
-        return f"{where}: must be a number{unit}{got}"
+        return f"{where}: must be a number{got}"
     if kind in ("int_type", "int_parsing", "int_from_float"):
         return f"{where}: must be an integer{got}"
     if kind in ("string_type", "string_too_short"):
@@ -220,6 +228,15 @@ def validation_message(error: ValidationError, root: type[BaseModel]) -> str:
         model = _model_in(tp) if tp is not None else None
         keys = f" with keys {', '.join(_keys(model))}" if model is not None else ""
         return f"{where}: must be a mapping{keys}{got}"
+    if kind == "union_tag_invalid":
+        names = {
+            "<scalar>": "a number",
+            "<list>": "a list of numbers, one per point",
+            "<mapping>": "a mapping {base, bumps}",
+        }
+        tags = [t.strip(" '") for t in str(ctx.get("expected_tags", "")).split(",")]
+        options = [names.get(t, t) for t in tags if t]
+        return f"{where}: must be {' or '.join(options)}{got}"
     if kind == "literal_error":
         return f"{where}: must be one of {ctx.get('expected')}{got}"
     return f"{where}: {first['msg']}{got}"

@@ -259,9 +259,9 @@ class BasisSchema(_Model):
     kind: Literal["rectangular", "aligned", "bspline"]
     count: Annotated[int, Strict(), Field(ge=1)] | None = None
     degree: Annotated[int, Strict(), Field(ge=0, le=5)] | None = None
-    merge_tolerance: Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("m"))] | None = (
-        None
-    )
+    merge_tolerance: (
+        Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("m"))] | None
+    ) = None
 
     @model_validator(mode="after")
     def _keys_fit_kind(self) -> BasisSchema:

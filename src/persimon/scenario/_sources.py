@@ -32,8 +32,9 @@ def _read_text(path: Path, where: str) -> str:
         raise ScenarioError(msg) from e
 
 
-def _read_csv(path: Path, where: str, required: tuple[str, ...], optional: tuple[str, ...] = ()
-              ) -> tuple[dict[str, FloatArray], list[str]]:
+def _read_csv(
+    path: Path, where: str, required: tuple[str, ...], optional: tuple[str, ...] = ()
+) -> tuple[dict[str, FloatArray], list[str]]:
     """Numeric columns by (lower-cased) header name; the header row is required."""
     text = _read_text(path, where)
     rows = [r for r in csv.reader(text.splitlines()) if any(c.strip() for c in r)]
@@ -60,7 +61,10 @@ def _read_csv(path: Path, where: str, required: tuple[str, ...], optional: tuple
                 value = math.nan
                 cell = cell or "an empty cell"
             if not math.isfinite(value):
-                msg = f"{where}: {path} line {lineno}, column {c}: expected a finite number (got {cell})"
+                msg = (
+                    f"{where}: {path} line {lineno}, column {c}: expected a finite number "
+                    f"(got {cell})"
+                )
                 raise ScenarioError(msg)
             cols[c].append(value)
     if not rows[1:]:
@@ -77,8 +81,11 @@ def read_points_csv(path: Path, where: str) -> tuple[FloatArray, FloatArray | No
 
 
 def grid_points(
-    *, rectangle: tuple[float, float, float, float] | None,
-    polygon: list[tuple[float, float]] | None, spacing: float, where: str
+    *,
+    rectangle: tuple[float, float, float, float] | None,
+    polygon: list[tuple[float, float]] | None,
+    spacing: float,
+    where: str,
 ) -> FloatArray:
     """Square grid of ``spacing`` anchored at the lower-left corner of the region's bounds.
 
@@ -94,16 +101,17 @@ def grid_points(
         xmax, ymax = arr.max(axis=0)
     # A relative slack keeps the far boundary when its distance is a multiple of the spacing
     # up to rounding.
-    nx = int(math.floor((xmax - xmin) / spacing + 1e-9)) + 1
-    ny = int(math.floor((ymax - ymin) / spacing + 1e-9)) + 1
+    nx = 1 + math.floor((xmax - xmin) / spacing + 1e-9)
+    ny = 1 + math.floor((ymax - ymin) / spacing + 1e-9)
     if nx * ny > 2_000_000:
         msg = (
             f"{where}.spacing: the grid would have {nx * ny} points (more than 2000000); "
             f"use a larger spacing (got {spacing:g} m)"
         )
         raise ScenarioError(msg)
-    gx, gy = np.meshgrid(xmin + spacing * np.arange(nx), ymin + spacing * np.arange(ny),
-                         indexing="xy")
+    gx, gy = np.meshgrid(
+        xmin + spacing * np.arange(nx), ymin + spacing * np.arange(ny), indexing="xy"
+    )
     xy = np.column_stack([gx.ravel(), gy.ravel()])
     if polygon is not None:
         import shapely
@@ -118,13 +126,16 @@ def grid_points(
         inside = shapely.covers(poly, shapely.points(xy))
         xy = xy[inside]
     if xy.shape[0] == 0:
-        msg = f"{where}: no grid point lies in the region; use a smaller spacing (got {spacing:g} m)"
+        msg = (
+            f"{where}: no grid point lies in the region; use a smaller spacing (got {spacing:g} m)"
+        )
         raise ScenarioError(msg)
     return xy
 
 
-def bump_production(xy: FloatArray, base: float, bumps: list[tuple[tuple[float, float], float, float]]
-                    ) -> FloatArray:
+def bump_production(
+    xy: FloatArray, base: float, bumps: list[tuple[tuple[float, float], float, float]]
+) -> FloatArray:
     """``base + Σ_k amplitude_k exp(-|q - center_k|² / (2 sigma_k²))`` at each point."""
     out = np.full(xy.shape[0], float(base))
     for center, sigma, amplitude in bumps:
@@ -170,7 +181,10 @@ def read_path_file(path: Path, where: str) -> FloatArray:
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as e:
-            msg = f"{where}: malformed GeoJSON in {path} at line {e.lineno}, column {e.colno}: {e.msg}"
+            msg = (
+                f"{where}: malformed GeoJSON in {path} at line {e.lineno}, column {e.colno}: "
+                f"{e.msg}"
+            )
             raise ScenarioError(msg) from None
         coords = _linestring_coords(doc, where, path)
         try:

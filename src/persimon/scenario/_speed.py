@@ -53,8 +53,7 @@ class SpeedLimits:
         hi = np.asarray(self.v_max, dtype=np.float64)
         if b.ndim != 1 or b.size < 2 or b[0] != 0.0 or np.any(np.diff(b) <= 0):
             msg = (
-                "speed limit breakpoints must start at 0 and increase strictly "
-                f"(got {b.tolist()})"
+                f"speed limit breakpoints must start at 0 and increase strictly (got {b.tolist()})"
             )
             raise ScenarioError(msg)
         if lo.shape != (b.size - 1,) or hi.shape != (b.size - 1,):
@@ -125,13 +124,7 @@ class SpeedLimits:
         """
         b = np.asarray(breakpoints, dtype=np.float64)
         L = self.length
-        if (
-            b.ndim != 1
-            or b.size < 2
-            or np.any(np.diff(b) <= 0)
-            or b[0] < -atol
-            or b[-1] > L + atol
-        ):
+        if b.ndim != 1 or b.size < 2 or np.any(np.diff(b) <= 0) or b[0] < -atol or b[-1] > L + atol:
             msg = (
                 f"cell breakpoints must increase strictly within [0, {L:g}] m "
                 f"(got {b.size} values from {b.min() if b.size else 'none'})"
@@ -144,8 +137,9 @@ class SpeedLimits:
         fine = fine[(fine >= b[0]) & (fine <= b[-1])]
         lo, hi = fine[:-1], fine[1:]
         mid = 0.5 * (lo + hi)
-        piece = np.clip(np.searchsorted(self.breakpoints, mid, side="right") - 1, 0,
-                        self.v_min.size - 1)
+        piece = np.clip(
+            np.searchsorted(self.breakpoints, mid, side="right") - 1, 0, self.v_min.size - 1
+        )
         cell = np.clip(np.searchsorted(b, mid, side="right") - 1, 0, b.size - 2)
         long_enough = (hi - lo) >= atol
         J = b.size - 1
