@@ -1,1 +1,190 @@
-"""persimon simulate command(s): registered on the shared typer app."""
+"""``persimon simulate SCENARIO --solution FILE --duration D -o FILE``: the exact field."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from persimon.cli._app import command
+from persimon.errors import InputError
+
+__all__ = ["parse_per_point", "parse_true_production", "simulate_command"]
+
+#: Show a progress bar when the run spans more laps than this.
+_PROGRESS_LAPS = 200
+
+
+def _read_values(path: Path, n: int, what: str) -> np.ndarray:
+    """One number per point from a .npy, .json (list or {"values": [...]}) or CSV/text file."""
+    try:
+        if path.suffix.lower() == ".npy":
+            v = np.load(path, allow_pickle=False)
+        elif path.suffix.lower() == ".json":
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            if isinstance(doc, dict):
+                doc = doc.get("values", doc.get(what))
+            v = np.asarray(doc, dtype=np.float64)
+        else:
+            rows = []
+            for line in path.read_text(encoding="utf-8").splitlines():
+                cells = [c.strip() for c in line.replace(";", ",").split(",") if c.strip()]
+                if not cells:
+                    continue
+                try:
+                    rows.append(float(cells[-1]))
+                except ValueError:
+                    if rows:  # only a header line may be non-numeric
+                        raise
+            v = np.asarray(rows, dtype=np.float64)
+    except FileNotFoundError as e:
+        msg = f"--{what}: file {path} does not exist"
+        raise InputError(msg) from e
+    except (OSError, ValueError, TypeError) as e:
+        msg = f"--{what}: cannot read one number per point from {path} ({e})"
+        raise InputError(msg) from e
+    v = np.asarray(v, dtype=np.float64).ravel()
+    if v.size != n:
+        msg = (
+            f"--{what}: {path} has {v.size} values but the scenario has {n} points; "
+            "give one value per point, in the order of the scenario file"
+        )
+        raise InputError(msg)
+    return v
+
+
+def parse_per_point(text: str, n: int, what: str) -> np.ndarray:
+    """A constant (``"0.5"``) or a per-point file, as an (N,) array."""
+    try:
+        return np.full(n, float(text))
+    except ValueError:
+        return _read_values(Path(text), n, what)
+
+
+def parse_true_production(text: str, design: np.ndarray) -> np.ndarray:
+    """``scale:K`` (K p), ``shift:E`` (p + E) or a per-point file, as an (N,) array."""
+    kind, sep, value = text.partition(":")
+    if sep and kind in ("scale", "shift"):
+        try:
+            x = float(value)
+        except ValueError as e:
+            msg = f"--true-production {text!r}: {kind} needs a number, e.g. {kind}:1.2"
+            raise InputError(msg) from e
+        return design * x if kind == "scale" else design + x
+    if sep and len(kind) > 1 and not Path(text).exists():
+        msg = (
+            f"--true-production {text!r}: expected scale:K, shift:E or a file with one "
+            "production rate per point"
+        )
+        raise InputError(msg)
+    return _read_values(Path(text), design.size, "true-production")
+
+
+@command("simulate")
+def simulate_command(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
+    solution: Annotated[Path, typer.Option(
+        "--solution", help="Solution file (JSON); only robots[].name/breakpoints/speed are "
+                           "required, so hand-written speed profiles work.")],
+    duration: Annotated[float, typer.Option("--duration", help="Simulated time in seconds.")],
+    output: Annotated[Path, typer.Option(
+        "--output", "-o", help="Simulation file to write (.json, or .npz for large runs).")],
+    initial_field: Annotated[str, typer.Option(
+        "--initial-field", help="Field at t = 0: a constant or a file with one value per "
+                                "point (CSV, JSON list, .npy).")] = "0",
+    true_production: Annotated[str | None, typer.Option(
+        "--true-production", help="Production the field really sees: scale:K, shift:E, or a "
+                                  "per-point file (model error).")] = None,
+    random_production: Annotated[float | None, typer.Option(
+        "--random-production", help="Compound Poisson production with rate scale K: "
+                                    "deposits at K·p(q) per second, mean size 1/K.")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="Seed of random production.")] = None,
+    samples: Annotated[int, typer.Option(
+        "--samples", help="Sample times for max_field (>= 200).")] = 500,
+    npz: Annotated[Path | None, typer.Option(
+        "--npz", help="Also write the result as a NumPy archive.")] = None,
+    avoid_collisions: Annotated[bool, typer.Option(
+        "--avoid-collisions", help="Run the stop-and-go collision supervisor first.")] = False,
+    policy: Annotated[str, typer.Option(
+        "--policy", help="Supervisor policy with --avoid-collisions.")] = "fcfs",
+    progress: Annotated[bool | None, typer.Option(
+        "--progress/--no-progress", help="Progress bar (default: on for long runs).")] = None,
+) -> None:
+    """Simulate the field exactly, event to event, under the given speed profiles.
+
+    Writes the peak field, the final and per-point peak fields, max_field at the sample
+    times and every robot's trajectory (see docs/simulation.md). Exit status 2 for invalid
+    input (nothing is written).
+    """
+    from persimon.scenario import load_scenario
+    from persimon.sim import simulate, write_simulation
+
+    if not (np.isfinite(duration) and duration > 0):
+        msg = f"--duration must be a time > 0 s (got {duration})"
+        raise InputError(msg)
+    if samples < 200:
+        msg = f"--samples must be >= 200 (got {samples})"
+        raise InputError(msg)
+    sc = load_scenario(scenario)
+    profiles = _load_profiles(solution, sc)
+    n = int(np.asarray(sc.points.production).size)
+    z0 = parse_per_point(initial_field, n, "initial-field")
+    p_true = None
+    if true_production is not None:
+        p_true = parse_true_production(true_production, np.asarray(sc.points.production))
+    motion: dict[str, Any] = dict(profiles)
+    extra: dict[str, dict[str, Any]] = {}
+    if avoid_collisions:
+        try:
+            from persimon.avoidance import supervise
+        except ImportError as e:
+            msg = "collision avoidance is not available in this build"
+            raise InputError(msg) from e
+        run = supervise(sc, profiles, duration, policy=policy)
+        motion = dict(run.trajectories)
+        for name in motion:
+            stops = [
+                dataclasses.asdict(s) if dataclasses.is_dataclass(s) else dict(s)
+                for s in run.stops.get(name, ())
+            ]
+            extra[name] = {"stops": stops, "min_distance": run.min_distance.get(name, {})}
+    laps = max(duration / p.period for p in profiles.values())
+    show = progress if progress is not None else laps > _PROGRESS_LAPS
+    started = time.perf_counter()
+    if show:
+        from rich.progress import Progress
+
+        with Progress(transient=True) as bar:
+            task = bar.add_task("simulating", total=1.0)
+            result = simulate(
+                sc, motion, duration, initial_field=z0, true_production=p_true,
+                random_production=random_production, seed=seed, samples=samples,
+                progress=lambda f: bar.update(task, completed=f),
+            )
+    else:
+        result = simulate(
+            sc, motion, duration, initial_field=z0, true_production=p_true,
+            random_production=random_production, seed=seed, samples=samples,
+        )
+    elapsed = time.perf_counter() - started
+    write_simulation(output, result, robot_extra=extra)
+    if npz is not None:
+        write_simulation(npz.with_suffix(".npz"), result, robot_extra=extra)
+    typer.echo(
+        f"simulated {duration:g} s ({laps:.1f} laps) in {elapsed:.2f} s: peak field "
+        f"{result.peak_field:.6g}, final max {float(np.max(result.final_field)):.6g}, "
+        f"{result.n_events} point-events; wrote {output}"
+    )
+
+
+def _load_profiles(path: Path, scenario: Any) -> dict[str, Any]:
+    """Speed profiles by robot name from any file in the solution format."""
+    from persimon.controllers import load_solution
+
+    sol = load_solution(path, scenario)
+    return {str(r.name): r.profile for r in sol.robots}

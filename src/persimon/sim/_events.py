@@ -159,6 +159,7 @@ class Outcome:
     peak: FloatArray
     peak_time: FloatArray
     first_zero: FloatArray
+    trough: FloatArray
     sample_max: FloatArray  # (S,)
     snapshots: FloatArray | None  # (n_snap, N)
     n_coverage_events: int
@@ -206,6 +207,7 @@ def integrate(
     peak = z.copy()
     peak_time = np.full(N, float(t_start))
     first_zero = np.where(z == 0, float(t_start), np.inf)
+    trough = z.copy()
     S_all = sample_times.size
     sample_max = np.zeros(S_all)
     snap_rows = None if snapshot_index is None else np.asarray(snapshot_index, dtype=np.intp)
@@ -250,18 +252,19 @@ def integrate(
             _block(
                 i0, i1, ta, tb, P[eptr[i0]:eptr[i1]], Tm[eptr[i0]:eptr[i1]],
                 D[eptr[i0]:eptr[i1]], Jm[eptr[i0]:eptr[i1]], eptr[i0:i1 + 1], counts[i0:i1],
-                production[i0:i1], z, peak, peak_time, first_zero, ts, js,
+                production[i0:i1], z, peak, peak_time, first_zero, trough, ts, js,
                 sample_max, snap_rows, snapshots,
             )
         if progress is not None:
             progress((tb - t_start) / (t_end - t_start))
-    return Outcome(z, peak, peak_time, first_zero, sample_max, snapshots, n_cov, n_dep)
+    return Outcome(z, peak, peak_time, first_zero, trough, sample_max, snapshots, n_cov, n_dep)
 
 
 def _block(
     i0: int, i1: int, ta: float, tb: float, P: IntArray, Tm: FloatArray, D: FloatArray,
     Jm: FloatArray, eptr: IntArray, counts: IntArray, p: FloatArray, z: FloatArray,
-    peak: FloatArray, peak_time: FloatArray, first_zero: FloatArray, ts: FloatArray,
+    peak: FloatArray, peak_time: FloatArray, first_zero: FloatArray, trough: FloatArray,
+    ts: FloatArray,
     js: int, sample_max: FloatArray, snap_rows: IntArray | None,
     snapshots: FloatArray | None,
 ) -> None:
@@ -307,6 +310,8 @@ def _block(
         tz = np.where(zs == 0, T[r_idx, n], T[r_idx, n] + zs / np.where(rs < 0, -rs, 1.0))
         first_zero[i0:i1] = np.where(has, tz, fz)
     z[i0:i1] = zpre[:, -1]
+    # The minimum is at a column too (before any deposit there).
+    np.minimum(trough[i0:i1], zpre.min(axis=1), out=trough[i0:i1])
     if ts.size:
         # Last column at or before each sample: the key row*(S+1) + #samples < T is sorted
         # (rows in order, T sorted within a row), so one searchsorted finds them all.
