@@ -1,0 +1,341 @@
+"""One robot as its own process: speed controller, zone protocol and unicycle tracking.
+
+The agent knows its own path, its own speed profile and the zone table, nothing about the
+other robots' controllers. It learns about the others only through zone protocol messages
+and liveliness tokens; the pose batches it publishes are for the monitor.
+
+Simulated time is ``(wall − epoch) × speedup``: all agents of a run share the wall-clock
+``epoch``, so their simulated clocks agree to within the clock skew of the machines.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from persimon.errors import InputError
+from persimon.runtime._messages import PoseMessage
+from persimon.runtime._protocol import ZoneProtocol
+from persimon.runtime._tracking import (
+    DFLTracker,
+    PathSampler,
+    Pose,
+    ReferenceMotion,
+    TrackerGains,
+)
+from persimon.runtime._transport import Faults, LivelinessEvent, Transport
+
+__all__ = ["Agent", "AgentConfig", "ZoneLeg"]
+
+log = logging.getLogger("persimon.runtime")
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Run-time settings of an agent (all times in wall seconds unless said otherwise).
+
+    Attributes
+    ----------
+    session : str
+        Session name shared by the agents of one run.
+    speedup : float
+        Simulated seconds per wall second.
+    epoch : float or None
+        Wall time (``time.time()``) of simulated time 0; ``None``: when the agent starts.
+    duration : float
+        Simulated seconds to run (``inf``: until killed).
+    dt : float
+        Simulated integration step of the reference and the unicycle (s).
+    sample_period : float
+        Simulated time between two recorded pose samples (s).
+    pose_period : float
+        Wall time between two published pose batches.
+    request_lead : float
+        How long (wall) before the robot would have to start braking it asks for a zone.
+    lease, retry, settle, status_period : float
+        Zone protocol timing (:class:`~persimon.runtime.ZoneProtocol`).
+    deceleration : float
+        Braking and restart acceleration of the reference (m/s²).
+    gains : TrackerGains
+        Tracker gains and unicycle limits.
+    faults : Faults
+        Fault injection on outgoing protocol messages.
+    listen, connect : tuple of str
+        Zenoh endpoints.
+    zenoh_config : str or None
+        Zenoh JSON5 configuration file for real networks.
+    """
+
+    session: str = "persimon"
+    speedup: float = 1.0
+    epoch: float | None = None
+    duration: float = math.inf
+    dt: float = 0.01
+    sample_period: float = 0.1
+    pose_period: float = 0.05
+    request_lead: float = 0.3
+    lease: float = 1.0
+    retry: float = 0.1
+    settle: float = 0.5
+    status_period: float = 0.2
+    deceleration: float = 1.0
+    gains: TrackerGains = field(default_factory=TrackerGains)
+    faults: Faults = field(default_factory=Faults)
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    zenoh_config: str | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("speedup", "dt", "sample_period", "pose_period", "lease", "retry",
+                     "settle", "status_period", "deceleration"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                msg = f"agent option {name} must be a finite number > 0 (got {value})"
+                raise InputError(msg)
+        if self.retry >= self.lease:
+            msg = (f"agent option retry ({self.retry} s) must be shorter than the lease "
+                   f"({self.lease} s): grants would expire before they are renewed")
+            raise InputError(msg)
+
+
+@dataclass
+class ZoneLeg:
+    """The next zone along the path, in unwrapped arc length (m)."""
+
+    zone: int
+    stop: float
+    entry: float
+    exit: float
+    stage: str = "ahead"  # ahead, wanting, committed, inside
+
+
+class Agent:
+    """One robot: reference motion with stops, DFL tracking, zone protocol, transport.
+
+    Parameters
+    ----------
+    name : str
+        Robot name.
+    path : ClosedPath
+        Its path.
+    profile : SpeedProfile
+        Its speed controller ``v(s)``.
+    zones : sequence of Zone
+        The zone table (only the zones with this robot matter).
+    config : AgentConfig
+        Run-time settings.
+    start : float
+        Initial arc length (m).
+    """
+
+    def __init__(self, name: str, path: Any, profile: Any, zones: Sequence[Any],
+                 config: AgentConfig, start: float = 0.0) -> None:
+        self.name = name
+        self.config = config
+        self.path = PathSampler(path)
+        self.L = self.path.length
+        self.profile = profile
+        self.legs = [(z.id, z.member(name)) for z in zones if name in z.names]
+        self.inc = time.time_ns()
+        self.protocol = ZoneProtocol(
+            name, self.inc, {z.id: z.names for z in zones},
+            lease_s=config.lease, retry_s=config.retry, settle_s=config.settle,
+            status_s=config.status_period)
+        self.ref = ReferenceMotion(profile.speed_at, float(start), config.deceleration)
+        r = self.path.reference(self.ref.s, self.ref.sdot, 0.0)
+        self.tracker = DFLTracker(Pose(r.px, r.py, math.atan2(r.vy, r.vx), self.ref.sdot),
+                                  config.gains)
+        self.t = 0.0
+        self.leg: ZoneLeg | None = None
+        self.max_error = 0.0
+        self.entered = 0
+        self.wait_time = 0.0
+        self.samples: dict[str, list[float]] = {k: [] for k in ("t", "x", "y", "theta", "s",
+                                                                "err")}
+        self._next_sample = 0.0
+        self.transport: Transport | None = None
+        self._outbox: list[Any] = []
+
+    # ------------------------------------------------------------------ zone geometry
+
+    def _leg(self, zone: int, m: Any, s: float) -> ZoneLeg:
+        L = self.L
+        d_entry = (m.entry - s) % L
+        inside = (s - m.entry) % L < m.exit - m.entry
+        entry = s - ((s - m.entry) % L) if inside else s + d_entry
+        return ZoneLeg(zone, entry - ((m.entry - m.stop) % L), entry,
+                       entry + (m.exit - m.entry))
+
+    def _inside_now(self) -> ZoneLeg | None:
+        for zone, m in self.legs:
+            if (self.ref.s - m.entry) % self.L < m.exit - m.entry:
+                return self._leg(zone, m, self.ref.s)
+        return None
+
+    def _next_leg(self) -> ZoneLeg | None:
+        best: ZoneLeg | None = None
+        for zone, m in self.legs:
+            leg = self._leg(zone, m, self.ref.s)
+            if leg.entry > self.ref.s and (best is None or leg.entry < best.entry):
+                best = leg
+        return best
+
+    # ------------------------------------------------------------------ one step
+
+    def _zone_logic(self, now: float) -> None:
+        p, ref = self.protocol, self.ref
+        if self.leg is None:
+            here = self._inside_now()
+            if here is not None:
+                # Started (or restarted) inside a zone: it cannot be undone, only left.
+                here.stage = "inside"
+                self.leg = here
+                self._commit_token(here.zone)
+                self._outbox += p.enter(here.zone)
+                return
+            self.leg = self._next_leg()
+            if self.leg is None:
+                return
+        leg = self.leg
+        if leg.stage == "ahead":
+            v = float(self.profile.speed_at(ref.s))
+            lead = v * v / (2 * ref.a) + v * self.config.request_lead * self.config.speedup
+            if ref.s >= leg.stop - lead:
+                leg.stage = "wanting"
+                self._outbox += p.want(leg.zone, now)
+        if leg.stage == "wanting":
+            if p.may_enter(leg.zone, now):
+                leg.stage = "committed"
+                self._commit_token(leg.zone)
+                self._outbox += p.commit(leg.zone)
+                ref.release()
+            elif ref.s + ref.braking_distance() >= leg.stop or ref.s >= leg.stop:
+                # Never past the entry: brake harder if the stop point is already behind.
+                ref.brake_to(leg.stop if ref.s < leg.stop else
+                             min(ref.s + ref.braking_distance(), 0.5 * (ref.s + leg.entry)))
+        if leg.stage == "committed" and ref.s >= leg.entry:
+            leg.stage = "inside"
+            self.entered += 1
+            self._outbox += p.enter(leg.zone)
+        if leg.stage == "inside" and ref.s >= leg.exit:
+            self._outbox += p.leave(leg.zone, now)
+            if self.transport is not None:
+                self.transport.undeclare(f"inzone{leg.zone}")
+            self.leg = None
+
+    def _commit_token(self, zone: int) -> None:
+        if self.transport is not None:
+            self.transport.declare(f"inzone{zone}", f"inzone/{zone}/{self.name}/{self.inc}")
+
+    def step(self, now: float) -> None:
+        """Advance the reference, the zone logic and the unicycle by one step ``dt``."""
+        dt = self.config.dt
+        self._zone_logic(now)
+        self.ref.advance(dt)
+        self.t += dt
+        if self.ref.mode == "halt":
+            self.wait_time += dt
+        r = self.path.reference(self.ref.s, self.ref.sdot, self.ref.sddot)
+        self.tracker.step(r, dt)
+        err = self.tracker.error(r)
+        self.max_error = max(self.max_error, err)
+        if self.t >= self._next_sample - 1e-12:
+            self._next_sample = self.t + self.config.sample_period
+            tr = self.tracker
+            for k, v in (("t", self.t), ("x", tr.x), ("y", tr.y), ("theta", tr.theta),
+                         ("s", self.ref.s), ("err", err)):
+                self.samples[k].append(v)
+
+    # ------------------------------------------------------------------ messages
+
+    def _dispatch(self, now: float) -> None:
+        assert self.transport is not None
+        for item in self.transport.poll():
+            if isinstance(item, LivelinessEvent):
+                if item.robot == self.name:
+                    continue
+                if item.kind == "alive":
+                    self.protocol.peer_alive(item.robot, item.inc, item.present, now)
+                elif item.zone is not None:
+                    self.protocol.inzone_token(item.zone, item.robot, item.inc, item.present,
+                                               now)
+            elif item.type != "pose":
+                self._outbox += self.protocol.handle(item, now)
+
+    def _send(self) -> None:
+        assert self.transport is not None
+        for m in self._outbox:
+            self.transport.send(m)
+        self._outbox.clear()
+
+    def _publish_pose(self) -> None:
+        assert self.transport is not None
+        if not self.samples["t"]:
+            return
+        leg = self.leg
+        msg = PoseMessage(**self.protocol._env(), **self.samples,
+                          state=leg.stage if leg else "free",
+                          zone=leg.zone if leg else None, laps=int(self.ref.s // self.L))
+        self.transport.send(msg, faulty=False)
+        for v in self.samples.values():
+            v.clear()
+
+    # ------------------------------------------------------------------ main loop
+
+    def run(self) -> dict[str, Any]:
+        """Run until the simulated duration is reached; returns a summary."""
+        c = self.config
+        self.transport = Transport(c.session, self.name, c.listen, c.connect,
+                                   zones=[z for z, _ in self.legs], faults=c.faults,
+                                   config_file=c.zenoh_config)
+        tr = self.transport
+        try:
+            tr.declare("alive", f"alive/{self.name}/{self.inc}")
+            epoch = time.time() if c.epoch is None else c.epoch
+            # Simulated time starts where the wall clock is (a restarted agent joins late).
+            self.t = max(0.0, (time.time() - epoch) * c.speedup)
+            self._next_sample = self.t
+            last_pose = 0.0
+            while True:
+                wall = time.time()
+                target = min((wall - epoch) * c.speedup, c.duration)
+                self._dispatch(wall)
+                steps = 0
+                while self.t + c.dt <= target + 1e-9 and steps < 500:
+                    self.step(wall)
+                    steps += 1
+                self.protocol.position = self.ref.s
+                self._outbox += self.protocol.tick(wall)
+                self._send()
+                tr.flush()
+                if wall - last_pose >= c.pose_period:
+                    last_pose = wall
+                    self._publish_pose()
+                if self.t + c.dt > c.duration:
+                    break
+                if steps < 500:
+                    time.sleep(0.002)
+            self._publish_pose()
+            return self.summary()
+        finally:
+            tr.close()
+            self.transport = None
+
+    def summary(self) -> dict[str, Any]:
+        """Counters of this run (laps, zone entries, waiting time, tracking error)."""
+        p = self.protocol
+        return {"robot": self.name, "t": self.t, "s": self.ref.s,
+                "laps": self.ref.s / self.L, "entered": self.entered,
+                "wait_time": self.wait_time, "max_tracking_error": self.max_error,
+                "duplicates": p.duplicates,
+                "dropped": self.transport.dropped if self.transport else 0}
+
+
+def summary_line(summary: dict[str, Any]) -> str:
+    """The agent's summary as one JSON line (printed on stdout at the end)."""
+    return json.dumps(summary)
