@@ -1,1 +1,5 @@
-"""persimon.report."""
+"""The self-contained HTML report: scenario, solution table, figures and an animation player."""
+
+from persimon.report._html import ReportFigure, render_report, write_report
+
+__all__ = ["ReportFigure", "render_report", "write_report"]

@@ -1,0 +1,296 @@
+"""The demo pipeline: embedded scenario → solve → simulate (optimal, constant) → figures, report."""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from persimon._io import atomic_write
+from persimon.errors import PersimonError, SolverError
+
+__all__ = [
+    "DEMO_SCENARIO",
+    "DemoResult",
+    "constant_max_speed_profiles",
+    "demo_scenario",
+    "demo_scenario_text",
+    "run_demo",
+]
+
+#: File name of the embedded scenario inside the ``persimon.demo`` package.
+DEMO_SCENARIO = "scenario.yaml"
+
+
+def demo_scenario_text() -> str:
+    """The embedded demo scenario file (YAML text)."""
+    return resources.files("persimon.demo").joinpath(DEMO_SCENARIO).read_text(encoding="utf-8")
+
+
+def demo_scenario() -> Any:
+    """The embedded demo scenario as a frozen :class:`~persimon.scenario.Scenario`.
+
+    Examples
+    --------
+    >>> sc = demo_scenario()
+    >>> [r.name for r in sc.robots], [r.footprint_radius for r in sc.robots]
+    (['perimeter', 'circle', 'ellipse'], [1.4, 1.2, 1.1])
+    """
+    import yaml
+
+    from persimon.scenario import scenario_from_dict
+
+    return scenario_from_dict(yaml.safe_load(demo_scenario_text()))
+
+
+@dataclass(frozen=True)
+class DemoResult:
+    """What :func:`run_demo` computed and wrote.
+
+    Attributes
+    ----------
+    out_dir : Path
+    scenario : Scenario
+    solution : Solution
+        Maximum stability margin controllers.
+    sim_optimal, sim_constant : SimulationResult
+        The field from zero under the optimal speeds and at constant maximum speed.
+    files : dict of str to Path
+        Every file written, by role.
+    seconds : dict of str to float
+        Wall-clock time of each stage.
+    """
+
+    out_dir: Path
+    scenario: Any
+    solution: Any
+    sim_optimal: Any
+    sim_constant: Any
+    files: dict[str, Path] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def margin_optimal(self) -> float:
+        """Stability margin of the optimal controllers (field units/s)."""
+        return float(self.solution.stability_margin)
+
+    @property
+    def margin_constant(self) -> float:
+        """Stability margin at constant maximum speed (field units/s)."""
+        return float(self.solution.constant_speed.stability_margin)
+
+    def summary_rows(self) -> list[tuple[str, str, str]]:
+        """(quantity, optimal, constant max speed) rows of the summary table."""
+        sol = self.solution
+        cs = sol.constant_speed
+        rows = [
+            ("stability margin (field units/s)", f"{self.margin_optimal:.4g}",
+             f"{self.margin_constant:.4g}"),
+            ("peak field over the run", f"{self.sim_optimal.peak_field:.4g}",
+             f"{self.sim_constant.peak_field:.4g}"),
+            ("final max field", f"{float(np.max(self.sim_optimal.final_field)):.4g}",
+             f"{float(np.max(self.sim_constant.final_field)):.4g}"),
+        ]
+        for r, rob in enumerate(sol.robots):
+            rows.append((f"period of {rob.name} (s)", f"{rob.period:.4g}",
+                         f"{float(np.asarray(cs.periods)[r]):.4g}"))
+        return rows
+
+    def summary_table(self) -> Any:
+        """A :class:`rich.table.Table` of the results and the files written."""
+        from rich.table import Table
+
+        t = Table(title=f"persimon demo: {len(self.scenario.points.xy)} points, "
+                        f"{len(self.scenario.robots)} robots, "
+                        f"{self.sim_optimal.duration:.0f} s simulated")
+        t.add_column("quantity")
+        t.add_column("optimal speeds", justify="right")
+        t.add_column("constant max speed", justify="right")
+        for row in self.summary_rows():
+            t.add_row(*row)
+        t.add_section()
+        for role, path in self.files.items():
+            t.add_row(f"wrote {role}", str(path), "")
+        t.add_row("total time (s)", f"{sum(self.seconds.values()):.1f}", "")
+        return t
+
+
+def _save_png(path: Path, fig: Any, dpi: float) -> Path:
+    from persimon.plotting import figure_to_png
+
+    png = figure_to_png(fig, dpi=dpi)
+
+    def write(tmp: Path) -> None:
+        tmp.write_bytes(png)
+
+    return atomic_write(path, write)
+
+
+def constant_max_speed_profiles(scenario: Any) -> list[Any]:
+    """Each robot at ``v = v_max(s)`` everywhere (its fastest allowed speed profile)."""
+    from persimon.motion import SpeedProfile
+
+    return [SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in scenario.robots]
+
+
+def run_demo(
+    out_dir: str | os.PathLike[str] = "persimon-demo",
+    *,
+    quick: bool = False,
+    progress: bool = True,
+    laps: float = 8.0,
+) -> DemoResult:
+    """Run the whole demo and write every output into ``out_dir``.
+
+    The embedded scenario (three robots with footprints of 1.4, 1.2 and 1.1 m on a rounded
+    rectangle, a circle and an ellipse over about 2 000 points with four production hot spots)
+    is solved for the maximum stability margin, simulated from a zero field for ``laps``
+    periods of the slowest robot under the optimal speeds and at constant maximum speed, and
+    drawn.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Output directory (created).
+    quick : bool
+        Fewer animation frames and a lower resolution (for tests).
+    progress : bool
+        Progress bar while rendering the animation.
+    laps : float
+        Simulated time in periods of the slowest optimal robot.
+
+    Returns
+    -------
+    DemoResult
+
+    Raises
+    ------
+    SolverError
+        If the margin LP does not return a verified optimum.
+    """
+    from persimon.avoidance import find_zones
+    from persimon.controllers import Status, solve, write_solution
+    from persimon.plotting import (
+        animate,
+        plot_field_snapshot,
+        plot_field_surface,
+        plot_max_field,
+        plot_scenario,
+        plot_slack,
+        plot_speed_profile,
+        robot_states,
+    )
+    from persimon.report import write_report
+    from persimon.sim import simulate, write_simulation
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {}
+    seconds: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def lap(stage: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        seconds[stage] = now - clock
+        clock = now
+
+    text = demo_scenario_text()
+    scenario = demo_scenario()
+    def write_text(tmp: Path) -> None:
+        tmp.write_text(text, encoding="utf-8")
+
+    files["scenario"] = atomic_write(out / "scenario.yaml", write_text)
+    lap("scenario")
+
+    solution = solve(scenario, "margin")
+    if solution.status is not Status.OPTIMAL:
+        msg = (
+            f"the demo's margin LP ended with status {solution.status.value} "
+            f"({solution.message}); expected a verified optimum"
+        )
+        raise SolverError(msg)
+    files["solution"] = Path(write_solution(solution, out / "solution.json"))
+    lap("solve")
+
+    n_frames = 24 if quick else 60
+    duration = float(laps) * max(r.period for r in solution.robots)
+    snap_times = np.linspace(0.0, duration, n_frames + 1)
+    sim_opt = simulate(scenario, solution, duration, samples=600, snapshot_times=snap_times)
+    sim_const = simulate(scenario, constant_max_speed_profiles(scenario), duration, samples=600,
+                         snapshot_times=snap_times)
+    files["simulation (optimal)"] = write_simulation(out / "simulation_optimal.json", sim_opt)
+    files["simulation (constant)"] = write_simulation(out / "simulation_constant.json",
+                                                      sim_const)
+    lap("simulate")
+
+    from matplotlib.figure import Figure
+
+    dpi = 70 if quick else 90
+    figures: dict[str, tuple[str, Any]] = {}
+    try:
+        zones = find_zones(scenario)
+    except PersimonError:
+        # Zones are decoration on the map here; paths too close for zones do not stop the demo.
+        zones = ()
+    figures["scenario"] = ("Scenario: production rate, paths and footprints",
+                           plot_scenario(scenario, zones=zones or None).ax.figure)
+    fig = Figure(figsize=(11.0, 4.0 * len(scenario.robots)), layout="constrained")
+    axes = fig.subplots(len(scenario.robots), 2, width_ratios=[1.0, 1.4], squeeze=False)
+    for r in range(len(scenario.robots)):
+        plot_speed_profile(scenario, solution, r, (axes[r, 0], axes[r, 1]))
+    figures["speed"] = ("Optimal speed along each path: the path coloured by speed, and v(s) "
+                        "with its limits", fig)
+
+    t_end = np.array([sim_opt.duration])
+    top = max(float(np.max(sim_opt.final_field)), float(np.max(sim_const.final_field)))
+    fig = Figure(figsize=(13.0, 5.4), layout="constrained")
+    for k, (sim, label) in enumerate(((sim_opt, "optimal speeds"),
+                                      (sim_const, "constant max speed"))):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d", computed_zorder=False)
+        pos = robot_states(scenario, sim, t_end)[0][0]
+        plot_field_surface(scenario, sim.final_field, pos, ax,
+                           title=f"{label}: field at t = {sim.duration:.0f} s", zmax=top)
+    figures["surface"] = ("The field as a surface after the run, on one scale: optimal "
+                          "against constant maximum speed", fig)
+
+    fig = Figure(figsize=(15.0, 4.8), layout="constrained")
+    axes = fig.subplots(1, 3)
+    idx = np.round(np.linspace(0, snap_times.size - 1, 5)[1:4]).astype(int)
+    snapshots = np.asarray(sim_opt.snapshots, dtype=np.float64)
+    ref = float(np.max(snapshots))
+    for ax, i in zip(axes, idx, strict=True):
+        t = float(snap_times[i])
+        pos, waiting = robot_states(scenario, sim_opt, [t])
+        plot_field_snapshot(scenario, snapshots[i], pos[0], ax, time=t,
+                            waiting=waiting[0], reference=ref)
+        ax.set_title(f"optimal speeds, t = {t:.0f} s")
+    figures["snapshots"] = ("Snapshots: circle area proportional to the field", fig)
+    figures["max-field"] = ("Largest field value over time, optimal against constant maximum "
+                            "speed", plot_max_field(sim_opt, sim_const).ax.figure)
+    figures["slack"] = ("Tolerable production error per point; rings mark the binding points",
+                        plot_slack(scenario, solution).ax.figure)
+    for key, (_, f) in figures.items():
+        files[f"figure {key}"] = _save_png(out / f"{key}.png", f, dpi)
+    lap("figures")
+
+    frames = animate(scenario, sim_opt, [out / "animation.gif", out / "animation.mp4"],
+                     n_frames=n_frames, fps=12.0, dpi=60 if quick else 80, progress=progress,
+                     title="optimal speeds: circle area proportional to the field")
+    files["animation (GIF)"] = out / "animation.gif"
+    files["animation (MP4)"] = out / "animation.mp4"
+    lap("animation")
+
+    files["report"] = write_report(
+        out / "report.html", scenario, solution,
+        {"optimal speeds": sim_opt, "constant max speed": sim_const},
+        figures=figures, frames=frames.pngs(), frame_times=frames.times, fps=frames.fps,
+        title="persimon demo report",
+    )
+    lap("report")
+    return DemoResult(out, scenario, solution, sim_opt, sim_const, files, seconds)

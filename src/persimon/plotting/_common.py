@@ -1,0 +1,138 @@
+"""Shared helpers of the figure functions: lazy matplotlib, axes creation, robot colours.
+
+matplotlib is imported inside the functions, never at module import, so that ``import
+persimon`` works (and stays fast) where no plotting is wanted. Figures are built on
+:class:`matplotlib.figure.Figure` directly rather than through ``pyplot``: no global state, no
+GUI backend, so every function works headless.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from persimon.errors import InputError
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "FIELD_CMAP",
+    "PRODUCTION_CMAP",
+    "SPEED_CMAP",
+    "as_points",
+    "figure_to_png",
+    "grid_marker_area",
+    "new_axes",
+    "robot_color",
+    "set_equal_limits",
+]
+
+#: Colour maps with monotone lightness, so colour order equals value order in print and for
+#: colour-blind readers.
+PRODUCTION_CMAP = "viridis"
+SPEED_CMAP = "plasma"
+FIELD_CMAP = "magma"
+
+# Tableau 10 without its grey and olive: distinct robot colours that stay readable over the
+# viridis production map.
+_ROBOT_COLORS = (
+    "#1f77b4",
+    "#d62728",
+    "#2ca02c",
+    "#ff7f0e",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#17becf",
+)
+
+
+def robot_color(r: int) -> str:
+    """Hex colour of robot ``r`` (the same robot has the same colour in every figure).
+
+    Examples
+    --------
+    >>> robot_color(0), robot_color(8)
+    ('#1f77b4', '#1f77b4')
+    """
+    return _ROBOT_COLORS[r % len(_ROBOT_COLORS)]
+
+
+def new_axes(
+    ax: Axes | None = None,
+    *,
+    projection: str | None = None,
+    figsize: tuple[float, float] = (6.4, 5.0),
+) -> Axes:
+    """Return ``ax``, or the axes of a new headless :class:`~matplotlib.figure.Figure`."""
+    if ax is not None:
+        return ax
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    if projection is None:
+        return fig.add_subplot()
+    return fig.add_subplot(projection=projection)
+
+
+def figure_to_png(fig: Figure, *, dpi: float = 100) -> bytes:
+    """Render ``fig`` with the Agg canvas and return the PNG bytes."""
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def as_points(values: ArrayLike, n: int, what: str) -> NDArray[np.float64]:
+    """``values`` as a float64 array of shape (n,), or an :class:`InputError` naming ``what``."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.shape != (n,):
+        msg = (
+            f"{what} must have one value per point, shape ({n},) (got shape {a.shape}); "
+            "pass the field of the same scenario"
+        )
+        raise InputError(msg)
+    return a
+
+
+def set_equal_limits(ax: Any, xy: NDArray[np.float64], pad: float) -> None:
+    """Equal aspect and limits that show every point in ``xy`` (K, 2) plus ``pad`` metres."""
+    lo = xy.min(axis=0) - pad
+    hi = xy.max(axis=0) + pad
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+
+
+def grid_marker_area(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> float:
+    """Marker area (pt²) at which square markers at ``xy`` (N, 2) about tile the axes.
+
+    Uses the median nearest-neighbour spacing of the points and the axes' data limits and
+    size after layout, so a sampled region looks like a map rather than a sprinkle of dots.
+    Call it after the limits are set and everything else is on the figure (it runs the
+    layout engine once).
+    """
+    from scipy.spatial import cKDTree
+
+    if xy.shape[0] < 2:
+        return 36.0
+    d, _ = cKDTree(xy).query(xy, k=2)
+    spacing = float(np.median(d[:, 1]))
+    # Run the layout engine (constrained layout moves the axes for labels and colour bars)
+    # so that the axes box below is the one that will be drawn.
+    ax.figure.draw_without_rendering()
+    fig_w, fig_h = ax.figure.get_size_inches()
+    box = ax.get_position()
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    # Equal aspect: the tighter of the two directions sets the scale (points per metre).
+    ppm = min(box.width * fig_w * 72 / abs(x1 - x0), box.height * fig_h * 72 / abs(y1 - y0))
+    return float(np.clip((fill * spacing * ppm) ** 2, 1.0, 400.0))

@@ -1,0 +1,144 @@
+"""Figures over time and over points: the maximum field, and the per-point slack."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from persimon.plotting._common import as_points, grid_marker_area, new_axes, set_equal_limits
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.collections import PathCollection
+    from matplotlib.colorbar import Colorbar
+    from matplotlib.lines import Line2D
+
+__all__ = ["MaxFieldArtists", "SlackArtists", "plot_max_field", "plot_slack"]
+
+
+@dataclass(frozen=True)
+class MaxFieldArtists:
+    """What :func:`plot_max_field` drew: one line per simulation, in argument order."""
+
+    ax: Axes
+    lines: tuple[Line2D, ...]
+
+
+def plot_max_field(
+    sim_optimal: Any,
+    sim_constant: Any = None,
+    ax: Axes | None = None,
+    *,
+    labels: tuple[str, str] = ("optimal speeds", "constant max speed"),
+) -> MaxFieldArtists:
+    """The largest field value over all points against time, optimal against constant speed.
+
+    Parameters
+    ----------
+    sim_optimal : SimulationResult
+        Uses ``times (S,)`` (s) and ``max_field (S,)`` (field units).
+    sim_constant : SimulationResult, optional
+        The same scenario at constant maximum speed, for comparison.
+    ax : Axes, optional
+    labels : (str, str)
+
+    Returns
+    -------
+    MaxFieldArtists
+        ``lines[k].get_xydata()`` is exactly ``(times, max_field)`` of simulation ``k``.
+    """
+    ax = new_axes(ax, figsize=(7.0, 4.0))
+    lines = []
+    styles = [("#1f77b4", "-"), ("#d62728", "--")]
+    for sim, label, (color, ls) in zip((sim_optimal, sim_constant), labels, styles, strict=True):
+        if sim is None:
+            continue
+        t = np.asarray(sim.times, dtype=np.float64)
+        m = np.asarray(sim.max_field, dtype=np.float64)
+        (line,) = ax.plot(t, m, color=color, ls=ls, lw=1.6,
+                          label=f"{label} (peak {float(np.max(m)):.4g})")
+        lines.append(line)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("max field over points")
+    ax.set_ylim(bottom=0.0)
+    ax.set_xlim(left=0.0)
+    ax.grid(alpha=0.3)
+    ax.set_title("Largest field value over time")
+    ax.legend(loc="best", fontsize="small")
+    return MaxFieldArtists(ax, tuple(lines))
+
+
+@dataclass(frozen=True)
+class SlackArtists:
+    """What :func:`plot_slack` drew.
+
+    Attributes
+    ----------
+    ax : Axes
+    points : PathCollection
+        One marker per point; ``get_array()`` is the slack (field units/s).
+    binding : PathCollection or None
+        Rings around the binding points (slack equal to the margin).
+    colorbar : Colorbar or None
+    """
+
+    ax: Axes
+    points: PathCollection
+    binding: PathCollection | None
+    colorbar: Colorbar | None
+
+
+def plot_slack(
+    scenario: Any,
+    solution: Any,
+    ax: Axes | None = None,
+    *,
+    colorbar: bool = True,
+) -> SlackArtists:
+    """Map of the tolerable production error per point, ``Σ_r c_r τ_r / T_r − p``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Uses ``points.xy (N, 2)`` (m) and the robot paths.
+    solution : Solution
+        Uses ``slack (N,)`` (field units/s), ``binding`` (indices of the points where the
+        slack equals the margin) and ``stability_margin``.
+    ax : Axes, optional
+    colorbar : bool
+
+    Returns
+    -------
+    SlackArtists
+    """
+    ax = new_axes(ax, figsize=(6.4, 5.0))
+    xy = np.asarray(scenario.points.xy, dtype=np.float64)
+    slack = as_points(solution.slack, xy.shape[0], "solution.slack")
+    pts = ax.scatter(xy[:, 0], xy[:, 1], c=slack, s=36.0, cmap="cividis", marker="s",
+                     linewidths=0, zorder=1)
+    cbar = ax.figure.colorbar(pts, ax=ax, label="slack (field units/s)") if colorbar else None
+    extent = [xy]
+    for robot in scenario.robots:
+        v = np.asarray(robot.path.vertices, dtype=np.float64)
+        extent.append(v)
+        v = np.vstack([v, v[:1]])
+        ax.plot(v[:, 0], v[:, 1], color="white", lw=1.0, alpha=0.8, zorder=2)
+    all_xy = np.vstack(extent)
+    set_equal_limits(ax, all_xy, pad=0.05 * float(np.ptp(all_xy)) + 1e-9)
+    size = grid_marker_area(ax, xy)
+    pts.set_sizes([size])
+    binding_idx = np.asarray(getattr(solution, "binding", ()), dtype=np.intp).ravel()
+    ring = None
+    if binding_idx.size:
+        ring = ax.scatter(xy[binding_idx, 0], xy[binding_idx, 1], s=4 * size + 20,
+                          facecolor="none", edgecolor="#d62728", linewidths=1.2, zorder=3,
+                          label=f"binding points ({binding_idx.size})")
+    margin = float(solution.stability_margin)
+    ax.set_title(f"Slack per point (margin B = {margin:.4g} field units/s)")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    if ring is not None:
+        ax.legend(loc="upper right", fontsize="small")
+    return SlackArtists(ax, pts, ring, cbar)
