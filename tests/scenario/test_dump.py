@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from persimon.errors import ScenarioError
 from persimon.scenario import dump_scenario, load_scenario, scenario_from_dict, scenario_to_dict
 
-from .conftest import assert_same_scenario, write_doc
+from ._helpers import assert_same_scenario, write_doc
 
 FORMATS = [".yaml", ".toml", ".json"]
 
