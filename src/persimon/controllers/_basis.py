@@ -71,9 +71,10 @@ def aligned_cells(arcs_list: list[ArcsLike], mandatory: ArrayLike, length: float
                   merge_tolerance: float) -> FloatArray:
     """Breakpoints at every arc endpoint (mod ``L``) plus ``mandatory`` ones, merged.
 
-    ``mandatory`` (the speed-limit breakpoints, including 0 and ``L``) are always kept; an arc
-    endpoint is kept only if it lies at least ``merge_tolerance`` metres from every kept
-    breakpoint before it and from the next mandatory one.
+    Sorted cuts whose successive gaps are all below ``merge_tolerance`` form a cluster. A
+    cluster holding a ``mandatory`` cut (the speed-limit breakpoints, including 0 and ``L``)
+    keeps its mandatory cuts only; any other cluster is represented by its first cut. Kept cuts
+    are exact arc endpoints, never rounded.
 
     Examples
     --------
@@ -87,21 +88,19 @@ def aligned_cells(arcs_list: list[ArcsLike], mandatory: ArrayLike, length: float
     ends = [np.asarray(a.start, dtype=np.float64) for a in arcs_list]
     ends += [np.asarray(a.end, dtype=np.float64) for a in arcs_list]
     cand = np.mod(np.concatenate(ends) if ends else np.zeros(0), L)
-    tol = max(float(merge_tolerance), 1e-12 * L)
-    # Quantising first bounds the sequential pass below by 2 L / tol candidates.
-    cand = np.unique(np.round(cand / (0.5 * tol))) * (0.5 * tol)
     cand = cand[(cand > 0) & (cand < L)]
-    nxt = must[np.clip(np.searchsorted(must, cand), 0, must.size - 1)]
-    prv = must[np.clip(np.searchsorted(must, cand) - 1, 0, must.size - 1)]
-    cand = cand[(np.abs(nxt - cand) >= tol) & (np.abs(cand - prv) >= tol)]
-    kept: list[float] = []
-    last = -np.inf
-    for x in cand.tolist():
-        j = int(np.searchsorted(must, x))
-        if x - max(last, float(must[j - 1])) >= tol:
-            kept.append(x)
-            last = x
-    out = np.unique(np.concatenate((must, np.array(kept))))
+    cuts = np.concatenate((must, cand))
+    is_must = np.concatenate((np.ones(must.size, dtype=bool), np.zeros(cand.size, dtype=bool)))
+    order = np.lexsort((~is_must, cuts))  # by position, mandatory first at equal positions
+    cuts, is_must = cuts[order], is_must[order]
+    tol = max(float(merge_tolerance), 0.0)
+    new_cluster = np.concatenate(([True], np.diff(cuts) >= tol if tol > 0 else
+                                  np.diff(cuts) > 0))
+    cluster = np.cumsum(new_cluster) - 1
+    has_must = np.zeros(int(cluster[-1]) + 1, dtype=bool)
+    np.logical_or.at(has_must, cluster, is_must)
+    keep = np.where(has_must[cluster], is_must, new_cluster)
+    out = np.unique(cuts[keep])
     out[-1] = L
     return out
 
@@ -118,7 +117,7 @@ def _cardinal_integral(u: FloatArray, degree: int) -> FloatArray:
     top = float(degree + 1)
     c0 = float(anti(0.0))
     c1 = float(anti(top))
-    return (anti(np.clip(u, 0.0, top)) - c0) / (c1 - c0)
+    return np.asarray((anti(np.clip(u, 0.0, top)) - c0) / (c1 - c0), dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)

@@ -90,15 +90,19 @@ def _fixed_rows(bases: list[Basis], offsets: list[int], n_y: int) -> tuple[
     """``Σ Λ y = 1`` per robot and the two box rows per coefficient."""
     n = len(bases)
     n_col = n_y + n + 1
-    rows, cols, vals, lo, hi = [], [], [], [], []
+    rows: list[NDArray[np.generic]] = []
+    cols: list[NDArray[np.generic]] = []
+    vals: list[NDArray[np.generic]] = []
+    lo: list[NDArray[np.generic]] = []
+    hi: list[NDArray[np.generic]] = []
     r0 = 0
     for r, (b, off) in enumerate(zip(bases, offsets, strict=True)):
         J = b.size
         rows.append(np.full(J, r0))
         cols.append(off + np.arange(J))
         vals.append(b.Lambda)
-        lo.append([1.0])
-        hi.append([1.0])
+        lo.append(np.ones(1))
+        hi.append(np.ones(1))
         r0 += 1
         # y_j - t/v_max >= 0
         idx = r0 + np.arange(J)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -286,6 +287,13 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
     )
 
 
+def _writer(text: str) -> Callable[[Path], None]:
+    def write(p: Path) -> None:
+        p.write_text(text, encoding="utf-8")
+
+    return write
+
+
 def write_speed_csv(solution: Solution, directory: str | os.PathLike[str]) -> list[Path]:
     """``<robot>_speed.csv`` per robot: ``s_start, s_end, speed`` (m, m, m/s)."""
     out = []
@@ -294,8 +302,7 @@ def write_speed_csv(solution: Solution, directory: str | os.PathLike[str]) -> li
         lines = ["s_start,s_end,speed"] + [
             f"{b[j]:.12g},{b[j + 1]:.12g},{v[j]:.12g}" for j in range(v.size)]
         text = "\n".join(lines) + "\n"
-        out.append(atomic_write(Path(directory) / f"{r.name}_speed.csv",
-                                lambda p, t=text: p.write_text(t, encoding="utf-8")))
+        out.append(atomic_write(Path(directory) / f"{r.name}_speed.csv", _writer(text)))
     return out
 
 
@@ -322,8 +329,7 @@ def write_trajectory_csv(solution: Solution, paths: list[Any], starts: list[floa
         rows = np.column_stack((t, xy[:, 0], xy[:, 1], head, v))
         text = "t,x,y,heading,speed\n" + "\n".join(
             ",".join(f"{x:.9g}" for x in row) for row in rows) + "\n"
-        out.append(atomic_write(Path(directory) / f"{r.name}_trajectory.csv",
-                                lambda p, tx=text: p.write_text(tx, encoding="utf-8")))
+        out.append(atomic_write(Path(directory) / f"{r.name}_trajectory.csv", _writer(text)))
     return out
 
 

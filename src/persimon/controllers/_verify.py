@@ -34,7 +34,8 @@ def robot_tau(arcs: ArcsLike, profile: SpeedProfile) -> FloatArray:
     start = np.asarray(arcs.start, dtype=np.float64)
     end = np.asarray(arcs.end, dtype=np.float64)
     per_arc = profile.time_to(end) - profile.time_to(start)
-    return np.bincount(arc_point_index(arcs), weights=per_arc, minlength=int(arcs.n_points))
+    out = np.bincount(arc_point_index(arcs), weights=per_arc, minlength=int(arcs.n_points))
+    return np.asarray(out, dtype=np.float64)
 
 
 def _as_problem(problem_or_scenario: Any) -> ControlProblem:
