@@ -140,7 +140,8 @@ class Trajectory:
         times = times[inside]
         arcs = arcs[inside]
         s_end = float(profile.position_after(duration, start))
-        t_all = np.concatenate(([tau0], times, [tau1])) - tau0 + float(t0)
+        t_all = np.concatenate(([0.0], times - tau0, [duration])) + float(t0)
+        t_all[0], t_all[-1] = float(t0), float(t0) + duration
         s_all = np.concatenate(([start], arcs, [s_end]))
         # Rounding can make a knot coincide with an end; drop such knots so t increases.
         keep = np.concatenate(([True], np.diff(t_all) > 0))

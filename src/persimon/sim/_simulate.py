@@ -164,9 +164,11 @@ def simulate_arrays(
     snap_t = None
     if snapshot_times is not None:
         snap_t = np.sort(np.asarray(snapshot_times, dtype=np.float64).ravel())
-        if snap_t.size and (snap_t[0] < t0 or snap_t[-1] > t1):
+        tol = 1e-9 * max(1.0, abs(t0), abs(t1))
+        if snap_t.size and (snap_t[0] < t0 - tol or snap_t[-1] > t1 + tol):
             msg = f"snapshot times must lie in [{t0}, {t1}] s"
             raise InputError(msg)
+        snap_t = np.clip(snap_t, t0, t1)
         times = np.union1d(times, snap_t)
         snap_idx = np.searchsorted(times, snap_t)
     deposits = None
@@ -207,6 +209,13 @@ def simulate_arrays(
 
 
 def _clip(tr: Trajectory, t0: float, t1: float) -> Trajectory:
+    if tr.t_end < t1 or tr.t0 > t0:
+        # Within the rounding tolerance checked by the caller: stretch the end knots so
+        # the trajectory spans the run exactly.
+        t = tr.t.copy()
+        t[-1] = max(t[-1], t1)
+        t[0] = min(t[0], t0)
+        tr = Trajectory(t, tr.s, tr.length)
     if tr.t0 >= t0 and tr.t_end <= t1:
         return tr
     t0 = max(t0, tr.t0)
