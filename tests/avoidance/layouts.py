@@ -43,7 +43,7 @@ def three_loops() -> Scenario:
         c = [3.0 * math.cos(ang), 3.0 * math.sin(ang)]
         robots.append(_robot(name, {"circle": {"center": c, "radius": 3.0}, "tolerance": 0.01},
                              vmax=1.0 - 0.1 * i, start=3.0 * i))
-        xy.append([4.5 * math.cos(ang), 4.5 * math.sin(ang)])
+        xy.append([6.0 * math.cos(ang), 6.0 * math.sin(ang)])
     return scenario_from_dict(_doc(robots, xy))
 
 

@@ -8,15 +8,25 @@ The formats and the no-deadlock argument are in ``docs/avoidance.md``.
 """
 
 from persimon.avoidance._distance import min_distance_exact
+from persimon.avoidance._margin import (
+    AvoidancePlan,
+    guaranteed_margin,
+    holding_times,
+    margin_with_waiting,
+    plan_with_avoidance,
+    robot_margins,
+    slowest_profiles,
+    solve_margin_with_waiting,
+    worst_case_waiting,
+    zone_waiting_bounds,
+)
 from persimon.avoidance._supervisor import (
-    POLICIES,
     Stop,
     SupervisedRun,
     Supervisor,
     supervise,
 )
 from persimon.avoidance._zones import (
-    ZONES_FORMAT,
     Zone,
     ZoneMember,
     braking_distance,
@@ -27,8 +37,7 @@ from persimon.avoidance._zones import (
 )
 
 __all__ = [
-    "POLICIES",
-    "ZONES_FORMAT",
+    "AvoidancePlan",
     "Stop",
     "SupervisedRun",
     "Supervisor",
@@ -37,8 +46,17 @@ __all__ = [
     "braking_distance",
     "find_zones",
     "find_zones_on_paths",
+    "guaranteed_margin",
+    "holding_times",
+    "margin_with_waiting",
     "min_distance_exact",
+    "plan_with_avoidance",
+    "robot_margins",
+    "slowest_profiles",
+    "solve_margin_with_waiting",
     "supervise",
+    "worst_case_waiting",
+    "zone_waiting_bounds",
     "zones_from_json",
     "zones_to_json",
 ]

@@ -217,6 +217,9 @@ class Supervisor:
         Default: the mean of the profiles' periods divided by 4.
     """
 
+    #: The policy names accepted by :class:`Supervisor` and :func:`supervise`.
+    policies: tuple[str, ...] = POLICIES
+
     def __init__(self, zones: Sequence[Zone], policy: str = "fcfs", *,
                  margins: Mapping[str, float] | None = None,
                  ageing: float | None = None) -> None:

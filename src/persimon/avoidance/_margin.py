@@ -1,0 +1,500 @@
+r"""Margin accounting: worst-case waiting per lap and the stability margin that survives it.
+
+Holding time. A robot ``r'`` granted zone ``z`` at its stop point holds it until its exit and
+never waits meanwhile (zones along a path are disjoint and the next stop point lies after
+the exit), so it holds ``z`` for at most
+
+.. math:: H_{r',z} = t_{r'}(\text{stop} \to \text{exit}),
+
+its travel time from stop point to exit at its profile speeds (braking and restart are
+instantaneous in the model; the braking distance lies inside the stretch stop → entry).
+
+FCFS. When ``r`` requests ``z`` at ``t_0``, every other member has at most one outstanding
+request (waiting or holding); its next request comes after it has left ``z`` and driven on to
+its stop point, i.e. after ``t_0``, so it is served after ``r``. Each other member is served
+at most once before ``r``:
+
+.. math:: W^{\text{fcfs}}_{r,z} = \sum_{r' \in z, r' \ne r} H_{r',z},
+          \qquad \Delta_r = \sum_{z \ni r} W_{r,z}
+
+(each zone is requested once per lap).
+
+Tightest margin with ageing. Keys are virtual request times ``t + θ``, so ``r'`` is served
+before ``r`` only for requests made before ``t_0 + X``, ``X = θ_r − θ_{r'}``. Besides its
+outstanding request (if any; then its next request is at least ``g = T_{r'} − H_{r',z}``
+after ``t_0``), ``r'`` requests ``z`` at most once per period ``T_{r'}``:
+
+.. math:: N_{r,r'} = \begin{cases} 1 & X < 0 \\
+          \max\bigl(1 + [X \ge g](\lfloor (X − g)/T_{r'} \rfloor + 1),\;
+          \lfloor X / T_{r'} \rfloor + 1\bigr) & X \ge 0 \end{cases}
+
+and ``W_{r,z} = Σ_{r'} N_{r,r'} H_{r',z}``; with ``θ = 0`` this is the FCFS bound.
+
+Guaranteed margin. Waiting stretches robot ``r``'s lap to at most ``T_r + Δ_r`` while its
+footprint keeps acting (which only adds coverage at the stop point; conservatively dropped):
+
+.. math:: B_{\text{guar}} = \min_q \Bigl(\sum_r \frac{c_r(q)\,τ_r(q)}{T_r + Δ_r} − p(q)\Bigr).
+
+Planning with it stays linear (Charnes–Cooper with ``t_r = 1/(T_r + Δ_r)``):
+
+.. math:: \max B \;\text{s.t.}\; \sum_r c_r \sum_j Φ_{rj}(q) y_{rj} − B ≥ p(q),\quad
+          \sum_j Λ_{rj} y_{rj} + Δ_r t_r = 1,\quad t_r / v_{\max,j} ≤ y_{rj} ≤ t_r / v_{\min,j}.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+from scipy.optimize import linprog
+
+from persimon.avoidance._supervisor import POLICIES, Supervisor
+from persimon.avoidance._zones import Zone, find_zones
+from persimon.errors import InputError, SolverError
+from persimon.motion import SpeedProfile
+
+__all__ = [
+    "AvoidancePlan",
+    "guaranteed_margin",
+    "holding_times",
+    "margin_with_waiting",
+    "plan_with_avoidance",
+    "robot_margins",
+    "slowest_profiles",
+    "solve_margin_with_waiting",
+    "worst_case_waiting",
+    "zone_waiting_bounds",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def _span_time(profile: SpeedProfile, a: float, b: float) -> float:
+    """Travel time (s) from arc length ``a`` forward to ``b`` (unwrapped, ``a <= b``)."""
+    L = profile.length
+    shift = math.floor(a / L) * L
+    return float(profile.time_to(b - shift) - profile.time_to(a - shift))
+
+
+def holding_times(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile]
+                  ) -> dict[tuple[int, str], float]:
+    """``H_{r,z}``: time (s) robot ``r`` holds zone ``z`` once granted at its stop point.
+
+    Examples
+    --------
+    >>> from persimon.avoidance import ZoneMember
+    >>> z = Zone(0, (ZoneMember("a", 2.0, 3.0, 1.4), ZoneMember("b", 0.5, 1.5, 9.9)))
+    >>> p = {"a": SpeedProfile.constant(12.0, 0.5), "b": SpeedProfile.constant(10.0, 1.0)}
+    >>> {k: round(v, 9) for k, v in holding_times([z], p).items()}   # (3 - 1.4)/0.5, 1.6/1
+    {(0, 'a'): 3.2, (0, 'b'): 1.6}
+    """
+    out = {}
+    for z in zones:
+        for m in z.members:
+            p = profiles[m.name]
+            L = p.length
+            lead = (m.entry - m.stop) % L
+            out[(z.id, m.name)] = _span_time(p, m.entry - lead + L, m.exit + L)
+    return out
+
+
+def zone_waiting_bounds(
+    zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile], *, policy: str = "fcfs",
+    handicaps: Mapping[str, float] | None = None,
+    periods: Mapping[str, float] | None = None,
+    spread: float | None = None,
+) -> dict[tuple[int, str], float]:
+    """``W_{r,z}``: the longest single wait (s) of robot ``r`` at zone ``z`` (module docstring).
+
+    Parameters
+    ----------
+    zones, profiles
+        Zone table and the controllers (holding times are at these profiles' speeds).
+    policy : {"fcfs", "tightest-margin"}
+    handicaps : mapping of str to float, optional
+        ``θ_r`` in seconds (``tightest-margin``); default all 0.
+    periods : mapping of str to float, optional
+        Lower bounds on the lap times used to count repeated requests; default the
+        profiles' periods.
+    spread : float, optional
+        Use this upper bound on every handicap difference ``θ_r − θ_r'`` (s) instead of
+        ``handicaps`` (a bound valid for any margins).
+    """
+    if policy not in POLICIES:
+        msg = f"policy must be one of {', '.join(POLICIES)} (got {policy!r})"
+        raise InputError(msg)
+    H = holding_times(zones, profiles)
+    theta = dict(handicaps or {})
+    T = dict(periods) if periods is not None else {n: p.period for n, p in profiles.items()}
+    out = {}
+    for z in zones:
+        for m in z.members:
+            w = 0.0
+            for o in z.members:
+                if o.name == m.name:
+                    continue
+                h = H[(z.id, o.name)]
+                n_ahead = 1
+                if policy == "tightest-margin":
+                    lead_s = (spread if spread is not None
+                         else theta.get(m.name, 0.0) - theta.get(o.name, 0.0))
+                    if lead_s >= 0:
+                        To = T[o.name]
+                        g = max(To - h, 0.0)
+                        a = 1 + (math.floor((lead_s - g) / To) + 1 if lead_s >= g else 0)
+                        b = math.floor(lead_s / To) + 1
+                        n_ahead = max(a, b)
+                w += n_ahead * h
+            out[(z.id, m.name)] = w
+    return out
+
+
+def worst_case_waiting(
+    zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile], *, policy: str = "fcfs",
+    handicaps: Mapping[str, float] | None = None,
+    periods: Mapping[str, float] | None = None,
+    spread: float | None = None,
+) -> dict[str, float]:
+    """``Δ_r``: worst-case waiting per lap (s) of every robot, the sum over its zones.
+
+    Robots in no zone get 0. Arguments as in :func:`zone_waiting_bounds`.
+    """
+    per = zone_waiting_bounds(zones, profiles, policy=policy, handicaps=handicaps,
+                              periods=periods, spread=spread)
+    out = dict.fromkeys(profiles, 0.0)
+    for (_zid, name), w in per.items():
+        out[name] += w
+    return out
+
+
+def slowest_profiles(scenario: Any) -> dict[str, SpeedProfile]:
+    """Every robot at its minimum speed limit: the longest holding times of any controller."""
+    return {
+        r.name: SpeedProfile(np.asarray(r.speed.breakpoints), np.asarray(r.speed.v_min))
+        for r in scenario.robots
+    }
+
+
+def _fastest_periods(scenario: Any) -> dict[str, float]:
+    return {
+        r.name: SpeedProfile(np.asarray(r.speed.breakpoints), np.asarray(r.speed.v_max)).period
+        for r in scenario.robots
+    }
+
+
+def _counted(scenario: Any) -> NDArray[np.bool_]:
+    covered = np.zeros(scenario.n_points, dtype=bool)
+    for arcs in scenario.coverage():
+        covered |= np.asarray(arcs.counts()) > 0
+    return np.asarray((np.asarray(scenario.points.production) > 0) | covered)
+
+
+def _rates(scenario: Any, profiles: Mapping[str, SpeedProfile],
+           waiting: Mapping[str, float]) -> FloatArray:
+    total = np.zeros(scenario.n_points)
+    for r, arcs in zip(scenario.robots, scenario.coverage(), strict=True):
+        p = profiles[r.name]
+        tau = np.asarray(arcs.tau(p), dtype=np.float64)
+        total += np.asarray(r.consumption) * tau / (p.period + float(waiting.get(r.name, 0.0)))
+    out: FloatArray = total - np.asarray(scenario.points.production, dtype=np.float64)
+    return out
+
+
+def margin_with_waiting(scenario: Any, profiles: Mapping[str, SpeedProfile],
+                        waiting: Mapping[str, float]) -> float:
+    """``min_q Σ_r c_r τ_r / (T_r + Δ_r) − p`` over the counted points (field units/s)."""
+    e = _rates(scenario, profiles, waiting)
+    mask = _counted(scenario)
+    return float(np.min(e[mask])) if mask.any() else math.inf
+
+
+def robot_margins(scenario: Any, profiles: Mapping[str, SpeedProfile]) -> dict[str, float]:
+    """Per robot, the tightest point margin among the points it covers (field units/s).
+
+    ``m_r = min_{q : τ_r(q) > 0} (Σ_r' c_r' τ_r'/T_r' − p)``; the ``tightest-margin`` policy
+    favours the robot with the smallest ``m_r``. A robot covering no counted point gets the
+    largest margin of the team.
+    """
+    e = _rates(scenario, profiles, {})
+    mask = _counted(scenario)
+    out: dict[str, float] = {}
+    for r, arcs in zip(scenario.robots, scenario.coverage(), strict=True):
+        mine = mask & (np.asarray(arcs.counts()) > 0)
+        out[r.name] = float(np.min(e[mine])) if mine.any() else math.inf
+    finite = [v for v in out.values() if math.isfinite(v)]
+    top = max(finite) if finite else 0.0
+    return {k: (v if math.isfinite(v) else top) for k, v in out.items()}
+
+
+def guaranteed_margin(
+    scenario: Any,
+    profiles: Mapping[str, SpeedProfile],
+    policy: str = "fcfs",
+    *,
+    zones: Sequence[Zone] | None = None,
+    margins: Mapping[str, float] | None = None,
+    ageing: float | None = None,
+) -> tuple[float, dict[str, float]]:
+    """Guaranteed stability margin with stop-and-go waiting, and the waiting per lap.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    profiles : mapping of robot name to SpeedProfile
+    policy : {"fcfs", "tightest-margin"}
+    zones : sequence of Zone, optional
+        Default :func:`~persimon.avoidance.find_zones` of the scenario.
+    margins, ageing
+        As in :func:`~persimon.avoidance.supervise` (``tightest-margin`` only).
+
+    Returns
+    -------
+    margin : float
+        ``B_guar`` (field units/s); positive means the field stays bounded whatever the
+        supervisor makes the robots wait.
+    waiting : dict of str to float
+        ``Δ_r``, worst-case waiting per lap (s).
+    """
+    if zones is None:
+        zones = find_zones(scenario)
+    names = [r.name for r in scenario.robots]
+    theta = None
+    if policy == "tightest-margin":
+        if margins is None:
+            margins = robot_margins(scenario, profiles)
+        sup = Supervisor(zones, policy, margins=margins, ageing=ageing)
+        theta = sup.handicaps(names, [profiles[n].period for n in names])
+    waiting = worst_case_waiting(zones, profiles, policy=policy, handicaps=theta)
+    return margin_with_waiting(scenario, profiles, waiting), waiting
+
+
+# --------------------------------------------------------------------------- planning
+
+
+def solve_margin_with_waiting(
+    scenario: Any, waiting: Mapping[str, float], *, count: int | None = None,
+) -> tuple[float, dict[str, SpeedProfile]]:
+    """The margin LP of theory §4.1 with ``Δ_r`` added to each period (module docstring).
+
+    Rectangular cells: ``count`` equal cells per robot (default its basis ``count``, else
+    40). Solved with HiGHS through :func:`scipy.optimize.linprog`; the margin is recomputed
+    from the returned speeds before it is returned.
+
+    Returns
+    -------
+    margin : float
+        ``min_q Σ c τ/(T + Δ) − p`` of the returned controllers (field units/s).
+    profiles : dict of str to SpeedProfile
+    """
+    robots = scenario.robots
+    mask = _counted(scenario)
+    idx = np.flatnonzero(mask)
+    p = np.asarray(scenario.points.production, dtype=np.float64)[idx]
+    blocks, lam, lo_b, hi_b, bps = [], [], [], [], []
+    for r, arcs in zip(robots, scenario.coverage(), strict=True):
+        J = int(count or getattr(r.basis, "count", None) or 40)
+        b = np.linspace(0.0, r.path.length, J + 1)
+        vmin, vmax = r.speed.cell_bounds(b)
+        phi = sps.csr_array(arcs.cell_overlap(b))[idx]
+        blocks.append(sps.csr_array(phi.multiply(np.asarray(r.consumption)[idx][:, None])))
+        lam.append(np.diff(b))
+        lo_b.append(1.0 / np.asarray(vmax, dtype=np.float64))
+        hi_b.append(1.0 / np.asarray(vmin, dtype=np.float64))
+        bps.append(b)
+    sizes = [lam_r.size + 1 for lam_r in lam]  # y_r (J_r) then t_r
+    offs = np.concatenate(([0], np.cumsum(sizes)))
+    n_var = int(offs[-1]) + 1  # + B
+    # Point rows: -Σ c Φ y + B <= -p.
+    cols = []
+    for blk in blocks:
+        cols.append(-blk)
+        cols.append(sps.csr_array((idx.size, 1)))
+    A_pts = sps.hstack([*cols, sps.csr_array(np.ones((idx.size, 1)))], format="csr")
+    rows_ub = [A_pts]
+    b_ub = [-p]
+    A_eq = sps.lil_array((len(robots), n_var))
+    for k, r in enumerate(robots):
+        J = lam[k].size
+        o = int(offs[k])
+        A_eq[k, o:o + J] = lam[k]
+        A_eq[k, o + J] = float(waiting.get(r.name, 0.0))
+        # y - t/vmin <= 0 and t/vmax - y <= 0
+        box = sps.lil_array((2 * J, n_var))
+        for j in range(J):
+            box[j, o + j] = 1.0
+            box[j, o + J] = -hi_b[k][j]
+            box[J + j, o + j] = -1.0
+            box[J + j, o + J] = lo_b[k][j]
+        rows_ub.append(sps.csr_array(box))
+        b_ub.append(np.zeros(2 * J))
+    c = np.zeros(n_var)
+    c[-1] = -1.0
+    bounds = [(0, None)] * (n_var - 1) + [(None, None)]
+    res = linprog(c, A_ub=sps.vstack(rows_ub, format="csr"), b_ub=np.concatenate(b_ub),
+                  A_eq=sps.csr_array(A_eq), b_eq=np.ones(len(robots)), bounds=bounds,
+                  method="highs")
+    if res.status != 0 or res.x is None:
+        msg = f"the margin LP with waiting failed: {res.message} (HiGHS status {res.status})"
+        raise SolverError(msg)
+    profiles = {}
+    for k, r in enumerate(robots):
+        J = lam[k].size
+        o = int(offs[k])
+        t = float(res.x[o + J])
+        alpha = np.clip(res.x[o:o + J] / t, lo_b[k], hi_b[k])
+        profiles[r.name] = SpeedProfile(bps[k], 1.0 / alpha)
+    margin = margin_with_waiting(scenario, profiles, waiting)
+    if abs(margin - (-res.fun)) > 1e-6 * max(1.0, abs(margin)):
+        msg = (f"the margin LP with waiting reported {-res.fun:.9g} but the returned speeds "
+               f"give {margin:.9g}; refusing an unverified result")
+        raise SolverError(msg)
+    return margin, profiles
+
+
+@dataclass(frozen=True, eq=False)
+class AvoidancePlan:
+    """Result of :func:`plan_with_avoidance`.
+
+    Attributes
+    ----------
+    profiles : dict of str to SpeedProfile
+        The chosen controllers.
+    waiting : dict of str to float
+        Worst-case waiting per lap ``Δ_r`` (s) of these controllers under the policy.
+    guaranteed_margin : float
+        ``B_guar`` of these controllers with that waiting (field units/s).
+    nominal_margin : float
+        Their margin without any waiting.
+    policy : str
+    bound : str
+        ``"profile"`` (holding times at the planned speeds, iterated) or ``"any"`` (at the
+        minimum speed limits: valid for every controller, no iteration needed).
+    history : tuple of (float, float)
+        Per iteration: (margin planned with the assumed waiting, guaranteed margin of the
+        result).
+    solution : object or None
+        The :class:`~persimon.controllers.Solution` when ``persimon.controllers.solve``
+        accepted ``waiting_per_lap``; ``None`` when the local LP was used.
+    """
+
+    profiles: dict[str, SpeedProfile]
+    waiting: dict[str, float]
+    guaranteed_margin: float
+    nominal_margin: float
+    policy: str
+    bound: str
+    history: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+    solution: Any = None
+
+
+def _controllers_accept_waiting() -> bool:
+    from persimon.controllers import solve
+
+    return "waiting_per_lap" in inspect.signature(solve).parameters
+
+
+def plan_with_avoidance(
+    scenario: Any,
+    *,
+    policy: str = "fcfs",
+    objective: str = "margin",
+    iterations: int = 5,
+    bound: str = "profile",
+    zones: Sequence[Zone] | None = None,
+    count: int | None = None,
+) -> AvoidancePlan:
+    """Plan controllers whose margin stays positive with worst-case waiting (theory §5).
+
+    Iterates: solve the margin LP with waiting ``Δ`` added to each period → compute the
+    worst-case ``Δ`` of the result → solve again, keeping the controllers with the best
+    *consistent* guaranteed margin (``Δ`` recomputed from their own speeds). With
+    ``bound="any"`` the holding times are taken at the minimum speed limits (and request
+    counts at the fastest periods), a ``Δ`` valid for every controller, so one solve gives
+    a consistent plan.
+
+    Uses ``persimon.controllers.solve(..., waiting_per_lap=Δ)`` when that keyword exists,
+    else the LP of :func:`solve_margin_with_waiting`.
+
+    Raises
+    ------
+    InputError
+        Unknown policy, bound or objective (only ``margin`` is supported).
+    """
+    if objective != "margin":
+        msg = f"planning with avoidance supports objective 'margin' only (got {objective!r})"
+        raise InputError(msg)
+    if policy not in POLICIES:
+        msg = f"policy must be one of {', '.join(POLICIES)} (got {policy!r})"
+        raise InputError(msg)
+    if bound not in ("profile", "any"):
+        msg = f"bound must be 'profile' or 'any' (got {bound!r})"
+        raise InputError(msg)
+    if iterations < 1:
+        msg = f"iterations must be >= 1 (got {iterations})"
+        raise InputError(msg)
+    if zones is None:
+        zones = find_zones(scenario)
+    names = [r.name for r in scenario.robots]
+    use_controllers = _controllers_accept_waiting()
+
+    def solve_with(waiting: Mapping[str, float]) -> tuple[float, dict[str, SpeedProfile], Any]:
+        if use_controllers:  # pragma: no cover - depends on the controllers package
+            from persimon.controllers import solve
+
+            sol = solve(scenario, "margin", waiting_per_lap=dict(waiting))  # type: ignore[call-arg]
+            profs = {r.name: r.profile for r in sol.robots}
+            return margin_with_waiting(scenario, profs, waiting), profs, sol
+        m, profs = solve_margin_with_waiting(scenario, waiting, count=count)
+        return m, profs, None
+
+    def bound_of(profs: Mapping[str, SpeedProfile]) -> dict[str, float]:
+        theta = None
+        if policy == "tightest-margin":
+            sup = Supervisor(zones, policy, margins=robot_margins(scenario, profs))
+            theta = sup.handicaps(names, [profs[n].period for n in names])
+        if bound == "any":
+            slow = slowest_profiles(scenario)
+            spread = None
+            if policy == "tightest-margin":
+                # Any controller: handicaps lie in [0, A] with the default horizon A = mean
+                # period / 4, at most the mean period at minimum speed / 4.
+                spread = float(np.mean([slow[n].period for n in names])) / 4.0
+            return worst_case_waiting(zones, slow, policy=policy, spread=spread,
+                                      periods=_fastest_periods(scenario))
+        return worst_case_waiting(zones, profs, policy=policy, handicaps=theta)
+
+    waiting: dict[str, float] = dict.fromkeys(names, 0.0)
+    if bound == "any":
+        waiting = bound_of(slowest_profiles(scenario))
+    best: AvoidancePlan | None = None
+    history = []
+    for _ in range(iterations):
+        planned, profs, sol = solve_with(waiting)
+        actual = bound_of(profs)
+        if bound == "any":
+            actual = {n: max(actual[n], waiting[n]) for n in names}
+        guar = margin_with_waiting(scenario, profs, actual)
+        history.append((planned, guar))
+        if best is None or guar > best.guaranteed_margin:
+            best = AvoidancePlan(
+                profiles=profs, waiting=actual, guaranteed_margin=guar,
+                nominal_margin=margin_with_waiting(scenario, profs, {}), policy=policy,
+                bound=bound, solution=sol,
+            )
+        if bound == "any" or all(abs(actual[n] - waiting[n]) <= 1e-9 * max(1.0, waiting[n])
+                                 for n in names):
+            break
+        # Plan against the larger of the two so the next controllers are not optimistic.
+        waiting = {n: max(actual[n], waiting[n]) for n in names}
+    assert best is not None
+    return AvoidancePlan(
+        profiles=best.profiles, waiting=best.waiting, guaranteed_margin=best.guaranteed_margin,
+        nominal_margin=best.nominal_margin, policy=policy, bound=bound,
+        history=tuple(history), solution=best.solution,
+    )

@@ -1,0 +1,140 @@
+"""Margin accounting: holding times, waiting bounds, guaranteed margin, planning."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from persimon.avoidance import find_zones, supervise
+from persimon.avoidance._margin import (
+    guaranteed_margin,
+    holding_times,
+    margin_with_waiting,
+    plan_with_avoidance,
+    slowest_profiles,
+    solve_margin_with_waiting,
+    worst_case_waiting,
+)
+from persimon.controllers import solve, stability_margin
+from persimon.errors import InputError
+from persimon.motion import SpeedProfile
+from persimon.sim import simulate
+
+from .layouts import eight_and_circle, three_loops, two_loops
+from .test_supervisor import _zone_sc, max_speed_profiles
+
+LAYOUTS = [two_loops, three_loops, eight_and_circle]
+
+
+def test_holding_times_and_fcfs_bound_hand_derived() -> None:
+    # Perpendicular crossings, clearance 0.5, braking 0.6 at 1 m/s: every stretch runs
+    # from stop to exit over 0.6 + 1.0 m, H = 1.6 s. Two zones, one other robot each:
+    # Δ = 1.6 + 1.6 = 3.2 s per lap.
+    sc = _zone_sc(0.0, 0.0)
+    zones = find_zones(sc)
+    p = max_speed_profiles(sc)
+    H = holding_times(zones, p)
+    assert len(zones) == 2
+    assert all(h == pytest.approx(1.6) for h in H.values())
+    assert worst_case_waiting(zones, p) == pytest.approx({"a": 3.2, "b": 3.2})
+    # at half speed everything doubles
+    half = {n: SpeedProfile.constant(q.length, 0.5) for n, q in p.items()}
+    assert worst_case_waiting(zones, half) == pytest.approx({"a": 6.4, "b": 6.4})
+
+
+def test_fcfs_bound_is_attained() -> None:
+    # a requests at its stop point at t = 0 and holds the zone until its exit (1.6 s);
+    # b reaches its stop 1 ms later and waits 1.599 s: the bound H = 1.6 s is tight.
+    sc = _zone_sc(8.9, 3.899)
+    run = supervise(sc, max_speed_profiles(sc), 5.0)
+    (s,) = run.stops["b"]
+    assert s.duration_s == pytest.approx(1.599)
+
+
+def test_local_margin_lp_agrees_with_the_controllers_package() -> None:
+    # Second method: the waiting-aware LP with Δ = 0 on the same rectangular cells must
+    # reproduce persimon.controllers.solve's optimum.
+    for make in LAYOUTS:
+        sc = make()
+        m, profiles = solve_margin_with_waiting(sc, {})
+        assert m == pytest.approx(solve(sc).stability_margin, rel=1e-7, abs=1e-9)
+        assert stability_margin(sc, [profiles[r.name] for r in sc.robots]) == pytest.approx(m)
+
+
+def test_waiting_lowers_the_margin_monotonically() -> None:
+    sc = two_loops()
+    p = max_speed_profiles(sc)
+    m0 = margin_with_waiting(sc, p, {})
+    assert m0 == pytest.approx(stability_margin(sc, [p[r.name] for r in sc.robots]))
+    m1 = margin_with_waiting(sc, p, {"a": 1.0, "b": 1.0})
+    m2 = margin_with_waiting(sc, p, {"a": 5.0, "b": 5.0})
+    assert m0 > m1 > m2
+    g, w = guaranteed_margin(sc, p)
+    assert g < m0
+    assert g == pytest.approx(margin_with_waiting(sc, p, w))
+
+
+@pytest.mark.parametrize("make", LAYOUTS)
+def test_guaranteed_margin_against_the_simulated_field(make) -> None:  # type: ignore[no-untyped-def]
+    # From a high initial field Z0 (never reaching 0 in the window), every complete lap of
+    # robot r (at most T_r + Δ_r long) consumes c_r τ_r at q, so after w seconds
+    #     Z(w) <= Z0 − e_guar(q) w + Σ_r c_r τ_r(q),
+    # e_guar(q) = Σ_r c_r τ_r/(T_r + Δ_r) − p. Checked with the exact simulator on the
+    # supervised trajectories (stops included, the footprint acting while waiting).
+    sc = make()
+    plan = plan_with_avoidance(sc)
+    assert plan.guaranteed_margin > 0
+    run = supervise(sc, plan.profiles, 1500.0)
+    Z0 = 1e4
+    res = simulate(sc, run.trajectories, 1500.0, initial_field=Z0)
+    taus = [np.asarray(a.tau(plan.profiles[r.name])) for r, a in zip(sc.robots, sc.coverage(),
+                                                                   strict=True)]
+    c = [np.asarray(r.consumption) for r in sc.robots]
+    e_guar = sum(ci * ti / (plan.profiles[r.name].period + plan.waiting[r.name])
+                 for ci, ti, r in zip(c, taus, sc.robots, strict=True)) - sc.points.production
+    slack = sum(ci * ti for ci, ti in zip(c, taus, strict=True))
+    bound = Z0 - e_guar * 1500.0 + slack
+    assert np.all(res.final_field <= bound + 1e-6)
+    # it decays: the whole field drops by at least B_guar·w − max Σ c τ
+    assert res.final_field.max() <= Z0 - plan.guaranteed_margin * 1500.0 + slack.max()
+    assert res.final_field.max() < Z0
+
+
+@pytest.mark.parametrize("make", LAYOUTS)
+def test_plan_with_avoidance_is_consistent(make) -> None:  # type: ignore[no-untyped-def]
+    sc = make()
+    plan = plan_with_avoidance(sc)
+    g, w = guaranteed_margin(sc, plan.profiles)
+    assert g == pytest.approx(plan.guaranteed_margin)
+    for n in w:
+        assert w[n] <= plan.waiting[n] + 1e-9
+    # planning with waiting beats the plain optimum's guarantee (or ties)
+    plain = {r.name: r.profile for r in solve(sc).robots}
+    assert plan.guaranteed_margin >= guaranteed_margin(sc, plain)[0] - 1e-9
+    assert plan.guaranteed_margin <= plan.nominal_margin
+
+
+@pytest.mark.parametrize("policy", ["fcfs", "tightest-margin"])
+def test_any_controller_bound_dominates(policy: str) -> None:
+    # The "any" bound (others at their minimum speed) is valid for every controller in the
+    # limits: it dominates the profile bound of the plan, of max speeds and of min speeds.
+    sc = three_loops()
+    plan = plan_with_avoidance(sc, bound="any", policy=policy)
+    assert len(plan.history) == 1
+    zones = find_zones(sc)
+    for profiles in (plan.profiles, max_speed_profiles(sc), slowest_profiles(sc)):
+        w = worst_case_waiting(zones, profiles, policy="fcfs")
+        for n in w:
+            assert w[n] <= plan.waiting[n] + 1e-9
+    assert plan.guaranteed_margin == pytest.approx(
+        margin_with_waiting(sc, plan.profiles, plan.waiting))
+
+
+def test_plan_bad_options() -> None:
+    sc = two_loops()
+    with pytest.raises(InputError, match="objective 'margin' only"):
+        plan_with_avoidance(sc, objective="minmax")
+    with pytest.raises(InputError, match="policy must be one of"):
+        plan_with_avoidance(sc, policy="nope")
+    with pytest.raises(InputError, match="bound must be"):
+        plan_with_avoidance(sc, bound="some")

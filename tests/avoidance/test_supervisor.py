@@ -1,0 +1,246 @@
+"""The supervisor: safety on the exact trajectories, progress, starts in zones, deadlock."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from persimon.avoidance import (
+    Supervisor,
+    Zone,
+    ZoneMember,
+    find_zones,
+    min_distance_exact,
+    supervise,
+)
+from persimon.avoidance._margin import zone_waiting_bounds
+from persimon.errors import DeadlockError, InputError, ScenarioError
+from persimon.motion import SpeedProfile, Trajectory
+from persimon.scenario import scenario_from_dict
+
+from .layouts import eight_and_circle, three_loops, two_loops
+
+LAYOUTS = [two_loops, three_loops, eight_and_circle]
+POLICIES = Supervisor.policies
+
+
+def max_speed_profiles(sc):  # type: ignore[no-untyped-def]
+    return {r.name: SpeedProfile.constant(r.path.length, float(np.max(r.speed.v_max)))
+            for r in sc.robots}
+
+
+def clearance(sc, a, b):  # type: ignore[no-untyped-def]
+    return a.body_radius + b.body_radius + sc.avoidance.safety_distance
+
+
+def check_run(sc, profiles, run, policy):  # type: ignore[no-untyped-def]
+    """Safety, progress and the per-lap waiting bound of one supervised run."""
+    zones = run.zones
+    names = [r.name for r in sc.robots]
+    handicaps = None
+    if policy == "tightest-margin":
+        from persimon.avoidance._margin import robot_margins
+
+        sup = Supervisor(zones, policy, margins=robot_margins(sc, profiles))
+        handicaps = sup.handicaps(names, [profiles[n].period for n in names])
+    W = zone_waiting_bounds(zones, profiles, policy=policy, handicaps=handicaps)
+    for i, a in enumerate(sc.robots):
+        for b in sc.robots[i + 1:]:
+            d = run.min_distance[a.name][b.name]
+            assert d >= clearance(sc, a, b) - 1e-9, (a.name, b.name, d)
+        delta = sum(w for (_, n), w in W.items() if n == a.name)
+        first = max([w for (_, n), w in W.items() if n == a.name], default=0.0)
+        per_lap = run.stop_time_per_lap(a.name, a.start, a.path.length)
+        # Every wait at one zone is bounded by W; each zone is requested once per lap
+        # (lap 0 may also hold the wait of a robot that starts before an entry).
+        for s in run.stops[a.name]:
+            assert s.duration_s <= W[(s.zone_id, a.name)] + 1e-9
+        assert np.all(per_lap[1:] <= delta + 1e-9)
+        assert per_lap[0] <= delta + first + 1e-9
+        # No starvation: each lap takes at most T + Δ (plus one initial wait).
+        T = profiles[a.name].period
+        expect = math.floor((run.duration - first) / (T + delta) - 1e-9)
+        assert run.laps_completed[a.name] >= expect
+        # Waiting robots stop only at stop points (or where they start).
+        stops_at = {round(z.member(a.name).stop, 9) for z in zones if a.name in z.names}
+        for s in run.stops[a.name]:
+            pos = round(s.where_s % a.path.length, 9)
+            assert pos in stops_at or math.isclose(s.where_s, a.start), (a.name, s)
+
+
+@pytest.mark.parametrize("policy", POLICIES)
+@pytest.mark.parametrize("make", LAYOUTS)
+def test_long_runs_are_safe_and_live(make, policy) -> None:  # type: ignore[no-untyped-def]
+    sc = make()
+    profiles = max_speed_profiles(sc)
+    run = supervise(sc, profiles, 3000.0, policy=policy)
+    assert sum(len(v) for v in run.stops.values()) > 0  # the layouts do contend
+    check_run(sc, profiles, run, policy)
+
+
+def test_min_distance_is_exact_against_dense_sampling() -> None:
+    # Oracle: sample both trajectories every 1 ms with the geometry package's point_at; the
+    # exact minimum is at most the sampled one and at most (1 m/s · 1 ms) · 2 below it.
+    sc = eight_and_circle()
+    run = supervise(sc, max_speed_profiles(sc), 60.0)
+    a, b = sc.robots
+    ta, tb = run.trajectories[a.name], run.trajectories[b.name]
+    t = np.arange(0.0, 60.0, 1e-3)
+    pa = a.path.point_at(ta.position(t))
+    pb = b.path.point_at(tb.position(t))
+    sampled = float(np.min(np.hypot(*(pa - pb).T)))
+    exact, when = min_distance_exact(a.path, ta, b.path, tb)
+    assert exact <= sampled + 1e-12
+    assert sampled - exact <= 2e-3
+    p_at = np.hypot(*(a.path.point_at(ta.position(when)) - b.path.point_at(tb.position(when))))
+    assert float(p_at) == pytest.approx(exact, abs=1e-9)
+
+
+def test_stops_are_inserted_in_the_exact_trajectory() -> None:
+    sc = two_loops()
+    profiles = max_speed_profiles(sc)
+    run = supervise(sc, profiles, 200.0)
+    for r in sc.robots:
+        tr = run.trajectories[r.name]
+        assert isinstance(tr, Trajectory)
+        assert tr.t[0] == 0.0
+        assert tr.t[-1] == pytest.approx(200.0)
+        v = tr.speed
+        moving = v > 0
+        # while moving the robot follows its profile exactly (constant speed here)
+        assert v[moving] == pytest.approx(profiles[r.name].speed[0], rel=1e-9)
+        # total stopped time equals the recorded stops
+        stopped = float(np.sum(np.diff(tr.t)[~moving]))
+        assert stopped == pytest.approx(run.stop_time(r.name), abs=1e-9)
+        for s in run.stops[r.name]:
+            assert float(tr.position(s.at_t)) == pytest.approx(s.where_s)
+            assert float(tr.position(s.at_t + s.duration_s)) == pytest.approx(s.where_s)
+
+
+def _zone_sc(start_a: float, start_b: float):  # type: ignore[no-untyped-def]
+    # Two squares crossing at right angles (see test_zones.oblique_pair): zone on a at
+    # s in [9.5, 10.5] (stop 8.9), on b at [4.5, 5.5] (stop 3.9).
+    doc = {
+        "points": {"xy": [[0.0, -10.0]], "production": 0.01},
+        "robots": [
+            {"name": "a", "path": {"waypoints": [[-10, 0], [10, 0], [10, -20], [-10, -20]]},
+             "footprint": {"radius": 1.0}, "consumption": 1.0, "speed": {"min": 0.5, "max": 1.0},
+             "start": start_a},
+            {"name": "b", "path": {"waypoints": [[0, -5], [0, 5], [20, 5], [20, -5]]},
+             "footprint": {"radius": 1.0}, "consumption": 1.0, "speed": {"min": 0.5, "max": 1.0},
+             "start": start_b},
+        ],
+    }
+    return scenario_from_dict(doc)
+
+
+def test_robot_starting_inside_a_zone_holds_it() -> None:
+    # a starts at s = 10 (centre of the zone), b at 3.9 = its stop point: b must wait until
+    # a leaves at s = 10.5, i.e. 0.5 s at 1 m/s.
+    sc = _zone_sc(10.0, 3.9)
+    run = supervise(sc, max_speed_profiles(sc), 30.0)
+    assert run.stops["a"] == ()
+    (stop,) = [s for s in run.stops["b"] if s.at_t < 1.0]
+    assert stop.at_t == pytest.approx(0.0)
+    assert stop.duration_s == pytest.approx(0.5)
+    assert stop.where_s == pytest.approx(3.9)
+    assert run.min_distance["a"]["b"] >= 0.5 - 1e-9
+
+
+def test_robot_starting_in_the_braking_stretch_waits_where_it_starts() -> None:
+    # a inside the zone at 9.6 (leaves after 0.9 s); b at 4.2, between its stop point (3.9)
+    # and its entry (4.5): it requests at t = 0 and waits in place 0.9 s.
+    sc = _zone_sc(9.6, 4.2)
+    run = supervise(sc, max_speed_profiles(sc), 30.0)
+    first = run.stops["b"][0]
+    assert (first.at_t, first.where_s) == (pytest.approx(0.0), pytest.approx(4.2))
+    assert first.duration_s == pytest.approx(0.9)
+    assert run.min_distance["a"]["b"] >= 0.5 - 1e-9
+
+
+def test_two_robots_starting_inside_one_zone_is_an_input_error() -> None:
+    sc = _zone_sc(10.0, 5.0)
+    with pytest.raises(ScenarioError, match=r"robots 'a' and 'b' both start inside zone 0"):
+        supervise(sc, max_speed_profiles(sc), 10.0)
+
+
+def test_deadlock_detector_fires_on_a_broken_zone_table() -> None:
+    # Overlapping zones (invalid: a stop point inside another zone): a holds Z0 from s = 1
+    # and reaches its stop for Z1 at s = 3 while b holds Z1 and reaches its stop for Z0 at
+    # s = 3 too. Each waits for the other: a cycle, reported instead of hanging.
+    zones = (
+        Zone(0, (ZoneMember("a", 1.5, 5.0, 1.0), ZoneMember("b", 3.5, 6.0, 3.0))),
+        Zone(1, (ZoneMember("a", 3.5, 6.0, 3.0), ZoneMember("b", 1.5, 5.0, 1.0))),
+    )
+    prof = SpeedProfile.constant(20.0, 1.0)
+    sup = Supervisor(zones, "fcfs")
+    with pytest.raises(DeadlockError, match=r"a waits for zone 1 held by b.*b waits for zone 0"
+                                            r" held by a|b waits for zone 0 held by a.*a waits"):
+        sup.run(["a", "b"], [prof, prof], [0.0, 0.0], 100.0)
+
+
+def test_bad_inputs() -> None:
+    sc = two_loops()
+    profiles = max_speed_profiles(sc)
+    with pytest.raises(InputError, match="policy must be one of"):
+        supervise(sc, profiles, 10.0, policy="random")
+    with pytest.raises(InputError, match="no speed profile for robot"):
+        supervise(sc, {"a": profiles["a"]}, 10.0)
+    with pytest.raises(InputError, match="duration must be a time > 0 s"):
+        supervise(sc, profiles, -1.0)
+    with pytest.raises(InputError, match="path of length"):
+        supervise(sc, {"a": SpeedProfile.constant(1.0, 1.0), "b": profiles["b"]}, 10.0)
+
+
+def test_tightest_margin_favours_the_tightest_robot() -> None:
+    # Three robots through one point: with explicit margins, the tightest robot (c) waits
+    # no more than under FCFS, and the loosest one (a) no less.
+    sc = three_loops()
+    profiles = max_speed_profiles(sc)
+    fcfs = supervise(sc, profiles, 2000.0)
+    tm = supervise(sc, profiles, 2000.0, policy="tightest-margin",
+                   margins={"a": 1.0, "b": 0.5, "c": 0.0}, ageing=20.0)
+    assert tm.stop_time("c") <= fcfs.stop_time("c")
+    assert tm.stop_time("a") >= fcfs.stop_time("a")
+    check_run_margins = zone_waiting_bounds(
+        tm.zones, profiles, policy="tightest-margin",
+        handicaps=Supervisor(tm.zones, "tightest-margin", margins={"a": 1.0, "b": 0.5, "c": 0.0},
+                             ageing=20.0).handicaps(["a", "b", "c"], [1, 1, 1]))
+    for name in ("a", "b", "c"):
+        for s in tm.stops[name]:
+            assert s.duration_s <= check_run_margins[(s.zone_id, name)] + 1e-9
+
+
+circle = st.tuples(st.floats(-2.5, 2.5), st.floats(-2.5, 2.5), st.floats(1.2, 3.0),
+                   st.floats(0.3, 1.0), st.floats(0.0, 1.0))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(circle, min_size=2, max_size=3), st.sampled_from(POLICIES))
+def test_random_circle_layouts(circles, policy) -> None:  # type: ignore[no-untyped-def]
+    robots = []
+    for i, (x, y, rad, v, u) in enumerate(circles):
+        robots.append({
+            "name": f"r{i}", "path": {"circle": {"center": [x, y], "radius": rad},
+                                      "tolerance": 0.02},
+            "footprint": {"radius": 0.5}, "consumption": 1.0,
+            "speed": {"min": 0.2, "max": v}, "basis": {"kind": "rectangular", "count": 4},
+            "start": u * 2 * math.pi * rad * 0.99,
+        })
+    sc = scenario_from_dict({"points": {"xy": [[0.0, 0.0]], "production": 0.01},
+                             "robots": robots})
+    try:
+        zones = find_zones(sc)
+        profiles = max_speed_profiles(sc)
+        T = max(p.period for p in profiles.values())
+        run = supervise(sc, profiles, 25 * T, policy=policy, zones=zones)
+    except ScenarioError as e:  # whole-loop conflicts or two starts inside one zone
+        error = str(e)
+    else:
+        check_run(sc, profiles, run, policy)
+        return
+    assert "whole loop" in error or "both start inside" in error
