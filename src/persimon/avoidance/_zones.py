@@ -40,6 +40,7 @@ __all__ = [
     "Zone",
     "ZoneMember",
     "braking_distance",
+    "clearances",
     "find_zones",
     "find_zones_on_paths",
     "zones_from_json",
@@ -363,7 +364,10 @@ def robot_vmax(robot: Any) -> float:
 
 
 def clearances(scenario: Any) -> dict[tuple[str, str], float]:
-    """Clearance ``body_r + body_r' + safety`` (m) for every robot pair ``(r, r')``, r before r'."""
+    """Clearance ``body_r + body_r' + safety`` (m) for every robot pair ``(r, r')``, r before r'.
+
+    This is the distance the supervisor keeps between the two centres.
+    """
     rs = scenario.robots
     safety = float(scenario.avoidance.safety_distance)
     return {
