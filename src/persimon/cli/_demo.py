@@ -1,1 +1,33 @@
-"""persimon demo command(s): registered on the shared typer app."""
+"""``persimon demo [--out DIR]``: the embedded scenario, solved, simulated, drawn and reported."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from persimon.cli._app import command
+
+__all__ = ["demo_command"]
+
+
+@command("demo")
+def demo_command(
+    out: Annotated[Path, typer.Option(
+        "--out", "-o", help="Directory for every output file.")] = Path("persimon-demo"),
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="Fewer animation frames, lower resolution.")] = False,
+    progress: Annotated[bool, typer.Option("--progress/--no-progress",
+                                           help="Progress bar on stderr.")] = True,
+) -> None:
+    """Run the demo: three robots with heterogeneous footprints over a production map with
+    hot spots, solved for the maximum stability margin and simulated at the optimal and at
+    constant maximum speed; writes the scenario, solution, simulations, figures, animation
+    (GIF, MP4) and report.html into OUT and prints a summary."""
+    from rich.console import Console
+
+    from persimon.demo import run_demo
+
+    result = run_demo(out, quick=quick, progress=progress)
+    Console(width=max(100, Console().width)).print(result.summary_table())

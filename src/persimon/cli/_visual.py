@@ -1,1 +1,256 @@
-"""persimon visual command(s): registered on the shared typer app."""
+"""``persimon plot``, ``persimon animate`` and ``persimon report``: figures, animations, reports.
+
+Each command reads the scenario (and the solution and simulation files it needs), checks that
+they belong together, draws, and writes its output atomically: on any error nothing is
+written and the exit status is 2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from persimon.cli._app import command
+from persimon.errors import InputError, SolutionFileError
+
+__all__ = ["PLOT_KINDS", "animate_command", "plot_command", "report_command"]
+
+#: The figures ``persimon plot --kind`` draws, and the files each one needs.
+PLOT_KINDS = {
+    "map": (),
+    "speed": ("solution",),
+    "surface": ("simulation",),
+    "snapshot": ("simulation",),
+    "max-field": ("simulation",),
+    "slack": ("solution",),
+}
+
+_IMAGE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def _load_inputs(scenario_path: Path, solution_path: Path | None,
+                 simulation_paths: list[Path]) -> tuple[Any, Any, list[Any]]:
+    from persimon.controllers import load_solution
+    from persimon.scenario import load_scenario
+    from persimon.sim import load_simulation
+
+    scenario = load_scenario(scenario_path)
+    solution = None if solution_path is None else load_solution(solution_path, scenario)
+    sims = []
+    names = tuple(r.name for r in scenario.robots)
+    for p in simulation_paths:
+        sim = load_simulation(p)
+        if tuple(sim.robot_names) != names or sim.n_points != len(scenario.points.xy):
+            msg = (
+                f"{p}: the simulation has robots {list(sim.robot_names)} and {sim.n_points} "
+                f"points but the scenario has robots {list(names)} and "
+                f"{len(scenario.points.xy)} points; pass the simulation of the same scenario"
+            )
+            raise SolutionFileError(msg)
+        sims.append(sim)
+    return scenario, solution, sims
+
+
+def _check_output(output: Path, suffixes: tuple[str, ...], option: str = "--output") -> None:
+    if output.suffix.lower() not in suffixes:
+        msg = (
+            f"{option} {output}: the file name must end in {' or '.join(suffixes)} "
+            f"(got {output.suffix or 'no suffix'!r})"
+        )
+        raise InputError(msg)
+
+
+def _save_figure(fig: Any, output: Path, dpi: float) -> None:
+    from persimon._io import atomic_write
+
+    def write(tmp: Path) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        FigureCanvasAgg(fig)
+        fig.savefig(tmp, format=output.suffix.lower().lstrip("."), dpi=dpi)
+
+    atomic_write(output, write)
+
+
+def _instant(sim: Any, time: float | None) -> tuple[float, np.ndarray]:
+    """The field at ``time`` (a snapshot time, or the end of the run by default)."""
+    t_end = float(sim.t_start + sim.duration)
+    if time is None or np.isclose(time, t_end, rtol=0, atol=1e-9 * max(1.0, t_end)):
+        return t_end, np.asarray(sim.final_field, dtype=np.float64)
+    st = sim.snapshot_times
+    if st is None or sim.snapshots is None:
+        msg = (
+            f"--time {time:g}: the simulation file has no field snapshots, so only the end of "
+            f"the run (t = {t_end:g} s) is known; omit --time"
+        )
+        raise InputError(msg)
+    st = np.asarray(st, dtype=np.float64)
+    k = int(np.argmin(np.abs(st - time)))
+    if abs(st[k] - time) > 1e-6 * max(1.0, abs(time)):
+        msg = (
+            f"--time {time:g}: not a snapshot time of the simulation; the snapshots are at "
+            f"{st[0]:g}..{st[-1]:g} s (nearest {st[k]:g} s)"
+        )
+        raise InputError(msg)
+    return float(st[k]), np.asarray(sim.snapshots[k], dtype=np.float64)
+
+
+@command("plot")
+def plot_command(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
+    kind: Annotated[str, typer.Option(
+        "--kind", "-k",
+        help="map, speed, surface, snapshot, max-field or slack.")] = "map",
+    output: Annotated[Path, typer.Option(
+        "--output", "-o", help="Image to write (.png, .svg or .pdf).")] = Path("figure.png"),
+    solution: Annotated[Path | None, typer.Option(
+        "--solution", help="Solution file (speed, slack).")] = None,
+    simulation: Annotated[list[Path] | None, typer.Option(
+        "--simulation",
+        help="Simulation file (surface, snapshot, max-field); give it twice for max-field to "
+             "compare two runs (e.g. optimal, then constant speed).")] = None,
+    robot: Annotated[str | None, typer.Option(
+        "--robot", help="speed: only this robot (name); all robots by default.")] = None,
+    time: Annotated[float | None, typer.Option(
+        "--time", help="surface, snapshot: a snapshot time (s); the end of the run by "
+                       "default.")] = None,
+    zones: Annotated[bool, typer.Option(
+        "--zones/--no-zones", help="map: draw the collision zones.")] = False,
+    dpi: Annotated[float, typer.Option("--dpi", help="Resolution of raster output.")] = 100.0,
+) -> None:
+    """Draw one figure of a scenario, solution or simulation to an image file."""
+    if kind not in PLOT_KINDS:
+        msg = f"--kind must be one of {', '.join(PLOT_KINDS)} (got {kind!r})"
+        raise InputError(msg)
+    _check_output(output, _IMAGE_SUFFIXES)
+    sims_in = list(simulation or [])
+    needs = PLOT_KINDS[kind]
+    if "solution" in needs and solution is None:
+        msg = f"--kind {kind} needs --solution FILE (a file written by persimon solve)"
+        raise InputError(msg)
+    if "simulation" in needs and not sims_in:
+        msg = f"--kind {kind} needs --simulation FILE (a file written by persimon simulate)"
+        raise InputError(msg)
+    if len(sims_in) > (2 if kind == "max-field" else 1):
+        msg = f"--kind {kind} takes at most {2 if kind == 'max-field' else 1} --simulation"
+        raise InputError(msg)
+    sc, sol, sims = _load_inputs(scenario, solution, sims_in)
+
+    from matplotlib.figure import Figure
+
+    from persimon import plotting
+
+    if kind == "map":
+        from persimon.avoidance import find_zones
+
+        fig = plotting.plot_scenario(sc, zones=find_zones(sc) if zones else None).ax.figure
+    elif kind == "speed":
+        names = [r.name for r in sc.robots]
+        chosen = names if robot is None else [robot]
+        if robot is not None and robot not in names:
+            msg = f"--robot {robot!r} is not in the scenario (robots: {', '.join(names)})"
+            raise InputError(msg)
+        fig = Figure(figsize=(11.0, 4.0 * len(chosen)), layout="constrained")
+        axes = fig.subplots(len(chosen), 2, width_ratios=[1.0, 1.4], squeeze=False)
+        for row, name in enumerate(chosen):
+            plotting.plot_speed_profile(sc, sol, name, (axes[row, 0], axes[row, 1]))
+    elif kind in ("surface", "snapshot"):
+        t, field = _instant(sims[0], time)
+        pos, waiting = plotting.robot_states(sc, sims[0], [t])
+        if kind == "surface":
+            fig = plotting.plot_field_surface(sc, field, pos[0],
+                                              title=f"Field at t = {t:.1f} s").ax.figure
+        else:
+            fig = plotting.plot_field_snapshot(sc, field, pos[0], time=t,
+                                               waiting=waiting[0]).ax.figure
+    elif kind == "max-field":
+        labels = (sims_in[0].stem, sims_in[1].stem if len(sims_in) > 1 else "")
+        fig = plotting.plot_max_field(sims[0], sims[1] if len(sims) > 1 else None,
+                                      labels=labels).ax.figure
+    else:
+        fig = plotting.plot_slack(sc, sol).ax.figure
+    _save_figure(fig, output, dpi)
+    typer.echo(f"wrote {output}")
+
+
+@command("animate")
+def animate_command(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
+    simulation: Annotated[Path, typer.Option(
+        "--simulation", help="Simulation file (persimon simulate).")],
+    output: Annotated[list[Path], typer.Option(
+        "--output", "-o", help="Animation to write, .gif or .mp4 (repeat for both).")],
+    solution: Annotated[Path | None, typer.Option(
+        "--solution", help="Solution file; checked against the scenario (optional).")] = None,
+    frames: Annotated[int, typer.Option("--frames", help="Number of frames.", min=1)] = 60,
+    fps: Annotated[float, typer.Option("--fps", help="Frames per second.", min=0.1)] = 12.0,
+    dpi: Annotated[float, typer.Option("--dpi", help="Pixels per inch (frames 6.4 x 5.6 in).",
+                                       min=10)] = 80.0,
+    progress: Annotated[bool, typer.Option("--progress/--no-progress",
+                                           help="Progress bar on stderr.")] = True,
+) -> None:
+    """Animate a simulation to GIF and/or MP4 (ffmpeg from the imageio-ffmpeg wheel).
+
+    Frames show the exact field at evenly spaced times (points as circles whose area is
+    proportional to the field) and the robots' footprints; robots waiting for a collision
+    zone are drawn hollow and labelled "waiting". A simulation file without field snapshots
+    is re-run exactly from its own trajectories.
+    """
+    from persimon.plotting import ANIMATION_FORMATS, animate
+
+    for out in output:
+        _check_output(out, ANIMATION_FORMATS)
+    sc, _, sims = _load_inputs(scenario, solution, [simulation])
+    animate(sc, sims[0], output, n_frames=frames, fps=fps, dpi=dpi, progress=progress)
+    for out in output:
+        typer.echo(f"wrote {out}")
+
+
+@command("report")
+def report_command(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
+    solution: Annotated[Path, typer.Option("--solution", help="Solution file (persimon solve).")],
+    output: Annotated[Path, typer.Option(
+        "--output", "-o", help="HTML file to write.")] = Path("report.html"),
+    simulation: Annotated[list[Path] | None, typer.Option(
+        "--simulation", help="Simulation file(s); the first is animated, the first two are "
+                             "compared.")] = None,
+    frames: Annotated[int, typer.Option("--frames", help="Animation frames.", min=1)] = 40,
+    zones: Annotated[bool, typer.Option(
+        "--zones/--no-zones", help="Draw the collision zones on the map.")] = False,
+    title: Annotated[str, typer.Option("--title", help="Page title.")] = "persimon report",
+    progress: Annotated[bool, typer.Option("--progress/--no-progress",
+                                           help="Progress bar on stderr.")] = True,
+) -> None:
+    """Write one self-contained HTML report (opens offline): scenario, solution table,
+    figures and an animation player."""
+    from persimon.plotting import figure_to_png, render_frames
+    from persimon.report import standard_figures, write_report
+
+    _check_output(output, (".html", ".htm"))
+    sims_in = list(simulation or [])
+    sc, sol, sims = _load_inputs(scenario, solution, sims_in)
+    named = {}
+    for p, s in zip(sims_in, sims, strict=True):
+        key = p.stem
+        while key in named:
+            key += "'"
+        named[key] = s
+    zone_list = None
+    if zones:
+        from persimon.avoidance import find_zones
+
+        zone_list = find_zones(sc)
+    figs = standard_figures(sc, sol, named, zones=zone_list)
+    pngs = {k: (caption, figure_to_png(f, dpi=90)) for k, (caption, f) in figs.items()}
+    pngs_frames: list[bytes] = []
+    times: Any = ()
+    if sims:
+        fr = render_frames(sc, sims[0], n_frames=frames, progress=progress)
+        pngs_frames, times = fr.pngs(), fr.times
+    write_report(output, sc, sol, named, figures=pngs, frames=pngs_frames, frame_times=times,
+                 title=title)
+    typer.echo(f"wrote {output}")

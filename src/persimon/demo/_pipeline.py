@@ -120,13 +120,9 @@ class DemoResult:
         return t
 
 
-def _save_png(path: Path, fig: Any, dpi: float) -> Path:
-    from persimon.plotting import figure_to_png
-
-    png = figure_to_png(fig, dpi=dpi)
-
+def _write_bytes(path: Path, data: bytes) -> Path:
     def write(tmp: Path) -> None:
-        tmp.write_bytes(png)
+        tmp.write_bytes(data)
 
     return atomic_write(path, write)
 
@@ -175,17 +171,8 @@ def run_demo(
     """
     from persimon.avoidance import find_zones
     from persimon.controllers import Status, solve, write_solution
-    from persimon.plotting import (
-        animate,
-        plot_field_snapshot,
-        plot_field_surface,
-        plot_max_field,
-        plot_scenario,
-        plot_slack,
-        plot_speed_profile,
-        robot_states,
-    )
-    from persimon.report import write_report
+    from persimon.plotting import animate, figure_to_png
+    from persimon.report import standard_figures, write_report
     from persimon.sim import simulate, write_simulation
 
     out = Path(out_dir)
@@ -229,54 +216,18 @@ def run_demo(
                                                       sim_const)
     lap("simulate")
 
-    from matplotlib.figure import Figure
-
     dpi = 70 if quick else 90
-    figures: dict[str, tuple[str, Any]] = {}
     try:
         zones = find_zones(scenario)
     except PersimonError:
         # Zones are decoration on the map here; paths too close for zones do not stop the demo.
         zones = ()
-    figures["scenario"] = ("Scenario: production rate, paths and footprints",
-                           plot_scenario(scenario, zones=zones or None).ax.figure)
-    fig = Figure(figsize=(11.0, 4.0 * len(scenario.robots)), layout="constrained")
-    axes = fig.subplots(len(scenario.robots), 2, width_ratios=[1.0, 1.4], squeeze=False)
-    for r in range(len(scenario.robots)):
-        plot_speed_profile(scenario, solution, r, (axes[r, 0], axes[r, 1]))
-    figures["speed"] = ("Optimal speed along each path: the path coloured by speed, and v(s) "
-                        "with its limits", fig)
-
-    t_end = np.array([sim_opt.duration])
-    top = max(float(np.max(sim_opt.final_field)), float(np.max(sim_const.final_field)))
-    fig = Figure(figsize=(13.0, 5.4), layout="constrained")
-    for k, (sim, label) in enumerate(((sim_opt, "optimal speeds"),
-                                      (sim_const, "constant max speed"))):
-        ax = fig.add_subplot(1, 2, k + 1, projection="3d", computed_zorder=False)
-        pos = robot_states(scenario, sim, t_end)[0][0]
-        plot_field_surface(scenario, sim.final_field, pos, ax,
-                           title=f"{label}: field at t = {sim.duration:.0f} s", zmax=top)
-    figures["surface"] = ("The field as a surface after the run, on one scale: optimal "
-                          "against constant maximum speed", fig)
-
-    fig = Figure(figsize=(15.0, 4.8), layout="constrained")
-    axes = fig.subplots(1, 3)
-    idx = np.round(np.linspace(0, snap_times.size - 1, 5)[1:4]).astype(int)
-    snapshots = np.asarray(sim_opt.snapshots, dtype=np.float64)
-    ref = float(np.max(snapshots))
-    for ax, i in zip(axes, idx, strict=True):
-        t = float(snap_times[i])
-        pos, waiting = robot_states(scenario, sim_opt, [t])
-        plot_field_snapshot(scenario, snapshots[i], pos[0], ax, time=t,
-                            waiting=waiting[0], reference=ref)
-        ax.set_title(f"optimal speeds, t = {t:.0f} s")
-    figures["snapshots"] = ("Snapshots: circle area proportional to the field", fig)
-    figures["max-field"] = ("Largest field value over time, optimal against constant maximum "
-                            "speed", plot_max_field(sim_opt, sim_const).ax.figure)
-    figures["slack"] = ("Tolerable production error per point; rings mark the binding points",
-                        plot_slack(scenario, solution).ax.figure)
-    for key, (_, f) in figures.items():
-        files[f"figure {key}"] = _save_png(out / f"{key}.png", f, dpi)
+    sims = {"optimal speeds": sim_opt, "constant max speed": sim_const}
+    figures = standard_figures(scenario, solution, sims, zones=zones)
+    # Render each figure once: the same PNG goes to its file and into the report.
+    pngs = {key: (caption, figure_to_png(f, dpi=dpi)) for key, (caption, f) in figures.items()}
+    for key, (_, png) in pngs.items():
+        files[f"figure {key}"] = _write_bytes(out / f"{key}.png", png)
     lap("figures")
 
     frames = animate(scenario, sim_opt, [out / "animation.gif", out / "animation.mp4"],
@@ -287,10 +238,8 @@ def run_demo(
     lap("animation")
 
     files["report"] = write_report(
-        out / "report.html", scenario, solution,
-        {"optimal speeds": sim_opt, "constant max speed": sim_const},
-        figures=figures, frames=frames.pngs(), frame_times=frames.times, fps=frames.fps,
-        title="persimon demo report",
+        out / "report.html", scenario, solution, sims, figures=pngs, frames=frames.pngs(),
+        frame_times=frames.times, fps=frames.fps, title="persimon demo report",
     )
     lap("report")
     return DemoResult(out, scenario, solution, sim_opt, sim_const, files, seconds)

@@ -29,6 +29,7 @@ __all__ = [
     "ANIMATION_FORMATS",
     "Frames",
     "animate",
+    "ensure_snapshots",
     "frame_times",
     "render_frames",
     "robot_states",
@@ -102,8 +103,8 @@ def frame_times(simulation: Any, n_frames: int | None = None) -> FloatArray:
     st = getattr(simulation, "snapshot_times", None)
     if st is None or getattr(simulation, "snapshots", None) is None or len(st) == 0:
         msg = (
-            "the simulation has no field snapshots to animate; simulate with snapshot times "
-            "(e.g. persimon simulate --snapshots 60) or use persimon.demo"
+            "the simulation has no field snapshots to animate; simulate with snapshot_times "
+            "or pass it through persimon.plotting.ensure_snapshots"
         )
         raise InputError(msg)
     st = np.asarray(st, dtype=np.float64)
@@ -114,6 +115,41 @@ def frame_times(simulation: Any, n_frames: int | None = None) -> FloatArray:
         raise InputError(msg)
     idx = np.unique(np.round(np.linspace(0, st.size - 1, n_frames)).astype(np.intp))
     return st[idx]
+
+
+def ensure_snapshots(scenario: Any, simulation: Any, n_frames: int = 60) -> Any:
+    """``simulation`` itself if it kept field snapshots, else an exact re-run that keeps them.
+
+    The re-run follows the simulation's own trajectories (stops included) from a zero field
+    with ``n_frames + 1`` evenly spaced snapshot times, using the exact event-driven
+    simulator, and must reproduce the file's final field; a run that started from another
+    field or used random production cannot be reproduced and is refused.
+
+    Raises
+    ------
+    InputError
+        If the re-run does not reproduce ``simulation.final_field``.
+    """
+    st = getattr(simulation, "snapshot_times", None)
+    if st is not None and len(st) and getattr(simulation, "snapshots", None) is not None:
+        return simulation
+    from persimon.sim import simulate
+
+    t0 = float(simulation.t_start)
+    times = np.linspace(t0, t0 + float(simulation.duration), int(n_frames) + 1)
+    rerun = simulate(scenario, list(simulation.trajectories), float(simulation.duration),
+                     samples=max(2, int(np.size(simulation.times))), snapshot_times=times)
+    want = np.asarray(simulation.final_field, dtype=np.float64)
+    got = np.asarray(rerun.final_field, dtype=np.float64)
+    scale = max(1.0, float(np.max(np.abs(want), initial=0.0)))
+    if want.shape != got.shape or float(np.max(np.abs(want - got), initial=0.0)) > 1e-6 * scale:
+        msg = (
+            "the simulation file has no field snapshots and re-running its trajectories from a "
+            "zero field does not reproduce its final field (it started from another field or "
+            "used random production); simulate again keeping snapshots"
+        )
+        raise InputError(msg)
+    return rerun
 
 
 def robot_states(scenario: Any, simulation: Any, times: ArrayLike
@@ -190,6 +226,7 @@ def render_frames(
 
     from persimon.plotting._field import plot_field_snapshot
 
+    simulation = ensure_snapshots(scenario, simulation, 60 if n_frames is None else n_frames)
     times = frame_times(simulation, n_frames)
     fields = _field_at(simulation, times)
     if fields.shape[1] != len(scenario.points.xy):
@@ -312,8 +349,9 @@ def animate(
     ----------
     scenario : Scenario
     simulation : SimulationResult
-        Needs ``snapshot_times (S,)`` and ``snapshots (S, N)`` (the exact field at those
-        times) and one ``Trajectory`` per robot; stops in a trajectory (waiting for a
+        Its ``snapshot_times (S,)`` and ``snapshots (S, N)`` (the exact field at those times)
+        give the frames; without snapshots it is re-run exactly (:func:`ensure_snapshots`).
+        One ``Trajectory`` per robot gives the positions; stops in a trajectory (waiting for a
         collision zone) show as a hollow, dashed footprint labelled "waiting".
     path : path-like or sequence of path-like
         Output file(s), ``.gif`` or ``.mp4``; each is written atomically.
