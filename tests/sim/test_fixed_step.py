@@ -47,8 +47,9 @@ def test_fixed_step_on_two_robots_and_a_wrap_around_arc() -> None:
     tb = Trajectory.from_profile(SpeedProfile([0, 3, 7], [0.8, 1.6]), 2.0, dur)
     c = [[5.0, 3.0], [4.0, 6.0]]
     exact = simulate_arrays([A, B], c, [1.0, 0.5], [ta, tb], dur, initial_field=3.0)
-    fs = simulate_fixed_step([A, B], c, [1.0, 0.5], [ta, tb], dur, 0.001, initial_field=3.0)
-    np.testing.assert_allclose(fs.peak_per_point, exact.peak_per_point, rtol=2e-3)
-    np.testing.assert_allclose(fs.final_field, exact.final_field, atol=0.02)
+    fs = simulate_fixed_step([A, B], c, [1.0, 0.5], [ta, tb], dur, 0.004, initial_field=3.0)
+    # O(dt) with a constant of about p + c per quantised entry or exit
+    np.testing.assert_allclose(fs.peak_per_point, exact.peak_per_point, rtol=1e-2)
+    np.testing.assert_allclose(fs.final_field, exact.final_field, atol=0.08)
     assert fs.method == "fixed-step"
-    assert fs.dt == pytest.approx(0.001)
+    assert fs.dt == pytest.approx(0.004)

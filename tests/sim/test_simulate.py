@@ -15,7 +15,7 @@ from ._cases import arcs
 UNIT = SpeedProfile.constant(10.0, 1.0)  # L = 10 m at 1 m/s: T = 10 s
 
 
-def test_one_arc_peak_is_p_times_T_minus_tau_and_periodic() -> None:
+def test_one_arc_peak_is_p_times_period_minus_tau_and_periodic() -> None:
     # Arc [2, 3], p = 1, c = 20, from s = 0 and Z = 0: Z(2) = 2, then -19/s to 0 at 2 + 2/19,
     # 0 until the exit at 3, +1/s for 9 s until the next entry at 12: peak 9 = p (T - tau),
     # every lap. At t = 100 the robot left the arc at 93: Z = 7.
@@ -170,6 +170,6 @@ def test_bad_inputs_are_input_errors() -> None:
         simulate_arrays([a], [[1.0]], [1.0], [tr], 5.0, initial_field=-1.0)
     with pytest.raises(InputError, match="one rate per point"):
         simulate_arrays([a], [[1.0]], [1.0, 2.0], [tr], 5.0)
+    other = Trajectory.from_profile(SpeedProfile.constant(7.0, 1.0), 0.0, 10.0)
     with pytest.raises(InputError, match="length"):
-        other = Trajectory.from_profile(SpeedProfile.constant(7.0, 1.0), 0.0, 10.0)
         simulate_arrays([a], [[1.0]], [1.0], [other], 5.0)

@@ -107,7 +107,7 @@ def test_unstable_and_idle_points() -> None:
                            initial_field=[0.0, 2.0, 0.0])
     # point 0: c tau = 5 < p T = 10; point 1: never covered, p = 0; point 2: always covered
     assert ss.stable.tolist() == [False, False, True]
-    assert ss.peak[0] == np.inf and ss.peak[1] == 0.0 and ss.peak[2] == 0.0
+    assert ss.peak.tolist() == [np.inf, 0.0, 0.0]
     assert ss.time_to_steady.tolist() == [np.inf, np.inf, 0.0]
 
 
