@@ -1,4 +1,4 @@
-"""persimon runtime commands: ``agent`` (one robot process), ``run``, ``replay``, ``clear-zone``."""
+"""Runtime commands: ``agent`` (one robot process), ``run``, ``replay``, ``clear-zone``."""
 
 from __future__ import annotations
 
@@ -6,48 +6,60 @@ import logging
 import math
 import sys
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
 from persimon.cli._app import command
 
-__all__: list[str] = []
+__all__ = ["agent_command", "clear_zone_command", "replay_command", "run_command"]
 
-_ENDPOINT_HELP = "Zenoh endpoint, e.g. tcp/127.0.0.1:7447 (repeatable; default: loopback mesh)."
+_EP = "Zenoh endpoint, e.g. tcp/127.0.0.1:7447 (repeatable; default: the loopback mesh)."
 
 
 @command("agent")
-def agent(
-    scenario: Path = typer.Argument(..., help="Scenario file."),
-    solution: Path = typer.Option(..., "--solution", help="Solution file (persimon solve)."),
-    robot: str = typer.Option(..., "--robot", help="Name of the robot this process runs."),
-    zones: Path | None = typer.Option(None, "--zones", help="Zone table (JSON); default: "
-                                      "computed from the scenario with the tracking margin."),
-    session: str = typer.Option("persimon", "--session", help="Session name of the run."),
-    speedup: float = typer.Option(1.0, "--speedup", help="Simulated seconds per wall second."),
-    duration: float = typer.Option(math.inf, "--duration", help="Simulated seconds to run."),
-    epoch: float | None = typer.Option(None, "--epoch", help="Wall time (Unix s) of "
-                                       "simulated time 0, shared by the agents of a run."),
-    start: float | None = typer.Option(None, "--start", help="Start arc length (m); "
-                                       "default: the scenario's."),
-    listen: list[str] = typer.Option([], "--listen", help=_ENDPOINT_HELP),
-    connect: list[str] = typer.Option([], "--connect", help=_ENDPOINT_HELP),
-    base_port: int = typer.Option(7447, "--base-port", help="Loopback mesh: robot i listens "
-                                  "on base + i, the monitor on base + n."),
-    zenoh_config: Path | None = typer.Option(None, "--zenoh-config",
-                                             help="Zenoh JSON5 configuration (real networks)."),
-    tracking_margin: float = typer.Option(0.05, "--tracking-margin",
-                                          help="Tracking error bound added to zones (m)."),
-    lease: float = typer.Option(1.0, "--lease", help="Grant lease (wall s)."),
-    retry: float = typer.Option(0.1, "--retry", help="Request retransmission period (wall s)."),
-    drop: float = typer.Option(0.0, "--drop", help="Fault injection: drop probability."),
-    duplicate: float = typer.Option(0.0, "--duplicate", help="Fault injection: duplicate "
-                                    "probability."),
-    delay: float = typer.Option(0.0, "--delay", help="Fault injection: max delay (wall s)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the fault injection."),
-    verbose: bool = typer.Option(False, "--verbose", help="Log protocol warnings to stderr."),
+def agent_command(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file.")],
+    solution: Annotated[Path, typer.Option("--solution", help="Solution file (persimon solve).")],
+    robot: Annotated[str, typer.Option("--robot", help="Name of the robot this process runs.")],
+    zones: Annotated[Path | None, typer.Option(
+        "--zones", help="Zone table (JSON); default: computed from the scenario, inflated by "
+                        "the tracking margin.")] = None,
+    session: Annotated[str, typer.Option("--session", help="Session name of the run.")
+                       ] = "persimon",
+    speedup: Annotated[float, typer.Option("--speedup", help="Simulated s per wall s.")] = 1.0,
+    duration: Annotated[float, typer.Option(
+        "--duration", help="Simulated seconds to run (default: until killed).")] = math.inf,
+    epoch: Annotated[float | None, typer.Option(
+        "--epoch", help="Wall time (Unix s) of simulated time 0, shared by a run's agents; "
+                        "default: now.")] = None,
+    start: Annotated[float | None, typer.Option(
+        "--start", help="Start arc length (m); default: the scenario's.")] = None,
+    listen: Annotated[list[str] | None, typer.Option("--listen", help=_EP)] = None,
+    connect: Annotated[list[str] | None, typer.Option("--connect", help=_EP)] = None,
+    base_port: Annotated[int, typer.Option(
+        "--base-port", help="Loopback mesh: robot i listens on base + i, the monitor on "
+                            "base + n.")] = 7447,
+    zenoh_config: Annotated[Path | None, typer.Option(
+        "--zenoh-config", help="Zenoh JSON5 configuration file (real networks).")] = None,
+    tracking_margin: Annotated[float, typer.Option(
+        "--tracking-margin", help="Tracking error bound added to the zones (m).")] = 0.05,
+    lease: Annotated[float, typer.Option("--lease", help="Grant lease (wall s).")] = 1.0,
+    retry: Annotated[float, typer.Option(
+        "--retry", help="Request retransmission period (wall s).")] = 0.1,
+    drop: Annotated[float, typer.Option("--drop", help="Fault injection: drop probability.")
+                    ] = 0.0,
+    duplicate: Annotated[float, typer.Option(
+        "--duplicate", help="Fault injection: duplication probability.")] = 0.0,
+    delay: Annotated[float, typer.Option(
+        "--delay", help="Fault injection: uniform random delay up to this (wall s).")] = 0.0,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the fault injection.")] = 0,
+    verbose: Annotated[bool, typer.Option("--verbose", help="Log warnings to stderr.")] = False,
 ) -> None:
-    """Run one robot as its own process: its speed controller, path and the zone table."""
+    """Run one robot as its own process: its speed controller, its path and the zone table.
+
+    Prints a one-line JSON summary (laps, zone entries, waiting, tracking error) at the end.
+    """
     from persimon.runtime import AgentConfig, Faults, make_agent
     from persimon.runtime._agent import summary_line
 
@@ -55,9 +67,92 @@ def agent(
     config = AgentConfig(session=session, speedup=speedup, epoch=epoch, duration=duration,
                          lease=lease, retry=retry,
                          faults=Faults(drop=drop, duplicate=duplicate, delay=delay, seed=seed),
-                         listen=tuple(listen), connect=tuple(connect),
+                         listen=tuple(listen or ()), connect=tuple(connect or ()),
                          zenoh_config=None if zenoh_config is None else str(zenoh_config))
     a = make_agent(str(scenario), str(solution), robot, config,
                    zones_path=None if zones is None else str(zones), start=start,
                    tracking_margin=tracking_margin, base_port=base_port)
     print(summary_line(a.run()), flush=True)
+
+
+@command("run")
+def run_command(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file.")],
+    solution: Annotated[Path, typer.Option("--solution", help="Solution file (persimon solve).")],
+    duration: Annotated[float, typer.Option("--duration", help="Simulated seconds.")],
+    log: Annotated[Path, typer.Option("--log", help="JSON-lines log to write.")],
+    speedup: Annotated[float, typer.Option("--speedup", help="Simulated s per wall s.")] = 1.0,
+    replay_out: Annotated[Path | None, typer.Option(
+        "--replay-out", help="Also write the log replayed as a simulation file (JSON).")] = None,
+    base_port: Annotated[int | None, typer.Option(
+        "--base-port", help="First loopback port (default: a free range).")] = None,
+    live: Annotated[bool, typer.Option("--live/--no-live", help="Show the live table.")] = True,
+    drop: Annotated[float, typer.Option("--drop", help="Fault injection in every agent.")
+                    ] = 0.0,
+    delay: Annotated[float, typer.Option("--delay", help="Fault injection (wall s).")] = 0.0,
+    duplicate: Annotated[float, typer.Option("--duplicate", help="Fault injection.")] = 0.0,
+) -> None:
+    """Run one agent process per robot plus the monitor; log poses, field and separations.
+
+    Exit status 6 if two robots came closer than their clearance.
+    """
+    from persimon.errors import RuntimeFault
+    from persimon.runtime import Faults, replay_log, run
+    from persimon.sim import write_simulation
+
+    faults = Faults(drop=drop, delay=delay, duplicate=duplicate)
+    res = run(scenario, solution, duration, speedup=speedup, log=log, base_port=base_port,
+              faults=faults, live=live and sys.stdout.isatty())
+    s = res.summary
+    for pair, v in s["min_separation"].items():
+        d = "-" if v["distance"] is None else f"{v['distance']:.3f}"
+        print(f"min separation {pair}: {d} m (clearance {v['clearance']:.3f} m)")
+    print(f"peak field {s['peak_field']:.6g}; laps " +
+          ", ".join(f"{k} {v}" for k, v in s["laps"].items()) + f"; log {log}")
+    if replay_out is not None:
+        write_simulation(replay_out, replay_log(log))
+    if res.collisions:
+        msg = (f"robots {', '.join(res.collisions)} came closer than their clearance; see the "
+               f"separation records in {log}")
+        raise RuntimeFault(msg)
+    bad = {k: v for k, v in res.exit_codes.items() if v not in (0, None)}
+    if bad:
+        msg = f"agents exited with errors: {bad}; run one with persimon agent --verbose"
+        raise RuntimeFault(msg)
+
+
+@command("replay")
+def replay_command(
+    log: Annotated[Path, typer.Argument(help="JSON-lines log of persimon run.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Simulation file to write.")],
+    scenario: Annotated[Path | None, typer.Option(
+        "--scenario", help="Scenario file (default: the one named in the log).")] = None,
+) -> None:
+    """Replay a runtime log as a simulation file (same keys as persimon simulate)."""
+    from persimon.runtime import replay_log
+    from persimon.scenario import load_scenario
+    from persimon.sim import write_simulation
+
+    sc = None if scenario is None else load_scenario(scenario)
+    result = replay_log(log, sc)
+    write_simulation(output, result)
+    print(f"peak field {result.peak_field:.6g} over {result.duration:g} s → {output}")
+
+
+@command("clear-zone")
+def clear_zone_command(
+    zone: Annotated[int, typer.Option("--zone", help="Zone id (from the zone table).")],
+    robot: Annotated[str, typer.Option("--robot", help="The dead robot that blocks it.")],
+    connect: Annotated[list[str], typer.Option("--connect", help=_EP)],
+    session: Annotated[str, typer.Option("--session", help="Session name of the run.")
+                       ] = "persimon",
+    repeat: Annotated[int, typer.Option("--repeat", help="Times to send the command.")] = 5,
+) -> None:
+    """Operator: declare that dead robot ROBOT is no longer in ZONE, so it stops blocking it.
+
+    Only do this once the robot is known to be physically out of the zone.
+    """
+    from persimon.runtime import clear_zone
+
+    clear_zone(session, zone, robot, connect, repeat=repeat)
+    print(f"sent clear of zone {zone} for {robot} to session {session}")

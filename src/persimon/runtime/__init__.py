@@ -5,6 +5,7 @@ and liveness argument.
 """
 
 from persimon.runtime._agent import Agent, AgentConfig, ZoneLeg
+from persimon.runtime._field import FieldIntegrator, Track
 from persimon.runtime._messages import (
     PROTOCOL_VERSION,
     ClearMessage,
@@ -16,7 +17,11 @@ from persimon.runtime._messages import (
     encode,
     parse_message,
 )
+from persimon.runtime._monitor import LOG_FORMAT, Monitor, clearance_matrix, read_log
+from persimon.runtime._operator import clear_zone
 from persimon.runtime._protocol import PeerView, ZoneProtocol
+from persimon.runtime._replay import replay_log
+from persimon.runtime._runner import Runner, RunResult, run
 from persimon.runtime._setup import (
     DEFAULT_BASE_PORT,
     DEFAULT_TRACKING_MARGIN,
@@ -35,17 +40,21 @@ from persimon.runtime._tracking import (
 )
 from persimon.runtime._transport import Faults, LivelinessEvent, Transport
 
-__all__ = [
-    "DEFAULT_BASE_PORT",
-    "DEFAULT_TRACKING_MARGIN",
-    "PROTOCOL_VERSION",
+# Plain sorted() order, as tests/test_exported_members.py checks (not ruff's isort order).
+__all__ = [  # noqa: RUF022
     "Agent",
     "AgentConfig",
     "ClearMessage",
+    "DEFAULT_BASE_PORT",
+    "DEFAULT_TRACKING_MARGIN",
     "DFLTracker",
     "Faults",
+    "FieldIntegrator",
     "GrantMessage",
+    "LOG_FORMAT",
     "LivelinessEvent",
+    "Monitor",
+    "PROTOCOL_VERSION",
     "PathSampler",
     "PeerView",
     "Pose",
@@ -54,15 +63,23 @@ __all__ = [
     "ReferenceMotion",
     "ReleaseMessage",
     "RequestMessage",
+    "RunResult",
+    "Runner",
     "StatusMessage",
+    "Track",
     "TrackerGains",
     "Transport",
     "ZoneLeg",
     "ZoneProtocol",
+    "clear_zone",
+    "clearance_matrix",
     "default_endpoints",
     "encode",
     "free_base_port",
     "make_agent",
     "parse_message",
+    "read_log",
+    "replay_log",
+    "run",
     "runtime_zones",
 ]

@@ -192,13 +192,15 @@ class Agent:
         if self.leg is None:
             here = self._inside_now()
             if here is not None:
-                # Started (or restarted) inside a zone: it cannot be undone, only left.
-                here.stage = "inside"
+                # Started (or restarted) inside a zone: stand still and ask for it like at a
+                # stop point (the runner refuses two robots starting in the same zone).
+                here.stop = ref.s
+                here.stage = "wanting"
                 self.leg = here
-                self._commit_token(here.zone)
-                self._outbox += p.enter(here.zone)
-                return
-            self.leg = self._next_leg()
+                self._outbox += p.want(here.zone, now)
+                ref.brake_to(ref.s)
+            else:
+                self.leg = self._next_leg()
             if self.leg is None:
                 return
         leg = self.leg

@@ -77,7 +77,7 @@ class ZoneProtocol:
     >>> a = ZoneProtocol("a", 1, {0: ("a", "b")})
     >>> b = ZoneProtocol("b", 2, {0: ("a", "b")})
     >>> _ = [p.peer_alive(n, i, True, 0.0) for p, n, i in ((a, "b", 2), (b, "a", 1))]
-    >>> [req] = a.want(0, now=0.0)
+    >>> req, status = a.want(0, now=0.0)
     >>> [grant] = b.handle(req, now=0.0)
     >>> a.handle(grant, now=0.01), a.may_enter(0, now=0.01)
     ([], True)

@@ -11,6 +11,7 @@ from persimon.errors import InputError
 __all__ = [
     "DEFAULT_BASE_PORT",
     "DEFAULT_TRACKING_MARGIN",
+    "check_starts",
     "default_endpoints",
     "free_base_port",
     "make_agent",
@@ -44,6 +45,28 @@ def runtime_zones(scenario: Any, tracking_margin: float = DEFAULT_TRACKING_MARGI
     inflated = dataclasses.replace(
         av, safety_distance=float(av.safety_distance) + 2.0 * float(tracking_margin))
     return find_zones(dataclasses.replace(scenario, avoidance=inflated))
+
+
+def check_starts(scenario: Any, zones: Any) -> None:
+    """Refuse two robots that start inside the same zone (no protocol can separate them).
+
+    Raises
+    ------
+    InputError
+        Naming the zone, the robots and their start arc lengths.
+    """
+    for z in zones:
+        inside = []
+        for m in z.members:
+            r = next(r for r in scenario.robots if r.name == m.name)
+            L = float(r.path.length)
+            if (float(r.start) - m.entry) % L < m.exit - m.entry:
+                inside.append(f"{m.name} (start {float(r.start):g} m, zone [{m.entry:.3g}, "
+                              f"{m.exit:.3g}] m)")
+        if len(inside) > 1:
+            msg = (f"robots {', '.join(inside)} all start inside collision zone {z.id}; "
+                   f"move their start positions so that at most one starts in each zone")
+            raise InputError(msg)
 
 
 def robot_index(scenario: Any, name: str) -> int:

@@ -190,9 +190,8 @@ class DFLTracker:
     A robot started 0.1 m beside a reference moving along the x axis at 0.5 m/s converges:
 
     >>> tr = DFLTracker(Pose(0.0, 0.1, 0.0, 0.5))
-    >>> for k in range(400):
-    ...     t = 0.01 * (k + 1)
-    ...     tr.step(Reference(0.5 * t, 0.0, 0.5, 0.0, 0.0, 0.0), 0.01)
+    >>> for k in range(400):   # the reference at the start of each step
+    ...     tr.step(Reference(0.005 * k, 0.0, 0.5, 0.0, 0.0, 0.0), 0.01)
     >>> tr.error(Reference(0.5 * 4.0, 0.0, 0.5, 0.0, 0.0, 0.0)) < 1e-3
     True
     """

@@ -260,4 +260,4 @@ class Transport:
         self._delayed.clear()
         for tok in list(self._tokens):
             self.undeclare(tok)
-        self.session.close()
+        self.session.close()  # type: ignore[no-untyped-call]

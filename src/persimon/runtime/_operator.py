@@ -1,0 +1,36 @@
+"""Operator commands sent into a running session."""
+
+from __future__ import annotations
+
+import time
+import uuid
+from collections.abc import Sequence
+
+from persimon.errors import InputError
+from persimon.runtime._messages import ClearMessage
+from persimon.runtime._transport import Transport
+
+__all__ = ["clear_zone"]
+
+
+def clear_zone(session: str, zone: int, robot: str, connect: Sequence[str], *,
+               repeat: int = 5, listen: Sequence[str] = (), settle: float = 0.5) -> None:
+    """Tell every agent of ``session`` that dead robot ``robot`` no longer blocks ``zone``.
+
+    The command is sent ``repeat`` times (it is idempotent) after ``settle`` wall seconds for
+    the connections to come up. Agents ignore it for a robot they see alive: a live robot
+    speaks for itself.
+    """
+    if not connect:
+        msg = "clear-zone needs at least one --connect endpoint of an agent of the session"
+        raise InputError(msg)
+    tr = Transport(session, "operator", list(listen), list(connect))
+    try:
+        time.sleep(settle)
+        op = uuid.uuid4().hex[:8]
+        for k in range(max(1, repeat)):
+            tr.send(ClearMessage(sender="operator", inc=0, msg_id=f"operator:{op}:{k}", ts=0,
+                                 zone=zone, robot=robot), faulty=False)
+            time.sleep(0.1)
+    finally:
+        tr.close()

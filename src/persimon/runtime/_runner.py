@@ -1,0 +1,297 @@
+"""``persimon run``: one agent process per robot, plus the monitor in this process."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from persimon._io import write_json
+from persimon.errors import InputError, RuntimeFault
+from persimon.runtime._monitor import Monitor
+from persimon.runtime._setup import (
+    DEFAULT_TRACKING_MARGIN,
+    check_starts,
+    free_base_port,
+    runtime_zones,
+)
+from persimon.runtime._transport import Faults, Transport
+
+__all__ = ["RunResult", "Runner", "run"]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Outcome of a run: the monitor's summary record and each agent's own summary."""
+
+    log: Path | None
+    summary: dict[str, Any]
+    agents: dict[str, dict[str, Any] | None]
+    exit_codes: dict[str, int | None]
+    events: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def collisions(self) -> list[str]:
+        """Robot pairs that came closer than their clearance (monitor's poses)."""
+        return list(self.summary["collisions"])
+
+
+class Runner:
+    """Starts and supervises the agent processes of one run, and runs the monitor.
+
+    Parameters
+    ----------
+    scenario, solution : path
+        Scenario and solution files, passed to every agent.
+    duration : float
+        Simulated seconds.
+    speedup : float
+        Simulated seconds per wall second.
+    log : path, optional
+        JSON-lines log to write.
+    faults : Faults or mapping of robot name to Faults, optional
+        Fault injection per agent.
+    base_port : int, optional
+        First loopback port (default: a free range).
+    startup : float
+        Wall seconds between spawning the agents and simulated time 0.
+    tracking_margin : float
+        Inflation of the zones for the tracking error (m).
+    agent_args : sequence of str
+        Extra options for every ``persimon agent``.
+    """
+
+    def __init__(self, scenario: str | os.PathLike[str], solution: str | os.PathLike[str],
+                 duration: float, *, speedup: float = 1.0,
+                 log: str | os.PathLike[str] | None = None,
+                 faults: Faults | Mapping[str, Faults] | None = None,
+                 base_port: int | None = None, startup: float = 3.0,
+                 tracking_margin: float = DEFAULT_TRACKING_MARGIN,
+                 agent_args: Sequence[str] = ()) -> None:
+        from persimon.avoidance import zones_to_json
+        from persimon.controllers import load_solution
+        from persimon.scenario import load_scenario
+
+        if not (duration > 0 and speedup > 0):
+            msg = f"duration and speedup must be > 0 (got {duration} s, x{speedup})"
+            raise InputError(msg)
+        self.scenario_path, self.solution_path = str(scenario), str(solution)
+        self.scenario = load_scenario(self.scenario_path)
+        load_solution(self.solution_path, self.scenario)  # fail here, not in every agent
+        self.names = [r.name for r in self.scenario.robots]
+        self.duration, self.speedup = float(duration), float(speedup)
+        self.zones = runtime_zones(self.scenario, tracking_margin)
+        check_starts(self.scenario, self.zones)
+        self.session = f"run-{uuid.uuid4().hex[:8]}"
+        n = len(self.names)
+        self.base_port = free_base_port(n + 2) if base_port is None else int(base_port)
+        self.faults = faults
+        self.startup = float(startup)
+        self.agent_args = list(agent_args)
+        self._tmp = tempfile.TemporaryDirectory(prefix="persimon-run-")
+        self.workdir = Path(self._tmp.name)
+        self.zones_file = self.workdir / "zones.json"
+        write_json(self.zones_file, zones_to_json(self.zones))
+        self.log_path = None if log is None else Path(log)
+        self._log: IO[str] | None = None
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self._outputs: dict[str, list[Path]] = {nm: [] for nm in self.names}
+        self.exit_codes: dict[str, int | None] = dict.fromkeys(self.names)
+        self.monitor: Monitor | None = None
+        self.transport: Transport | None = None
+        self.epoch = 0.0
+
+    # ------------------------------------------------------------------ processes
+
+    def _faults_for(self, name: str) -> Faults:
+        if isinstance(self.faults, Faults):
+            return self.faults
+        return (self.faults or {}).get(name, Faults())
+
+    def command(self, name: str) -> list[str]:
+        """The ``persimon agent`` command line of robot ``name``."""
+        f = self._faults_for(name)
+        cmd = [sys.executable, "-m", "persimon", "agent", self.scenario_path,
+               "--solution", self.solution_path, "--robot", name,
+               "--zones", str(self.zones_file), "--session", self.session,
+               "--speedup", repr(self.speedup), "--duration", repr(self.duration),
+               "--epoch", repr(self.epoch), "--base-port", str(self.base_port)]
+        if f.active:
+            cmd += ["--drop", repr(f.drop), "--duplicate", repr(f.duplicate),
+                    "--delay", repr(f.delay), "--seed", str(f.seed)]
+        return cmd + self.agent_args
+
+    def spawn(self, name: str) -> None:
+        """Start (or restart) the agent of robot ``name`` in its own process group."""
+        if name in self.procs and self.procs[name].poll() is None:
+            msg = f"agent {name!r} is already running (pid {self.procs[name].pid})"
+            raise RuntimeFault(msg)
+        k = len(self._outputs[name])
+        out = self.workdir / f"{name}.{k}.out"
+        err = self.workdir / f"{name}.{k}.err"
+        self._outputs[name].append(out)
+        with out.open("wb") as fo, err.open("wb") as fe:
+            self.procs[name] = subprocess.Popen(self.command(name), stdout=fo, stderr=fe,
+                                                stdin=subprocess.DEVNULL,
+                                                start_new_session=True)
+
+    def kill(self, name: str) -> None:
+        """SIGKILL robot ``name``'s agent (its whole process group): a crash, no goodbye."""
+        p = self.procs.get(name)
+        if p is not None and p.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+        if p is not None:
+            self.exit_codes[name] = p.returncode
+
+    def start(self) -> Runner:
+        """Open the monitor's session and the log, spawn every agent."""
+        n = len(self.names)
+        self.epoch = time.time() + self.startup
+        self.transport = Transport(
+            self.session, "monitor", [f"tcp/127.0.0.1:{self.base_port + n}"],
+            [f"tcp/127.0.0.1:{self.base_port + i}" for i in range(n)], poses=True)
+        if self.log_path is not None:
+            self.log_path.parent.mkdir(parents=True, exist_ok=True)
+            self._log = self.log_path.open("w", encoding="utf-8")
+        self.monitor = Monitor(self.scenario, self.zones, self.transport, log=self._log,
+                               speedup=self.speedup, epoch=self.epoch, duration=self.duration,
+                               header={"scenario": self.scenario_path,
+                                       "solution": self.solution_path,
+                                       "session": self.session, "base_port": self.base_port})
+        for name in self.names:
+            self.spawn(name)
+        return self
+
+    # ------------------------------------------------------------------ driving
+
+    def sim_time(self) -> float:
+        """Simulated time now (s)."""
+        return (time.time() - self.epoch) * self.speedup
+
+    def wait(self, t_sim: float | None = None, *, until: Callable[[Monitor], bool] | None = None,
+             timeout: float = 60.0, on_tick: Callable[[Monitor], None] | None = None) -> bool:
+        """Run the monitor until simulated ``t_sim``, ``until(monitor)`` is true, or all agents
+        exited; returns whether ``until`` became true. ``timeout`` is in wall seconds."""
+        assert self.monitor is not None
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            self.monitor.poll()
+            if on_tick is not None:
+                on_tick(self.monitor)
+            if until is not None and until(self.monitor):
+                return True
+            if t_sim is not None and self.sim_time() >= t_sim:
+                return False
+            if all(p.poll() is not None for p in self.procs.values()):
+                return False
+            time.sleep(0.02)
+        if t_sim is None and until is not None:
+            msg = f"run: condition not met within {timeout} wall s"
+            raise RuntimeFault(msg)
+        return False
+
+    def finish(self, timeout: float = 30.0,
+               on_tick: Callable[[Monitor], None] | None = None) -> RunResult:
+        """Let the run reach its duration, collect agents and write the summary record."""
+        assert self.monitor is not None
+        end = self.duration / self.speedup + self.epoch
+        self.wait(self.duration, timeout=max(0.0, end - time.time()) + timeout, on_tick=on_tick)
+        deadline = time.time() + timeout
+        while time.time() < deadline and any(p.poll() is None for p in self.procs.values()):
+            self.monitor.poll()
+            time.sleep(0.02)
+        # Last pose batches are in flight when the agents exit.
+        for _ in range(25):
+            self.monitor.poll()
+            time.sleep(0.02)
+        for name in self.names:
+            p = self.procs.get(name)
+            if p is not None and p.poll() is None:
+                self.kill(name)
+            elif p is not None:
+                self.exit_codes[name] = p.returncode
+        self.monitor.advance(self.duration)
+        summary = self.monitor.summary()
+        agents = {n: self._agent_summary(n) for n in self.names}
+        summary["agents"] = agents
+        summary["exit_codes"] = dict(self.exit_codes)
+        self.monitor.write(summary)
+        return RunResult(self.log_path, summary, agents, dict(self.exit_codes),
+                         list(self.monitor.events))
+
+    def _agent_summary(self, name: str) -> dict[str, Any] | None:
+        outs = self._outputs[name]
+        if not outs or not outs[-1].exists():
+            return None
+        lines = outs[-1].read_text(encoding="utf-8").strip().splitlines()
+        try:
+            return dict(json.loads(lines[-1])) if lines else None
+        except json.JSONDecodeError:
+            return None
+
+    def stderr(self, name: str) -> str:
+        """What robot ``name``'s agents wrote on stderr (all incarnations)."""
+        return "".join(p.with_suffix(".err").read_text(encoding="utf-8", errors="replace")
+                       for p in self._outputs[name] if p.with_suffix(".err").exists())
+
+    def close(self) -> None:
+        """Kill every agent still running, close the session and the log, remove temp files."""
+        for name in list(self.procs):
+            self.kill(name)
+        if self.transport is not None:
+            self.transport.close()
+            self.transport = None
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+        self._tmp.cleanup()
+
+    def __enter__(self) -> Runner:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def run(scenario: str | os.PathLike[str], solution: str | os.PathLike[str], duration: float,
+        *, speedup: float = 1.0, log: str | os.PathLike[str] | None = None,
+        faults: Faults | Mapping[str, Faults] | None = None, base_port: int | None = None,
+        startup: float = 3.0, tracking_margin: float = DEFAULT_TRACKING_MARGIN,
+        live: bool = False, agent_args: Sequence[str] = ()) -> RunResult:
+    """Run every robot of ``scenario`` as its own agent process for ``duration`` simulated s.
+
+    With ``live``, a rich table of the run is shown on the terminal while it runs. Returns the
+    monitor's summary (field, minimum separations against clearances, laps) and each agent's.
+    """
+    runner = Runner(scenario, solution, duration, speedup=speedup, log=log, faults=faults,
+                    base_port=base_port, startup=startup, tracking_margin=tracking_margin,
+                    agent_args=agent_args)
+    with runner:
+        if not live:
+            return runner.finish()
+        from rich.live import Live
+
+        assert runner.monitor is not None
+        with Live(runner.monitor.table(), refresh_per_second=4) as view:
+            last = [0.0]
+
+            def tick(m: Monitor) -> None:
+                if time.time() - last[0] > 0.25:
+                    last[0] = time.time()
+                    view.update(m.table())
+
+            result = runner.finish(on_tick=tick)
+            view.update(runner.monitor.table())
+        return result
