@@ -49,6 +49,13 @@ def test_fcfs_bound_is_attained() -> None:
     run = supervise(sc, max_speed_profiles(sc), 5.0)
     (s,) = run.stops["b"]
     assert s.duration_s == pytest.approx(1.599)
+    # a run that ends while b waits: the wait is cut at the end, the trajectory reaches it
+    short = supervise(sc, max_speed_profiles(sc), 1.0)
+    (s,) = short.stops["b"]
+    assert s.duration_s == pytest.approx(0.999)
+    tr = short.trajectories["b"]
+    assert tr.t[-1] == pytest.approx(1.0)
+    assert tr.s[-1] == pytest.approx(3.9)
 
 
 def test_local_margin_lp_agrees_with_the_controllers_package() -> None:

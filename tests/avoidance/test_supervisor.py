@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -37,6 +38,30 @@ def clearance(sc, a, b):  # type: ignore[no-untyped-def]
     return a.body_radius + b.body_radius + sc.avoidance.safety_distance
 
 
+def check_exclusive(sc, run):  # type: ignore[no-untyped-def]
+    """At most one robot inside each zone at any time, from the trajectories alone."""
+    lengths = {r.name: r.path.length for r in sc.robots}
+    for z in run.zones:
+        spans = []
+        for m in z.members:
+            tr = run.trajectories[m.name]
+            L = lengths[m.name]
+            k0 = math.floor((tr.s[0] - m.exit) / L)
+            k1 = math.ceil(tr.s[-1] / L)
+            for k in range(k0, k1 + 1):
+                a, b = m.entry + k * L, m.exit + k * L
+                if b <= tr.s[0] or a >= tr.s[-1]:
+                    continue
+                # inside while entry < s < exit: from the last time at entry to the first
+                # time at exit
+                t_in = float(tr.last_time_at(a)) if a > tr.s[0] else tr.t[0]
+                t_out = float(tr.time_at(b)) if b < tr.s[-1] else tr.t[-1]
+                spans.append((max(t_in, tr.t[0]), min(t_out, tr.t[-1]), m.name))
+        spans.sort()
+        for (a0, a1, na), (b0, _b1, nb) in itertools.pairwise(spans):
+            assert b0 >= a1 - 1e-9, (z.id, na, nb, a0, a1, b0)
+
+
 def check_run(sc, profiles, run, policy):  # type: ignore[no-untyped-def]
     """Safety, progress and the per-lap waiting bound of one supervised run."""
     zones = run.zones
@@ -48,6 +73,7 @@ def check_run(sc, profiles, run, policy):  # type: ignore[no-untyped-def]
         sup = Supervisor(zones, policy, margins=robot_margins(sc, profiles))
         handicaps = sup.handicaps(names, [profiles[n].period for n in names])
     W = zone_waiting_bounds(zones, profiles, policy=policy, handicaps=handicaps)
+    check_exclusive(sc, run)
     for i, a in enumerate(sc.robots):
         for b in sc.robots[i + 1:]:
             d = run.min_distance[a.name][b.name]
@@ -244,3 +270,22 @@ def test_random_circle_layouts(circles, policy) -> None:  # type: ignore[no-unty
         check_run(sc, profiles, run, policy)
         return
     assert "whole loop" in error or "both start inside" in error
+
+
+@pytest.mark.parametrize("make", LAYOUTS)
+def test_without_the_supervisor_the_layouts_collide(make) -> None:  # type: ignore[no-untyped-def]
+    # Guards the safety tests against vacuity: the unsupervised exact trajectories come
+    # closer than the clearance, and the exclusivity oracle notices.
+    sc = make()
+    p = max_speed_profiles(sc)
+    trs = {r.name: Trajectory.from_profile(p[r.name], r.start, 600.0) for r in sc.robots}
+    closest = min(
+        min_distance_exact(a.path, trs[a.name], b.path, trs[b.name])[0]
+        - clearance(sc, a, b)
+        for i, a in enumerate(sc.robots) for b in sc.robots[i + 1:]
+    )
+    assert closest < 0
+    from types import SimpleNamespace
+
+    with pytest.raises(AssertionError):
+        check_exclusive(sc, SimpleNamespace(zones=find_zones(sc), trajectories=trs))

@@ -379,8 +379,9 @@ class AvoidancePlan:
         Per iteration: (margin planned with the assumed waiting, guaranteed margin of the
         result).
     solution : object or None
-        The :class:`~persimon.controllers.Solution` when ``persimon.controllers.solve``
-        accepted ``waiting_per_lap``; ``None`` when the local LP was used.
+        The :class:`~persimon.controllers.Solution` when the chosen controllers come from
+        ``persimon.controllers.solve`` (the plain optimum, or a solve with
+        ``waiting_per_lap`` once that keyword exists); ``None`` for the local LP.
     """
 
     profiles: dict[str, SpeedProfile]
@@ -411,9 +412,11 @@ def plan_with_avoidance(
 ) -> AvoidancePlan:
     """Plan controllers whose margin stays positive with worst-case waiting (theory §5).
 
-    Iterates: solve the margin LP with waiting ``Δ`` added to each period → compute the
-    worst-case ``Δ`` of the result → solve again, keeping the controllers with the best
-    *consistent* guaranteed margin (``Δ`` recomputed from their own speeds). With
+    Starts from the plain margin optimum of :func:`persimon.controllers.solve`, then
+    iterates: compute the worst-case ``Δ`` of the current controllers → solve the margin LP
+    with ``Δ`` added to each period → repeat, keeping the controllers with the best
+    *consistent* guaranteed margin (``Δ`` recomputed from their own speeds), so the plan is
+    never worse than the plain optimum. With
     ``bound="any"`` the holding times are taken at the minimum speed limits (and request
     counts at the fastest periods), a ``Δ`` valid for every controller, so one solve gives
     a consistent plan.
@@ -469,16 +472,12 @@ def plan_with_avoidance(
                                       periods=_fastest_periods(scenario))
         return worst_case_waiting(zones, profs, policy=policy, handicaps=theta)
 
-    waiting: dict[str, float] = dict.fromkeys(names, 0.0)
-    if bound == "any":
-        waiting = bound_of(slowest_profiles(scenario))
     best: AvoidancePlan | None = None
-    history = []
-    for _ in range(iterations):
-        planned, profs, sol = solve_with(waiting)
-        actual = bound_of(profs)
-        if bound == "any":
-            actual = {n: max(actual[n], waiting[n]) for n in names}
+    history: list[tuple[float, float]] = []
+
+    def consider(planned: float, profs: dict[str, SpeedProfile], actual: dict[str, float],
+                 sol: Any) -> None:
+        nonlocal best
         guar = margin_with_waiting(scenario, profs, actual)
         history.append((planned, guar))
         if best is None or guar > best.guaranteed_margin:
@@ -487,11 +486,31 @@ def plan_with_avoidance(
                 nominal_margin=margin_with_waiting(scenario, profs, {}), policy=policy,
                 bound=bound, solution=sol,
             )
-        if bound == "any" or all(abs(actual[n] - waiting[n]) <= 1e-9 * max(1.0, waiting[n])
-                                 for n in names):
-            break
-        # Plan against the larger of the two so the next controllers are not optimistic.
-        waiting = {n: max(actual[n], waiting[n]) for n in names}
+
+    if bound == "any":
+        waiting = bound_of(slowest_profiles(scenario))
+        planned, profs, sol = solve_with(waiting)
+        actual = bound_of(profs)
+        consider(planned, profs, {n: max(actual[n], waiting[n]) for n in names}, sol)
+    else:
+        # Iteration 0 is the plain margin optimum of persimon.controllers (no waiting).
+        from persimon.controllers import Status, solve
+
+        plain = solve(scenario, "margin")
+        if plain.status is Status.OPTIMAL:
+            profs = {r.name: r.profile for r in plain.robots}
+            waiting = bound_of(profs)
+            consider(float(plain.stability_margin), profs, waiting, plain)
+        else:
+            waiting = dict.fromkeys(names, 0.0)
+        for _ in range(iterations):
+            planned, profs, sol = solve_with(waiting)
+            actual = bound_of(profs)
+            consider(planned, profs, actual, sol)
+            if all(abs(actual[n] - waiting[n]) <= 1e-9 * max(1.0, waiting[n]) for n in names):
+                break
+            # Plan against the larger of the two so the next controllers are not optimistic.
+            waiting = {n: max(actual[n], waiting[n]) for n in names}
     assert best is not None
     return AvoidancePlan(
         profiles=best.profiles, waiting=best.waiting, guaranteed_margin=best.guaranteed_margin,

@@ -422,7 +422,8 @@ class Supervisor:
                 if duration > rb.wait_since:
                     rb.stops.append(Stop(rb.s_a, rb.wait_since, duration - rb.wait_since,
                                          rb.waiting_for))
-                rb.pieces.append((rb.t_a, rb.s_a, rb.t_a, rb.s_a))
+                # the wait lasts until the end of the run: a flat final stretch
+                rb.pieces.append((rb.t_a, rb.s_a, duration, rb.s_a))
                 t_end, s_end = duration, rb.s_a
             else:
                 s_end = float(rb.profile.position_after(duration - rb.t_a, rb.s_a))
