@@ -27,6 +27,7 @@ from persimon.controllers._overlap import (
     gather_points,
     interval_overlap,
     interval_pieces,
+    point_overlap,
 )
 from persimon.controllers._problem import RobotProblem
 from persimon.errors import InputError
@@ -198,6 +199,8 @@ class Basis:
 
     def phi(self, arcs: ArcsLike) -> sps.csr_array:
         """``Φ_j(q) = ∫_{F(q)} β_j ds``, shape (N, J), metres."""
+        if self.is_cells:
+            return point_overlap(arcs, self.knots)
         per_arc = self.integrate(arcs.start, arcs.end)
         out = sps.csr_array(gather_points(arcs) @ per_arc)
         out.sum_duplicates()

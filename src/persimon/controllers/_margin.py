@@ -42,7 +42,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 #: Above this many distinct point rows the LP is solved by row generation.
-ROW_GENERATION_THRESHOLD = 20_000
+ROW_GENERATION_THRESHOLD = 5_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,9 +77,13 @@ def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatAr
     w = rng.standard_normal((G.shape[1], 2))
     proj = G @ w
     nnz = np.diff(G.indptr).astype(np.float64)
-    key = np.column_stack((proj, nnz))
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
+    order = np.lexsort((nnz, proj[:, 1], proj[:, 0]))
+    key = np.column_stack((proj, nnz))[order]
+    new = np.ones(order.size, dtype=bool)
+    new[1:] = np.any(key[1:] != key[:-1], axis=1)
+    inverse = np.empty(order.size, dtype=np.intp)
+    inverse[order] = np.cumsum(new) - 1
+    first = order[new]
     p_group = np.full(first.size, -np.inf)
     np.maximum.at(p_group, inverse, p)
     return sps.csr_array(G[first]), p_group, inverse

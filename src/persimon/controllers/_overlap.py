@@ -151,7 +151,11 @@ def point_overlap(arcs: ArcsLike, breakpoints: ArrayLike) -> sps.csr_array:
     >>> point_overlap(arcs, [0.0, 2.0, 4.0]).toarray().tolist()
     [[1.0, 0.5], [0.0, 0.0]]
     """
-    per_arc = interval_overlap(arcs.start, arcs.end, breakpoints, float(arcs.length))
-    out = sps.csr_array(gather_points(arcs) @ per_arc)
+    # Pieces carry their arc's point index straight into the (N, J) matrix; duplicates (two
+    # arcs of one point in one cell) are summed by the COO → CSR conversion.
+    owner, cols, x, y = interval_pieces(arcs.start, arcs.end, breakpoints, float(arcs.length))
+    J = np.asarray(breakpoints).size - 1
+    out = sps.csr_array((y - x, (arc_point_index(arcs)[owner], cols)),
+                        shape=(int(arcs.n_points), J))
     out.sum_duplicates()
     return out

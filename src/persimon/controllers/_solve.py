@@ -45,6 +45,20 @@ def _with_basis(problem: ControlProblem, basis: str | None, count: int | None,
     return dataclasses.replace(problem, robots=robots)
 
 
+def _point_rows(problem: ControlProblem, phis: list[sps.csr_array],
+                idx: NDArray[np.intp]) -> sps.csr_array:
+    """``[c_1 Φ_1, ..., c_n Φ_n]`` restricted to the points ``idx``."""
+    every = idx.size == problem.n_points
+    blocks = []
+    for r, ph in zip(problem.robots, phis, strict=True):
+        sub = sps.csr_array(ph if every else ph[idx])
+        c = r.consumption if every else r.consumption[idx]
+        # Row scaling in place of a diagonal product: one multiply per non-zero.
+        sub.data = sub.data * np.repeat(c, np.diff(sub.indptr))
+        blocks.append(sub)
+    return sps.csr_array(sps.hstack(blocks, format="csr"))
+
+
 def _max_speed_profile(r: RobotProblem) -> SpeedProfile:
     return SpeedProfile(r.limit_breakpoints, r.v_max)
 
@@ -60,7 +74,12 @@ def best_alone(problem: ControlProblem) -> tuple[FloatArray, FloatArray]:
     best = np.zeros((n, N))
     vmin_on = np.zeros((n, N))
     for k, r in enumerate(problem.robots):
-        Phi = point_overlap(r.arcs, r.limit_breakpoints)  # (N, K) metres per limit piece
+        if r.v_min.size == 1:  # one limit piece: Φ is the covered length
+            Phi = sps.csr_array(np.bincount(
+                np.repeat(np.arange(N), np.diff(np.asarray(r.arcs.indptr))),
+                weights=np.asarray(r.arcs.end) - np.asarray(r.arcs.start), minlength=N)[:, None])
+        else:
+            Phi = point_overlap(r.arcs, r.limit_breakpoints)  # (N, K) metres per limit piece
         lam = np.diff(r.limit_breakpoints)
         zero = r.v_min <= 0
         inv_min = 1.0 / np.where(zero, 1.0, r.v_min)
@@ -198,9 +217,7 @@ def solve(
     idx = np.flatnonzero(mask)
     stats: dict[str, Any] = {"basis_sizes": [b.size for b in bases]}
     if objective == "margin":
-        G = sps.csr_array(sps.hstack(
-            [sps.csr_array(sps.diags_array(r.consumption) @ ph)
-             for r, ph in zip(problem.robots, phis, strict=True)], format="csr")[idx])
+        G = _point_rows(problem, phis, idx)
         t_lp = time.perf_counter()
         res = solve_margin_lp(G, problem.production[idx], bases, row_generation=row_generation)
         stats.update(rows_used=res.rows_used, rows_distinct=res.rows_total, rounds=res.rounds,

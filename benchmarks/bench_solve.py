@@ -1,0 +1,195 @@
+"""Benchmark ``persimon.controllers.solve`` against a straightforward baseline, in one run.
+
+Baseline (what one would write first): coverage SAMPLED along each path (``--samples`` points
+per robot, membership by distance), a DENSE Φ matrix, and the same margin LP (theory §4.1) handed
+to ``scipy.optimize.linprog(method="highs")``. persimon: exact coverage arcs, sparse Φ, highspy
+dual simplex with the period as an explicit variable, duplicate-row removal and row generation.
+
+Accuracy is judged the same way for both: the margin recomputed from the returned speeds on the
+EXACT coverage arcs (``persimon.controllers.stability_margin``).
+
+    .venv/bin/python benchmarks/bench_solve.py            # the sizes of the issue
+    .venv/bin/python benchmarks/bench_solve.py --quick    # a smaller run
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import scipy.sparse as sps
+from scipy.optimize import linprog
+
+from persimon.controllers import ControlProblem, RobotProblem, Status, solve, stability_margin
+from persimon.geometry import ClosedPath, disk_coverage
+from persimon.motion import SpeedProfile
+
+RADIUS = 0.8
+V_MIN, V_MAX = 0.2, 1.0
+
+
+def make_instance(n_points: int, n_robots: int, seed: int = 0):
+    """Robots on overlapping circles; points scattered inside the footprints, hot spots in p."""
+    rng = np.random.default_rng(seed)
+    ang = 2 * np.pi * np.arange(n_robots) / n_robots
+    centres = 2.0 * np.column_stack((np.cos(ang), np.sin(ang)))
+    paths = [ClosedPath.circle(c, 3.0, tolerance=1e-3) for c in centres]
+    owner = rng.integers(0, n_robots, n_points)
+    s = rng.uniform(0, paths[0].length, n_points)
+    base = np.empty((n_points, 2))
+    for r, path in enumerate(paths):
+        k = owner == r
+        base[k] = path.point_at(s[k])
+    rad = 0.95 * RADIUS * np.sqrt(rng.uniform(0, 1, n_points))
+    phi = rng.uniform(0, 2 * np.pi, n_points)
+    xy = base + np.column_stack((rad * np.cos(phi), rad * np.sin(phi)))
+    # Production: a low background plus two hot spots the controllers must slow down for.
+    hot = np.exp(-np.sum((xy - [2.5, 0.5]) ** 2, axis=1)) + np.exp(
+        -np.sum((xy - [-1.5, -2.0]) ** 2, axis=1))
+    p = 0.01 + 0.04 * hot
+    return paths, xy, p
+
+
+def persimon_problem(paths, xy, p, count: int) -> ControlProblem:
+    robots = []
+    for r, path in enumerate(paths):
+        cov = disk_coverage(path, RADIUS, xy)
+        robots.append(RobotProblem(f"r{r}", cov, np.ones(len(p)), np.array([0.0, path.length]),
+                                   np.array([V_MIN]), np.array([V_MAX]), count=count,
+                                   path=path, index=r))
+    return ControlProblem(p, tuple(robots), xy)
+
+
+def baseline(paths, xy, p, count: int, samples: int):
+    """Sampled coverage, dense Φ, scipy.optimize.linprog: returns per-robot speeds per cell."""
+    n = len(paths)
+    N = len(p)
+    blocks = []
+    lams = []
+    for path in paths:
+        L = path.length
+        s = (np.arange(samples) + 0.5) * L / samples
+        pos = path.point_at(s)
+        cell = np.minimum((s / (L / count)).astype(int), count - 1)
+        onehot = np.zeros((samples, count))
+        onehot[np.arange(samples), cell] = L / samples
+        phi = np.zeros((N, count))
+        for a in range(0, N, 2000):  # chunks keep the distance matrix in memory
+            d2 = ((xy[a:a + 2000, None, :] - pos[None, :, :]) ** 2).sum(axis=2)
+            phi[a:a + 2000] = (d2 <= RADIUS**2).astype(float) @ onehot
+        blocks.append(phi)  # consumption c = 1
+        lams.append(np.full(count, L / count))
+    J = n * count
+    n_var = J + n + 1
+    # maximise B  <=>  minimise −B
+    cost = np.zeros(n_var)
+    cost[-1] = -1.0
+    A_pts = np.hstack(blocks + [np.zeros((N, n)), -np.ones((N, 1))])
+    rows = [-A_pts]
+    rhs = [-p]
+    for r in range(n):
+        lo = np.zeros((count, n_var))
+        hi = np.zeros((count, n_var))
+        lo[:, r * count:(r + 1) * count] = -np.eye(count)   # −y + t/vmax <= 0
+        lo[:, J + r] = 1.0 / V_MAX
+        hi[:, r * count:(r + 1) * count] = np.eye(count)    # y − t/vmin <= 0
+        hi[:, J + r] = -1.0 / V_MIN
+        rows += [lo, hi]
+        rhs += [np.zeros(count), np.zeros(count)]
+    A_eq = np.zeros((n, n_var))
+    for r in range(n):
+        A_eq[r, r * count:(r + 1) * count] = lams[r]
+    bounds = [(0, None)] * (J + n) + [(None, None)]
+    res = linprog(cost, A_ub=np.vstack(rows), b_ub=np.concatenate(rhs), A_eq=A_eq,
+                  b_eq=np.ones(n), bounds=bounds, method="highs")
+    if res.status != 0:
+        raise RuntimeError(f"baseline linprog failed: {res.message}")
+    x = res.x
+    speeds = []
+    for r in range(n):
+        alpha = x[r * count:(r + 1) * count] / x[J + r]
+        speeds.append(np.clip(1.0 / alpha, V_MIN, V_MAX))
+    return speeds, -res.fun
+
+
+def run_compare(n_points: int, n_robots: int, count: int, samples: int) -> dict:
+    paths, xy, p = make_instance(n_points, n_robots)
+    t0 = time.perf_counter()
+    speeds, b_lp = baseline(paths, xy, p, count, samples)
+    t_base = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    pb = persimon_problem(paths, xy, p, count)
+    t_cov = time.perf_counter() - t0
+    sol = solve(pb)
+    t_pers = time.perf_counter() - t0
+    assert sol.status is Status.OPTIMAL, sol.message
+
+    # Same exact arcs and sparse LP but every point row at once: where the speed-up comes from.
+    t0 = time.perf_counter()
+    full = solve(pb, row_generation=False)
+    t_full = time.perf_counter() - t0
+
+    # Accuracy of both, judged on the exact arcs.
+    profiles = [SpeedProfile(np.linspace(0, path.length, count + 1), v)
+                for path, v in zip(paths, speeds, strict=True)]
+    exact_base = stability_margin(pb, profiles)
+    return {"n": n_points, "robots": n_robots, "cells": count, "baseline_s": t_base,
+            "persimon_s": t_pers, "coverage_s": t_cov, "ratio": t_base / t_pers,
+            "baseline_lp_margin": b_lp, "baseline_exact_margin": exact_base,
+            "persimon_margin": sol.stability_margin, "stats": sol.stats,
+            "full_s": t_full + t_cov, "full_margin": full.stability_margin}
+
+
+def run_alone(n_points: int, n_robots: int, count: int) -> dict:
+    paths, xy, p = make_instance(n_points, n_robots)
+    t0 = time.perf_counter()
+    pb = persimon_problem(paths, xy, p, count)
+    t_cov = time.perf_counter() - t0
+    sol = solve(pb)
+    t = time.perf_counter() - t0
+    assert sol.status is Status.OPTIMAL, sol.message
+    return {"n": n_points, "robots": n_robots, "cells": count, "persimon_s": t,
+            "coverage_s": t_cov, "margin": sol.stability_margin,
+            "constant_margin": sol.constant_speed.stability_margin if sol.constant_speed
+            else float("nan"), "stats": sol.stats}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller sizes (about a minute)")
+    ap.add_argument("--samples", type=int, default=2000, help="baseline samples per robot")
+    ap.add_argument("--skip-million", action="store_true", help="skip the 1,000,000-point run")
+    args = ap.parse_args()
+    if args.quick:
+        cmp_size, big = (2000, 4, 50), [(20_000, 4, 100)]
+    else:
+        cmp_size = (10_000, 4, 100)
+        big = [(100_000, 4, 200)] + ([] if args.skip_million else [(1_000_000, 4, 200)])
+
+    n, nr, J = cmp_size
+    c = run_compare(n, nr, J, args.samples)
+    print(f"\n== side by side: {n:,} points x {nr} robots x {J} cells ==")
+    print(f"baseline (sampled {args.samples}/robot, dense, scipy linprog): {c['baseline_s']:8.2f} s"
+          f"   margin: LP {c['baseline_lp_margin']:.6g}, exact {c['baseline_exact_margin']:.6g}")
+    print(f"persimon (exact arcs, sparse, highspy):                 {c['persimon_s']:8.2f} s"
+          f"   margin: exact {c['persimon_margin']:.6g}  (coverage {c['coverage_s']:.2f} s)")
+    print(f"persimon, all rows at once (no row generation):         {c['full_s']:8.2f} s"
+          f"   margin: exact {c['full_margin']:.6g}")
+    print(f"speed-up: {c['ratio']:.1f}x   accuracy: persimon − baseline (exact margins) = "
+          f"{c['persimon_margin'] - c['baseline_exact_margin']:+.3g}")
+    print(f"persimon LP: {c['stats'].get('rows_used')} of {c['stats'].get('rows_distinct')} "
+          f"distinct rows, {c['stats'].get('rounds')} rounds")
+    for n, nr, J in big:
+        r = run_alone(n, nr, J)
+        print(f"\n== persimon alone: {n:,} points x {nr} robots x {J} cells ==")
+        print(f"total {r['persimon_s']:.2f} s (coverage {r['coverage_s']:.2f} s, LP "
+              f"{r['stats'].get('lp_seconds', float('nan')):.2f} s); margin {r['margin']:.6g} "
+              f"(constant max speed {r['constant_margin']:.6g}); rows used "
+              f"{r['stats'].get('rows_used')} of {r['stats'].get('rows_distinct')}, "
+              f"{r['stats'].get('rounds')} rounds")
+
+
+if __name__ == "__main__":
+    main()
