@@ -47,6 +47,9 @@ def agent_command(
     lease: Annotated[float, typer.Option("--lease", help="Grant lease (wall s).")] = 1.0,
     retry: Annotated[float, typer.Option(
         "--retry", help="Request retransmission period (wall s).")] = 0.1,
+    request_lead: Annotated[float, typer.Option(
+        "--request-lead", help="Ask for a zone this long (wall s) before braking would have "
+                               "to start.")] = 0.3,
     drop: Annotated[float, typer.Option("--drop", help="Fault injection: drop probability.")
                     ] = 0.0,
     duplicate: Annotated[float, typer.Option(
@@ -65,7 +68,7 @@ def agent_command(
 
     logging.basicConfig(level=logging.INFO if verbose else logging.ERROR, stream=sys.stderr)
     config = AgentConfig(session=session, speedup=speedup, epoch=epoch, duration=duration,
-                         lease=lease, retry=retry,
+                         lease=lease, retry=retry, request_lead=request_lead,
                          faults=Faults(drop=drop, duplicate=duplicate, delay=delay, seed=seed),
                          listen=tuple(listen or ()), connect=tuple(connect or ()),
                          zenoh_config=None if zenoh_config is None else str(zenoh_config))

@@ -126,6 +126,8 @@ class Monitor:
         # Pose batches arrive every ~0.05 wall s: 0.5 wall s of lag leaves every live robot's
         # samples in place before the field is integrated over them.
         self.advance(min(self.sim_time() - 0.5 * self.speedup, self.duration))
+        if self.log is not None:
+            self.log.flush()
 
     def advance(self, t_to: float) -> None:
         """Integrate the field (and separations) up to simulated time ``t_to``."""

@@ -1,0 +1,183 @@
+"""Fault tests with real agent processes talking Zenoh over loopback.
+
+Scenario ``data/chain.yaml``: a crosses b (zone 0), b crosses c (zone 1), constant 1 m/s.
+Every test bounds its own wall time (pytest-timeout) and the Runner kills every agent
+process group on exit, whatever happens.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import pytest
+
+from persimon.runtime import Faults, Monitor, Runner, clear_zone, read_log
+
+pytestmark = [pytest.mark.network, pytest.mark.timeout(90)]
+
+DATA = Path(__file__).parent / "data"
+SCENARIO, SOLUTION = DATA / "chain.yaml", DATA / "chain_solution.json"
+L = 9.414588539856927
+# Zone table of data/chain.yaml with the default tracking margin (header comment there).
+ZONE_ARCS = {0: {"a": (8.279, 10.550), "b": (3.574, 5.840)},
+             1: {"b": (8.279, 10.550), "c": (3.574, 5.840)}}
+SPEEDUP = 15.0
+AGENT_ARGS = ["--request-lead", "0.05"]
+
+
+def inside(arc: tuple[float, float], s: float) -> bool:
+    return (s - arc[0]) % L < arc[1] - arc[0]
+
+
+def poses(log: Path) -> dict[str, list[tuple[float, float, int]]]:
+    """(t, s, incarnation) samples per robot, from the log alone."""
+    out: dict[str, list[tuple[float, float, int]]] = {"a": [], "b": [], "c": []}
+    for rec in read_log(log):
+        if rec["type"] == "pose":
+            out[rec["robot"]] += [(t, s, rec["inc"]) for t, s in zip(rec["t"], rec["s"],
+                                                                     strict=True)]
+    return out
+
+
+def visits(samples: list[tuple[float, float, int]], arc: tuple[float, float]
+           ) -> list[tuple[float, float]]:
+    """Time intervals during which the reference was inside ``arc``."""
+    out, start, last = [], None, None
+    for t, s, _ in samples:
+        if inside(arc, s):
+            start = t if start is None else start
+            last = t
+        elif start is not None:
+            out.append((start, last))
+            start = None
+    if start is not None:
+        out.append((start, last))
+    return out
+
+
+def assert_mutual_exclusion(log: Path) -> None:
+    # Independent of the protocol's own bookkeeping: from the logged arc lengths and the zone
+    # table, no two robots' occupancy intervals of one zone overlap (0.1 s sampling slack).
+    p = poses(log)
+    for zone, arcs in ZONE_ARCS.items():
+        (n1, a1), (n2, a2) = arcs.items()
+        for s1, e1 in visits(p[n1], a1):
+            for s2, e2 in visits(p[n2], a2):
+                assert e1 < s2 + 0.2 or e2 < s1 + 0.2, (zone, n1, (s1, e1), n2, (s2, e2))
+
+
+def laps_after(samples: list[tuple[float, float, int]], t0: float) -> float:
+    later = [s for t, s, _ in samples if t >= t0]
+    return (later[-1] - later[0]) / L if len(later) > 1 else 0.0
+
+
+@pytest.fixture
+def runner_factory(tmp_path: Path):
+    made: list[Runner] = []
+
+    def make(duration: float, **kw) -> Runner:
+        r = Runner(SCENARIO, SOLUTION, duration, speedup=SPEEDUP, log=tmp_path / "run.jsonl",
+                   startup=2.5, agent_args=AGENT_ARGS, **kw)
+        made.append(r)
+        return r.start()
+
+    yield make
+    for r in made:
+        r.close()  # kills every agent's process group
+
+
+def at(name: str, cond) -> object:
+    """A monitor predicate on robot ``name``'s latest stage and arc length."""
+    def check(m: Monitor) -> bool:
+        tr = m.tracks[m.index[name]]
+        return bool(tr.s) and cond(m.state[name], tr.s[-1] % L)
+    return check
+
+
+def test_kill_outside_every_zone_others_go_on(runner_factory) -> None:
+    r = runner_factory(150.0)
+    assert r.wait(until=lambda m: m.sim_time() > 20 and at(
+        "a", lambda st, s: st == "ahead" and 1.5 < s < 4.5)(m), timeout=40)
+    t_kill = r.sim_time()
+    r.kill("a")
+    res = r.finish()
+    p = poses(r.log_path)
+    assert 1.14 < p["a"][-1][1] % L < 7.0  # a died outside its zone (and before asking)
+    assert not res.collisions
+    assert_mutual_exclusion(r.log_path)
+    # b still passes zone 0 (a no longer counts) and both others keep lapping.
+    assert any(s > t_kill + 10 for s, _ in visits(p["b"], ZONE_ARCS[0]["b"]))
+    assert laps_after(p["b"], t_kill) > 5
+    assert laps_after(p["c"], t_kill) > 5
+
+
+def test_kill_inside_a_zone_blocks_it_until_cleared(runner_factory) -> None:
+    r = runner_factory(200.0)
+    arc = ZONE_ARCS[0]["a"]
+    assert r.wait(until=lambda m: m.sim_time() > 20 and at(
+        "a", lambda st, s: st == "inside" and (s - arc[0]) % L < 0.8)(m), timeout=40)
+    t_kill = r.sim_time()
+    r.kill("a")
+    # Nobody enters zone 0 for a while: b waits at its stop point, c goes on.
+    r.wait(t_kill + 90, timeout=30)
+    p = poses(r.log_path)
+    assert inside(arc, p["a"][-1][1])  # a really died inside zone 0
+    assert not any(e > t_kill for _, e in visits(p["b"], ZONE_ARCS[0]["b"]))
+    b_s = [s for t, s, _ in p["b"] if t > t_kill + 30]
+    assert max(b_s) - min(b_s) < 1e-6  # b stands still...
+    assert (3.5741 - min(b_s) % L) == pytest.approx(0.3, abs=0.05)  # ...at its stop point
+    assert laps_after(p["c"], t_kill) > 5
+    # The operator declares a out of zone 0: b goes through.
+    n = len(r.names)
+    t_clear = r.sim_time()
+    clear_zone(r.session, 0, "a", [f"tcp/127.0.0.1:{r.base_port + k}" for k in range(n)],
+               listen=[f"tcp/127.0.0.1:{r.base_port + n + 1}"], settle=0.3)
+    res = r.finish()
+    p = poses(r.log_path)
+    assert any(e > t_clear for _, e in visits(p["b"], ZONE_ARCS[0]["b"]))
+    assert not res.collisions
+    assert any(e["what"] == "clear" for e in res.events)
+
+
+def test_lost_delayed_duplicated_messages(runner_factory) -> None:
+    faults = {n: Faults(drop=0.2, duplicate=0.2, delay=0.05, seed=k)
+              for k, n in enumerate("abc")}
+    r = runner_factory(150.0, faults=faults)
+    res = r.finish()
+    assert not res.collisions
+    assert_mutual_exclusion(r.log_path)
+    p = poses(r.log_path)
+    for n in "abc":  # no deadlock: 150 s is 16 laps undisturbed
+        assert laps_after(p[n], 0.0) > 8, (n, res.agents[n])
+        assert res.agents[n] is not None
+    assert sum(a["dropped"] for a in res.agents.values() if a) > 0
+    assert sum(a["duplicates"] for a in res.agents.values() if a) > 0
+    for v in res.summary["min_separation"].values():
+        assert v["distance"] > v["clearance"]
+
+
+def test_restarted_agent_rejoins(runner_factory) -> None:
+    r = runner_factory(160.0)
+    assert r.wait(until=lambda m: m.sim_time() > 20 and at(
+        "b", lambda st, s: st == "ahead" and 1.3 < s < 2.8)(m), timeout=40)
+    r.kill("b")
+    time.sleep(0.5)
+    r.spawn("b")
+    t_restart = r.sim_time()
+    res = r.finish()
+    assert not res.collisions
+    assert_mutual_exclusion(r.log_path)
+    p = poses(r.log_path)
+    incs = {inc for _, _, inc in p["b"]}
+    assert len(incs) == 2
+    new = [x for x in p["b"] if x[2] == max(incs)]
+    # The new b starts at its start position, passes both zones, keeps lapping; a and c too.
+    assert new[0][1] == pytest.approx(2.0, abs=0.2)
+    assert any(s > t_restart for s, _ in visits(new, ZONE_ARCS[0]["b"]))
+    assert any(s > t_restart for s, _ in visits(new, ZONE_ARCS[1]["b"]))
+    assert laps_after(new, 0.0) > 4
+    assert laps_after(p["a"], t_restart) > 4 and laps_after(p["c"], t_restart) > 4
+    assert res.exit_codes["b"] == 0
+    assert math.isfinite(res.summary["peak_field"])
