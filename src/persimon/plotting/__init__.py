@@ -18,6 +18,7 @@ from persimon.plotting._animation import (
 )
 from persimon.plotting._common import figure_to_png, robot_color
 from persimon.plotting._field import (
+    SNAPSHOT_MAX_AREA,
     SnapshotArtists,
     SurfaceArtists,
     field_marker_area,
@@ -35,6 +36,7 @@ __all__ = [
     "ANIMATION_FORMATS",
     "Frames",
     "MaxFieldArtists",
+    "SNAPSHOT_MAX_AREA",
     "ScenarioMapArtists",
     "SlackArtists",
     "SnapshotArtists",

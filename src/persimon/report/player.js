@@ -36,6 +36,8 @@
     var hasNeg = bars.some(function (b) { return b.v < 0; });
     var zero = hasNeg ? (lo + hi) / 2 : lo;
     var scale = (hi - zero) / span;
+    var svg = svgEl("svg", {width: W, height: H, role: "img",
+                            "aria-label": "stability margin, optimal against constant speed"});
     bars.forEach(function (b, i) {
       var y = 6 + i * rowH, w = Math.abs(b.v) * scale;
       var x = b.v >= 0 ? zero : zero - w;

@@ -1,0 +1,95 @@
+"""The report file: self-contained, with the solution's numbers and every figure."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from persimon.errors import InputError
+from persimon.report import render_report, write_report
+
+
+def _data(text: str) -> dict[str, Any]:
+    m = re.search(r'<script type="application/json" id="persimon-data">(.*?)</script>', text,
+                  re.S)
+    assert m is not None
+    return json.loads(m.group(1))
+
+
+def test_report_is_self_contained(report_file: Path) -> None:
+    text = report_file.read_text(encoding="utf-8")
+    # No resource is fetched from anywhere: every src/href/url() is a data URI or a fragment.
+    refs = re.findall(r'(?:src|href)\s*=\s*["\']([^"\']*)', text)
+    refs += re.findall(r"url\(\s*['\"]?([^'\")]*)", text)
+    assert refs, "the report has no images at all"
+    assert all(r.startswith(("data:", "#")) for r in refs), [r[:40] for r in refs]
+    assert "<link" not in text
+    assert not re.search(r"<script[^>]*\bsrc=", text)
+
+
+def test_report_carries_the_solution_numbers(built: Any, report_file: Path) -> None:
+    text = report_file.read_text(encoding="utf-8")
+    data = _data(text)
+    sol = built.solution
+    assert data["margin"]["optimal"] == sol.stability_margin
+    assert data["margin"]["constant"] == sol.constant_speed.stability_margin
+    assert data["periods"] == {r.name: r.period for r in sol.robots}
+    # The solution table shows the margin and each period, optimal and at max speed.
+    table = re.search(r'<table id="solution-table">.*?</table>', text, re.S)
+    assert table is not None
+    assert f"{sol.stability_margin:.4g}" in table.group(0)
+    assert f"{sol.constant_speed.stability_margin:.4g}" in table.group(0)
+    periods = re.search(r'<table id="periods-table">.*?</table>', text, re.S)
+    assert periods is not None
+    for r, rob in enumerate(sol.robots):
+        assert f"<td>{rob.name}</td><td>{rob.period:.4g}</td>" \
+               f"<td>{sol.constant_speed.periods[r]:.4g}</td>" in periods.group(0)
+    assert '<figure id="stability-margin"' in text
+    assert '<div id="animation-player"' in text
+
+
+def test_every_figure_and_frame_is_an_embedded_png(built: Any, report_file: Path) -> None:
+    text = report_file.read_text(encoding="utf-8")
+    for key in built.figures:
+        m = re.search(rf'<figure id="figure-{re.escape(key)}"><img alt="[^"]*" '
+                      r'src="data:image/png;base64,([^"]+)"', text)
+        assert m is not None, key
+        assert base64.b64decode(m.group(1))[:8] == b"\x89PNG\r\n\x1a\n"
+    frames = _data(text)["animation"]["frames"]
+    assert len(frames) == len(built.frames) == 9
+    assert all(base64.b64decode(f)[:8] == b"\x89PNG\r\n\x1a\n" for f in frames)
+    np.testing.assert_allclose(_data(text)["animation"]["times"], built.frames.times)
+
+
+def test_text_is_escaped(built: Any) -> None:
+    text = render_report(built.scenario, built.solution, title="<b>&</b>")
+    assert f"<title>{html.escape('<b>&</b>')}</title>" in text
+    # JSON in the page cannot close its own script element.
+    assert "</script>" not in _data(text).__repr__()
+
+
+def test_mismatched_solution_is_refused_and_nothing_written(
+        built: Any, tmp_path: Path) -> None:
+    from persimon.scenario import scenario_from_dict
+
+    from .conftest import SCENARIO
+
+    one = scenario_from_dict({**SCENARIO, "robots": SCENARIO["robots"][:1]})
+    out = tmp_path / "r.html"
+    with pytest.raises(InputError, match="the solution has 2 robots but the scenario has 1"):
+        write_report(out, one, built.solution)
+    assert not out.exists()
+
+
+def test_report_without_simulations_has_an_empty_player(built: Any) -> None:
+    text = render_report(built.scenario, built.solution)
+    assert '<div id="animation-player"' in text
+    assert _data(text)["animation"]["frames"] == []
+    assert "No simulation was given" in text
