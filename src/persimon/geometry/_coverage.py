@@ -13,7 +13,14 @@ Algorithm of :func:`disk_coverage` (all steps vectorised over flat arrays):
    (a cross product, which avoids the cancellation of the textbook discriminant). The piece is
    that interval clipped to the chunk, kept only if it has positive length: an exact
    tangency (``h = ρ``) or a disk that only touches a chunk end gives a single point, which
-   is dropped (it has measure zero, so no ``τ`` changes).
+   is dropped (it has measure zero, so no ``τ`` changes). "Zero" and "touching" allow for
+   rounding: ends within ``snap = 1e-13 (L + ρ + max |vertex coordinate|)`` metres of a chunk
+   bound are moved onto it, pieces not longer than ``snap`` are dropped, and a line closer
+   than ``snap`` to tangency counts as tangent (tangency is ill-conditioned: a rounding
+   error ``δ`` in ``h`` would make a spurious piece ``2 sqrt(2ρδ)`` long). So arcs shorter
+   than ``2 sqrt(2ρ snap)`` may be missed; no other arc
+   changes by more than rounding (for L = 300 m, ρ = 2 m and coordinates up to 100 m,
+   ``snap`` = 4e-11 m and only arcs shorter than 25 µm can vanish).
 4. *Merge.* Pieces are sorted by (point, start); a segmented running maximum of the ends
    (on integer ranks, so no offset arithmetic touches the floats) starts a new arc where a
    piece begins strictly after every earlier piece of its point ends. Pieces that touch
@@ -48,7 +55,7 @@ IntArray = NDArray[np.intp]
 
 
 def _frozen(a: ArrayLike, dtype: type = np.float64) -> NDArray[np.generic]:
-    out = np.array(a, dtype=dtype, copy=True)
+    out: NDArray[np.generic] = np.array(a, dtype=dtype, copy=True)
     out.setflags(write=False)
     return out
 
@@ -326,21 +333,29 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     pt = np.concatenate([np.asarray(h, dtype=np.intp) for h in hits if h])
     ch = np.repeat(np.arange(seg.size, dtype=np.intp), nhit)
 
+    # Rounding scale of arc lengths here: a few hundred ulp of the largest magnitudes
+    # involved (s up to L, coordinates, ρ); gaps and pieces shorter than this are rounding.
+    snap = 1e-13 * (L + rho + float(np.max(np.abs(path.vertices))))
+
     # 3. Quadratic per candidate pair, in arc length along the segment.
     dk, lk = d[ch], seg_len[ch]
     w = q[pt] - P0[ch]
     along = (w[:, 0] * dk[:, 0] + w[:, 1] * dk[:, 1]) / lk  # metres from P0 to the foot
     h = np.abs(w[:, 0] * dk[:, 1] - w[:, 1] * dk[:, 0]) / lk  # distance to the line
-    inside = h < rho
+    # Tangency is ill-conditioned (a rounding error δ in h makes a piece of length
+    # 2 sqrt(2ρδ)), so distances within `snap` of ρ count as tangent: no piece.
+    inside = h < rho - snap
     pt, ch, along, h = pt[inside], ch[inside], along[inside], h[inside]
     half = np.sqrt((rho - h) * (rho + h))
     base = cum0[ch]
     a = np.maximum(base + (along - half), s0[ch])
     b = np.minimum(base + (along + half), s1[ch])
-    # Clip ends to the stored chunk bounds *exactly* so touching pieces compare equal.
-    a = np.where(a <= s0[ch], s0[ch], a)
-    b = np.where(b >= s1[ch], s1[ch], b)
-    pos = b > a  # zero-length pieces (tangency, touching a chunk end) are dropped
+    # Snap ends within rounding of a chunk bound onto the stored bound *exactly*, so that
+    # pieces meeting at a vertex compare equal (and merge) even when the disk boundary passes
+    # through the vertex, where the roots land a few ulp either side of it.
+    a = np.where(a - s0[ch] <= snap, s0[ch], a)
+    b = np.where(s1[ch] - b <= snap, s1[ch], b)
+    pos = b - a > snap  # zero-length pieces (tangency, touching a chunk end) are dropped
     pt, a, b = pt[pos], a[pos], b[pos]
     if pt.size == 0:
         return CoverageArcs(L, N, np.zeros(N + 1, dtype=np.intp), empty, empty)

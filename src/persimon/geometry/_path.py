@@ -515,6 +515,12 @@ give the corners of a closed loop (the last one joins the first)
         s = float(pl.wrap(s0, self.length))
         k, off = pl.locate(self.cumulative, s)
         k0, off0 = int(k), float(off)
+        # Snap to a vertex closer than rounding, rather than create a zero-length segment.
+        snap = 1e-12 * self.length
+        if off0 <= snap:
+            off0 = 0.0
+        elif self.cumulative[k0 + 1] - s <= snap:
+            k0, off0 = (k0 + 1) % self.n_vertices, 0.0
         idx = (np.arange(self.n_vertices) + k0) % self.n_vertices
         v = self.vertices[idx]
         kap = None if self.curvature is None else self.curvature[idx]
