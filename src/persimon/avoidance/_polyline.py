@@ -15,6 +15,7 @@ __all__ = [
     "cumulative",
     "point_at",
     "segment_capsule_intervals",
+    "segment_pair_intervals",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -132,33 +133,53 @@ def segment_capsule_intervals(
     """
     va = np.asarray(vertices_a, dtype=np.float64)
     vb = np.asarray(vertices_b, dtype=np.float64)
-    pa = va[:, None, :]
-    da = (np.roll(va, -1, axis=0) - va)[:, None, :]
+    M, Mb = va.shape[0], vb.shape[0]
+    ka, kb = np.repeat(np.arange(M), Mb), np.tile(np.arange(Mb), M)
+    ea, eb = np.roll(va, -1, axis=0), np.roll(vb, -1, axis=0)
+    lo, hi = segment_pair_intervals(va[ka], ea[ka], vb[kb], eb[kb], distance)
+    return lo.reshape(M, Mb), hi.reshape(M, Mb)
+
+
+def segment_pair_intervals(
+    start_a: ArrayLike, end_a: ArrayLike, start_b: ArrayLike, end_b: ArrayLike,
+    distance: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Elementwise :func:`segment_capsule_intervals` for explicit segment pairs.
+
+    Parameters
+    ----------
+    start_a, end_a, start_b, end_b : array_like, shape (P, 2)
+        Pair ``i`` is segment ``start_a[i] → end_a[i]`` of A against segment
+        ``start_b[i] → end_b[i]`` of B (metres).
+    distance : float
+        Capsule radius (m).
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (P,)
+        Distances along the A segments; empty where ``hi <= lo``.
+    """
+    pa = np.asarray(start_a, dtype=np.float64)
+    da = np.asarray(end_a, dtype=np.float64) - pa
     la = np.hypot(da[..., 0], da[..., 1])
     ea = da / np.where(la > 0, la, 1.0)[..., None]
-    a = vb[None, :, :]
-    b = np.roll(vb, -1, axis=0)[None, :, :]
+    a = np.asarray(start_b, dtype=np.float64)
+    b = np.asarray(end_b, dtype=np.float64)
     db = b - a
     m = np.hypot(db[..., 0], db[..., 1])
     f = db / np.where(m > 0, m, 1.0)[..., None]
-    shape = (va.shape[0], vb.shape[0])
-    pa_b = np.broadcast_to(pa, (*shape, 2))
-    ea_b = np.broadcast_to(ea, (*shape, 2))
 
-    lo1, hi1 = _disk(pa_b, ea_b, np.broadcast_to(a, (*shape, 2)), distance)
-    lo2, hi2 = _disk(pa_b, ea_b, np.broadcast_to(b, (*shape, 2)), distance)
-    w = pa_b - a
+    lo1, hi1 = _disk(pa, ea, a, distance)
+    lo2, hi2 = _disk(pa, ea, b, distance)
+    w = pa - a
     along0 = np.einsum("...i,...i->...", w, f)
-    along1 = np.einsum("...i,...i->...", ea_b, f)
+    along1 = np.einsum("...i,...i->...", ea, f)
     across0 = w[..., 0] * f[..., 1] - w[..., 1] * f[..., 0]
-    across1 = ea_b[..., 0] * f[..., 1] - ea_b[..., 1] * f[..., 0]
-    s0, s1 = _slab(along0, along1, 0.0, np.broadcast_to(m, shape))
+    across1 = ea[..., 0] * f[..., 1] - ea[..., 1] * f[..., 0]
+    s0, s1 = _slab(along0, along1, 0.0, m)
     c0, c1 = _slab(across0, across1, -distance, distance)
-    lo3 = np.maximum(s0, c0)
-    hi3 = np.minimum(s1, c1)
-    degenerate = np.broadcast_to(m <= 0, shape)
-    lo3 = np.where(degenerate, np.inf, lo3)
-    hi3 = np.where(degenerate, -np.inf, hi3)
+    lo3 = np.where(m <= 0, np.inf, np.maximum(s0, c0))
+    hi3 = np.where(m <= 0, -np.inf, np.minimum(s1, c1))
 
     def _valid(lo_: FloatArray, hi_: FloatArray) -> tuple[FloatArray, FloatArray]:
         ok = hi_ > lo_
@@ -167,12 +188,9 @@ def segment_capsule_intervals(
     lo1, hi1 = _valid(lo1, hi1)
     lo2, hi2 = _valid(lo2, hi2)
     lo3, hi3 = _valid(lo3, hi3)
-    lo = np.minimum(np.minimum(lo1, lo2), lo3)
-    hi = np.maximum(np.maximum(hi1, hi2), hi3)
-    lab = np.broadcast_to(la, shape)
-    lo = np.clip(lo, 0.0, lab)
-    hi = np.clip(hi, 0.0, lab)
-    zero = np.broadcast_to(la <= 0, shape)
-    hi = np.where(zero | ~np.isfinite(hi), 0.0, hi)
-    lo = np.where(zero | ~np.isfinite(lo), 0.0, lo)
+    lo = np.clip(np.minimum(np.minimum(lo1, lo2), lo3), 0.0, la)
+    hi = np.clip(np.maximum(np.maximum(hi1, hi2), hi3), 0.0, la)
+    # Empty pieces clip to lo = la, hi = 0; zero-length A segments have none.
+    hi = np.where(la <= 0, 0.0, hi)
+    lo = np.where(la <= 0, 0.0, lo)
     return lo, hi

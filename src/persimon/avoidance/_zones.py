@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from persimon.avoidance._polyline import as_vertices, cumulative, segment_capsule_intervals
+from persimon.avoidance._polyline import as_vertices, cumulative, segment_pair_intervals
 from persimon.errors import ScenarioError, SolutionFileError
 
 __all__ = [
@@ -246,16 +246,9 @@ def find_zones_on_paths(
     for r in range(n):
         for q in range(r + 1, n):
             d = float(radii[r] + radii[q] + safety_distance)
-            lo_r, hi_r = segment_capsule_intervals(verts[r], verts[q], d)
-            lo_q, hi_q = segment_capsule_intervals(verts[q], verts[r], d)
-            # Every point of piece (k, k') on r has its closest point of segment k' within
-            # d of segment k, i.e. inside piece (k', k) on q: the two pieces conflict.
-            kk = np.argwhere((hi_r > lo_r) & (hi_q.T > lo_q.T))
-            for k, kq in kk:
-                a_r = cums[r][k] + lo_r[k, kq]
-                b_r = cums[r][k] + hi_r[k, kq]
-                a_q = cums[q][kq] + lo_q[kq, k]
-                b_q = cums[q][kq] + hi_q[kq, k]
+            for k, kq, lo_r, hi_r, lo_q, hi_q in _conflicts(verts[r], verts[q], d):
+                a_r, b_r = cums[r][k] + lo_r, cums[r][k] + hi_r
+                a_q, b_q = cums[q][kq] + lo_q, cums[q][kq] + hi_q
                 raw[r].append((float(a_r), float(b_r)))
                 raw[q].append((float(a_q), float(b_q)))
                 links.append((r, 0.5 * float(a_r + b_r), q, 0.5 * float(a_q + b_q)))
@@ -288,6 +281,42 @@ def find_zones_on_paths(
         zones.append(((first[0], stretches[first[0]][first[1]][0]), tuple(members)))
     zones.sort(key=lambda z: z[0])
     return tuple(Zone(i, m) for i, (_, m) in enumerate(zones))
+
+
+#: Segment pairs screened at once by the bounding-box test (memory bound).
+_BLOCK_PAIRS = 200_000
+
+
+def _conflicts(va: FloatArray, vq: FloatArray, d: float
+               ) -> list[tuple[int, int, float, float, float, float]]:
+    """Conflicting segment pairs of two polylines with both pieces.
+
+    Returns ``(k, k', lo_r, hi_r, lo_q, hi_q)``: the part ``[lo_r, hi_r]`` of segment ``k`` of
+    A within ``d`` of segment ``k'`` of B, and ``[lo_q, hi_q]`` of ``k'`` within ``d`` of
+    ``k``. Every point of the first has its closest point of segment ``k'`` within ``d`` of
+    segment ``k``, i.e. inside the second: the two pieces conflict. A bounding-box test
+    (blockwise, to bound memory) keeps only pairs that can be closer than ``d``.
+    """
+    ea, eq = np.roll(va, -1, axis=0), np.roll(vq, -1, axis=0)
+    q_lo = np.minimum(vq, eq) - d
+    q_hi = np.maximum(vq, eq) + d
+    step = max(1, _BLOCK_PAIRS // max(1, vq.shape[0]))
+    ks, kqs = [], []
+    for k0 in range(0, va.shape[0], step):
+        sa, se = va[k0:k0 + step], ea[k0:k0 + step]
+        a_lo, a_hi = np.minimum(sa, se), np.maximum(sa, se)
+        near = np.all((a_lo[:, None, :] <= q_hi[None]) & (a_hi[:, None, :] >= q_lo[None]),
+                      axis=2)
+        k, kq = np.nonzero(near)
+        ks.append(k + k0)
+        kqs.append(kq)
+    k = np.concatenate(ks)
+    kq = np.concatenate(kqs)
+    lo_r, hi_r = segment_pair_intervals(va[k], ea[k], vq[kq], eq[kq], d)
+    lo_q, hi_q = segment_pair_intervals(vq[kq], eq[kq], va[k], ea[k], d)
+    ok = (hi_r > lo_r) & (hi_q > lo_q)
+    return list(zip(k[ok].tolist(), kq[ok].tolist(), lo_r[ok].tolist(), hi_r[ok].tolist(),
+                    lo_q[ok].tolist(), hi_q[ok].tolist(), strict=True))
 
 
 def _check_whole_loop(stretches: list[list[tuple[float, float]]], names: Sequence[str],
