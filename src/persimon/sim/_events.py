@@ -31,6 +31,8 @@ IntArray = NDArray[np.intp]
 _CELL_BUDGET = 1 << 20
 #: Target mean number of coverage/deposit events per point in one time chunk.
 _EVENTS_PER_CHUNK = 24.0
+#: Target number of sample times in one time chunk.
+_SAMPLES_PER_CHUNK = 32
 
 
 class ArcsLike(Protocol):
@@ -77,10 +79,9 @@ def coverage_intervals(
     pt = arc_points(arcs) if points is None else points
     s_lo = float(np.interp(ta, traj.t, traj.s))
     s_hi = float(np.interp(tb, traj.t, traj.s))
-    # One extra lap on each side absorbs rounding in the lap bounds; empty intervals
-    # are dropped below.
-    k_min = np.ceil((s_lo - b) / L).astype(np.int64) - 1
-    k_max = np.floor((s_hi - a) / L).astype(np.int64) + 1
+    # A small slack on the lap bounds absorbs rounding; empty intervals are dropped below.
+    k_min = np.ceil((s_lo - b) / L - 1e-9).astype(np.int64)
+    k_max = np.floor((s_hi - a) / L + 1e-9).astype(np.int64)
     n_k = np.maximum(k_max - k_min + 1, 0)
     total = int(n_k.sum())
     rows = np.repeat(np.arange(a.size), n_k)
@@ -180,12 +181,14 @@ def integrate(
     snapshot_index: IntArray | None = None,
     chunk_duration: float | None = None,
     progress: Callable[[float], None] | None = None,
+    track_zero: bool = False,
 ) -> Outcome:
     """Integrate the clamped field exactly on ``[t_start, t_end]``.
 
     ``production`` is the deterministic rate (0 with ``deposits``), ``consumption`` is
     (R, N), ``sample_times`` sorted within ``[t_start, t_end]``; ``snapshot_index`` picks
-    the sample times at which the whole field is kept.
+    the sample times at which the whole field is kept; ``track_zero`` also records the
+    first time each point's field is 0 and its lowest value (``first_zero``, ``trough``).
     """
     N = int(production.size)
     R = len(arcs)
@@ -200,6 +203,10 @@ def integrate(
             rate += deposits.total_rate
         per_point = rate / max(N, 1)
         chunk_duration = (t_end - t_start) if per_point <= 0 else _EVENTS_PER_CHUNK / per_point
+        # Few samples per chunk keep the evaluation at samples cheap: rows that cannot hold
+        # the maximum are skipped against a bound that is tighter over a short chunk.
+        span = (t_end - t_start) * _SAMPLES_PER_CHUNK / max(sample_times.size, 1)
+        chunk_duration = min(chunk_duration, span)
     n_chunks = max(1, int(np.ceil((t_end - t_start) / chunk_duration - 1e-9)))
     edges = np.linspace(t_start, t_end, n_chunks + 1)
 
@@ -241,7 +248,9 @@ def integrate(
         Tm = np.concatenate(ev_t) if ev_t else np.empty(0)
         D = np.concatenate(ev_d) if ev_d else np.empty(0)
         Jm = np.concatenate(ev_j) if ev_j else np.empty(0)
-        order = np.lexsort((Tm, P))
+        # Group by point only: the events arrive as 2R (or 2R + 1) runs already sorted by
+        # point, which a stable merge sort exploits; times are sorted per row later.
+        order = np.argsort(P, kind="stable")
         P, Tm, D, Jm = P[order], Tm[order], D[order], Jm[order]
         counts = np.bincount(P, minlength=N)
         eptr = np.concatenate(([0], np.cumsum(counts)))
@@ -253,7 +262,7 @@ def integrate(
                 i0, i1, ta, tb, P[eptr[i0]:eptr[i1]], Tm[eptr[i0]:eptr[i1]],
                 D[eptr[i0]:eptr[i1]], Jm[eptr[i0]:eptr[i1]], eptr[i0:i1 + 1], counts[i0:i1],
                 production[i0:i1], z, peak, peak_time, first_zero, trough, ts, js,
-                sample_max, snap_rows, snapshots,
+                sample_max, snap_rows, snapshots, track_zero,
             )
         if progress is not None:
             progress((tb - t_start) / (t_end - t_start))
@@ -266,7 +275,7 @@ def _block(
     peak: FloatArray, peak_time: FloatArray, first_zero: FloatArray, trough: FloatArray,
     ts: FloatArray,
     js: int, sample_max: FloatArray, snap_rows: IntArray | None,
-    snapshots: FloatArray | None,
+    snapshots: FloatArray | None, track: bool,
 ) -> None:
     """Integrate rows ``i0:i1`` over one chunk, updating the per-point arrays in place."""
     B = i1 - i0
@@ -274,22 +283,33 @@ def _block(
     T = np.full((B, W), tb)
     T[:, 0] = ta
     Dm = np.zeros((B, W))
-    Jx = np.zeros((B, W))
+    jumps = bool(Jm.size) and bool(np.any(Jm))
+    Jx = np.zeros((B, W)) if jumps else None
     if P.size:
         row = P - i0
         col = np.arange(P.size) - (eptr[row] - eptr[0]) + 1
         T[row, col] = Tm
         Dm[row, col] = D
-        Jx[row, col] = Jm
+        if Jx is not None:
+            Jx[row, col] = Jm
+        # Time order within each row (events and padding; column 0 = ta stays first,
+        # ties are zero-length stretches and their order does not matter).
+        mid = np.argsort(T[:, 1:-1], axis=1) + 1
+        T[:, 1:-1] = np.take_along_axis(T, mid, axis=1)
+        Dm[:, 1:-1] = np.take_along_axis(Dm, mid, axis=1)
+        if Jx is not None:
+            Jx[:, 1:-1] = np.take_along_axis(Jx, mid, axis=1)
     rate = p[:, None] + np.cumsum(Dm, axis=1)  # rate on the stretch after each column
-    x = Jx[:, :-1] + rate[:, :-1] * np.diff(T, axis=1)
+    x = rate[:, :-1] * np.diff(T, axis=1)
+    if Jx is not None:
+        x += Jx[:, :-1]
     S = np.cumsum(x, axis=1)
     z0 = z[i0:i1]
     m = np.minimum(np.minimum.accumulate(S, axis=1), -z0[:, None])
     zpre = np.empty((B, W))
     zpre[:, 0] = z0
     zpre[:, 1:] = S - m
-    zpost = zpre + Jx
+    zpost = zpre if Jx is None else zpre + Jx
     # The clamped field is max(0, linear) between columns, so its maximum over the chunk
     # is at a column (just after a deposit, or at an event).
     k = np.argmax(zpost, axis=1)
@@ -300,7 +320,7 @@ def _block(
     peak_time[i0:i1] = np.where(better, T[r_idx, k], peak_time[i0:i1])
     # First time the field is 0: inside the first stretch whose end value is 0.
     fz = first_zero[i0:i1]
-    todo = ~np.isfinite(fz)
+    todo = ~np.isfinite(fz) if track else np.zeros(0, dtype=bool)
     if np.any(todo):
         hit = zpre[:, 1:] == 0
         has = todo & hit.any(axis=1)
@@ -311,22 +331,50 @@ def _block(
         first_zero[i0:i1] = np.where(has, tz, fz)
     z[i0:i1] = zpre[:, -1]
     # The minimum is at a column too (before any deposit there).
-    np.minimum(trough[i0:i1], zpre.min(axis=1), out=trough[i0:i1])
+    if track:
+        np.minimum(trough[i0:i1], zpre.min(axis=1), out=trough[i0:i1])
     if ts.size:
-        # Last column at or before each sample: the key row*(S+1) + #samples < T is sorted
-        # (rows in order, T sorted within a row), so one searchsorted finds them all.
         nS = ts.size
-        Tc = T[:, :-1]
-        key = (r_idx[:, None] * (nS + 1) + np.searchsorted(ts, Tc, side="left")).ravel()
-        q = (r_idx[:, None] * (nS + 1) + np.arange(nS)[None, :]).ravel()
-        pos = np.searchsorted(key, q, side="right") - 1
-        zf = zpost[:, :-1].ravel()[pos]
-        rf = rate[:, :-1].ravel()[pos]
-        tf = Tc.ravel()[pos]
-        zs_all = np.maximum(0.0, zf + rf * (np.tile(ts, B) - tf)).reshape(B, nS)
         sl = slice(js, js + nS)
-        sample_max[sl] = np.maximum(sample_max[sl], zs_all.max(axis=0))
+        snap_sel = None
         if snap_rows is not None and snapshots is not None:
-            sel = np.flatnonzero((snap_rows >= js) & (snap_rows < js + nS))
-            if sel.size:
-                snapshots[sel, i0:i1] = zs_all[:, snap_rows[sel] - js].T
+            snap_sel = np.flatnonzero((snap_rows >= js) & (snap_rows < js + nS))
+        rows = r_idx
+        if snap_sel is None or snap_sel.size == 0:
+            # Only rows that can hold the maximum at some sample need evaluating: a row
+            # whose largest value in the chunk (pk) is below the smallest lower bound of
+            # max_field over the chunk's samples cannot. The bound comes from the rows
+            # already done and from the hottest rows of this block, evaluated first.
+            hot = np.argsort(pk)[-min(B, 32):]
+            zs_hot = _sample_rows(hot, T, zpost, rate, ts, W)
+            sample_max[sl] = np.maximum(sample_max[sl], zs_hot.max(axis=0))
+            rows = np.flatnonzero(pk >= sample_max[sl].min())
+            rows = np.setdiff1d(rows, hot, assume_unique=True)
+        if rows.size:
+            zs_all = _sample_rows(rows, T, zpost, rate, ts, W)
+            sample_max[sl] = np.maximum(sample_max[sl], zs_all.max(axis=0))
+            if snap_sel is not None and snap_sel.size and snapshots is not None:
+                assert snap_rows is not None
+                snapshots[snap_sel, i0:i1] = zs_all[:, snap_rows[snap_sel] - js].T
+
+
+def _sample_rows(
+    rows: IntArray, T: FloatArray, zpost: FloatArray, rate: FloatArray, ts: FloatArray, W: int
+) -> FloatArray:
+    """Exact field of the given rows at the sample times ``ts``, shape (len(rows), S)."""
+    # Last column at or before each sample: with b = #samples < T (non-decreasing along a
+    # row), the columns at or before sample j are those with b <= j, so a per-row
+    # histogram of b and its running sum give their count directly.
+    nS = ts.size
+    n = rows.size
+    Tc = T[rows, :-1]
+    b = np.searchsorted(ts, Tc, side="left")
+    ri = np.arange(n)
+    hist = np.bincount((ri[:, None] * (nS + 1) + b).ravel(), minlength=n * (nS + 1))
+    cnt = np.cumsum(hist.reshape(n, nS + 1)[:, :nS], axis=1)
+    pos = (ri[:, None] * (W - 1) + cnt - 1).ravel()
+    zf = zpost[rows, :-1].ravel()[pos]
+    rf = rate[rows, :-1].ravel()[pos]
+    tf = Tc.ravel()[pos]
+    out = np.maximum(0.0, zf + rf * (np.tile(ts, n) - tf)).reshape(n, nS)
+    return np.asarray(out, dtype=np.float64)

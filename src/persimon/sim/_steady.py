@@ -35,9 +35,11 @@ def arc_times(arcs: ArcsLike, profile: SpeedProfile) -> tuple[FloatArray, FloatA
 
 def _tau(arcs: ArcsLike, profile: SpeedProfile) -> FloatArray:
     e, x = arc_times(arcs, profile)
-    counts = np.diff(np.asarray(arcs.indptr))
+    ip: NDArray[np.intp] = np.asarray(arcs.indptr, dtype=np.intp)
+    counts = ip[1:] - ip[:-1]
     owner = np.repeat(np.arange(counts.size), counts)
-    return np.bincount(owner, weights=x - e, minlength=int(arcs.n_points))
+    return np.asarray(np.bincount(owner, weights=x - e, minlength=int(arcs.n_points)),
+                      dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,7 +140,8 @@ def steady_state_peak(
         raise InputError(msg)
     T = profile.period
     e, x = arc_times(arcs, profile)
-    counts = np.diff(np.asarray(arcs.indptr, dtype=np.intp))
+    ip: NDArray[np.intp] = np.asarray(arcs.indptr, dtype=np.intp)
+    counts = ip[1:] - ip[:-1]
     owner = np.repeat(np.arange(N), counts)
     tau = np.bincount(owner, weights=x - e, minlength=N)
     stable = c * tau > p * T
@@ -172,7 +175,7 @@ def steady_state_peak(
     cz = c[None, :]
     one = integrate(
         [arcs], cz, p.copy(), [lap], 0.0, T, np.zeros(N), np.array([0.0, T]),
-        chunk_duration=T,
+        chunk_duration=T, track_zero=True,
     )
     z_per0 = np.where(stable | (p == 0), one.final, np.inf)
     tts = None
@@ -187,7 +190,8 @@ def steady_state_peak(
         # Below the orbit: they meet when the orbit touches zero (the lower one is then 0).
         low = ok & (z0 <= zp)
         run = integrate(
-            [arcs], cz, p.copy(), [lap], 0.0, T, zp, np.array([0.0, T]), chunk_duration=T
+            [arcs], cz, p.copy(), [lap], 0.0, T, zp, np.array([0.0, T]), chunk_duration=T,
+            track_zero=True,
         )
         tts[low] = np.where(z0[low] == zp[low], 0.0, run.first_zero[low])
         # Above it: they meet when the field first reaches zero. Skip the laps in which it
@@ -198,7 +202,7 @@ def steady_state_peak(
             big = float(np.max(c * T)) + 1.0
             free = integrate(
                 [arcs], cz, p.copy(), [lap], 0.0, T, np.full(N, big), np.array([0.0, T]),
-                chunk_duration=T,
+                chunk_duration=T, track_zero=True,
             )
             m_lap = np.minimum(free.trough - big, 0.0)
             D = np.where(high, c * tau - p * T, 1.0)
@@ -207,7 +211,7 @@ def steady_state_peak(
             zstart = np.where(high, np.maximum(z0 - j0 * D, 0.0), 0.0)
             run2 = integrate(
                 [arcs], cz, p.copy(), [lap], 0.0, 3.0 * T, zstart,
-                np.array([0.0, 3.0 * T]), chunk_duration=T,
+                np.array([0.0, 3.0 * T]), chunk_duration=T, track_zero=True,
             )
             tts[high] = (run2.first_zero + j0 * T)[high]
         idle = ~stable & (p == 0)  # never covered and nothing produced: the field stays

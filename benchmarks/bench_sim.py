@@ -1,0 +1,116 @@
+"""Exact event-driven simulation against the fixed-step baseline, in one run.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_sim.py            # 20,000 points x 3 robots x 20 laps
+    .venv/bin/python benchmarks/bench_sim.py --quick    # a smaller version (seconds)
+
+1. Builds a field of N points around three paths (two circles and a self-crossing bowtie,
+   disk footprints of 1.5 m, exact arcs from ``persimon.geometry.disk_coverage``), speed
+   profiles of 16 cells, and consumption that makes every point stable with margin p/2.
+2. Runs the exact simulator over 20 laps of the slowest robot.
+3. Halves the fixed-step ``dt`` until its peak field is within 0.1% of the exact peak, then
+   reports the time of that run next to the exact one (ratio = how much faster exact is).
+4. Reports the event rate (point-events per second) of the exact simulator at 100,000 points.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from persimon.geometry import ClosedPath, disk_coverage
+from persimon.motion import SpeedProfile, Trajectory
+from persimon.sim import simulate_arrays, simulate_fixed_step
+
+
+def build(n_points: int, seed: int = 0) -> dict:
+    rng = np.random.default_rng(seed)
+    paths = [
+        ClosedPath.circle([0.0, 0.0], 10.0, tolerance=1e-3),
+        ClosedPath.circle([9.0, 0.0], 8.0, tolerance=1e-3),
+        ClosedPath.polyline([[-6.0, -7.0], [14.0, 7.0], [14.0, -7.0], [-6.0, 7.0]]),
+    ]
+    rho = 1.5
+    # Sample points near the paths: a random arc position plus an offset inside the disk.
+    xy = []
+    while sum(len(x) for x in xy) < n_points:
+        r = int(rng.integers(len(paths)))
+        s = rng.uniform(0, paths[r].length, n_points)
+        ang = rng.uniform(0, 2 * np.pi, n_points)
+        rad = 0.95 * rho * np.sqrt(rng.uniform(0, 1, n_points))
+        xy.append(paths[r].point_at(s) + rad[:, None] * np.c_[np.cos(ang), np.sin(ang)])
+    pts = np.concatenate(xy)[:n_points]
+    arcs = [disk_coverage(p, rho, pts) for p in paths]
+    profiles = []
+    for p in paths:
+        b = np.linspace(0.0, p.length, 17)
+        profiles.append(SpeedProfile(b, rng.uniform(0.6, 1.8, 16)))
+    prod = rng.uniform(0.005, 0.015, n_points)
+    frac = np.stack([np.asarray(a.tau(pr)) / pr.period for a, pr in zip(arcs, profiles,
+                                                                        strict=True)])
+    share = frac.sum(axis=0)
+    # Same consumption for every robot at a point: sum_r c tau_r / T_r = 1.5 p.
+    c_pt = 1.5 * prod / np.maximum(share, 1e-12)
+    cons = np.repeat(c_pt[None, :], len(paths), axis=0)
+    laps = 20
+    duration = laps * max(pr.period for pr in profiles)
+    starts = rng.uniform(0, 1, len(paths)) * np.array([p.length for p in paths])
+    trs = [Trajectory.from_profile(pr, float(s0), duration)
+           for pr, s0 in zip(profiles, starts, strict=True)]
+    return {"arcs": arcs, "cons": cons, "prod": prod, "trs": trs, "duration": duration,
+            "profiles": profiles, "n_arcs": sum(a.n_arcs for a in arcs)}
+
+
+def timed(fn, repeat: int = 1):  # type: ignore[no-untyped-def]
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return out, best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="2,000 points, 10,000 for the rate")
+    ap.add_argument("--points", type=int, default=None)
+    ap.add_argument("--rate-points", type=int, default=None)
+    args = ap.parse_args()
+    n = args.points or (2_000 if args.quick else 20_000)
+    n_rate = args.rate_points or (10_000 if args.quick else 100_000)
+
+    w = build(n)
+    print(f"scenario: {n} points x 3 robots x 20 laps ({w['duration']:.1f} s), "
+          f"{w['n_arcs']} arcs, periods {[round(p.period, 2) for p in w['profiles']]} s")
+    run = lambda: simulate_arrays(w["arcs"], w["cons"], w["prod"], w["trs"],  # noqa: E731
+                                  w["duration"])
+    exact, t_exact = timed(run, repeat=3)
+    peak = exact.peak_field
+    print(f"exact      : peak {peak:.6f}  {exact.n_events} point-events  {t_exact:.3f} s")
+
+    dt = min(p.period for p in w["profiles"]) / 100.0
+    while True:
+        fs, t_fs = timed(lambda dt=dt: simulate_fixed_step(
+            w["arcs"], w["cons"], w["prod"], w["trs"], w["duration"], dt))
+        err = abs(fs.peak_field - peak) / peak
+        print(f"fixed-step : dt {dt:.5f} s  peak {fs.peak_field:.6f}  error {100 * err:.3f}%  "
+              f"{t_fs:.2f} s")
+        if err <= 1e-3:
+            break
+        dt /= 2.0
+    print(f"at 0.1% peak accuracy: exact {t_exact:.3f} s, fixed-step {t_fs:.2f} s "
+          f"(dt = {dt:.5f} s): exact is {t_fs / t_exact:.0f}x faster")
+
+    wr = build(n_rate, seed=1)
+    res, t_rate = timed(lambda: simulate_arrays(wr["arcs"], wr["cons"], wr["prod"], wr["trs"],
+                                                wr["duration"]))
+    print(f"event rate : {n_rate} points x 3 robots x 20 laps: {res.n_events} point-events in "
+          f"{t_rate:.2f} s = {res.n_events / t_rate:.3g} point-events/s")
+
+
+if __name__ == "__main__":
+    main()
