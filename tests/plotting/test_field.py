@@ -75,8 +75,8 @@ def test_surface_heights_are_the_field_and_robots_sit_at_their_positions(
     # plot_trisurf colours each triangle by its mean height: for z = x on a 0.5 m grid the
     # means lie in (0, 4) and reach within one grid cell of both ends.
     faces = np.asarray(art.surface.get_array())
-    assert faces.min() > 0.0 and faces.min() < 0.5
-    assert faces.max() < 4.0 and faces.max() > 3.5
+    assert 0.0 < faces.min() < 0.5
+    assert 3.5 < faces.max() < 4.0
     for r in range(2):
         xs, ys, zs = art.robots[r].get_data_3d()
         np.testing.assert_allclose([xs[0], ys[0]], pos[r])

@@ -9,7 +9,8 @@ import sys
 def test_importing_persimon_and_its_figure_packages_does_not_import_matplotlib() -> None:
     code = (
         "import sys, persimon, persimon.plotting, persimon.report, persimon.demo, persimon.cli\n"
-        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'mpl_toolkits'))\n"
+        "top = {m.split('.')[0] for m in sys.modules}\n"
+        "bad = sorted(top & {'matplotlib', 'mpl_toolkits'})\n"
         "assert not bad, bad\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -39,7 +39,7 @@ def demo_scenario() -> Any:
     --------
     >>> sc = demo_scenario()
     >>> [r.name for r in sc.robots], [r.footprint_radius for r in sc.robots]
-    (['perimeter', 'circle', 'ellipse'], [1.4, 1.2, 1.1])
+    (['perimeter', 'circle', 'ellipse'], [1.4, 1.3, 1.1])
     """
     import yaml
 
@@ -143,7 +143,7 @@ def run_demo(
 ) -> DemoResult:
     """Run the whole demo and write every output into ``out_dir``.
 
-    The embedded scenario (three robots with footprints of 1.4, 1.2 and 1.1 m on a rounded
+    The embedded scenario (three robots with footprints of 1.4, 1.3 and 1.1 m on a rounded
     rectangle, a circle and an ellipse over about 2 000 points with four production hot spots)
     is solved for the maximum stability margin, simulated from a zero field for ``laps``
     periods of the slowest robot under the optimal speeds and at constant maximum speed, and

@@ -31,7 +31,7 @@ robots:
     path:
       circle: {center: [3.4, 4.0], radius: 1.2}
       tolerance: 0.005
-    footprint: {radius: 1.2}
+    footprint: {radius: 1.3}
     consumption: 2.0
     speed: {min: 0.1, max: 0.6}
     basis: {kind: rectangular, count: 32}
