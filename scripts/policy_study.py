@@ -10,7 +10,7 @@ circle) and each supervisor policy, the margin-optimal controllers (``persimon.c
 * peak field of the exact simulation with the stops (from a zero initial field),
 * minimum centre separation reached over the run against the clearance.
 
-A last row per layout plans with the waiting added to the periods (``plan_with_avoidance``).
+The last rows per layout plan with the waiting added to the periods (``avoidance_plan``).
 
 Run::
 
@@ -28,10 +28,10 @@ import numpy as np
 
 from persimon.avoidance import (
     Supervisor,
+    avoidance_plan,
     find_zones,
     guaranteed_margin,
     margin_with_waiting,
-    plan_with_avoidance,
     supervise,
 )
 from persimon.controllers import solve
@@ -152,7 +152,7 @@ def main() -> None:
         for label, profs in (("margin-optimal", profiles), ("planned w/ waiting", None)):
             for policy in Supervisor.policies:
                 if profs is None:
-                    plan = plan_with_avoidance(sc, policy=policy, zones=zones)
+                    plan = avoidance_plan(sc, policy=policy, zones=zones)
                     use = plan.profiles
                 else:
                     use = profs

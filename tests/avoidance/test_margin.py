@@ -7,6 +7,7 @@ import pytest
 
 from persimon.avoidance import find_zones, supervise
 from persimon.avoidance._margin import (
+    avoidance_plan,
     guaranteed_margin,
     holding_times,
     margin_with_waiting,
@@ -89,7 +90,7 @@ def test_guaranteed_margin_against_the_simulated_field(make) -> None:  # type: i
     # e_guar(q) = Σ_r c_r τ_r/(T_r + Δ_r) − p. Checked with the exact simulator on the
     # supervised trajectories (stops included, the footprint acting while waiting).
     sc = make()
-    plan = plan_with_avoidance(sc)
+    plan = avoidance_plan(sc)
     assert plan.guaranteed_margin > 0
     run = supervise(sc, plan.profiles, 1500.0)
     Z0 = 1e4
@@ -110,7 +111,7 @@ def test_guaranteed_margin_against_the_simulated_field(make) -> None:  # type: i
 @pytest.mark.parametrize("make", LAYOUTS)
 def test_plan_with_avoidance_is_consistent(make) -> None:  # type: ignore[no-untyped-def]
     sc = make()
-    plan = plan_with_avoidance(sc)
+    plan = avoidance_plan(sc)
     g, w = guaranteed_margin(sc, plan.profiles)
     assert g == pytest.approx(plan.guaranteed_margin)
     for n in w:
@@ -126,7 +127,7 @@ def test_any_controller_bound_dominates(policy: str) -> None:
     # The "any" bound (others at their minimum speed) is valid for every controller in the
     # limits: it dominates the profile bound of the plan, of max speeds and of min speeds.
     sc = three_loops()
-    plan = plan_with_avoidance(sc, bound="any", policy=policy)
+    plan = avoidance_plan(sc, bound="any", policy=policy)
     assert len(plan.history) == 1
     zones = find_zones(sc)
     for profiles in (plan.profiles, max_speed_profiles(sc), slowest_profiles(sc)):
@@ -145,3 +146,27 @@ def test_plan_bad_options() -> None:
         plan_with_avoidance(sc, policy="nope")
     with pytest.raises(InputError, match="bound must be"):
         plan_with_avoidance(sc, bound="some")
+
+
+def test_plan_with_avoidance_returns_a_writable_solution(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # The contract for `persimon solve`: (Solution, waiting); the file round-trips and the
+    # guarantee recomputed from the loaded speeds matches the one recorded.
+    from persimon.controllers import load_solution, write_solution
+
+    sc = eight_and_circle()
+    sol, waiting = plan_with_avoidance(sc)
+    rec = sol.stats["avoidance"]
+    assert rec["waiting_per_lap"] == waiting
+    path = tmp_path / "sol.json"
+    write_solution(sol, path)
+    loaded = load_solution(path, sc)
+    profiles = {r.name: r.profile for r in loaded.robots}
+    g, _ = guaranteed_margin(sc, profiles)
+    assert g == pytest.approx(rec["guaranteed_margin"], rel=1e-6)
+    assert g > 0
+    assert loaded.stability_margin == pytest.approx(sol.stability_margin)
+    # also through the local LP (not the plain optimum): force it with a "any" bound plan
+    sol2, _ = plan_with_avoidance(sc, bound="any")
+    write_solution(sol2, tmp_path / "sol2.json")
+    assert load_solution(tmp_path / "sol2.json", sc).stability_margin == pytest.approx(
+        sol2.stability_margin)

@@ -3,13 +3,15 @@
 :func:`find_zones` cuts the paths into collision zones (theory §5); :func:`supervise` runs the
 exact discrete-event supervisor that decides who waits at which stop point;
 :func:`guaranteed_margin` bounds the waiting per lap and the stability margin that survives
-it; :func:`plan_with_avoidance` plans controllers whose guaranteed margin stays positive.
+it; :func:`plan_with_avoidance` (details: :func:`avoidance_plan`) plans controllers whose
+guaranteed margin stays positive.
 The formats and the no-deadlock argument are in ``docs/avoidance.md``.
 """
 
 from persimon.avoidance._distance import min_distance_exact
 from persimon.avoidance._margin import (
     AvoidancePlan,
+    avoidance_plan,
     guaranteed_margin,
     holding_times,
     margin_with_waiting,
@@ -44,6 +46,7 @@ __all__ = [
     "Supervisor",
     "Zone",
     "ZoneMember",
+    "avoidance_plan",
     "braking_distance",
     "clearances",
     "find_zones",

@@ -61,6 +61,7 @@ from persimon.motion import SpeedProfile
 
 __all__ = [
     "AvoidancePlan",
+    "avoidance_plan",
     "guaranteed_margin",
     "holding_times",
     "margin_with_waiting",
@@ -359,7 +360,7 @@ def solve_margin_with_waiting(
 
 @dataclass(frozen=True, eq=False)
 class AvoidancePlan:
-    """Result of :func:`plan_with_avoidance`.
+    """Result of :func:`avoidance_plan`.
 
     Attributes
     ----------
@@ -378,10 +379,10 @@ class AvoidancePlan:
     history : tuple of (float, float)
         Per iteration: (margin planned with the assumed waiting, guaranteed margin of the
         result).
-    solution : object or None
-        The :class:`~persimon.controllers.Solution` when the chosen controllers come from
-        ``persimon.controllers.solve`` (the plain optimum, or a solve with
-        ``waiting_per_lap`` once that keyword exists); ``None`` for the local LP.
+    solution : Solution
+        The chosen controllers as a :class:`~persimon.controllers.Solution` (the one of
+        ``persimon.controllers.solve`` when they come from it), with the guarantee in its
+        ``message`` and ``stats["avoidance"]``.
     """
 
     profiles: dict[str, SpeedProfile]
@@ -400,7 +401,7 @@ def _controllers_accept_waiting() -> bool:
     return "waiting_per_lap" in inspect.signature(solve).parameters
 
 
-def plan_with_avoidance(
+def avoidance_plan(
     scenario: Any,
     *,
     policy: str = "fcfs",
@@ -512,8 +513,70 @@ def plan_with_avoidance(
             # Plan against the larger of the two so the next controllers are not optimistic.
             waiting = {n: max(actual[n], waiting[n]) for n in names}
     assert best is not None
+    solution = _as_solution(scenario, best, policy, bound, history)
     return AvoidancePlan(
         profiles=best.profiles, waiting=best.waiting, guaranteed_margin=best.guaranteed_margin,
         nominal_margin=best.nominal_margin, policy=policy, bound=bound,
-        history=tuple(history), solution=best.solution,
+        history=tuple(history), solution=solution,
     )
+
+
+def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
+                 history: Sequence[tuple[float, float]]) -> Any:
+    """A :class:`~persimon.controllers.Solution` carrying the plan (writable as a file).
+
+    ``stability_margin``/``slack`` are the nominal ones (no waiting), recomputed from the
+    speeds; the guarantee is in ``message`` and ``stats["avoidance"]``.
+    """
+    import dataclasses
+
+    from persimon.controllers import RobotSolution, Solution, Status, point_slack
+
+    profs = [plan.profiles[r.name] for r in scenario.robots]
+    note = (f"planned with worst-case stop-and-go waiting ({policy}, {bound} bound): "
+            f"guaranteed margin {plan.guaranteed_margin:.6g} field units/s")
+    extra = {"avoidance": {
+        "policy": policy, "bound": bound, "guaranteed_margin": plan.guaranteed_margin,
+        "waiting_per_lap": dict(plan.waiting), "history": [list(h) for h in history],
+    }}
+    sol = plan.solution
+    if sol is not None:
+        return dataclasses.replace(sol, message=(sol.message + "; " if sol.message else "")
+                                   + note, stats={**sol.stats, **extra})
+    slack = point_slack(scenario, profs)
+    mask = _counted(scenario)
+    margin = float(np.min(slack[mask])) if mask.any() else math.inf
+    binding = np.flatnonzero(mask & (slack <= margin + 1e-9 * max(1.0, abs(margin))))
+    robots = tuple(
+        RobotSolution(r.name, float(r.path.length), p, p.period,
+                      basis={"kind": "rectangular", "count": int(p.speed.size)})
+        for r, p in zip(scenario.robots, profs, strict=True)
+    )
+    return Solution(
+        objective="margin", status=Status.OPTIMAL, stability_margin=margin,
+        predicted_max_field=None, robots=robots, slack=slack, binding=binding,
+        message=note, lp_objective=float(history[-1][0]) if history else math.nan,
+        stats=extra,
+    )
+
+
+def plan_with_avoidance(
+    scenario: Any,
+    *,
+    policy: str = "fcfs",
+    objective: str = "margin",
+    iterations: int = 5,
+    bound: str = "profile",
+    zones: Sequence[Zone] | None = None,
+    count: int | None = None,
+) -> tuple[Any, dict[str, float]]:
+    """Controllers whose guaranteed margin with stop-and-go waiting stays positive.
+
+    The contract for ``persimon solve``: returns ``(solution, waiting)`` — a
+    :class:`~persimon.controllers.Solution` (its ``stability_margin`` is the nominal one; the
+    guarantee is in ``message`` and ``stats["avoidance"]``) and the worst-case waiting per
+    lap ``Δ_r`` in seconds. See :func:`avoidance_plan` for the method and the options.
+    """
+    plan = avoidance_plan(scenario, policy=policy, objective=objective, iterations=iterations,
+                          bound=bound, zones=zones, count=count)
+    return plan.solution, dict(plan.waiting)
