@@ -18,7 +18,6 @@ import argparse
 import time
 
 import numpy as np
-import scipy.sparse as sps
 from scipy.optimize import linprog
 
 from persimon.controllers import ControlProblem, RobotProblem, Status, solve, stability_margin
@@ -46,7 +45,8 @@ def make_instance(n_points: int, n_robots: int, seed: int = 0):
     xy = base + np.column_stack((rad * np.cos(phi), rad * np.sin(phi)))
     # Production: a low background plus two hot spots the controllers must slow down for.
     hot = np.exp(-np.sum((xy - [2.5, 0.5]) ** 2, axis=1)) + np.exp(
-        -np.sum((xy - [-1.5, -2.0]) ** 2, axis=1))
+        -np.sum((xy - [-1.5, -2.0]) ** 2, axis=1)
+    )
     p = 0.01 + 0.04 * hot
     return paths, xy, p
 
@@ -55,9 +55,19 @@ def persimon_problem(paths, xy, p, count: int) -> ControlProblem:
     robots = []
     for r, path in enumerate(paths):
         cov = disk_coverage(path, RADIUS, xy)
-        robots.append(RobotProblem(f"r{r}", cov, np.ones(len(p)), np.array([0.0, path.length]),
-                                   np.array([V_MIN]), np.array([V_MAX]), count=count,
-                                   path=path, index=r))
+        robots.append(
+            RobotProblem(
+                f"r{r}",
+                cov,
+                np.ones(len(p)),
+                np.array([0.0, path.length]),
+                np.array([V_MIN]),
+                np.array([V_MAX]),
+                count=count,
+                path=path,
+                index=r,
+            )
+        )
     return ControlProblem(p, tuple(robots), xy)
 
 
@@ -76,8 +86,8 @@ def baseline(paths, xy, p, count: int, samples: int):
         onehot[np.arange(samples), cell] = L / samples
         phi = np.zeros((N, count))
         for a in range(0, N, 2000):  # chunks keep the distance matrix in memory
-            d2 = ((xy[a:a + 2000, None, :] - pos[None, :, :]) ** 2).sum(axis=2)
-            phi[a:a + 2000] = (d2 <= RADIUS**2).astype(float) @ onehot
+            d2 = ((xy[a : a + 2000, None, :] - pos[None, :, :]) ** 2).sum(axis=2)
+            phi[a : a + 2000] = (d2 <= RADIUS**2).astype(float) @ onehot
         blocks.append(phi)  # consumption c = 1
         lams.append(np.full(count, L / count))
     J = n * count
@@ -85,45 +95,60 @@ def baseline(paths, xy, p, count: int, samples: int):
     # maximise B  <=>  minimise −B
     cost = np.zeros(n_var)
     cost[-1] = -1.0
-    A_pts = np.hstack(blocks + [np.zeros((N, n)), -np.ones((N, 1))])
+    A_pts = np.hstack([*blocks, np.zeros((N, n)), -np.ones((N, 1))])
     rows = [-A_pts]
     rhs = [-p]
     for r in range(n):
         lo = np.zeros((count, n_var))
         hi = np.zeros((count, n_var))
-        lo[:, r * count:(r + 1) * count] = -np.eye(count)   # −y + t/vmax <= 0
+        lo[:, r * count : (r + 1) * count] = -np.eye(count)  # −y + t/vmax <= 0
         lo[:, J + r] = 1.0 / V_MAX
-        hi[:, r * count:(r + 1) * count] = np.eye(count)    # y − t/vmin <= 0
+        hi[:, r * count : (r + 1) * count] = np.eye(count)  # y − t/vmin <= 0
         hi[:, J + r] = -1.0 / V_MIN
         rows += [lo, hi]
         rhs += [np.zeros(count), np.zeros(count)]
     A_eq = np.zeros((n, n_var))
     for r in range(n):
-        A_eq[r, r * count:(r + 1) * count] = lams[r]
+        A_eq[r, r * count : (r + 1) * count] = lams[r]
     bounds = [(0, None)] * (J + n) + [(None, None)]
-    res = linprog(cost, A_ub=np.vstack(rows), b_ub=np.concatenate(rhs), A_eq=A_eq,
-                  b_eq=np.ones(n), bounds=bounds, method="highs")
+    res = linprog(
+        cost,
+        A_ub=np.vstack(rows),
+        b_ub=np.concatenate(rhs),
+        A_eq=A_eq,
+        b_eq=np.ones(n),
+        bounds=bounds,
+        method="highs",
+    )
     if res.status != 0:
         raise RuntimeError(f"baseline linprog failed: {res.message}")
     x = res.x
     speeds = []
     for r in range(n):
-        alpha = x[r * count:(r + 1) * count] / x[J + r]
+        alpha = x[r * count : (r + 1) * count] / x[J + r]
         speeds.append(np.clip(1.0 / alpha, V_MIN, V_MAX))
     return speeds, -res.fun
 
 
-def run_compare(n_points: int, n_robots: int, count: int, samples: int) -> dict:
+def run_compare(n_points: int, n_robots: int, count: int, samples: int, repeat: int) -> dict:
     paths, xy, p = make_instance(n_points, n_robots)
-    t0 = time.perf_counter()
-    speeds, b_lp = baseline(paths, xy, p, count, samples)
-    t_base = time.perf_counter() - t0
+    # Best of `repeat` runs for both sides: the machine is shared, the minimum is the least
+    # disturbed measurement.
+    t_base = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        speeds, b_lp = baseline(paths, xy, p, count, samples)
+        t_base = min(t_base, time.perf_counter() - t0)
 
-    t0 = time.perf_counter()
-    pb = persimon_problem(paths, xy, p, count)
-    t_cov = time.perf_counter() - t0
-    sol = solve(pb)
-    t_pers = time.perf_counter() - t0
+    t_pers = t_cov = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        pb = persimon_problem(paths, xy, p, count)
+        t_c = time.perf_counter() - t0
+        sol = solve(pb)
+        t = time.perf_counter() - t0
+        if t < t_pers:
+            t_pers, t_cov = t, t_c
     assert sol.status is Status.OPTIMAL, sol.message
 
     # Same exact arcs and sparse LP but every point row at once: where the speed-up comes from.
@@ -132,14 +157,26 @@ def run_compare(n_points: int, n_robots: int, count: int, samples: int) -> dict:
     t_full = time.perf_counter() - t0
 
     # Accuracy of both, judged on the exact arcs.
-    profiles = [SpeedProfile(np.linspace(0, path.length, count + 1), v)
-                for path, v in zip(paths, speeds, strict=True)]
+    profiles = [
+        SpeedProfile(np.linspace(0, path.length, count + 1), v)
+        for path, v in zip(paths, speeds, strict=True)
+    ]
     exact_base = stability_margin(pb, profiles)
-    return {"n": n_points, "robots": n_robots, "cells": count, "baseline_s": t_base,
-            "persimon_s": t_pers, "coverage_s": t_cov, "ratio": t_base / t_pers,
-            "baseline_lp_margin": b_lp, "baseline_exact_margin": exact_base,
-            "persimon_margin": sol.stability_margin, "stats": sol.stats,
-            "full_s": t_full + t_cov, "full_margin": full.stability_margin}
+    return {
+        "n": n_points,
+        "robots": n_robots,
+        "cells": count,
+        "baseline_s": t_base,
+        "persimon_s": t_pers,
+        "coverage_s": t_cov,
+        "ratio": t_base / t_pers,
+        "baseline_lp_margin": b_lp,
+        "baseline_exact_margin": exact_base,
+        "persimon_margin": sol.stability_margin,
+        "stats": sol.stats,
+        "full_s": t_full + t_cov,
+        "full_margin": full.stability_margin,
+    }
 
 
 def run_alone(n_points: int, n_robots: int, count: int) -> dict:
@@ -150,16 +187,25 @@ def run_alone(n_points: int, n_robots: int, count: int) -> dict:
     sol = solve(pb)
     t = time.perf_counter() - t0
     assert sol.status is Status.OPTIMAL, sol.message
-    return {"n": n_points, "robots": n_robots, "cells": count, "persimon_s": t,
-            "coverage_s": t_cov, "margin": sol.stability_margin,
-            "constant_margin": sol.constant_speed.stability_margin if sol.constant_speed
-            else float("nan"), "stats": sol.stats}
+    return {
+        "n": n_points,
+        "robots": n_robots,
+        "cells": count,
+        "persimon_s": t,
+        "coverage_s": t_cov,
+        "margin": sol.stability_margin,
+        "constant_margin": sol.constant_speed.stability_margin
+        if sol.constant_speed
+        else float("nan"),
+        "stats": sol.stats,
+    }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes (about a minute)")
     ap.add_argument("--samples", type=int, default=2000, help="baseline samples per robot")
+    ap.add_argument("--repeat", type=int, default=2, help="best of this many timed runs")
     ap.add_argument("--skip-million", action="store_true", help="skip the 1,000,000-point run")
     args = ap.parse_args()
     if args.quick:
@@ -169,26 +215,38 @@ def main() -> None:
         big = [(100_000, 4, 200)] + ([] if args.skip_million else [(1_000_000, 4, 200)])
 
     n, nr, J = cmp_size
-    c = run_compare(n, nr, J, args.samples)
-    print(f"\n== side by side: {n:,} points x {nr} robots x {J} cells ==")
-    print(f"baseline (sampled {args.samples}/robot, dense, scipy linprog): {c['baseline_s']:8.2f} s"
-          f"   margin: LP {c['baseline_lp_margin']:.6g}, exact {c['baseline_exact_margin']:.6g}")
-    print(f"persimon (exact arcs, sparse, highspy):                 {c['persimon_s']:8.2f} s"
-          f"   margin: exact {c['persimon_margin']:.6g}  (coverage {c['coverage_s']:.2f} s)")
-    print(f"persimon, all rows at once (no row generation):         {c['full_s']:8.2f} s"
-          f"   margin: exact {c['full_margin']:.6g}")
-    print(f"speed-up: {c['ratio']:.1f}x   accuracy: persimon − baseline (exact margins) = "
-          f"{c['persimon_margin'] - c['baseline_exact_margin']:+.3g}")
-    print(f"persimon LP: {c['stats'].get('rows_used')} of {c['stats'].get('rows_distinct')} "
-          f"distinct rows, {c['stats'].get('rounds')} rounds")
+    c = run_compare(n, nr, J, args.samples, args.repeat)
+    print(f"\n== side by side: {n:,} points x {nr} robots x {J} cells (best of {args.repeat}) ==")
+    print(
+        f"baseline (sampled {args.samples}/robot, dense, scipy linprog): {c['baseline_s']:8.2f} s"
+        f"   margin: LP {c['baseline_lp_margin']:.6g}, exact {c['baseline_exact_margin']:.6g}"
+    )
+    print(
+        f"persimon (exact arcs, sparse, highspy):                 {c['persimon_s']:8.2f} s"
+        f"   margin: exact {c['persimon_margin']:.6g}  (coverage {c['coverage_s']:.2f} s)"
+    )
+    print(
+        f"persimon, all rows at once (no row generation):         {c['full_s']:8.2f} s"
+        f"   margin: exact {c['full_margin']:.6g}"
+    )
+    print(
+        f"speed-up: {c['ratio']:.1f}x   accuracy: persimon − baseline (exact margins) = "
+        f"{c['persimon_margin'] - c['baseline_exact_margin']:+.3g}"
+    )
+    print(
+        f"persimon LP: {c['stats'].get('rows_used')} of {c['stats'].get('rows_distinct')} "
+        f"distinct rows, {c['stats'].get('rounds')} rounds"
+    )
     for n, nr, J in big:
         r = run_alone(n, nr, J)
         print(f"\n== persimon alone: {n:,} points x {nr} robots x {J} cells ==")
-        print(f"total {r['persimon_s']:.2f} s (coverage {r['coverage_s']:.2f} s, LP "
-              f"{r['stats'].get('lp_seconds', float('nan')):.2f} s); margin {r['margin']:.6g} "
-              f"(constant max speed {r['constant_margin']:.6g}); rows used "
-              f"{r['stats'].get('rows_used')} of {r['stats'].get('rows_distinct')}, "
-              f"{r['stats'].get('rounds')} rounds")
+        print(
+            f"total {r['persimon_s']:.2f} s (coverage {r['coverage_s']:.2f} s, LP "
+            f"{r['stats'].get('lp_seconds', float('nan')):.2f} s); margin {r['margin']:.6g} "
+            f"(constant max speed {r['constant_margin']:.6g}); rows used "
+            f"{r['stats'].get('rows_used')} of {r['stats'].get('rows_distinct')}, "
+            f"{r['stats'].get('rounds')} rounds"
+        )
 
 
 if __name__ == "__main__":

@@ -25,7 +25,9 @@ robots:
     basis: {kind: rectangular, count: 40}
 """
 
-TWO_ROBOTS = ONE_ROBOT + """
+TWO_ROBOTS = (
+    ONE_ROBOT
+    + """
   - name: r2
     path: {waypoints: [[2, -2.2], [3.2, 0], [2, 2.2], [0.8, 0]]}
     footprint: {radius: 0.8}
@@ -33,6 +35,7 @@ TWO_ROBOTS = ONE_ROBOT + """
     speed: {min: 0.2, max: 0.8}
     basis: {kind: aligned}
 """
+)
 
 
 def _scenario(tmp_path: Path, text: str) -> Path:
@@ -44,8 +47,9 @@ def _scenario(tmp_path: Path, text: str) -> Path:
 def test_margin_writes_the_solution_and_prints_the_table(tmp_path: Path) -> None:
     sc = _scenario(tmp_path, TWO_ROBOTS)
     out = tmp_path / "sol.json"
-    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), "--csv", str(tmp_path),
-                                   "--trajectory-rate", "5"])
+    res = CliRunner().invoke(
+        app, ["solve", str(sc), "-o", str(out), "--csv", str(tmp_path), "--trajectory-rate", "5"]
+    )
     assert res.exit_code == 0, res.output
     assert "stability margin" in res.output
     doc = json.loads(out.read_text())
@@ -62,8 +66,9 @@ def test_margin_writes_the_solution_and_prints_the_table(tmp_path: Path) -> None
 def test_minmax_one_robot(tmp_path: Path) -> None:
     sc = _scenario(tmp_path, ONE_ROBOT)
     out = tmp_path / "sol.json"
-    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), "--objective", "minmax",
-                                   "--min-margin", "0.05"])
+    res = CliRunner().invoke(
+        app, ["solve", str(sc), "-o", str(out), "--objective", "minmax", "--min-margin", "0.05"]
+    )
     assert res.exit_code == 0, res.output
     doc = json.loads(out.read_text())
     assert doc["predicted_max_field"] > 0
@@ -80,8 +85,12 @@ def test_minmax_with_two_robots_exits_2_pointing_to_margin(tmp_path: Path) -> No
 
 
 def test_minimum_speed_too_high_exits_3_naming_points_and_limit(tmp_path: Path) -> None:
-    sc = _scenario(tmp_path, ONE_ROBOT.replace("min: 0.1, max: 1.0", "min: 0.95, max: 1.0")
-                   .replace("production: 0.1", "production: 0.6"))
+    sc = _scenario(
+        tmp_path,
+        ONE_ROBOT.replace("min: 0.1, max: 1.0", "min: 0.95, max: 1.0").replace(
+            "production: 0.1", "production: 0.6"
+        ),
+    )
     out = tmp_path / "sol.json"
     res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out)])
     assert res.exit_code == 3, res.output
@@ -104,8 +113,9 @@ def test_bad_trajectory_rate_exits_2_and_writes_nothing(tmp_path: Path) -> None:
 def test_basis_override(tmp_path: Path, basis: str) -> None:
     sc = _scenario(tmp_path, ONE_ROBOT)
     out = tmp_path / "sol.json"
-    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), "--basis", basis,
-                                   "--count", "12"])
+    res = CliRunner().invoke(
+        app, ["solve", str(sc), "-o", str(out), "--basis", basis, "--count", "12"]
+    )
     assert res.exit_code == 0, res.output
     doc = json.loads(out.read_text())
     assert doc["robots"][0]["basis"]["kind"] == basis
@@ -115,8 +125,12 @@ def test_basis_override(tmp_path: Path, basis: str) -> None:
 def test_real_subprocess_stdout_has_no_solver_banner(tmp_path: Path) -> None:
     sc = _scenario(tmp_path, ONE_ROBOT)
     out = tmp_path / "sol.json"
-    proc = subprocess.run([sys.executable, "-m", "persimon", "solve", str(sc), "-o", str(out)],
-                          capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "persimon", "solve", str(sc), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "HiGHS" not in proc.stdout
     assert out.exists()

@@ -20,8 +20,9 @@ def arcs(length: float, per_point: Sequence[Sequence[tuple[float, float]]]) -> C
     return CoverageArcs(length, len(per_point), indptr, start, end)
 
 
-def robot(name: str, a: CoverageArcs, c: float | Sequence[float], vmin: float, vmax: float,
-          **kw: object) -> RobotProblem:
+def robot(
+    name: str, a: CoverageArcs, c: float | Sequence[float], vmin: float, vmax: float, **kw: object
+) -> RobotProblem:
     cons = np.broadcast_to(np.asarray(c, dtype=float), (a.n_points,)).copy()
     return RobotProblem.constant_limits(name, a, cons, vmin, vmax, **kw)  # type: ignore[arg-type]
 
@@ -33,8 +34,9 @@ def problem(p: float | Sequence[float], robots: Sequence[RobotProblem]) -> Contr
     return ControlProblem(prod, tuple(robots), xy)
 
 
-def random_instance(seed: int, n_points: int, n_robots: int, length: float = 10.0,
-                    max_arcs: int = 2) -> ControlProblem:
+def random_instance(
+    seed: int, n_points: int, n_robots: int, length: float = 10.0, max_arcs: int = 2
+) -> ControlProblem:
     """Random arcs (possibly wrapping), consumption and production; feasible by design."""
     rng = np.random.default_rng(seed)
     robots = []
@@ -44,8 +46,13 @@ def random_instance(seed: int, n_points: int, n_robots: int, length: float = 10.
         for _ in range(n_points):
             m = int(rng.integers(0, max_arcs + 1))
             cuts = np.sort(rng.uniform(0, length, 2 * m))
-            per_point.append([(float(cuts[2 * k]), float(cuts[2 * k + 1])) for k in range(m)
-                              if cuts[2 * k + 1] > cuts[2 * k]])
+            per_point.append(
+                [
+                    (float(cuts[2 * k]), float(cuts[2 * k + 1]))
+                    for k in range(m)
+                    if cuts[2 * k + 1] > cuts[2 * k]
+                ]
+            )
         # One wrap-around arc on a point with no arcs yet.
         for i, a in enumerate(per_point):
             if not a:
@@ -53,7 +60,8 @@ def random_instance(seed: int, n_points: int, n_robots: int, length: float = 10.
                 break
         ar = arcs(length, per_point)
         covered |= ar.counts() > 0
-        robots.append(robot(f"r{r}", ar, rng.uniform(1.0, 3.0, n_points), 0.2, 1.0,
-                            count=8, index=r))
+        robots.append(
+            robot(f"r{r}", ar, rng.uniform(1.0, 3.0, n_points), 0.2, 1.0, count=8, index=r)
+        )
     p = np.where(covered, rng.uniform(0.001, 0.02, n_points), 0.0)
     return problem(p, robots)

@@ -14,9 +14,17 @@ from ._helpers import arcs, problem, robot
 
 def _piecewise_robot(a, basis: str, count: int = 10, degree: int = 3) -> RobotProblem:
     # Limits: [0, 4) in [0.2, 1.0], [4, 10) in [0.5, 0.8].
-    return RobotProblem("a", a, np.full(a.n_points, 2.0), np.array([0.0, 4.0, 10.0]),
-                        np.array([0.2, 0.5]), np.array([1.0, 0.8]), basis=basis, count=count,
-                        degree=degree)
+    return RobotProblem(
+        "a",
+        a,
+        np.full(a.n_points, 2.0),
+        np.array([0.0, 4.0, 10.0]),
+        np.array([0.2, 0.5]),
+        np.array([1.0, 0.8]),
+        basis=basis,
+        count=count,
+        degree=degree,
+    )
 
 
 def test_rectangular_bounds_take_the_tightest_limit_in_each_cell() -> None:
@@ -45,8 +53,9 @@ def test_bspline_is_a_partition_of_unity_with_exact_integrals() -> None:
     phi = b.phi(a) @ coef
     # Independent: adaptive quadrature of the smooth slowness over each arc (unwrapped).
     for i, (lo, hi) in enumerate([(0.3, 2.9), (8.7, 12.2)]):
-        val, _ = quad(lambda x: float(b.evaluate(coef, x)), lo, hi, limit=200,
-                      points=np.arange(0, 20, 10 / 7))
+        val, _ = quad(
+            lambda x: float(b.evaluate(coef, x)), lo, hi, limit=200, points=np.arange(0, 20, 10 / 7)
+        )
         assert phi[i] == pytest.approx(val, rel=1e-10)
 
 
@@ -71,8 +80,13 @@ def test_bspline_solution_stays_within_limits_and_renders_exactly() -> None:
     assert np.all(vp >= vmin - 1e-9)
     assert np.all(vp <= vmax + 1e-9)
     # The rendering's period equals the smooth period (quadrature of the smooth slowness).
-    T, _ = quad(lambda x: float(b.evaluate(rs.coefficients, x)), 0, 10, limit=400,
-                points=np.linspace(0, 10, 9))
+    T, _ = quad(
+        lambda x: float(b.evaluate(rs.coefficients, x)),
+        0,
+        10,
+        limit=400,
+        points=np.linspace(0, 10, 9),
+    )
     assert prof.period == pytest.approx(T, rel=1e-9)
     # The smooth basis cannot beat the aligned cells (optimal over all controllers).
     best = solve(pb, basis="aligned")
@@ -83,5 +97,8 @@ def test_bspline_needs_enough_functions() -> None:
     from persimon.errors import InputError
 
     with pytest.raises(InputError, match="count >= degree"):
-        build_basis(robot("a", arcs(10.0, [[(1.0, 2.0)]]), 1.0, 0.5, 1.0, basis="bspline",
-                          count=2, degree=3))
+        build_basis(
+            robot(
+                "a", arcs(10.0, [[(1.0, 2.0)]]), 1.0, 0.5, 1.0, basis="bspline", count=2, degree=3
+            )
+        )

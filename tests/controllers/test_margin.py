@@ -84,9 +84,10 @@ def test_one_robot_matches_brute_force_grid() -> None:
 def test_two_robots_match_brute_force_grid() -> None:
     a1 = arcs(4.0, [[(0.2, 1.5)], [(2.0, 3.0)], []])
     a2 = arcs(5.0, [[], [(0.0, 2.0)], [(3.0, 4.5)]])
-    pb = problem([0.3, 0.5, 0.2],
-                 [robot("a", a1, 1.0, 0.3, 1.0, count=2), robot("b", a2, 1.5, 0.5, 1.2,
-                                                                  count=2, index=1)])
+    pb = problem(
+        [0.3, 0.5, 0.2],
+        [robot("a", a1, 1.0, 0.3, 1.0, count=2), robot("b", a2, 1.5, 0.5, 1.2, count=2, index=1)],
+    )
     sol = solve(pb)
     brute = _brute_force_margin(pb, grid=41)
     assert sol.status is Status.OPTIMAL
@@ -121,15 +122,22 @@ def test_team_is_stable_although_no_robot_is_stable_alone() -> None:
     assert team.stability_margin == pytest.approx(2 / 3 - 0.55, rel=1e-9)
     # Independent recomputation through the public function.
     assert stability_margin(problem(0.55, [ra, rb]), team.profiles) == pytest.approx(
-        team.stability_margin)
+        team.stability_margin
+    )
 
 
 def _system(seed: int, n: int):
     pb = random_instance(seed, n, 3)
     mask = counted_points(pb)
     bases = [build_basis(r) for r in pb.robots]
-    G = sps.csr_array(sps.hstack([sps.diags_array(r.consumption) @ b.phi(r.arcs)
-                                  for r, b in zip(pb.robots, bases, strict=True)]))
+    G = sps.csr_array(
+        sps.hstack(
+            [
+                sps.diags_array(r.consumption) @ b.phi(r.arcs)
+                for r, b in zip(pb.robots, bases, strict=True)
+            ]
+        )
+    )
     return pb, G[mask], pb.production[mask], bases
 
 
@@ -138,8 +146,9 @@ class TestMarginBackends:
     """Contract shared by the full LP and row generation: same optimum, verified speeds."""
 
     def _solve(self, backend: str, G, p, bases):
-        return solve_margin_lp(G, p, bases, row_generation=backend == "row_generation",
-                               initial_rows=40)
+        return solve_margin_lp(
+            G, p, bases, row_generation=backend == "row_generation", initial_rows=40
+        )
 
     def test_same_optimum_as_reference(self, backend: str) -> None:
         pb, G, p, bases = _system(7, 800)

@@ -28,14 +28,12 @@ def test_single_arc_hand_derived_peak() -> None:
 def test_min_margin_is_enforced_and_too_large_is_infeasible() -> None:
     a = arcs(10.0, [[(2.0, 5.0)]])
     # δ = 0.8: 6 α_in ≥ 1.1 (3 α_in + 3.5) → α_in ≥ 3.85/2.7 = 1.426 (inside [0.5, 2]).
-    sol = solve(problem(0.3, [robot("a", a, 2.0, 0.5, 2.0, count=10)]), "minmax",
-                min_margin=0.8)
+    sol = solve(problem(0.3, [robot("a", a, 2.0, 0.5, 2.0, count=10)]), "minmax", min_margin=0.8)
     assert sol.status is Status.OPTIMAL
     assert sol.stability_margin >= 0.8 - 1e-9
     assert sol.predicted_max_field == pytest.approx(1.05, rel=1e-9)
     # δ = 1: α_in ≥ 4.55/2.1 = 2.17 > 1/v_min = 2: no controller.
-    bad = solve(problem(0.3, [robot("a", a, 2.0, 0.5, 2.0, count=10)]), "minmax",
-                min_margin=1.0)
+    bad = solve(problem(0.3, [robot("a", a, 2.0, 0.5, 2.0, count=10)]), "minmax", min_margin=1.0)
     assert bad.status is Status.INFEASIBLE
     assert "--min-margin" in bad.message
 
@@ -45,15 +43,15 @@ def test_two_arcs_exact_windows_beat_the_single_arc_bound() -> None:
     # c = 3. Window rows (s, k): gap after I1: 0.5·3 = 1.5; gap after I2: 0.5·4 = 2.0;
     # end of I1 → start of I1: 0.5·8 − 3·1 = 1.0; end of I2 → start of I2: 0.5·9 − 3·2 = −1.5.
     # Peak 2.0; the bound p (T − τ) = 0.5·7 = 3.5 is far above.
-    pb = problem(0.5, [robot("a", arcs(10.0, [[(0.0, 2.0), (5.0, 6.0)]]), 3.0, 1.0, 1.0,
-                             count=10)])
+    pb = problem(0.5, [robot("a", arcs(10.0, [[(0.0, 2.0), (5.0, 6.0)]]), 3.0, 1.0, 1.0, count=10)])
     sol = solve(pb, "minmax")
     assert sol.status is Status.OPTIMAL
     assert sol.predicted_max_field == pytest.approx(2.0, rel=1e-9)
 
 
-def _fixed_step_peak(pb: ControlProblem, profile: SpeedProfile, z0: float, laps: int,
-                     steps_per_lap: int) -> np.ndarray:
+def _fixed_step_peak(
+    pb: ControlProblem, profile: SpeedProfile, z0: float, laps: int, steps_per_lap: int
+) -> np.ndarray:
     """Brute force: fixed-step field from z0 for many laps; peak over the last lap."""
     r = pb.robots[0]
     T = profile.period
@@ -82,8 +80,16 @@ def _bow_tie(xy: list[list[float]], radius: float = 0.4) -> ControlProblem:
     pts = np.array(xy, dtype=float)
     cov = disk_coverage(path, radius, pts)
     n = pts.shape[0]
-    r = RobotProblem("tie", cov, np.full(n, 2.0), np.array([0.0, path.length]),
-                     np.array([0.2]), np.array([1.0]), basis="aligned", path=path)
+    r = RobotProblem(
+        "tie",
+        cov,
+        np.full(n, 2.0),
+        np.array([0.0, path.length]),
+        np.array([0.2]),
+        np.array([1.0]),
+        basis="aligned",
+        path=path,
+    )
     return ControlProblem(np.full(n, 0.15), (r,), pts)
 
 

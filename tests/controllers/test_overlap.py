@@ -40,5 +40,6 @@ def test_point_overlap_matches_geometry_cell_overlap() -> None:
     # A second, independent implementation lives in persimon.geometry.
     a = arcs(10.0, [[(1.0, 2.5), (6.0, 10.5)], [], [(0.0, 10.0)], [(9.5, 12.0)]])
     b = np.array([0.0, 0.7, 2.0, 5.0, 9.9, 10.0])
-    np.testing.assert_allclose(point_overlap(a, b).toarray(), a.cell_overlap(b).toarray(),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        point_overlap(a, b).toarray(), a.cell_overlap(b).toarray(), atol=1e-12
+    )

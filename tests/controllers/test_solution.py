@@ -26,8 +26,16 @@ def _problem() -> ControlProblem:
     path = ClosedPath.polyline([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]])
     xy = np.array([[1.0, 0.2], [3.5, 1.0], [2.0, 1.9], [0.1, 1.0]])
     cov = disk_coverage(path, 0.6, xy)
-    r = RobotProblem("r1", cov, np.full(4, 2.0), np.array([0.0, path.length]),
-                     np.array([0.2]), np.array([1.0]), count=12, path=path)
+    r = RobotProblem(
+        "r1",
+        cov,
+        np.full(4, 2.0),
+        np.array([0.0, path.length]),
+        np.array([0.2]),
+        np.array([1.0]),
+        count=12,
+        path=path,
+    )
     return ControlProblem(np.full(4, 0.1), (r,), xy)
 
 
@@ -36,8 +44,16 @@ def test_round_trip_keeps_speeds_and_recomputes_the_margin(tmp_path: Path) -> No
     sol = solve(pb)
     f = write_solution(sol, tmp_path / "s.json")
     doc = json.loads(f.read_text())
-    for key in ("objective", "status", "stability_margin", "predicted_max_field", "robots",
-                "slack", "binding_points", "constant_speed"):
+    for key in (
+        "objective",
+        "status",
+        "stability_margin",
+        "predicted_max_field",
+        "robots",
+        "slack",
+        "binding_points",
+        "constant_speed",
+    ):
         assert key in doc
     r0 = doc["robots"][0]
     assert r0["breakpoints"][0] == 0
@@ -51,22 +67,30 @@ def test_round_trip_keeps_speeds_and_recomputes_the_margin(tmp_path: Path) -> No
 
 def test_minimal_file_loads(tmp_path: Path) -> None:
     f = tmp_path / "m.json"
-    f.write_text(json.dumps({"robots": [{"name": "r1", "breakpoints": [0, 6, 12],
-                                         "speed": [0.5, 1.0]}]}))
+    f.write_text(
+        json.dumps({"robots": [{"name": "r1", "breakpoints": [0, 6, 12], "speed": [0.5, 1.0]}]})
+    )
     sol = load_solution(f, _problem())
     assert sol.robots[0].period == pytest.approx(18.0)
     assert np.isfinite(sol.stability_margin)
 
 
-@pytest.mark.parametrize(("robots", "match"), [
-    ([{"name": "zz", "breakpoints": [0, 12], "speed": [1.0]}], r"robots\[\*\]\.name"),
-    ([{"name": "r1", "breakpoints": [0, 11], "speed": [1.0]}],
-     r"robots\[0\]\.breakpoints\[-1\] must be the path length 12"),
-    ([{"name": "r1", "breakpoints": [0, 6, 12], "speed": [1.0, 0.0]}],
-     r"robots\[0\]\.speed\[1\] must be a speed > 0"),
-    ([{"name": "r1", "breakpoints": [0, 12], "speed": "fast"}], r"robots\[0\]\.speed must be"),
-    ([], "robots must be a non-empty list"),
-])
+@pytest.mark.parametrize(
+    ("robots", "match"),
+    [
+        ([{"name": "zz", "breakpoints": [0, 12], "speed": [1.0]}], r"robots\[\*\]\.name"),
+        (
+            [{"name": "r1", "breakpoints": [0, 11], "speed": [1.0]}],
+            r"robots\[0\]\.breakpoints\[-1\] must be the path length 12",
+        ),
+        (
+            [{"name": "r1", "breakpoints": [0, 6, 12], "speed": [1.0, 0.0]}],
+            r"robots\[0\]\.speed\[1\] must be a speed > 0",
+        ),
+        ([{"name": "r1", "breakpoints": [0, 12], "speed": "fast"}], r"robots\[0\]\.speed must be"),
+        ([], "robots must be a non-empty list"),
+    ],
+)
 def test_invalid_files_name_the_field(tmp_path: Path, robots: list, match: str) -> None:
     f = tmp_path / "bad.json"
     f.write_text(json.dumps({"robots": robots}))

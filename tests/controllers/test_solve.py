@@ -32,8 +32,7 @@ def test_unknown_objective_and_negative_margin_are_input_errors() -> None:
 def test_minimum_speed_too_high_names_the_point_and_the_limit() -> None:
     # Arc [0, 1) of L = 10, c = 2, p = 0.5, v in [0.9, 1]. Best alone: slow on the arc,
     # τ/T = (1/0.9) / (1/0.9 + 9) = 0.1099; 2 · 0.1099 − 0.5 = −0.28 < 0.
-    pb = problem([0.5, 0.01], [robot("a", arcs(10.0, [[(0.0, 1.0)], [(4.0, 9.0)]]), 2.0, 0.9,
-                                     1.0)])
+    pb = problem([0.5, 0.01], [robot("a", arcs(10.0, [[(0.0, 1.0)], [(4.0, 9.0)]]), 2.0, 0.9, 1.0)])
     sol = solve(pb)
     assert sol.status is Status.INFEASIBLE
     assert sol.infeasible_points == (0,)
@@ -53,8 +52,9 @@ def test_points_stable_alone_but_not_together_are_reported_from_the_lp() -> None
     # Two points with 1 m arcs on opposite sides, v in [0.1, 1], c = 1, p = 0.5. Alone, slow
     # on its arc and fast elsewhere: τ/T = 10/(10 + 9) = 0.526 > 0.5. Together: min(α0, α1) /
     # (α0 + α1 + 8) is best at α0 = α1 = 10: 10/28 = 0.357 < 0.5, so B* = 10/28 − 0.5.
-    pb = problem(0.5, [robot("a", arcs(10.0, [[(0.0, 1.0)], [(5.0, 6.0)]]), 1.0, 0.1, 1.0,
-                             basis="aligned")])
+    pb = problem(
+        0.5, [robot("a", arcs(10.0, [[(0.0, 1.0)], [(5.0, 6.0)]]), 1.0, 0.1, 1.0, basis="aligned")]
+    )
     sol = solve(pb)
     assert sol.status is Status.INFEASIBLE
     assert sol.stability_margin == pytest.approx(10 / 28 - 0.5, rel=1e-9)
@@ -69,8 +69,17 @@ def test_verification_refuses_an_lp_value_that_does_not_hold_up() -> None:
     assert sol.status is Status.OPTIMAL
     b = build_basis(pb.robots[0])
     alpha = 1.0 / sol.robots[0].profile.speed
-    bad = _verify_and_wrap(pb, "margin", list(sol.profiles), [b], (alpha,),
-                           sol.lp_objective * 1.01 + 1e-3, 0.0, _constant_comparison(pb), {})
+    bad = _verify_and_wrap(
+        pb,
+        "margin",
+        list(sol.profiles),
+        [b],
+        (alpha,),
+        sol.lp_objective * 1.01 + 1e-3,
+        0.0,
+        _constant_comparison(pb),
+        {},
+    )
     assert bad.status is Status.ERROR
     assert "verification failed" in bad.message
 

@@ -40,13 +40,13 @@ def test_stability_margin_accepts_a_solution() -> None:
 def test_steady_state_peak_by_hand_for_one_arc() -> None:
     # One arc of 3 s per 10 s lap, p = 0.3, c = 2: peak p (T − τ) = 0.3 · 7 = 2.1.
     a = arcs(10.0, [[(8.0, 11.0)]])  # wraps across s = 0
-    peak = steady_state_peak(a, np.array([2.0]), np.array([0.3]),
-                             SpeedProfile.constant(10.0, 1.0))
+    peak = steady_state_peak(a, np.array([2.0]), np.array([0.3]), SpeedProfile.constant(10.0, 1.0))
     assert peak.tolist() == pytest.approx([2.1])
 
 
 def test_steady_state_peak_is_inf_when_unstable() -> None:
     a = arcs(10.0, [[(0.0, 1.0)], []])
-    peak = steady_state_peak(a, np.array([2.0, 1.0]), np.array([0.5, 0.1]),
-                             SpeedProfile.constant(10.0, 1.0))
+    peak = steady_state_peak(
+        a, np.array([2.0, 1.0]), np.array([0.5, 0.1]), SpeedProfile.constant(10.0, 1.0)
+    )
     assert np.isinf(peak).all()

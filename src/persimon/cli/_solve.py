@@ -23,22 +23,40 @@ def _fmt(x: float | None, digits: int = 6) -> str:
 def solve_command(
     scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Solution file to write (JSON).")],
-    objective: Annotated[str, typer.Option(
-        "--objective", help="margin (any number of robots) or minmax (one robot).")] = "margin",
-    min_margin: Annotated[float, typer.Option(
-        "--min-margin", help="minmax: required stability margin δ >= 0 (field units/s).")] = 0.0,
-    basis: Annotated[str | None, typer.Option(
-        "--basis", help="Override every robot's basis: rectangular, aligned or bspline.")] = None,
-    count: Annotated[int | None, typer.Option(
-        "--count", help="Override the number of cells / basis functions.")] = None,
-    degree: Annotated[int | None, typer.Option(
-        "--degree", help="Override the B-spline degree.")] = None,
-    csv: Annotated[Path | None, typer.Option(
-        "--csv", help="Directory for <robot>_speed.csv (s_start, s_end, speed).")] = None,
-    trajectory_rate: Annotated[float | None, typer.Option(
-        "--trajectory-rate",
-        help="Also write <robot>_trajectory.csv (t, x, y, heading, speed) for one lap at this "
-             "rate in Hz (into --csv DIR, else beside the output).")] = None,
+    objective: Annotated[
+        str,
+        typer.Option("--objective", help="margin (any number of robots) or minmax (one robot)."),
+    ] = "margin",
+    min_margin: Annotated[
+        float,
+        typer.Option(
+            "--min-margin", help="minmax: required stability margin δ >= 0 (field units/s)."
+        ),
+    ] = 0.0,
+    basis: Annotated[
+        str | None,
+        typer.Option(
+            "--basis", help="Override every robot's basis: rectangular, aligned or bspline."
+        ),
+    ] = None,
+    count: Annotated[
+        int | None, typer.Option("--count", help="Override the number of cells / basis functions.")
+    ] = None,
+    degree: Annotated[
+        int | None, typer.Option("--degree", help="Override the B-spline degree.")
+    ] = None,
+    csv: Annotated[
+        Path | None,
+        typer.Option("--csv", help="Directory for <robot>_speed.csv (s_start, s_end, speed)."),
+    ] = None,
+    trajectory_rate: Annotated[
+        float | None,
+        typer.Option(
+            "--trajectory-rate",
+            help="Also write <robot>_trajectory.csv (t, x, y, heading, speed) for one lap at this "
+            "rate in Hz (into --csv DIR, else beside the output).",
+        ),
+    ] = None,
 ) -> None:
     """Compute speed controllers that keep the field bounded, verify them, write them as JSON.
 
@@ -80,8 +98,9 @@ def solve_command(
         write_speed_csv(sol, csv)
     if trajectory_rate is not None:
         where = csv if csv is not None else output.parent
-        write_trajectory_csv(sol, [r.path for r in sc.robots], [r.start for r in sc.robots],
-                             trajectory_rate, where)
+        write_trajectory_csv(
+            sol, [r.path for r in sc.robots], [r.start for r in sc.robots], trajectory_rate, where
+        )
 
     table = Table(title=f"persimon solve ({sol.objective}) → {output}")
     table.add_column("robot")
@@ -91,14 +110,22 @@ def solve_command(
     table.add_column("period at v_max (s)", justify="right")
     cs = sol.constant_speed
     for k, r in enumerate(sol.robots):
-        table.add_row(r.name, _fmt(r.period), _fmt(float(r.profile.speed.min())),
-                      _fmt(float(r.profile.speed.max())),
-                      _fmt(float(cs.periods[k])) if cs is not None else "-")
+        table.add_row(
+            r.name,
+            _fmt(r.period),
+            _fmt(float(r.profile.speed.min())),
+            _fmt(float(r.profile.speed.max())),
+            _fmt(float(cs.periods[k])) if cs is not None else "-",
+        )
     console = Console()
     console.print(table)
-    console.print(f"stability margin: {_fmt(sol.stability_margin)} field units/s "
-                  f"(constant max speed: {_fmt(cs.stability_margin if cs else None)})")
+    console.print(
+        f"stability margin: {_fmt(sol.stability_margin)} field units/s "
+        f"(constant max speed: {_fmt(cs.stability_margin if cs else None)})"
+    )
     if sol.predicted_max_field is not None:
-        console.print(f"predicted max field: {_fmt(sol.predicted_max_field)} "
-                      f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)})")
+        console.print(
+            f"predicted max field: {_fmt(sol.predicted_max_field)} "
+            f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)})"
+        )
     console.print(f"binding points: {len(sol.binding)}; status {sol.status.value} (verified)")

@@ -33,7 +33,7 @@ from persimon.controllers._problem import RobotProblem
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile
 
-__all__ = ["Basis", "aligned_cells", "build_basis", "limit_bounds"]
+__all__ = ["Basis", "aligned_cells", "build_basis", "limit_bounds", "quadrature_cell_times"]
 
 FloatArray = NDArray[np.float64]
 
@@ -58,8 +58,9 @@ def limit_bounds(
     lo_a = np.asarray(lo, dtype=np.float64)
     owner, piece, _, _ = interval_pieces(lo_a, hi, robot.limit_breakpoints, robot.length)
     with np.errstate(divide="ignore"):
-        inv_min = np.where(robot.v_min > 0, 1.0 / np.where(robot.v_min > 0, robot.v_min, 1.0),
-                           np.inf)
+        inv_min = np.where(
+            robot.v_min > 0, 1.0 / np.where(robot.v_min > 0, robot.v_min, 1.0), np.inf
+        )
     inv_max = 1.0 / robot.v_max
     low = np.zeros(lo_a.size)
     up = np.full(lo_a.size, np.inf)
@@ -68,8 +69,9 @@ def limit_bounds(
     return low, up
 
 
-def aligned_cells(arcs_list: list[ArcsLike], mandatory: ArrayLike, length: float,
-                  merge_tolerance: float) -> FloatArray:
+def aligned_cells(
+    arcs_list: list[ArcsLike], mandatory: ArrayLike, length: float, merge_tolerance: float
+) -> FloatArray:
     """Breakpoints at every arc endpoint (mod ``L``) plus ``mandatory`` ones, merged.
 
     Sorted cuts whose successive gaps are all below ``merge_tolerance`` form a cluster. A
@@ -95,8 +97,7 @@ def aligned_cells(arcs_list: list[ArcsLike], mandatory: ArrayLike, length: float
     order = np.lexsort((~is_must, cuts))  # by position, mandatory first at equal positions
     cuts, is_must = cuts[order], is_must[order]
     tol = max(float(merge_tolerance), 0.0)
-    new_cluster = np.concatenate(([True], np.diff(cuts) >= tol if tol > 0 else
-                                  np.diff(cuts) > 0))
+    new_cluster = np.concatenate(([True], np.diff(cuts) >= tol if tol > 0 else np.diff(cuts) > 0))
     cluster = np.cumsum(new_cluster) - 1
     has_must = np.zeros(int(cluster[-1]) + 1, dtype=bool)
     np.logical_or.at(has_must, cluster, is_must)
@@ -184,7 +185,8 @@ class Basis:
             v = np.zeros(x.size)
             for shift in (0.0, -self.length):
                 v += _cardinal_integral((y - u - shift) / h, d) - _cardinal_integral(
-                    (x - u - shift) / h, d)
+                    (x - u - shift) / h, d
+                )
             rows.append(owner)
             cols.append(j)
             vals.append(h * v)
@@ -234,6 +236,23 @@ class Basis:
         return SpeedProfile(b, np.diff(b) / times)
 
 
+def quadrature_cell_times(basis: Basis, coefficients: ArrayLike) -> FloatArray:
+    """Traversal time of every rendering cell by Gauss–Legendre quadrature (a second method).
+
+    Every rendering cell lies inside one knot interval, where the slowness is a polynomial of
+    degree ``d``; ``d + 1`` Gauss nodes integrate it exactly up to rounding. This uses
+    :meth:`Basis.evaluate` (scipy's B-spline evaluation) and not the antiderivatives behind
+    :meth:`Basis.integrate`, so it checks them.
+    """
+    b = basis.render_breakpoints
+    x, w = np.polynomial.legendre.leggauss(max(basis.degree + 1, 1))
+    mid = 0.5 * (b[:-1] + b[1:])
+    half = 0.5 * np.diff(b)
+    s = mid[:, None] + half[:, None] * x[None, :]
+    vals = basis.evaluate(coefficients, s.ravel()).reshape(s.shape)
+    return np.asarray(half * (vals @ w), dtype=np.float64)
+
+
 def build_basis(robot: RobotProblem) -> Basis:
     """The basis a robot's settings ask for, with exact ``Λ`` and coefficient bounds.
 
@@ -255,8 +274,10 @@ def build_basis(robot: RobotProblem) -> Basis:
     else:
         d = robot.degree
         if d < 0 or robot.count < d + 1:
-            msg = (f"robots[{robot.index}].basis needs count >= degree + 1 for periodic "
-                   f"B-splines (got count {robot.count}, degree {d})")
+            msg = (
+                f"robots[{robot.index}].basis needs count >= degree + 1 for periodic "
+                f"B-splines (got count {robot.count}, degree {d})"
+            )
             raise InputError(msg)
         knots = np.linspace(0.0, L, robot.count + 1)
         h = L / robot.count
@@ -266,14 +287,28 @@ def build_basis(robot: RobotProblem) -> Basis:
         # Cutting the rendering at every arc endpoint makes it exact for everything the theory
         # uses (τ(q), T, window times): each fine cell lies inside or outside every arc and
         # keeps the smooth traversal time.
-        ends = np.mod(np.concatenate((np.asarray(robot.arcs.start, dtype=np.float64),
-                                      np.asarray(robot.arcs.end, dtype=np.float64))), L)
+        ends = np.mod(
+            np.concatenate(
+                (
+                    np.asarray(robot.arcs.start, dtype=np.float64),
+                    np.asarray(robot.arcs.end, dtype=np.float64),
+                )
+            ),
+            L,
+        )
         render = np.unique(np.concatenate((fine, robot.limit_breakpoints, ends)))
         render = render[np.concatenate(([True], np.diff(render) > 1e-12 * L))]
         render[-1] = L
-        return Basis("bspline", L, _ro(knots), d, _ro(np.full(robot.count, h)), _ro(low),
-                     _ro(up), _ro(render))
+        return Basis(
+            "bspline",
+            L,
+            _ro(knots),
+            d,
+            _ro(np.full(robot.count, h)),
+            _ro(low),
+            _ro(up),
+            _ro(render),
+        )
     knots[-1] = L
     low, up = limit_bounds(knots[:-1], knots[1:], robot)
-    return Basis(robot.basis, L, _ro(knots), 0, _ro(np.diff(knots)), _ro(low), _ro(up),
-                 _ro(knots))
+    return Basis(robot.basis, L, _ro(knots), 0, _ro(np.diff(knots)), _ro(low), _ro(up), _ro(knots))

@@ -100,9 +100,15 @@ def pass_lp(h: highspy.Highs, lp: LinearProgram) -> None:
 def add_rows(h: highspy.Highs, A: sps.csr_array, lower: FloatArray, upper: FloatArray) -> None:
     """Append rows (the basis is kept, so dual simplex warm-starts)."""
     A = sps.csr_array(A)
-    h.addRows(int(A.shape[0]), _inf(lower), _inf(upper), int(A.nnz),
-              A.indptr[:-1].astype(np.int32), A.indices.astype(np.int32),
-              A.data.astype(np.float64))
+    h.addRows(
+        int(A.shape[0]),
+        _inf(lower),
+        _inf(upper),
+        int(A.nnz),
+        A.indptr[:-1].astype(np.int32),
+        A.indices.astype(np.int32),
+        A.data.astype(np.float64),
+    )
 
 
 _STATUS = {

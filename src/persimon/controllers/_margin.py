@@ -89,8 +89,9 @@ def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatAr
     return sps.csr_array(G[first]), p_group, inverse
 
 
-def _fixed_rows(bases: list[Basis], offsets: list[int], n_y: int) -> tuple[
-        sps.csr_array, FloatArray, FloatArray]:
+def _fixed_rows(
+    bases: list[Basis], offsets: list[int], n_y: int
+) -> tuple[sps.csr_array, FloatArray, FloatArray]:
     """``Σ Λ y = 1`` per robot and the two box rows per coefficient."""
     n = len(bases)
     n_col = n_y + n + 1
@@ -125,17 +126,20 @@ def _fixed_rows(bases: list[Basis], offsets: list[int], n_y: int) -> tuple[
         lo.append(np.full(fin.size, -np.inf))
         hi.append(np.zeros(fin.size))
         r0 += fin.size
-    A = sps.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(r0, n_col))
-    return A, np.concatenate([np.asarray(x, dtype=float) for x in lo]), np.concatenate(
-        [np.asarray(x, dtype=float) for x in hi])
+    A = sps.csr_array(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r0, n_col)
+    )
+    return (
+        A,
+        np.concatenate([np.asarray(x, dtype=float) for x in lo]),
+        np.concatenate([np.asarray(x, dtype=float) for x in hi]),
+    )
 
 
 def _point_rows(G: sps.csr_array, n_extra: int) -> sps.csr_array:
     """Point rows ``G y − B`` padded with the ``t`` columns."""
     k = G.shape[0]
-    minus_b = sps.csr_array((-np.ones(k), (np.arange(k), np.zeros(k, dtype=np.intp))),
-                            shape=(k, 1))
+    minus_b = sps.csr_array((-np.ones(k), (np.arange(k), np.zeros(k, dtype=np.intp))), shape=(k, 1))
     zeros_t = sps.csr_array((k, n_extra - 1))
     return sps.csr_array(sps.hstack([G, zeros_t, minus_b], format="csr"))
 
@@ -164,8 +168,9 @@ def solve_margin_lp(
     n_col = n_y + n + 1
     Gd, pd, _ = dedupe_rows(G, np.asarray(p, dtype=np.float64))
     N = Gd.shape[0]
-    scale = max(float(np.max(np.abs(pd), initial=0.0)), float(np.max(np.abs(Gd.data),
-                                                                     initial=0.0)), 1e-300)
+    scale = max(
+        float(np.max(np.abs(pd), initial=0.0)), float(np.max(np.abs(Gd.data), initial=0.0)), 1e-300
+    )
     tol = tolerance * scale
     if row_generation is None:
         row_generation = N > ROW_GENERATION_THRESHOLD
@@ -191,8 +196,17 @@ def solve_margin_lp(
 
     A = sps.csr_array(sps.vstack([A_fix, _point_rows(Gd[active], n + 1)], format="csr"))
     h = new_highs()
-    pass_lp(h, LinearProgram(cost, col_lo, col_hi, A, np.concatenate((lo_fix, pd[active])),
-                             np.concatenate((hi_fix, np.full(active.size, np.inf)))))
+    pass_lp(
+        h,
+        LinearProgram(
+            cost,
+            col_lo,
+            col_hi,
+            A,
+            np.concatenate((lo_fix, pd[active])),
+            np.concatenate((hi_fix, np.full(active.size, np.inf))),
+        ),
+    )
     rounds = 0
     iterations = 0
     while True:
@@ -220,16 +234,36 @@ def solve_margin_lp(
     seconds = time.perf_counter() - t0
     if status is not Status.OPTIMAL:
         empty = tuple(np.zeros(0) for _ in bases)
-        return MarginResult(status, text, empty, np.full(n, np.nan), float("nan"),
-                            int(in_active.sum()), N, rounds, iterations, seconds)
+        return MarginResult(
+            status,
+            text,
+            empty,
+            np.full(n, np.nan),
+            float("nan"),
+            int(in_active.sum()),
+            N,
+            rounds,
+            iterations,
+            seconds,
+        )
     coefs = []
     periods = np.empty(n)
     for r, b in enumerate(bases):
         t_r = float(x[n_y + r])
-        y_r = x[offsets[r]:offsets[r + 1]]
+        y_r = x[offsets[r] : offsets[r + 1]]
         # Tiny solver noise can put α a hair outside its box; the box is the speed limit.
         alpha = np.clip(y_r / t_r, b.lower, b.upper)
         coefs.append(alpha)
         periods[r] = float(b.Lambda @ alpha)
-    return MarginResult(Status.OPTIMAL, text, tuple(coefs), periods, float(x[-1]),
-                        int(in_active.sum()), N, rounds, iterations, seconds)
+    return MarginResult(
+        Status.OPTIMAL,
+        text,
+        tuple(coefs),
+        periods,
+        float(x[-1]),
+        int(in_active.sum()),
+        N,
+        rounds,
+        iterations,
+        seconds,
+    )

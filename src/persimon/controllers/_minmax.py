@@ -112,8 +112,12 @@ def window_rows(
 
 
 def solve_minmax_lp(
-    robot: RobotProblem, basis: Basis, phi: sps.csr_array, production: FloatArray,
-    counted: NDArray[np.bool_], min_margin: float,
+    robot: RobotProblem,
+    basis: Basis,
+    phi: sps.csr_array,
+    production: FloatArray,
+    counted: NDArray[np.bool_],
+    min_margin: float,
 ) -> MinmaxResult:
     """Build and solve the §4.2 LP (variables ``α (J)``, ``T``, ``Z̄``)."""
     t0 = time.perf_counter()
@@ -123,13 +127,16 @@ def solve_minmax_lp(
     pts = np.flatnonzero(counted & (production > 0))
     W, t_coef, _ = window_rows(robot, basis, production, pts)
     R = W.shape[0]
-    win = sps.hstack([W, sps.csr_array(t_coef[:, None]), sps.csr_array(-np.ones((R, 1)))],
-                     format="csr")
+    win = sps.hstack(
+        [W, sps.csr_array(t_coef[:, None]), sps.csr_array(-np.ones((R, 1)))], format="csr"
+    )
     stab_pts = np.flatnonzero(counted & (production + min_margin > 0))
     k = stab_pts.size
     cphi = sps.csr_array(sps.diags_array(robot.consumption[stab_pts]) @ phi[stab_pts])
-    stab = sps.hstack([cphi, sps.csr_array(-(production[stab_pts] + min_margin)[:, None]),
-                       sps.csr_array((k, 1))], format="csr")
+    stab = sps.hstack(
+        [cphi, sps.csr_array(-(production[stab_pts] + min_margin)[:, None]), sps.csr_array((k, 1))],
+        format="csr",
+    )
     period = sps.csr_array(np.concatenate((-basis.Lambda, [1.0, 0.0]))[None, :])
     A = sps.csr_array(sps.vstack([period, stab, win], format="csr"))
     lo = np.concatenate(([0.0], np.zeros(k), np.full(R, -np.inf)))
@@ -145,9 +152,18 @@ def solve_minmax_lp(
     iters = int(h.getInfo().simplex_iteration_count)
     seconds = time.perf_counter() - t0
     if status is not Status.OPTIMAL:
-        return MinmaxResult(status, text, (np.zeros(0),), float("nan"), float("nan"),
-                            A.shape[0], iters, seconds)
+        return MinmaxResult(
+            status, text, (np.zeros(0),), float("nan"), float("nan"), A.shape[0], iters, seconds
+        )
     x = np.asarray(h.getSolution().col_value, dtype=np.float64)
     alpha = np.clip(x[:J], basis.lower, basis.upper)
-    return MinmaxResult(Status.OPTIMAL, text, (alpha,), float(basis.Lambda @ alpha),
-                        float(x[iZ]), A.shape[0], iters, seconds)
+    return MinmaxResult(
+        Status.OPTIMAL,
+        text,
+        (alpha,),
+        float(basis.Lambda @ alpha),
+        float(x[iZ]),
+        A.shape[0],
+        iters,
+        seconds,
+    )

@@ -155,7 +155,8 @@ def point_overlap(arcs: ArcsLike, breakpoints: ArrayLike) -> sps.csr_array:
     # arcs of one point in one cell) are summed by the COO → CSR conversion.
     owner, cols, x, y = interval_pieces(arcs.start, arcs.end, breakpoints, float(arcs.length))
     J = np.asarray(breakpoints).size - 1
-    out = sps.csr_array((y - x, (arc_point_index(arcs)[owner], cols)),
-                        shape=(int(arcs.n_points), J))
+    out = sps.csr_array(
+        (y - x, (arc_point_index(arcs)[owner], cols)), shape=(int(arcs.n_points), J)
+    )
     out.sum_duplicates()
     return out

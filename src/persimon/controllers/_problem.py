@@ -83,12 +83,16 @@ class RobotProblem:
         lo = _frozen(self.v_min)
         hi = _frozen(self.v_max)
         if c.shape != (int(self.arcs.n_points),):
-            msg = (f"{where}.consumption must have one value per point, {self.arcs.n_points} "
-                   f"(got {c.size})")
+            msg = (
+                f"{where}.consumption must have one value per point, {self.arcs.n_points} "
+                f"(got {c.size})"
+            )
             raise InputError(msg)
         if b.size < 2 or b[0] != 0.0 or np.any(np.diff(b) <= 0) or abs(b[-1] - L) > 1e-9 * L:
-            msg = (f"{where}.speed breakpoints must increase strictly from 0 to the path length "
-                   f"{L:.6g} m (got {b.tolist()[:4]}...)")
+            msg = (
+                f"{where}.speed breakpoints must increase strictly from 0 to the path length "
+                f"{L:.6g} m (got {b.tolist()[:4]}...)"
+            )
             raise InputError(msg)
         b = b.copy()
         b[-1] = L
@@ -97,8 +101,10 @@ class RobotProblem:
             msg = f"{where}.speed needs one min and one max per piece ({b.size - 1})"
             raise InputError(msg)
         if np.any(~np.isfinite(hi)) or np.any(hi <= 0) or np.any(lo < 0) or np.any(lo > hi):
-            msg = (f"{where}.speed limits must satisfy 0 <= min <= max < inf with max > 0 "
-                   f"(got min {lo.tolist()}, max {hi.tolist()})")
+            msg = (
+                f"{where}.speed limits must satisfy 0 <= min <= max < inf with max > 0 "
+                f"(got min {lo.tolist()}, max {hi.tolist()})"
+            )
             raise InputError(msg)
         if np.any(c <= 0) or not np.all(np.isfinite(c)):
             i = int(np.flatnonzero(~(np.isfinite(c) & (c > 0)))[0])
@@ -126,13 +132,25 @@ class RobotProblem:
 
     @classmethod
     def constant_limits(
-        cls, name: str, arcs: ArcsLike, consumption: ArrayLike, v_min: float, v_max: float,
+        cls,
+        name: str,
+        arcs: ArcsLike,
+        consumption: ArrayLike,
+        v_min: float,
+        v_max: float,
         **kwargs: Any,
     ) -> RobotProblem:
         """A robot with the same speed limits everywhere on its path."""
         L = float(arcs.length)
-        return cls(name, arcs, np.asarray(consumption, dtype=np.float64), np.array([0.0, L]),
-                   np.array([float(v_min)]), np.array([float(v_max)]), **kwargs)
+        return cls(
+            name,
+            arcs,
+            np.asarray(consumption, dtype=np.float64),
+            np.array([0.0, L]),
+            np.array([float(v_min)]),
+            np.array([float(v_max)]),
+            **kwargs,
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,8 +182,10 @@ class ControlProblem:
             raise InputError(msg)
         for r in self.robots:
             if int(r.arcs.n_points) != p.size:
-                msg = (f"robots[{r.index}] covers {r.arcs.n_points} points but there are "
-                       f"{p.size} productions")
+                msg = (
+                    f"robots[{r.index}] covers {r.arcs.n_points} points but there are "
+                    f"{p.size} productions"
+                )
                 raise InputError(msg)
         object.__setattr__(self, "production", p)
         object.__setattr__(self, "robots", tuple(self.robots))
@@ -186,7 +206,11 @@ class ControlProblem:
 
     @classmethod
     def from_scenario(
-        cls, scenario: Any, *, basis: str | None = None, count: int | None = None,
+        cls,
+        scenario: Any,
+        *,
+        basis: str | None = None,
+        count: int | None = None,
         degree: int | None = None,
     ) -> ControlProblem:
         """Build the problem from a :class:`persimon.scenario.Scenario`.
@@ -197,17 +221,25 @@ class ControlProblem:
         robots = []
         for i, (robot, arcs) in enumerate(zip(scenario.robots, arcs_all, strict=True)):
             spec = robot.basis
-            robots.append(RobotProblem(
-                name=str(robot.name), arcs=arcs,
-                consumption=np.asarray(robot.consumption, dtype=np.float64),
-                limit_breakpoints=np.asarray(robot.speed.breakpoints, dtype=np.float64),
-                v_min=np.asarray(robot.speed.v_min, dtype=np.float64),
-                v_max=np.asarray(robot.speed.v_max, dtype=np.float64),
-                basis=str(basis if basis is not None else spec.kind),
-                count=int(count if count is not None else (spec.count or 1)),
-                degree=int(degree if degree is not None else getattr(spec, "degree", 3)),
-                merge_tolerance=float(getattr(spec, "merge_tolerance", 1e-6)),
-                path=robot.path, start=float(getattr(robot, "start", 0.0)), index=i,
-            ))
-        return cls(np.asarray(scenario.points.production, dtype=np.float64), tuple(robots),
-                   np.asarray(scenario.points.xy, dtype=np.float64))
+            robots.append(
+                RobotProblem(
+                    name=str(robot.name),
+                    arcs=arcs,
+                    consumption=np.asarray(robot.consumption, dtype=np.float64),
+                    limit_breakpoints=np.asarray(robot.speed.breakpoints, dtype=np.float64),
+                    v_min=np.asarray(robot.speed.v_min, dtype=np.float64),
+                    v_max=np.asarray(robot.speed.v_max, dtype=np.float64),
+                    basis=str(basis if basis is not None else spec.kind),
+                    count=int(count if count is not None else (spec.count or 1)),
+                    degree=int(degree if degree is not None else getattr(spec, "degree", 3)),
+                    merge_tolerance=float(getattr(spec, "merge_tolerance", 1e-6)),
+                    path=robot.path,
+                    start=float(getattr(robot, "start", 0.0)),
+                    index=i,
+                )
+            )
+        return cls(
+            np.asarray(scenario.points.production, dtype=np.float64),
+            tuple(robots),
+            np.asarray(scenario.points.xy, dtype=np.float64),
+        )

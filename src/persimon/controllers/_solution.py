@@ -137,8 +137,7 @@ class Solution:
         b.setflags(write=False)
         object.__setattr__(self, "binding", b)
         object.__setattr__(self, "robots", tuple(self.robots))
-        object.__setattr__(self, "infeasible_points", tuple(int(i) for i in
-                                                            self.infeasible_points))
+        object.__setattr__(self, "infeasible_points", tuple(int(i) for i in self.infeasible_points))
         object.__setattr__(self, "stats", dict(self.stats))
 
     @property
@@ -177,7 +176,9 @@ class Solution:
             "slack": self.slack,
             "binding_points": self.binding,
             "infeasible_points": list(self.infeasible_points),
-            "constant_speed": None if cs is None else {
+            "constant_speed": None
+            if cs is None
+            else {
                 "stability_margin": cs.stability_margin,
                 "predicted_max_field": cs.predicted_max_field,
                 "periods": cs.periods,
@@ -213,9 +214,12 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
         msg = f"{path}: cannot read a JSON solution file ({e})"
         raise SolutionFileError(msg) from e
     if not isinstance(doc, dict) or not isinstance(doc.get("robots"), list) or not doc["robots"]:
-        raise _fail(path, "robots", "a non-empty list of robots", type(doc.get("robots")
-                                                                      if isinstance(doc, dict)
-                                                                      else doc).__name__)
+        raise _fail(
+            path,
+            "robots",
+            "a non-empty list of robots",
+            type(doc.get("robots") if isinstance(doc, dict) else doc).__name__,
+        )
     robots = []
     for i, rd in enumerate(doc["robots"]):
         if not isinstance(rd, dict):
@@ -225,14 +229,16 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
             raise _fail(path, f"robots[{i}].name", "a non-empty string", name)
         for key in ("breakpoints", "speed"):
             v = rd.get(key)
-            if not isinstance(v, list) or not all(isinstance(x, int | float) and
-                                                  not isinstance(x, bool) for x in v):
+            if not isinstance(v, list) or not all(
+                isinstance(x, int | float) and not isinstance(x, bool) for x in v
+            ):
                 raise _fail(path, f"robots[{i}].{key}", "a list of numbers", v)
         speed = np.asarray(rd["speed"], dtype=np.float64)
         bad = np.flatnonzero(~(np.isfinite(speed) & (speed > 0)))
         if bad.size:
-            raise _fail(path, f"robots[{i}].speed[{int(bad[0])}]", "a speed > 0 m/s",
-                        float(speed[bad[0]]))
+            raise _fail(
+                path, f"robots[{i}].speed[{int(bad[0])}]", "a speed > 0 m/s", float(speed[bad[0]])
+            )
         try:
             prof = SpeedProfile(rd["breakpoints"], speed)
         except InputError as e:
@@ -240,8 +246,11 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
             raise SolutionFileError(msg) from e
         coef = rd.get("coefficients")
         knots = rd.get("knots")
-        robots.append(RobotSolution(name, prof.length, prof, prof.period,
-                                    dict(rd.get("basis") or {}), coef, knots))
+        robots.append(
+            RobotSolution(
+                name, prof.length, prof, prof.period, dict(rd.get("basis") or {}), coef, knots
+            )
+        )
     n_pts = len(doc.get("slack") or [])
     slack = np.asarray(doc.get("slack") or [], dtype=np.float64)
     margin = doc.get("stability_margin")
@@ -249,23 +258,37 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
         from persimon.controllers._problem import ControlProblem
         from persimon.controllers._verify import point_slack, stability_margin
 
-        problem = scenario if isinstance(scenario, ControlProblem) else \
-            ControlProblem.from_scenario(scenario)
+        problem = (
+            scenario
+            if isinstance(scenario, ControlProblem)
+            else ControlProblem.from_scenario(scenario)
+        )
         names = [r.name for r in problem.robots]
         if [r.name for r in robots] != names:
-            raise _fail(path, "robots[*].name", f"the scenario's robots in order {names}",
-                        [r.name for r in robots])
+            raise _fail(
+                path,
+                "robots[*].name",
+                f"the scenario's robots in order {names}",
+                [r.name for r in robots],
+            )
         for i, (rs, rp) in enumerate(zip(robots, problem.robots, strict=True)):
             if abs(rs.path_length - rp.length) > 1e-6 * rp.length:
-                raise _fail(path, f"robots[{i}].breakpoints[-1]",
-                            f"the path length {rp.length:.9g} m", rs.path_length)
+                raise _fail(
+                    path,
+                    f"robots[{i}].breakpoints[-1]",
+                    f"the path length {rp.length:.9g} m",
+                    rs.path_length,
+                )
         fixed = []
         for rs, rp in zip(robots, problem.robots, strict=True):
             b = np.array(rs.profile.breakpoints)
             b[-1] = rp.length
             prof = SpeedProfile(b, rs.profile.speed)
-            fixed.append(RobotSolution(rs.name, rp.length, prof, prof.period, rs.basis,
-                                       rs.coefficients, rs.knots))
+            fixed.append(
+                RobotSolution(
+                    rs.name, rp.length, prof, prof.period, rs.basis, rs.coefficients, rs.knots
+                )
+            )
         robots = fixed
         slack = point_slack(problem, [r.profile for r in robots])
         margin = stability_margin(problem, [r.profile for r in robots])
@@ -300,14 +323,20 @@ def write_speed_csv(solution: Solution, directory: str | os.PathLike[str]) -> li
     for r in solution.robots:
         b, v = r.profile.breakpoints, r.profile.speed
         lines = ["s_start,s_end,speed"] + [
-            f"{b[j]:.12g},{b[j + 1]:.12g},{v[j]:.12g}" for j in range(v.size)]
+            f"{b[j]:.12g},{b[j + 1]:.12g},{v[j]:.12g}" for j in range(v.size)
+        ]
         text = "\n".join(lines) + "\n"
         out.append(atomic_write(Path(directory) / f"{r.name}_speed.csv", _writer(text)))
     return out
 
 
-def write_trajectory_csv(solution: Solution, paths: list[Any], starts: list[float],
-                         rate_hz: float, directory: str | os.PathLike[str]) -> list[Path]:
+def write_trajectory_csv(
+    solution: Solution,
+    paths: list[Any],
+    starts: list[float],
+    rate_hz: float,
+    directory: str | os.PathLike[str],
+) -> list[Path]:
     """``<robot>_trajectory.csv``: ``t, x, y, heading, speed`` sampled at ``rate_hz`` for one lap.
 
     ``t`` in s from leaving ``start``; ``x, y`` in m; ``heading`` in rad; ``speed`` in m/s.
@@ -327,9 +356,10 @@ def write_trajectory_csv(solution: Solution, paths: list[Any], starts: list[floa
         head = np.asarray(path.heading_at(s))
         v = r.profile.speed_at(s)
         rows = np.column_stack((t, xy[:, 0], xy[:, 1], head, v))
-        text = "t,x,y,heading,speed\n" + "\n".join(
-            ",".join(f"{x:.9g}" for x in row) for row in rows) + "\n"
+        text = (
+            "t,x,y,heading,speed\n"
+            + "\n".join(",".join(f"{x:.9g}" for x in row) for row in rows)
+            + "\n"
+        )
         out.append(atomic_write(Path(directory) / f"{r.name}_trajectory.csv", _writer(text)))
     return out
-
-

@@ -10,7 +10,7 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
-from persimon.controllers._basis import Basis, build_basis
+from persimon.controllers._basis import Basis, build_basis, quadrature_cell_times
 from persimon.controllers._highs import Status
 from persimon.controllers._margin import solve_margin_lp
 from persimon.controllers._minmax import solve_minmax_lp
@@ -35,18 +35,26 @@ REL_TOL = 1e-6
 ABS_TOL = 1e-9
 
 
-def _with_basis(problem: ControlProblem, basis: str | None, count: int | None,
-                degree: int | None) -> ControlProblem:
+def _with_basis(
+    problem: ControlProblem, basis: str | None, count: int | None, degree: int | None
+) -> ControlProblem:
     if basis is None and count is None and degree is None:
         return problem
-    robots = tuple(dataclasses.replace(
-        r, basis=r.basis if basis is None else basis, count=r.count if count is None else count,
-        degree=r.degree if degree is None else degree) for r in problem.robots)
+    robots = tuple(
+        dataclasses.replace(
+            r,
+            basis=r.basis if basis is None else basis,
+            count=r.count if count is None else count,
+            degree=r.degree if degree is None else degree,
+        )
+        for r in problem.robots
+    )
     return dataclasses.replace(problem, robots=robots)
 
 
-def _point_rows(problem: ControlProblem, phis: list[sps.csr_array],
-                idx: NDArray[np.intp]) -> sps.csr_array:
+def _point_rows(
+    problem: ControlProblem, phis: list[sps.csr_array], idx: NDArray[np.intp]
+) -> sps.csr_array:
     """``[c_1 Φ_1, ..., c_n Φ_n]`` restricted to the points ``idx``."""
     every = idx.size == problem.n_points
     blocks = []
@@ -75,9 +83,13 @@ def best_alone(problem: ControlProblem) -> tuple[FloatArray, FloatArray]:
     vmin_on = np.zeros((n, N))
     for k, r in enumerate(problem.robots):
         if r.v_min.size == 1:  # one limit piece: Φ is the covered length
-            Phi = sps.csr_array(np.bincount(
-                np.repeat(np.arange(N), np.diff(np.asarray(r.arcs.indptr))),
-                weights=np.asarray(r.arcs.end) - np.asarray(r.arcs.start), minlength=N)[:, None])
+            Phi = sps.csr_array(
+                np.bincount(
+                    np.repeat(np.arange(N), np.diff(np.asarray(r.arcs.indptr))),
+                    weights=np.asarray(r.arcs.end) - np.asarray(r.arcs.start),
+                    minlength=N,
+                )[:, None]
+            )
         else:
             Phi = point_overlap(r.arcs, r.limit_breakpoints)  # (N, K) metres per limit piece
         lam = np.diff(r.limit_breakpoints)
@@ -113,27 +125,36 @@ def _diagnose_alone(problem: ControlProblem) -> tuple[str, NDArray[np.intp]] | N
         return None
     bad = bad[np.argsort(total[bad])]
     i = int(bad[0])
-    never = [int(j) for j in bad if all(
-        np.diff(np.asarray(r.arcs.indptr))[j] == 0 for r in problem.robots)]
+    never = [
+        int(j)
+        for j in bad
+        if all(np.diff(np.asarray(r.arcs.indptr))[j] == 0 for r in problem.robots)
+    ]
     if never:
-        msg = (f"{_name_points(problem, np.asarray(never, dtype=np.intp))} "
-               f"{'is' if len(never) == 1 else 'are'} never covered by any robot but "
-               f"produce p > 0: no controller can keep the field bounded there; move a path "
-               f"or enlarge a footprint")
+        msg = (
+            f"{_name_points(problem, np.asarray(never, dtype=np.intp))} "
+            f"{'is' if len(never) == 1 else 'are'} never covered by any robot but "
+            f"produce p > 0: no controller can keep the field bounded there; move a path "
+            f"or enlarge a footprint"
+        )
         return msg, bad
     k = int(np.argmax(vmin_on[:, i]))
     r = problem.robots[k]
-    msg = (f"{_name_points(problem, bad)} cannot be stabilised within the speed limits: even "
-           f"with every robot at its v_min on the point's arcs and at v_max elsewhere, "
-           f"Σ c τ/T − p = {total[i]:.6g} < 0 at {problem.point_label(i)}; the limit that "
-           f"binds is robots[{r.index}].speed.min = {vmin_on[k, i]:.6g} m/s ({r.name}) "
-           f"— lower it, raise the consumption, or add coverage")
+    msg = (
+        f"{_name_points(problem, bad)} cannot be stabilised within the speed limits: even "
+        f"with every robot at its v_min on the point's arcs and at v_max elsewhere, "
+        f"Σ c τ/T − p = {total[i]:.6g} < 0 at {problem.point_label(i)}; the limit that "
+        f"binds is robots[{r.index}].speed.min = {vmin_on[k, i]:.6g} m/s ({r.name}) "
+        f"— lower it, raise the consumption, or add coverage"
+    )
     return msg, bad
 
 
 def _verify_tolerance(problem: ControlProblem, value: float) -> float:
-    scale = max(float(np.max(problem.production, initial=0.0)),
-                max(float(np.max(r.consumption)) for r in problem.robots))
+    scale = max(
+        float(np.max(problem.production, initial=0.0)),
+        max(float(np.max(r.consumption)) for r in problem.robots),
+    )
     return REL_TOL * abs(value) + ABS_TOL * scale + REL_TOL * 1e-3 * scale
 
 
@@ -190,25 +211,41 @@ def solve(
         problem = _with_basis(problem, basis, count, degree)
     n = len(problem.robots)
     if objective == "minmax" and n != 1:
-        msg = (f"--objective minmax handles exactly one robot (got {n}): with several robots "
-               f"the field is not periodic and has no exact peak LP; use --objective margin")
+        msg = (
+            f"--objective minmax handles exactly one robot (got {n}): with several robots "
+            f"the field is not periodic and has no exact peak LP; use --objective margin"
+        )
         raise InputError(msg)
     if objective == "margin":
         for r in problem.robots:
             if np.any(r.v_min <= 0):
                 j = int(np.flatnonzero(r.v_min <= 0)[0])
-                msg = (f"robots[{r.index}].speed.min must be > 0 m/s for the margin objective "
-                       f"(got {r.v_min[j]:g} on piece {j}): with a zero minimum speed the "
-                       f"margin LP lets the period grow without bound (stopping on a point "
-                       f"forever); give a positive minimum speed")
+                msg = (
+                    f"robots[{r.index}].speed.min must be > 0 m/s for the margin objective "
+                    f"(got {r.v_min[j]:g} on piece {j}): with a zero minimum speed the "
+                    f"margin LP lets the period grow without bound (stopping on a point "
+                    f"forever); give a positive minimum speed"
+                )
                 raise InputError(msg)
 
     constant = _constant_comparison(problem)
     diag = _diagnose_alone(problem)
     if diag is not None:
         profiles = [_max_speed_profile(r) for r in problem.robots]
-        return _result(problem, objective, Status.INFEASIBLE, profiles, None, diag[0],
-                       diag[1], float("nan"), min_margin, constant, {}, None)
+        return _result(
+            problem,
+            objective,
+            Status.INFEASIBLE,
+            profiles,
+            None,
+            diag[0],
+            diag[1],
+            float("nan"),
+            min_margin,
+            constant,
+            {},
+            None,
+        )
 
     bases = [build_basis(r) for r in problem.robots]
     t_build = time.perf_counter()
@@ -220,30 +257,54 @@ def solve(
         G = _point_rows(problem, phis, idx)
         t_lp = time.perf_counter()
         res = solve_margin_lp(G, problem.production[idx], bases, row_generation=row_generation)
-        stats.update(rows_used=res.rows_used, rows_distinct=res.rows_total, rounds=res.rounds,
-                     iterations=res.iterations, lp_seconds=res.seconds,
-                     build_seconds=t_lp - t_build)
+        stats.update(
+            rows_used=res.rows_used,
+            rows_distinct=res.rows_total,
+            rounds=res.rounds,
+            iterations=res.iterations,
+            lp_seconds=res.seconds,
+            build_seconds=t_lp - t_build,
+        )
         status, text, coefs, lp_value = res.status, res.message, res.coefficients, res.margin
     else:
         r = problem.robots[0]
         t_lp = time.perf_counter()
         mres = solve_minmax_lp(r, bases[0], phis[0], problem.production, mask, min_margin)
-        stats.update(rows_used=mres.rows, iterations=mres.iterations, lp_seconds=mres.seconds,
-                     build_seconds=t_lp - t_build)
+        stats.update(
+            rows_used=mres.rows,
+            iterations=mres.iterations,
+            lp_seconds=mres.seconds,
+            build_seconds=t_lp - t_build,
+        )
         status, text, coefs, lp_value = mres.status, mres.message, mres.coefficients, mres.peak
         if status is Status.INFEASIBLE:
-            text = (f"no controller within the speed limits keeps the margin >= {min_margin:g} "
-                    f"(--min-margin); lower --min-margin or use --objective margin to see the "
-                    f"largest margin possible")
+            text = (
+                f"no controller within the speed limits keeps the margin >= {min_margin:g} "
+                f"(--min-margin); lower --min-margin or use --objective margin to see the "
+                f"largest margin possible"
+            )
     if status is not Status.OPTIMAL:
         profiles = [_max_speed_profile(r) for r in problem.robots]
-        return _result(problem, objective, status, profiles, None, f"HiGHS: {text}",
-                       np.zeros(0, dtype=np.intp), lp_value, min_margin, constant, stats, None)
+        return _result(
+            problem,
+            objective,
+            status,
+            profiles,
+            None,
+            f"HiGHS: {text}",
+            np.zeros(0, dtype=np.intp),
+            lp_value,
+            min_margin,
+            constant,
+            stats,
+            None,
+        )
 
     profiles = [b.render(a) for b, a in zip(bases, coefs, strict=True)]
     stats["seconds"] = time.perf_counter() - t0
-    return _verify_and_wrap(problem, objective, profiles, bases, coefs, lp_value, min_margin,
-                            constant, stats)
+    return _verify_and_wrap(
+        problem, objective, profiles, bases, coefs, lp_value, min_margin, constant, stats
+    )
 
 
 def _constant_comparison(problem: ControlProblem) -> ConstantSpeedComparison:
@@ -254,38 +315,98 @@ def _constant_comparison(problem: ControlProblem) -> ConstantSpeedComparison:
     peak = None
     if len(problem.robots) == 1:
         r = problem.robots[0]
-        peak = float(np.max(steady_state_peak(r.arcs, r.consumption, problem.production,
-                                              profiles[0])))
+        peak = float(
+            np.max(steady_state_peak(r.arcs, r.consumption, problem.production, profiles[0]))
+        )
     return ConstantSpeedComparison(margin, peak, np.array([p.period for p in profiles]))
 
 
-def _verify_and_wrap(problem: ControlProblem, objective: str, profiles: list[SpeedProfile],
-                     bases: list[Basis], coefs: tuple[FloatArray, ...], lp_value: float,
-                     min_margin: float, constant: ConstantSpeedComparison,
-                     stats: dict[str, Any]) -> Solution:
+def _verify_and_wrap(
+    problem: ControlProblem,
+    objective: str,
+    profiles: list[SpeedProfile],
+    bases: list[Basis],
+    coefs: tuple[FloatArray, ...],
+    lp_value: float,
+    min_margin: float,
+    constant: ConstantSpeedComparison,
+    stats: dict[str, Any],
+) -> Solution:
     slack = point_slack(problem, profiles)
     mask = counted_points(problem)
     margin = float(np.min(slack[mask]))
     peak = None
+    for r, b, a, prof in zip(problem.robots, bases, coefs, profiles, strict=True):
+        if b.is_cells:
+            continue
+        # The rendering must keep the smooth traversal time of every fine cell.
+        quad = quadrature_cell_times(b, a)
+        err = float(np.max(np.abs(prof.cell_times - quad) / quad))
+        if err > REL_TOL * 1e-3:
+            msg = (
+                f"verification failed: robots[{r.index}] ({r.name}) rendering of the smooth "
+                f"speed differs from quadrature by {err:.3g} (relative)"
+            )
+            return _result(
+                problem,
+                objective,
+                Status.ERROR,
+                profiles,
+                None,
+                msg,
+                np.zeros(0, dtype=np.intp),
+                lp_value,
+                min_margin,
+                constant,
+                stats,
+                (bases, coefs),
+            )
     if objective == "margin":
         tol = _verify_tolerance(problem, lp_value)
         if abs(margin - lp_value) > tol:
-            msg = (f"verification failed: the margin recomputed from the returned speeds is "
-                   f"{margin:.9g} but the LP reported {lp_value:.9g} (tolerance {tol:.3g})")
-            return _result(problem, objective, Status.ERROR, profiles, None, msg,
-                           np.zeros(0, dtype=np.intp), lp_value, min_margin, constant, stats,
-                           (bases, coefs))
+            msg = (
+                f"verification failed: the margin recomputed from the returned speeds is "
+                f"{margin:.9g} but the LP reported {lp_value:.9g} (tolerance {tol:.3g})"
+            )
+            return _result(
+                problem,
+                objective,
+                Status.ERROR,
+                profiles,
+                None,
+                msg,
+                np.zeros(0, dtype=np.intp),
+                lp_value,
+                min_margin,
+                constant,
+                stats,
+                (bases, coefs),
+            )
         if margin <= tol:
             bad = np.flatnonzero(mask & (slack <= tol))
             bad = bad[np.argsort(slack[bad])]
             binding_limits = _binding_limits(problem, bases, coefs)
-            msg = (f"no controller within the speed limits stabilises every point at once: the "
-                   f"best margin is {margin:.6g} <= 0 field units/s; points that cannot be "
-                   f"stabilised together: {_name_points(problem, bad)}; limits binding at the "
-                   f"optimum: {binding_limits} — lower the minimum speeds, raise the "
-                   f"consumption or add coverage")
-            return _result(problem, objective, Status.INFEASIBLE, profiles, None, msg, bad,
-                           lp_value, min_margin, constant, stats, (bases, coefs))
+            msg = (
+                f"no controller within the speed limits stabilises every point at once: the "
+                f"best margin is {margin:.6g} <= 0 field units/s; points that cannot be "
+                f"stabilised together: {_name_points(problem, bad)}; limits binding at the "
+                f"optimum: {binding_limits} — lower the minimum speeds, raise the "
+                f"consumption or add coverage"
+            )
+            return _result(
+                problem,
+                objective,
+                Status.INFEASIBLE,
+                profiles,
+                None,
+                msg,
+                bad,
+                lp_value,
+                min_margin,
+                constant,
+                stats,
+                (bases, coefs),
+            )
     else:
         r = problem.robots[0]
         per_point = steady_state_peak(r.arcs, r.consumption, problem.production, profiles[0])
@@ -293,34 +414,72 @@ def _verify_and_wrap(problem: ControlProblem, objective: str, profiles: list[Spe
         tol = _verify_tolerance(problem, lp_value) + REL_TOL * abs(lp_value)
         mtol = _verify_tolerance(problem, min_margin)
         if not np.isfinite(peak) or abs(peak - lp_value) > tol or margin < min_margin - mtol:
-            msg = (f"verification failed: the exact steady-state peak of the returned speeds is "
-                   f"{peak:.9g} (LP {lp_value:.9g}, tolerance {tol:.3g}) and the recomputed "
-                   f"margin is {margin:.9g} (required {min_margin:.9g})")
-            return _result(problem, objective, Status.ERROR, profiles, peak, msg,
-                           np.zeros(0, dtype=np.intp), lp_value, min_margin, constant, stats,
-                           (bases, coefs))
+            msg = (
+                f"verification failed: the exact steady-state peak of the returned speeds is "
+                f"{peak:.9g} (LP {lp_value:.9g}, tolerance {tol:.3g}) and the recomputed "
+                f"margin is {margin:.9g} (required {min_margin:.9g})"
+            )
+            return _result(
+                problem,
+                objective,
+                Status.ERROR,
+                profiles,
+                peak,
+                msg,
+                np.zeros(0, dtype=np.intp),
+                lp_value,
+                min_margin,
+                constant,
+                stats,
+                (bases, coefs),
+            )
     binding = np.flatnonzero(mask & (slack <= margin + _verify_tolerance(problem, margin)))
-    return _result(problem, objective, Status.OPTIMAL, profiles, peak, "verified", binding,
-                   lp_value, min_margin, constant, stats, (bases, coefs), slack=slack)
+    return _result(
+        problem,
+        objective,
+        Status.OPTIMAL,
+        profiles,
+        peak,
+        "verified",
+        binding,
+        lp_value,
+        min_margin,
+        constant,
+        stats,
+        (bases, coefs),
+        slack=slack,
+    )
 
 
-def _binding_limits(problem: ControlProblem, bases: list[Basis],
-                    coefs: tuple[FloatArray, ...]) -> str:
+def _binding_limits(
+    problem: ControlProblem, bases: list[Basis], coefs: tuple[FloatArray, ...]
+) -> str:
     parts = []
     for r, b, a in zip(problem.robots, bases, coefs, strict=True):
         at_min = np.isfinite(b.upper) & (a >= b.upper * (1 - 1e-9))
         if at_min.any():
-            parts.append(f"robots[{r.index}].speed.min ({r.name}, {int(at_min.sum())} of "
-                         f"{b.size} cells at v_min = {float(np.max(r.v_min)):.6g} m/s)")
+            parts.append(
+                f"robots[{r.index}].speed.min ({r.name}, {int(at_min.sum())} of "
+                f"{b.size} cells at v_min = {float(np.max(r.v_min)):.6g} m/s)"
+            )
     return "; ".join(parts) if parts else "none at v_min (the coverage itself conflicts)"
 
 
-def _result(problem: ControlProblem, objective: str, status: Status,
-            profiles: list[SpeedProfile], peak: float | None, message: str,
-            points: NDArray[np.intp], lp_value: float, min_margin: float,
-            constant: ConstantSpeedComparison, stats: dict[str, Any],
-            basis_info: tuple[list[Basis], tuple[FloatArray, ...]] | None,
-            slack: FloatArray | None = None) -> Solution:
+def _result(
+    problem: ControlProblem,
+    objective: str,
+    status: Status,
+    profiles: list[SpeedProfile],
+    peak: float | None,
+    message: str,
+    points: NDArray[np.intp],
+    lp_value: float,
+    min_margin: float,
+    constant: ConstantSpeedComparison,
+    stats: dict[str, Any],
+    basis_info: tuple[list[Basis], tuple[FloatArray, ...]] | None,
+    slack: FloatArray | None = None,
+) -> Solution:
     if slack is None:
         slack = point_slack(problem, profiles)
     mask = counted_points(problem)
@@ -328,8 +487,12 @@ def _result(problem: ControlProblem, objective: str, status: Status,
     robots = []
     for k, (r, prof) in enumerate(zip(problem.robots, profiles, strict=True)):
         coef = knots = None
-        info: dict[str, Any] = {"kind": r.basis, "count": r.count, "degree": r.degree,
-                                "merge_tolerance": r.merge_tolerance}
+        info: dict[str, Any] = {
+            "kind": r.basis,
+            "count": r.count,
+            "degree": r.degree,
+            "merge_tolerance": r.merge_tolerance,
+        }
         if basis_info is not None:
             b, a = basis_info[0][k], basis_info[1][k]
             info["count"] = b.size
@@ -340,5 +503,18 @@ def _result(problem: ControlProblem, objective: str, status: Status,
         robots.append(RobotSolution(r.name, r.length, prof, prof.period, info, coef, knots))
     infeasible = tuple(int(i) for i in points) if status is Status.INFEASIBLE else ()
     binding = points if status is Status.OPTIMAL else np.zeros(0, dtype=np.intp)
-    return Solution(objective, status, margin, peak, tuple(robots), slack, binding, constant,
-                    message, infeasible, lp_value, min_margin, stats)
+    return Solution(
+        objective,
+        status,
+        margin,
+        peak,
+        tuple(robots),
+        slack,
+        binding,
+        constant,
+        message,
+        infeasible,
+        lp_value,
+        min_margin,
+        stats,
+    )

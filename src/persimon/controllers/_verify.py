@@ -84,8 +84,10 @@ def point_slack(problem_or_scenario: Any, profiles: Sequence[SpeedProfile] | Any
     total = np.zeros(problem.n_points)
     for r, prof in zip(problem.robots, profs, strict=True):
         if abs(prof.length - r.length) > 1e-6 * r.length:
-            msg = (f"robots[{r.index}] ({r.name}): profile length {prof.length:.9g} m does not "
-                   f"match the path length {r.length:.9g} m")
+            msg = (
+                f"robots[{r.index}] ({r.name}): profile length {prof.length:.9g} m does not "
+                f"match the path length {r.length:.9g} m"
+            )
             raise InputError(msg)
         total += r.consumption * robot_tau(r.arcs, prof) / prof.period
     return total - problem.production
