@@ -79,7 +79,7 @@ def runner_factory(tmp_path: Path):
 
     def make(duration: float, **kw) -> Runner:
         r = Runner(SCENARIO, SOLUTION, duration, speedup=SPEEDUP, log=tmp_path / "run.jsonl",
-                   startup=2.5, agent_args=AGENT_ARGS, **kw)
+                   agent_args=AGENT_ARGS, **kw)
         made.append(r)
         return r.start()
 
@@ -178,6 +178,7 @@ def test_restarted_agent_rejoins(runner_factory) -> None:
     assert any(s > t_restart for s, _ in visits(new, ZONE_ARCS[0]["b"]))
     assert any(s > t_restart for s, _ in visits(new, ZONE_ARCS[1]["b"]))
     assert laps_after(new, 0.0) > 4
-    assert laps_after(p["a"], t_restart) > 4 and laps_after(p["c"], t_restart) > 4
+    assert laps_after(p["a"], t_restart) > 4
+    assert laps_after(p["c"], t_restart) > 4
     assert res.exit_codes["b"] == 0
     assert math.isfinite(res.summary["peak_field"])

@@ -33,6 +33,9 @@ def agent_command(
     epoch: Annotated[float | None, typer.Option(
         "--epoch", help="Wall time (Unix s) of simulated time 0, shared by a run's agents; "
                         "default: now.")] = None,
+    wait_start: Annotated[bool, typer.Option(
+        "--wait-start", help="Wait for the runner's start message (it carries the epoch).")
+    ] = False,
     start: Annotated[float | None, typer.Option(
         "--start", help="Start arc length (m); default: the scenario's.")] = None,
     listen: Annotated[list[str] | None, typer.Option("--listen", help=_EP)] = None,
@@ -67,7 +70,8 @@ def agent_command(
     from persimon.runtime._agent import summary_line
 
     logging.basicConfig(level=logging.INFO if verbose else logging.ERROR, stream=sys.stderr)
-    config = AgentConfig(session=session, speedup=speedup, epoch=epoch, duration=duration,
+    config = AgentConfig(session=session, speedup=speedup, epoch=epoch,
+                         wait_start=wait_start, duration=duration,
                          lease=lease, retry=retry, request_lead=request_lead,
                          faults=Faults(drop=drop, duplicate=duplicate, delay=delay, seed=seed),
                          listen=tuple(listen or ()), connect=tuple(connect or ()),

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from persimon.errors import InputError
+from persimon.errors import InputError, RuntimeFault
 from persimon.runtime._messages import PoseMessage
 from persimon.runtime._protocol import ZoneProtocol
 from persimon.runtime._tracking import (
@@ -47,6 +47,10 @@ class AgentConfig:
         Simulated seconds per wall second.
     epoch : float or None
         Wall time (``time.time()``) of simulated time 0; ``None``: when the agent starts.
+    wait_start : bool
+        Ignore ``epoch`` and wait for the runner's start message, which carries it.
+    start_timeout : float
+        Longest wait for the start message (wall s).
     duration : float
         Simulated seconds to run (``inf``: until killed).
     dt : float
@@ -74,6 +78,8 @@ class AgentConfig:
     session: str = "persimon"
     speedup: float = 1.0
     epoch: float | None = None
+    wait_start: bool = False
+    start_timeout: float = 60.0
     duration: float = math.inf
     dt: float = 0.01
     sample_period: float = 0.1
@@ -160,6 +166,7 @@ class Agent:
         self._next_sample = 0.0
         self.transport: Transport | None = None
         self._outbox: list[Any] = []
+        self._epoch: float | None = None
 
     # ------------------------------------------------------------------ zone geometry
 
@@ -266,6 +273,9 @@ class Agent:
                 elif item.zone is not None:
                     self.protocol.inzone_token(item.zone, item.robot, item.inc, item.present,
                                                now)
+            elif item.type == "start":
+                if self._epoch is None:
+                    self._epoch = item.epoch
             elif item.type != "pose":
                 self._outbox += self.protocol.handle(item, now)
 
@@ -298,7 +308,17 @@ class Agent:
         tr = self.transport
         try:
             tr.declare("alive", f"alive/{self.name}/{self.inc}")
-            epoch = time.time() if c.epoch is None else c.epoch
+            self._epoch = None if c.wait_start else (time.time() if c.epoch is None else c.epoch)
+            deadline = time.time() + c.start_timeout
+            while self._epoch is None:
+                if time.time() > deadline:
+                    msg = (f"agent {self.name}: no start message within {c.start_timeout} s; "
+                           f"is the runner of session {c.session!r} reachable?")
+                    raise RuntimeFault(msg)
+                self._dispatch(time.time())
+                self._send()
+                time.sleep(0.01)
+            epoch = self._epoch
             # Simulated time starts where the wall clock is (a restarted agent joins late).
             self.t = max(0.0, (time.time() - epoch) * c.speedup)
             self._next_sample = self.t

@@ -25,6 +25,7 @@ __all__ = [
     "PoseMessage",
     "ReleaseMessage",
     "RequestMessage",
+    "StartMessage",
     "StatusMessage",
     "encode",
     "parse_message",
@@ -109,8 +110,16 @@ class ClearMessage(_Envelope):
     robot: str = Field(min_length=1)
 
 
+class StartMessage(_Envelope):
+    """Runner command: simulated time 0 is wall time ``epoch`` (Unix s)."""
+
+    type: Literal["start"] = "start"
+    epoch: float
+
+
 Message = Annotated[
-    RequestMessage | GrantMessage | ReleaseMessage | StatusMessage | PoseMessage | ClearMessage,
+    RequestMessage | GrantMessage | ReleaseMessage | StatusMessage | PoseMessage | ClearMessage
+    | StartMessage,
     Field(discriminator="type"),
 ]
 _ADAPTER: TypeAdapter[Any] = TypeAdapter(Message)

@@ -51,6 +51,7 @@ class Monitor:
         Where to write the JSON-lines records.
     speedup, epoch, duration : float
         Simulated time is ``(wall − epoch) × speedup``; the run lasts ``duration`` simulated s.
+        ``epoch`` may be ``None`` until the run starts (:meth:`set_epoch`).
     dt : float
         Field integration step (simulated s).
     header : dict, optional
@@ -58,7 +59,7 @@ class Monitor:
     """
 
     def __init__(self, scenario: Any, zones: Sequence[Any], transport: Transport, *,
-                 log: IO[str] | None, speedup: float, epoch: float, duration: float,
+                 log: IO[str] | None, speedup: float, epoch: float | None, duration: float,
                  dt: float = 0.05, header: dict[str, Any] | None = None) -> None:
         from persimon.avoidance import zones_to_json
 
@@ -67,7 +68,8 @@ class Monitor:
         self.index = {n: i for i, n in enumerate(self.names)}
         self.transport = transport
         self.log = log
-        self.speedup, self.epoch, self.duration = float(speedup), float(epoch), float(duration)
+        self.speedup, self.duration = float(speedup), float(duration)
+        self.epoch: float | None = None
         self.tracks = [Track() for _ in self.names]
         consumption = np.stack([np.asarray(r.consumption, dtype=np.float64)
                                 for r in scenario.robots])
@@ -86,12 +88,19 @@ class Monitor:
         self.events: list[dict[str, Any]] = []
         self._written_field = 1
         self.write({"type": "header", "format": LOG_FORMAT, "version": LOG_VERSION,
-                    "robots": self.names, "speedup": self.speedup, "epoch": self.epoch,
+                    "robots": self.names, "speedup": self.speedup,
                     "duration": self.duration, "dt": dt,
                     "clearance": [{"robots": [a, b], "distance": float(self.clearance[i, j])}
                                   for i, a in enumerate(self.names)
                                   for j, b in enumerate(self.names) if i < j],
                     "zones": zones_to_json(zones), **(header or {})})
+        if epoch is not None:
+            self.set_epoch(epoch)
+
+    def set_epoch(self, epoch: float) -> None:
+        """Simulated time 0 is wall time ``epoch`` (logged as a ``start`` record)."""
+        self.epoch = float(epoch)
+        self.write({"type": "start", "epoch": self.epoch})
 
     # ------------------------------------------------------------------ log
 
@@ -102,6 +111,8 @@ class Monitor:
 
     def sim_time(self, wall: float | None = None) -> float:
         """Simulated time now (s)."""
+        if self.epoch is None:
+            return 0.0
         return ((time.time() if wall is None else wall) - self.epoch) * self.speedup
 
     def _event(self, what: str, robot: str, **kw: Any) -> None:
@@ -125,7 +136,8 @@ class Monitor:
                                                if item.type == "clear" else {}))
         # Pose batches arrive every ~0.05 wall s: 0.5 wall s of lag leaves every live robot's
         # samples in place before the field is integrated over them.
-        self.advance(min(self.sim_time() - 0.5 * self.speedup, self.duration))
+        if self.epoch is not None:
+            self.advance(min(self.sim_time() - 0.5 * self.speedup, self.duration))
         if self.log is not None:
             self.log.flush()
 

@@ -18,6 +18,7 @@ from typing import IO, Any
 
 from persimon._io import write_json
 from persimon.errors import InputError, RuntimeFault
+from persimon.runtime._messages import StartMessage
 from persimon.runtime._monitor import Monitor
 from persimon.runtime._setup import (
     DEFAULT_TRACKING_MARGIN,
@@ -64,7 +65,9 @@ class Runner:
     base_port : int, optional
         First loopback port (default: a free range).
     startup : float
-        Wall seconds between spawning the agents and simulated time 0.
+        Wall seconds between the moment every agent is up and simulated time 0.
+    startup_timeout : float
+        Longest wait (wall s) for the agents to come up.
     tracking_margin : float
         Inflation of the zones for the tracking error (m).
     agent_args : sequence of str
@@ -75,8 +78,8 @@ class Runner:
                  duration: float, *, speedup: float = 1.0,
                  log: str | os.PathLike[str] | None = None,
                  faults: Faults | Mapping[str, Faults] | None = None,
-                 base_port: int | None = None, startup: float = 3.0,
-                 tracking_margin: float = DEFAULT_TRACKING_MARGIN,
+                 base_port: int | None = None, startup: float = 0.5,
+                 startup_timeout: float = 60.0, tracking_margin: float = DEFAULT_TRACKING_MARGIN,
                  agent_args: Sequence[str] = ()) -> None:
         from persimon.avoidance import zones_to_json
         from persimon.controllers import load_solution
@@ -97,6 +100,7 @@ class Runner:
         self.base_port = free_base_port(n + 2) if base_port is None else int(base_port)
         self.faults = faults
         self.startup = float(startup)
+        self.startup_timeout = float(startup_timeout)
         self.agent_args = list(agent_args)
         self._tmp = tempfile.TemporaryDirectory(prefix="persimon-run-")
         self.workdir = Path(self._tmp.name)
@@ -109,7 +113,7 @@ class Runner:
         self.exit_codes: dict[str, int | None] = dict.fromkeys(self.names)
         self.monitor: Monitor | None = None
         self.transport: Transport | None = None
-        self.epoch = 0.0
+        self.epoch: float | None = None
 
     # ------------------------------------------------------------------ processes
 
@@ -125,7 +129,9 @@ class Runner:
                "--solution", self.solution_path, "--robot", name,
                "--zones", str(self.zones_file), "--session", self.session,
                "--speedup", repr(self.speedup), "--duration", repr(self.duration),
-               "--epoch", repr(self.epoch), "--base-port", str(self.base_port)]
+               "--base-port", str(self.base_port)]
+        # The first agents wait for the start message; a restarted one joins the running clock.
+        cmd += ["--wait-start"] if self.epoch is None else ["--epoch", repr(self.epoch)]
         if f.active:
             cmd += ["--drop", repr(f.drop), "--duplicate", repr(f.duplicate),
                     "--delay", repr(f.delay), "--seed", str(f.seed)]
@@ -156,9 +162,13 @@ class Runner:
             self.exit_codes[name] = p.returncode
 
     def start(self) -> Runner:
-        """Open the monitor's session and the log, spawn every agent."""
+        """Open the monitor's session and the log, spawn every agent, start the clock.
+
+        Simulated time 0 is set only once every agent is up (its liveliness token seen), so
+        slow process start-up never shifts one robot against the others; the epoch then
+        travels in a start message, repeated until every agent has reported a pose.
+        """
         n = len(self.names)
-        self.epoch = time.time() + self.startup
         self.transport = Transport(
             self.session, "monitor", [f"tcp/127.0.0.1:{self.base_port + n}"],
             [f"tcp/127.0.0.1:{self.base_port + i}" for i in range(n)], poses=True)
@@ -166,19 +176,48 @@ class Runner:
             self.log_path.parent.mkdir(parents=True, exist_ok=True)
             self._log = self.log_path.open("w", encoding="utf-8")
         self.monitor = Monitor(self.scenario, self.zones, self.transport, log=self._log,
-                               speedup=self.speedup, epoch=self.epoch, duration=self.duration,
+                               speedup=self.speedup, epoch=None, duration=self.duration,
                                header={"scenario": self.scenario_path,
                                        "solution": self.solution_path,
                                        "session": self.session, "base_port": self.base_port})
         for name in self.names:
             self.spawn(name)
+        m = self.monitor
+        deadline = time.time() + self.startup_timeout
+        while not all(m.alive.values()):
+            self._check_agents_running()
+            if time.time() > deadline:
+                missing = [k for k, v in m.alive.items() if not v]
+                msg = (f"agents {missing} did not come up within {self.startup_timeout} s; "
+                       f"their stderr: {self.stderr(missing[0])[-500:]!r}")
+                raise RuntimeFault(msg)
+            m.poll()
+            time.sleep(0.02)
+        self.epoch = time.time() + self.startup
+        m.set_epoch(self.epoch)
+        k = 0
+        while not all(tr.t for tr in m.tracks) and time.time() < deadline:
+            self._check_agents_running()
+            k += 1
+            self.transport.send(StartMessage(sender="monitor", inc=0, msg_id=f"start:{k}",
+                                             ts=0, epoch=self.epoch), faulty=False)
+            for _ in range(5):
+                m.poll()
+                time.sleep(0.02)
         return self
+
+    def _check_agents_running(self) -> None:
+        for name, p in self.procs.items():
+            if p.poll() is not None:
+                msg = (f"agent {name!r} exited with status {p.returncode} while starting; its "
+                       f"stderr: {self.stderr(name)[-500:]!r}")
+                raise RuntimeFault(msg)
 
     # ------------------------------------------------------------------ driving
 
     def sim_time(self) -> float:
-        """Simulated time now (s)."""
-        return (time.time() - self.epoch) * self.speedup
+        """Simulated time now (s); 0 before the start."""
+        return 0.0 if self.epoch is None else (time.time() - self.epoch) * self.speedup
 
     def wait(self, t_sim: float | None = None, *, until: Callable[[Monitor], bool] | None = None,
              timeout: float = 60.0, on_tick: Callable[[Monitor], None] | None = None) -> bool:
@@ -206,6 +245,7 @@ class Runner:
                on_tick: Callable[[Monitor], None] | None = None) -> RunResult:
         """Let the run reach its duration, collect agents and write the summary record."""
         assert self.monitor is not None
+        assert self.epoch is not None
         end = self.duration / self.speedup + self.epoch
         self.wait(self.duration, timeout=max(0.0, end - time.time()) + timeout, on_tick=on_tick)
         deadline = time.time() + timeout
@@ -268,7 +308,7 @@ class Runner:
 def run(scenario: str | os.PathLike[str], solution: str | os.PathLike[str], duration: float,
         *, speedup: float = 1.0, log: str | os.PathLike[str] | None = None,
         faults: Faults | Mapping[str, Faults] | None = None, base_port: int | None = None,
-        startup: float = 3.0, tracking_margin: float = DEFAULT_TRACKING_MARGIN,
+        startup: float = 0.5, tracking_margin: float = DEFAULT_TRACKING_MARGIN,
         live: bool = False, agent_args: Sequence[str] = ()) -> RunResult:
     """Run every robot of ``scenario`` as its own agent process for ``duration`` simulated s.
 

@@ -9,6 +9,7 @@ default nothing leaves the loopback interface. Key expressions (``<ns>`` is
     <ns>/status/<robot>                   heartbeats
     <ns>/pose/<robot>                     pose batches (for the monitor only)
     <ns>/clear                            operator commands
+    <ns>/start                            the runner's start signal (epoch)
     <ns>/alive/<robot>/<inc>              liveliness token: the agent process is up
     <ns>/inzone/<zone>/<robot>/<inc>      liveliness token: the robot is committed to / inside
                                           the zone
@@ -153,7 +154,7 @@ class Transport:
             self._inbox.put(("live", (str(sample.key_expr),
                                       sample.kind == zenoh.SampleKind.PUT)))
 
-        keys = [f"{self.ns}/status/*", f"{self.ns}/clear"]
+        keys = [f"{self.ns}/status/*", f"{self.ns}/clear", f"{self.ns}/start"]
         keys += [f"{self.ns}/zone/**"] if zones is None else [
             f"{self.ns}/zone/{z}/**" for z in zones]
         if poses:
@@ -171,8 +172,8 @@ class Transport:
         kind = msg.type
         if kind in ("request", "grant", "release"):
             return f"{self.ns}/zone/{msg.zone}/{kind}/{msg.sender}"
-        if kind == "clear":
-            return f"{self.ns}/clear"
+        if kind in ("clear", "start"):
+            return f"{self.ns}/{kind}"
         return f"{self.ns}/{kind}/{msg.sender}"
 
     def send(self, msg: BaseModel, *, faulty: bool = True) -> None:
