@@ -37,6 +37,7 @@ def test_snapshot_circle_sizes_are_proportional_to_the_simulated_field(
     assert positive.sum() > 10
     # Area / field is one constant, and the largest field gets the largest circle.
     ratio = sizes[positive] / field[positive]
+    assert art.max_area == SNAPSHOT_MAX_AREA  # a coarse grid: the default cap
     np.testing.assert_allclose(ratio, SNAPSHOT_MAX_AREA / field.max(), rtol=1e-12)
     np.testing.assert_array_equal(sizes[~positive], 0.0)
     assert art.time.get_text() == f"t = {opt.snapshot_times[k]:.1f} s"
@@ -90,3 +91,18 @@ def test_field_of_the_wrong_size_is_refused(scenario: Any) -> None:
         plot_field_snapshot(scenario, np.ones(3))
     with pytest.raises(InputError, match=r"positions must be one \(x, y\) per robot"):
         plot_field_surface(scenario, np.ones(45), np.zeros((3, 2)))
+
+
+def test_dense_grids_get_smaller_circles_still_proportional_to_the_field() -> None:
+    from persimon.demo import demo_scenario
+
+    from matplotlib.figure import Figure
+
+    sc = demo_scenario()  # about 2 000 points, 0.2 m apart
+    field = np.asarray(sc.points.production)
+    # One panel of a three-panel figure, as in the demo's snapshots figure.
+    ax = Figure(figsize=(15.0, 4.8), layout="constrained").subplots(1, 3)[0]
+    art = plot_field_snapshot(sc, field, ax=ax)
+    assert art.max_area < SNAPSHOT_MAX_AREA
+    np.testing.assert_allclose(art.points.get_sizes() / field, art.max_area / field.max(),
+                               rtol=1e-12)

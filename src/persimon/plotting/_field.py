@@ -13,6 +13,7 @@ from persimon.errors import InputError
 from persimon.plotting._common import (
     FIELD_CMAP,
     as_points,
+    grid_marker_area,
     new_axes,
     robot_color,
     set_equal_limits,
@@ -200,7 +201,9 @@ class SnapshotArtists:
     time : Text
         The time stamp.
     reference : float
-        Field value drawn at :data:`SNAPSHOT_MAX_AREA`.
+        Field value drawn at ``max_area``.
+    max_area : float
+        Marker area (pt²) of a point whose field equals ``reference``.
     """
 
     ax: Axes
@@ -211,6 +214,7 @@ class SnapshotArtists:
     time: Text
     reference: float
     names: tuple[str, ...]
+    max_area: float = SNAPSHOT_MAX_AREA
 
     def update(
         self,
@@ -221,7 +225,7 @@ class SnapshotArtists:
     ) -> None:
         """Move the robots and resize the circles to show another instant (for animations)."""
         z = as_points(field, int(np.shape(self.points.get_offsets())[0]), "field")
-        self.points.set_sizes(field_marker_area(z, self.reference))
+        self.points.set_sizes(field_marker_area(z, self.reference, self.max_area))
         pos = np.asarray(positions, dtype=np.float64)
         wait = [False] * len(self.footprints) if waiting is None else list(waiting)
         for r, (disk, label) in enumerate(zip(self.footprints, self.labels, strict=True)):
@@ -252,6 +256,7 @@ def plot_field_snapshot(
     time: float | None = None,
     waiting: Sequence[bool] | None = None,
     reference: float | None = None,
+    max_area: float | None = None,
 ) -> SnapshotArtists:
     """Points as green circles sized by the field, robots as footprint disks (the seed's Fig. 3).
 
@@ -270,6 +275,10 @@ def plot_field_snapshot(
     reference : float, optional
         Field value that gets the largest circle (default: the largest value of ``field``);
         fix it across frames so that sizes are comparable in an animation.
+    max_area : float, optional
+        Marker area (pt²) at ``reference``. By default :data:`SNAPSHOT_MAX_AREA`, or less on
+        a dense grid: at most 2.5 times the area of a marker that tiles the grid, so that
+        the largest circles are about 1.6 grid spacings across and neighbours stay apart.
 
     Returns
     -------
@@ -307,8 +316,10 @@ def plot_field_snapshot(
     stamp = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=10,
                     bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"}, zorder=5)
     ax.set_title("Field: circle area proportional to the field")
+    if max_area is None:
+        max_area = min(SNAPSHOT_MAX_AREA, 2.5 * grid_marker_area(ax, xy))
     artists = SnapshotArtists(ax, points, tuple(paths), tuple(disks), tuple(labels), stamp, ref,
-                              tuple(r.name for r in scenario.robots))
+                              tuple(r.name for r in scenario.robots), float(max_area))
     artists.update(z, pos, time, waiting)
     return artists
 

@@ -132,7 +132,7 @@ def plot_slack(
     binding_idx = np.asarray(getattr(solution, "binding", ()), dtype=np.intp).ravel()
     ring = None
     if binding_idx.size:
-        ring = ax.scatter(xy[binding_idx, 0], xy[binding_idx, 1], s=4 * size + 20,
+        ring = ax.scatter(xy[binding_idx, 0], xy[binding_idx, 1], s=2.2 * size,
                           facecolor="none", edgecolor="#d62728", linewidths=1.2, zorder=3,
                           label=f"binding points ({binding_idx.size})")
     margin = float(solution.stability_margin)
