@@ -42,7 +42,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 #: Above this many distinct point rows the LP is solved by row generation.
-ROW_GENERATION_THRESHOLD = 5_000
+ROW_GENERATION_THRESHOLD = 2_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,7 +151,7 @@ def solve_margin_lp(
     *,
     row_generation: bool | None = None,
     tolerance: float = 1e-9,
-    initial_rows: int = 2000,
+    initial_rows: int = 250,
     max_rounds: int = 200,
 ) -> MarginResult:
     """Solve §4.1 for point rows ``G = [c_1 Φ_1, ..., c_n Φ_n]`` (N, Σ J_r) and productions ``p``.
