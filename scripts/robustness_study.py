@@ -26,7 +26,7 @@ from persimon.sim import simulate
 def scenario():  # type: ignore[no-untyped-def]
     # Points on a 7 x 3 grid around two crossing loops; one robot each.
     xs, ys = np.meshgrid(np.linspace(0.0, 4.0, 7), np.linspace(-0.5, 0.5, 3))
-    xy = np.c_[xs.ravel(), ys.ravel()].tolist() + [[2.0, 1.5], [2.0, -1.5]]
+    xy = [*np.c_[xs.ravel(), ys.ravel()].tolist(), [2.0, 1.5], [2.0, -1.5]]
     return scenario_from_dict({
         "points": {"xy": xy, "production": 0.1},
         "robots": [
