@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from persimon.avoidance import (
@@ -289,3 +289,51 @@ def test_without_the_supervisor_the_layouts_collide(make) -> None:  # type: igno
 
     with pytest.raises(AssertionError):
         check_exclusive(sc, SimpleNamespace(zones=find_zones(sc), trajectories=trs))
+
+
+polygon = st.lists(st.tuples(st.floats(-10.0, 10.0), st.floats(-10.0, 10.0)), min_size=3,
+                   max_size=6)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(polygon, st.lists(st.floats(0.3, 1.0), min_size=3, max_size=3),
+                          st.floats(0.0, 1.0)), min_size=2, max_size=3),
+       st.sampled_from(POLICIES))
+def test_random_polylines_and_profiles(robots, policy) -> None:  # type: ignore[no-untyped-def]
+    # Random (possibly self-crossing) polygons and random 3-cell speed profiles.
+    from persimon.geometry import ClosedPath
+
+    docs = []
+    for i, (pts, _speeds, u) in enumerate(robots):
+        try:
+            length = ClosedPath.polyline(pts).length
+        except InputError:
+            event("degenerate")
+            return  # degenerate polygon (repeated points): not a path
+        if length < 2.0:
+            return
+        docs.append({
+            "name": f"r{i}", "path": {"waypoints": [list(p) for p in pts]},
+            "footprint": {"radius": 0.5}, "consumption": 1.0,
+            "speed": {"min": 0.2, "max": 1.0}, "basis": {"kind": "rectangular", "count": 3},
+            "start": u * length * 0.99,
+        })
+    try:
+        sc = scenario_from_dict({"points": {"xy": [[0.0, 0.0]], "production": 0.01},
+                                 "robots": docs})
+    except ScenarioError:
+        return
+    profiles = {}
+    for r, (_pts, speeds, _u) in zip(sc.robots, robots, strict=True):
+        profiles[r.name] = SpeedProfile(np.linspace(0.0, r.path.length, 4), speeds)
+    try:
+        run = supervise(sc, profiles, 20 * max(p.period for p in profiles.values()),
+                        policy=policy)
+    except ScenarioError as e:
+        error = str(e)
+    else:
+        event(f"zones: {len(run.zones)}, stops: {sum(len(v) for v in run.stops.values()) > 0}")
+        check_run(sc, profiles, run, policy)
+        return
+    event("rejected: " + ("whole loop" if "whole loop" in error else "starts"))
+    assert "whole loop" in error or "both start inside" in error

@@ -257,18 +257,14 @@ def find_zones_on_paths(
     while True:
         _check_whole_loop(stretches, names, Ls)
         comps = _components(stretches, links, Ls)
-        changed = False
-        for comp in comps:
-            by_robot: dict[int, list[int]] = {}
-            for r, i in comp:
-                by_robot.setdefault(r, []).append(i)
-            for r, idx in by_robot.items():
-                if len(idx) > 1:
-                    span = _covering_arc([stretches[r][i] for i in idx], Ls[r])
-                    stretches[r] = _merge_cyclic([*stretches[r], span], float(D[r]), Ls[r])
-                    changed = True
-        if not changed:
+        collapse = _first_collapse(comps)
+        if collapse is None:
             break
+        # Replace the robot's stretches in this zone by their covering arc; the indices of
+        # every other component are stale afterwards, so recompute them.
+        r, idx = collapse
+        span = _covering_arc([stretches[r][i] for i in idx], Ls[r])
+        stretches[r] = _merge_cyclic([*stretches[r], span], float(D[r]), Ls[r])
 
     zones: list[tuple[tuple[int, float], tuple[ZoneMember, ...]]] = []
     for comp in comps:
@@ -317,6 +313,18 @@ def _conflicts(va: FloatArray, vq: FloatArray, d: float
     ok = (hi_r > lo_r) & (hi_q > lo_q)
     return list(zip(k[ok].tolist(), kq[ok].tolist(), lo_r[ok].tolist(), hi_r[ok].tolist(),
                     lo_q[ok].tolist(), hi_q[ok].tolist(), strict=True))
+
+
+def _first_collapse(comps: list[list[tuple[int, int]]]) -> tuple[int, list[int]] | None:
+    """A robot with several stretches in one component, and their indices (or None)."""
+    for comp in comps:
+        by_robot: dict[int, list[int]] = {}
+        for r, i in comp:
+            by_robot.setdefault(r, []).append(i)
+        for r, idx in by_robot.items():
+            if len(idx) > 1:
+                return r, idx
+    return None
 
 
 def _check_whole_loop(stretches: list[list[tuple[float, float]]], names: Sequence[str],
