@@ -131,3 +131,31 @@ def test_minmax_refuses_several_robots() -> None:
     pb = problem(0.3, [robot("a", a, 2.0, 0.5, 2.0), robot("b", a, 2.0, 0.5, 2.0, index=1)])
     with pytest.raises(InputError, match="use --objective margin"):
         solve(pb, "minmax")
+
+
+@pytest.mark.parametrize("backend", [False, True])
+def test_minmax_backends_agree(backend: bool) -> None:
+    # Contract shared by the full LP and row generation on a random one-robot instance.
+    from persimon.controllers._minmax import solve_minmax_lp
+    from persimon.controllers._verify import counted_points
+
+    from ._helpers import random_instance
+
+    pb = random_instance(2, 400, 1)  # margin 0.004 > δ = 0.001 (checked by solve below)
+    r = pb.robots[0]
+    from persimon.controllers import build_basis
+
+    b = build_basis(r)
+    phi = b.phi(r.arcs)
+    mask = counted_points(pb)
+    ref = solve_minmax_lp(r, b, phi, pb.production, mask, 0.001, row_generation=False)
+    res = solve_minmax_lp(
+        r, b, phi, pb.production, mask, 0.001, row_generation=backend, initial_rows=20
+    )
+    assert ref.status is res.status is Status.OPTIMAL
+    assert res.peak == pytest.approx(ref.peak, rel=1e-7)
+    if backend:
+        assert res.rows < res.rows_total
+    sol = solve(pb, "minmax", min_margin=0.001, row_generation=backend)
+    assert sol.status is Status.OPTIMAL
+    assert sol.predicted_max_field == pytest.approx(ref.peak, rel=1e-6)

@@ -6,6 +6,7 @@ import enum
 import os
 import sys
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import highspy
@@ -13,7 +14,16 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
-__all__ = ["LinearProgram", "Status", "add_rows", "new_highs", "pass_lp", "status_of"]
+__all__ = [
+    "LinearProgram",
+    "RowGenerationResult",
+    "Status",
+    "add_rows",
+    "new_highs",
+    "pass_lp",
+    "solve_with_rows",
+    "status_of",
+]
 
 FloatArray = NDArray[np.float64]
 INF = float(highspy.kHighsInf)
@@ -127,3 +137,81 @@ def status_of(h: highspy.Highs) -> tuple[Status, str]:
     """Map ``HighsModelStatus`` to :class:`Status` and HiGHS's own wording."""
     st = h.getModelStatus()
     return _STATUS.get(st, Status.ERROR), str(h.modelStatusToString(st))
+
+
+@dataclass(frozen=True, eq=False)
+class RowGenerationResult:
+    """Outcome of :func:`solve_with_rows`."""
+
+    status: Status
+    message: str
+    x: FloatArray
+    rows_used: int
+    rounds: int
+    iterations: int
+
+
+RowBlock = tuple[sps.csr_array, FloatArray, FloatArray]
+
+
+def solve_with_rows(
+    fixed: LinearProgram,
+    n_candidates: int,
+    rows: Callable[[NDArray[np.intp]], RowBlock],
+    violation: Callable[[FloatArray], FloatArray],
+    initial: NDArray[np.intp] | None,
+    *,
+    tolerance: float,
+    batch: int,
+    max_rounds: int = 200,
+) -> RowGenerationResult:
+    """Solve ``fixed`` plus candidate rows, all at once or by row generation.
+
+    ``rows(idx)`` returns the candidate rows ``idx`` as ``(A, lower, upper)``;
+    ``violation(x)`` returns how much every candidate row is violated at ``x`` (<= 0: holds).
+    With ``initial`` None every candidate is added up front. Otherwise start from ``initial``,
+    then repeatedly add the most violated rows (``batch`` or half the active set, whichever is
+    larger) and re-solve — HiGHS keeps the basis across ``addRows``, so the dual simplex
+    warm-starts — until no row is violated by more than ``tolerance``.
+    """
+    active = np.arange(n_candidates) if initial is None else np.unique(initial)
+    in_active = np.zeros(n_candidates, dtype=bool)
+    in_active[active] = True
+    A0, lo0, hi0 = rows(active)
+    h = new_highs()
+    pass_lp(
+        h,
+        LinearProgram(
+            fixed.cost,
+            fixed.col_lower,
+            fixed.col_upper,
+            sps.csr_array(sps.vstack([fixed.A, A0], format="csr")),
+            np.concatenate((fixed.row_lower, lo0)),
+            np.concatenate((fixed.row_upper, hi0)),
+        ),
+    )
+    rounds = iterations = 0
+    x = np.zeros(fixed.cost.size)
+    while True:
+        h.run()
+        rounds += 1
+        iterations += int(h.getInfo().simplex_iteration_count)
+        status, text = status_of(h)
+        if status is not Status.OPTIMAL:
+            break
+        x = np.asarray(h.getSolution().col_value, dtype=np.float64)
+        if initial is None:
+            break
+        v = violation(x)
+        new = np.flatnonzero((v > tolerance) & ~in_active)
+        if new.size == 0:
+            break
+        if rounds >= max_rounds:
+            status, text = Status.LIMIT, f"row generation stopped after {rounds} rounds"
+            break
+        k = max(batch, int(in_active.sum()) // 2)
+        if new.size > k:
+            new = new[np.argpartition(-v[new], k)[:k]]
+        in_active[new] = True
+        add_rows(h, *rows(new))
+    return RowGenerationResult(status, text, x, int(in_active.sum()), rounds, iterations)

@@ -27,14 +27,7 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import (
-    LinearProgram,
-    Status,
-    add_rows,
-    new_highs,
-    pass_lp,
-    status_of,
-)
+from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
 
 __all__ = ["MarginResult", "dedupe_rows", "solve_margin_lp"]
 
@@ -182,54 +175,27 @@ def solve_margin_lp(
     col_lo[-1] = -np.inf
     col_hi = np.full(n_col, np.inf)
 
+    initial = None
     if row_generation and initial_rows < N:
         # Start from a stratified sample plus the worst points at v = v_max everywhere.
         y_ref = np.concatenate([b.lower / float(b.Lambda @ b.lower) for b in bases])
         ref_slack = Gd @ y_ref - pd
         worst = np.argpartition(ref_slack, initial_rows // 2)[: initial_rows // 2]
         stride = np.linspace(0, N - 1, initial_rows // 2).astype(np.intp)
-        active = np.unique(np.concatenate((worst, stride)))
-    else:
-        active = np.arange(N)
-    in_active = np.zeros(N, dtype=bool)
-    in_active[active] = True
+        initial = np.concatenate((worst, stride))
 
-    A = sps.csr_array(sps.vstack([A_fix, _point_rows(Gd[active], n + 1)], format="csr"))
-    h = new_highs()
-    pass_lp(
-        h,
-        LinearProgram(
-            cost,
-            col_lo,
-            col_hi,
-            A,
-            np.concatenate((lo_fix, pd[active])),
-            np.concatenate((hi_fix, np.full(active.size, np.inf))),
-        ),
+    def rows(idx: IntArray) -> tuple[sps.csr_array, FloatArray, FloatArray]:
+        return _point_rows(Gd[idx], n + 1), pd[idx], np.full(idx.size, np.inf)
+
+    def violation(x: FloatArray) -> FloatArray:
+        return np.asarray(pd + x[-1] - Gd @ x[:n_y], dtype=np.float64)
+
+    fixed = LinearProgram(cost, col_lo, col_hi, A_fix, lo_fix, hi_fix)
+    rg = solve_with_rows(
+        fixed, N, rows, violation, initial, tolerance=tol, batch=initial_rows, max_rounds=max_rounds
     )
-    rounds = 0
-    iterations = 0
-    while True:
-        h.run()
-        rounds += 1
-        iterations += int(h.getInfo().simplex_iteration_count)
-        status, text = status_of(h)
-        if status is not Status.OPTIMAL:
-            break
-        x = np.asarray(h.getSolution().col_value, dtype=np.float64)
-        if not row_generation:
-            break
-        slack = Gd @ x[:n_y] - x[-1] - pd
-        viol = np.flatnonzero((slack < -tol) & ~in_active)
-        if viol.size == 0 or rounds >= max_rounds:
-            if viol.size:
-                status, text = Status.LIMIT, f"row generation stopped after {rounds} rounds"
-            break
-        batch = max(initial_rows, int(in_active.sum()) // 2)
-        if viol.size > batch:
-            viol = viol[np.argpartition(slack[viol], batch)[:batch]]
-        in_active[viol] = True
-        add_rows(h, _point_rows(Gd[viol], n + 1), pd[viol], np.full(viol.size, np.inf))
+    status, text, x = rg.status, rg.message, rg.x
+    rounds, iterations, used = rg.rounds, rg.iterations, rg.rows_used
 
     seconds = time.perf_counter() - t0
     if status is not Status.OPTIMAL:
@@ -240,7 +206,7 @@ def solve_margin_lp(
             empty,
             np.full(n, np.nan),
             float("nan"),
-            int(in_active.sum()),
+            used,
             N,
             rounds,
             iterations,
@@ -261,7 +227,7 @@ def solve_margin_lp(
         tuple(coefs),
         periods,
         float(x[-1]),
-        int(in_active.sum()),
+        used,
         N,
         rounds,
         iterations,

@@ -37,13 +37,16 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, Status, new_highs, pass_lp, status_of
+from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
 from persimon.controllers._problem import RobotProblem
 
 __all__ = ["MinmaxResult", "solve_minmax_lp", "window_rows"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
+
+#: Above this many candidate rows the LP is solved by row generation.
+ROW_GENERATION_THRESHOLD = 2_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,6 +61,8 @@ class MinmaxResult:
     rows: int
     iterations: int
     seconds: float
+    rounds: int = 1
+    rows_total: int = 0
 
 
 def window_rows(
@@ -118,8 +123,16 @@ def solve_minmax_lp(
     production: FloatArray,
     counted: NDArray[np.bool_],
     min_margin: float,
+    *,
+    row_generation: bool | None = None,
+    tolerance: float = 1e-9,
+    initial_rows: int = 250,
 ) -> MinmaxResult:
-    """Build and solve the §4.2 LP (variables ``α (J)``, ``T``, ``Z̄``)."""
+    """Build and solve the §4.2 LP (variables ``α (J)``, ``T``, ``Z̄``).
+
+    Window and stability rows are candidates for row generation (automatic above
+    :data:`ROW_GENERATION_THRESHOLD` rows), as for the margin LP.
+    """
     t0 = time.perf_counter()
     J = basis.size
     iZ = J + 1
@@ -138,24 +151,52 @@ def solve_minmax_lp(
         format="csr",
     )
     period = sps.csr_array(np.concatenate((-basis.Lambda, [1.0, 0.0]))[None, :])
-    A = sps.csr_array(sps.vstack([period, stab, win], format="csr"))
-    lo = np.concatenate(([0.0], np.zeros(k), np.full(R, -np.inf)))
-    hi = np.concatenate(([0.0], np.full(k, np.inf), np.zeros(R)))
+    C = sps.csr_array(sps.vstack([stab, win], format="csr"))
+    lo = np.concatenate((np.zeros(k), np.full(R, -np.inf)))
+    hi = np.concatenate((np.full(k, np.inf), np.zeros(R)))
     cost = np.zeros(n_col)
     cost[iZ] = 1.0
     col_lo = np.concatenate((basis.lower, [0.0, 0.0]))
     col_hi = np.concatenate((basis.upper, [np.inf, np.inf]))
-    h = new_highs()
-    pass_lp(h, LinearProgram(cost, col_lo, col_hi, A, lo, hi))
-    h.run()
-    status, text = status_of(h)
-    iters = int(h.getInfo().simplex_iteration_count)
+    fixed = LinearProgram(cost, col_lo, col_hi, period, np.zeros(1), np.zeros(1))
+    n_cand = C.shape[0]
+    if row_generation is None:
+        row_generation = n_cand > ROW_GENERATION_THRESHOLD
+    initial = None
+    if row_generation and n_cand > initial_rows:
+        # Start from the rows that bind hardest at v = v_max everywhere, plus a sample.
+        x_ref = np.concatenate((basis.lower, [float(basis.Lambda @ basis.lower), 0.0]))
+        v_ref = _violation(C, lo, hi, x_ref)
+        worst = np.argpartition(-v_ref, initial_rows // 2)[: initial_rows // 2]
+        stride = np.linspace(0, n_cand - 1, initial_rows // 2).astype(np.intp)
+        initial = np.concatenate((worst, stride))
+    scale = max(float(np.max(production, initial=0.0)), float(np.max(robot.consumption)))
+    rg = solve_with_rows(
+        fixed,
+        n_cand,
+        lambda idx: (sps.csr_array(C[idx]), lo[idx], hi[idx]),
+        lambda x: _violation(C, lo, hi, x),
+        initial,
+        # Rows are in field units (rates × seconds): scale by the shortest possible period.
+        tolerance=tolerance * scale * max(1.0, float(basis.Lambda @ basis.lower)),
+        batch=initial_rows,
+    )
+    status, text, iters = rg.status, rg.message, rg.iterations
     seconds = time.perf_counter() - t0
     if status is not Status.OPTIMAL:
         return MinmaxResult(
-            status, text, (np.zeros(0),), float("nan"), float("nan"), A.shape[0], iters, seconds
+            status,
+            text,
+            (np.zeros(0),),
+            float("nan"),
+            float("nan"),
+            rg.rows_used,
+            iters,
+            seconds,
+            rg.rounds,
+            n_cand,
         )
-    x = np.asarray(h.getSolution().col_value, dtype=np.float64)
+    x = rg.x
     alpha = np.clip(x[:J], basis.lower, basis.upper)
     return MinmaxResult(
         Status.OPTIMAL,
@@ -163,7 +204,14 @@ def solve_minmax_lp(
         (alpha,),
         float(basis.Lambda @ alpha),
         float(x[iZ]),
-        A.shape[0],
+        rg.rows_used,
         iters,
         seconds,
+        rg.rounds,
+        n_cand,
     )
+
+
+def _violation(C: sps.csr_array, lo: FloatArray, hi: FloatArray, x: FloatArray) -> FloatArray:
+    v = C @ x
+    return np.asarray(np.maximum(lo - v, v - hi), dtype=np.float64)

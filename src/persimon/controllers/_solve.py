@@ -269,9 +269,19 @@ def solve(
     else:
         r = problem.robots[0]
         t_lp = time.perf_counter()
-        mres = solve_minmax_lp(r, bases[0], phis[0], problem.production, mask, min_margin)
+        mres = solve_minmax_lp(
+            r,
+            bases[0],
+            phis[0],
+            problem.production,
+            mask,
+            min_margin,
+            row_generation=row_generation,
+        )
         stats.update(
             rows_used=mres.rows,
+            rows_distinct=mres.rows_total,
+            rounds=mres.rounds,
             iterations=mres.iterations,
             lp_seconds=mres.seconds,
             build_seconds=t_lp - t_build,
