@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from persimon.avoidance import (
     Zone,
@@ -17,7 +19,7 @@ from persimon.avoidance import (
     zones_from_json,
     zones_to_json,
 )
-from persimon.errors import ScenarioError, SolutionFileError
+from persimon.errors import InputError, ScenarioError, SolutionFileError
 from persimon.geometry import ClosedPath
 
 from .layouts import eight_and_circle, figure_eight_waypoints, three_loops, two_loops
@@ -140,44 +142,82 @@ def test_whole_loop_conflict_is_a_scenario_error() -> None:
         zones_of([a, b])
 
 
-@pytest.mark.parametrize("make", [two_loops, three_loops, eight_and_circle])
-def test_zones_against_brute_force(make) -> None:  # type: ignore[no-untyped-def]
-    # Oracle: sample every path every 2 mm and measure the distance to the other
-    # polylines with shapely. Every sample closer than the clearance must lie in a zone of
-    # that robot shared with the other robot; every stop point must be clear of all paths.
-    sc = make()
-    zones = find_zones(sc)
-    safety = sc.avoidance.safety_distance
-    lines = {r.name: shapely.LinearRing(r.path.vertices) for r in sc.robots}
-    for r in sc.robots:
-        L = r.path.length
-        s = np.arange(0.0, L, 0.002)
-        pts = shapely.points(r.path.point_at(s))
-        mine = [z for z in zones if r.name in z.names]
+def assert_zones_sound(names, paths, radii, safety, zones, step=0.002):  # type: ignore[no-untyped-def]
+    """Brute-force oracle, independent of the capsule algebra.
+
+    Sample every path every ``step`` metres and measure the distance to the other polylines
+    with shapely. Every sample closer than the clearance must lie in a zone of that robot
+    shared with the other robot; every stop point must be clear of all other paths and lie
+    outside every zone of its robot; every zone has at least two distinct robots.
+    """
+    lines = {n: shapely.LinearRing(p.vertices) for n, p in zip(names, paths, strict=True)}
+    body = dict(zip(names, radii, strict=True))
+    for name, path in zip(names, paths, strict=True):
+        L = path.length
+        s = np.arange(0.0, L, step)
+        pts = shapely.points(path.point_at(s))
+        mine = [z for z in zones if name in z.names]
         for z in mine:
-            m = z.member(r.name)
-            stop_pt = shapely.Point(r.path.point_at(m.stop))
-            for o in sc.robots:
-                if o.name != r.name:
-                    d = r.body_radius + o.body_radius + safety
-                    assert stop_pt.distance(lines[o.name]) >= d - 1e-9
-            # stop points lie outside every zone of the robot
+            m = z.member(name)
+            stop_pt = shapely.Point(path.point_at(m.stop))
+            for o in names:
+                if o != name:
+                    assert stop_pt.distance(lines[o]) >= body[name] + body[o] + safety - 1e-9
             for z2 in mine:
-                m2 = z2.member(r.name)
+                m2 = z2.member(name)
                 assert not m2.entry < m.stop < m2.exit
                 assert not m2.entry < m.stop + L < m2.exit
-        for o in sc.robots:
-            if o.name == r.name:
+        for o in names:
+            if o == name:
                 continue
-            d = r.body_radius + o.body_radius + safety
-            close = shapely.distance(pts, lines[o.name]) < d - 1e-9
-            shared = [z.member(r.name) for z in mine if o.name in z.names]
+            d = body[name] + body[o] + safety
+            close = shapely.distance(pts, lines[o]) < d - 1e-9
             inside = np.zeros(s.size, bool)
-            for m in shared:
-                inside |= ((s >= m.entry) & (s <= m.exit)) | (s + L <= m.exit)
-            assert not np.any(close & ~inside), (r.name, o.name)
+            for z in mine:
+                if o in z.names:
+                    m = z.member(name)
+                    inside |= ((s >= m.entry) & (s <= m.exit)) | (s + L <= m.exit)
+            assert not np.any(close & ~inside), (name, o)
     for z in zones:
         assert len(set(z.names)) == len(z.names) >= 2
+
+
+@pytest.mark.parametrize("make", [two_loops, three_loops, eight_and_circle])
+def test_zones_against_brute_force(make) -> None:  # type: ignore[no-untyped-def]
+    sc = make()
+    assert_zones_sound([r.name for r in sc.robots], [r.path for r in sc.robots],
+                       [r.body_radius for r in sc.robots], sc.avoidance.safety_distance,
+                       find_zones(sc))
+
+
+def test_several_zones_collapsing_at_once() -> None:
+    # Regression (found by hypothesis): two triangles sharing a vertex, where two zones
+    # each hold two stretches of one robot; collapsing one must not corrupt the other.
+    a = ClosedPath.polyline([(0.0, 0.0), (0.0, -3.0), (-3.0, 0.0)])
+    b = ClosedPath.polyline([(0.0, 0.0), (0.0, 1.0), (-2.0, -3.0)])
+    zones = zones_of([a, b])
+    assert_zones_sound(["r0", "r1"], [a, b], [0.2, 0.2], 0.1, zones)
+
+
+polygon = st.lists(st.tuples(st.floats(-8.0, 8.0), st.floats(-8.0, 8.0)), min_size=3,
+                   max_size=6)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(polygon, min_size=2, max_size=3))
+def test_random_polygons_against_brute_force(polys) -> None:  # type: ignore[no-untyped-def]
+    try:
+        paths = [ClosedPath.polyline(p) for p in polys]
+    except InputError:
+        return
+    if min(float(np.min(np.diff(p.cumulative))) for p in paths) < 1e-3:
+        return  # sub-millimetre edges: shapely's oracle itself divides by ~0
+    try:
+        zones = zones_of(paths)
+    except ScenarioError:
+        return
+    assert_zones_sound([f"r{i}" for i in range(len(paths))], paths, [0.2] * len(paths), 0.1,
+                       zones, step=0.01)
 
 
 def test_json_round_trip_and_bad_documents() -> None:
