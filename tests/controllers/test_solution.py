@@ -115,3 +115,17 @@ def test_speed_and_trajectory_csv(tmp_path: Path) -> None:
     assert np.all(step <= 1.0 * 0.1 + 1e-9)
     # Heading of the first edge (along +x) is 0.
     assert data[0, 3] == pytest.approx(0.0)
+
+
+def test_plot_returns_artists_without_showing() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sol = solve(_problem())
+    fig, ax = plt.subplots()
+    artists = sol.plot(ax)
+    assert len(artists) == 1
+    assert ax.get_xlabel() == "arc length s (m)"
+    plt.close(fig)

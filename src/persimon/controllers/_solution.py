@@ -145,6 +145,25 @@ class Solution:
         """The executed profile of every robot, in order."""
         return tuple(r.profile for r in self.robots)
 
+    def plot(self, ax: Any = None) -> list[Any]:
+        """Step plot of every robot's speed against arc length; returns the artists.
+
+        matplotlib is imported here, not at module import; ``plt.show()`` is never called.
+        """
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            _, ax = plt.subplots()
+        artists = []
+        for r in self.robots:
+            b, v = r.profile.breakpoints, r.profile.speed
+            artists += ax.step(b, np.append(v, v[-1]), where="post", label=r.name)
+        ax.set_xlabel("arc length s (m)")
+        ax.set_ylabel("speed v(s) (m/s)")
+        ax.set_title(f"{self.objective}: margin {self.stability_margin:.4g} field units/s")
+        ax.legend()
+        return artists
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON document of docs/solution.md."""
         cs = self.constant_speed
