@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 import re
+import resource
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -22,7 +22,7 @@ FILES = [
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[subprocess.CompletedProcess[str],
                                                             Path, float]:
     out = tmp_path_factory.mktemp("demo") / "out"
-    t0 = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     # The console script's module entry point, in a real process as a user would run it.
     proc = subprocess.run(
         [sys.executable, "-m", "persimon", "demo", "--out", str(out), "--quick",
@@ -30,7 +30,11 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[subprocess.CompletedP
         capture_output=True, text=True, timeout=240, check=False,
         env={"COLUMNS": "160", "PATH": "/usr/bin:/bin"},
     )
-    return proc, out, time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    # CPU seconds of the demo process: unlike wall time, not inflated by other jobs sharing
+    # the machine.
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return proc, out, cpu
 
 
 def test_exits_0_and_writes_every_file(run: tuple[subprocess.CompletedProcess[str], Path,
@@ -55,6 +59,12 @@ def test_summary_shows_optimal_margin_above_constant_speed(
     sol = json.loads((out / "solution.json").read_text())
     assert f"{sol['stability_margin']:.4g}" == row.group(1)
     assert f"{sol['constant_speed']['stability_margin']:.4g}" == row.group(2)
+    # The circle and the ellipse share a collision zone: at constant maximum speed (shorter
+    # periods, more encounters) the supervisor makes robots wait.
+    waits = re.search(r"waits at collision zones \(total\)\s*│\s*(\d+) \([^)]*\)\s*│\s*(\d+) ",
+                      proc.stdout)
+    assert waits is not None, proc.stdout
+    assert int(waits.group(2)) > 0
 
 
 def test_outputs_load_back_and_agree(run: tuple[subprocess.CompletedProcess[str], Path,
@@ -73,6 +83,14 @@ def test_outputs_load_back_and_agree(run: tuple[subprocess.CompletedProcess[str]
     assert opt.n_points == len(sc.points.xy)
     # Constant max speed is unstable here (negative margin): its field ends higher.
     assert max(con.final_field) > max(opt.final_field)
+    # The animated stretch is one period of the slowest robot, from exact snapshots.
+    assert opt.snapshot_times is not None
+    span = opt.snapshot_times[-1] - opt.snapshot_times[0]
+    assert span == pytest.approx(max(r.period for r in sol.robots))
+    from PIL import Image
+
+    with Image.open(out / "animation.gif") as im:
+        assert im.n_frames == len(opt.snapshot_times)
     html = (out / "report.html").read_text(encoding="utf-8")
     assert 'id="stability-margin"' in html
     assert 'id="animation-player"' in html
@@ -88,5 +106,5 @@ def test_figures_are_small(run: tuple[subprocess.CompletedProcess[str], Path, fl
 def test_runs_well_under_a_minute(run: tuple[subprocess.CompletedProcess[str], Path,
                                              float]) -> None:
     # Not a benchmark: a guard against the demo growing by an order of magnitude.
-    _, _, seconds = run
-    assert seconds < 60
+    _, _, cpu_seconds = run
+    assert cpu_seconds < 60

@@ -59,7 +59,10 @@ class DemoResult:
     solution : Solution
         Maximum stability margin controllers.
     sim_optimal, sim_constant : SimulationResult
-        The field from zero under the optimal speeds and at constant maximum speed.
+        The field from zero under the optimal speeds and at constant maximum speed, both
+        with the collision supervisor's stops in the trajectories.
+    stops_optimal, stops_constant : dict of str to tuple of Stop
+        The supervisor's waits per robot in each run (empty without collision zones).
     files : dict of str to Path
         Every file written, by role.
     seconds : dict of str to float
@@ -71,6 +74,8 @@ class DemoResult:
     solution: Any
     sim_optimal: Any
     sim_constant: Any
+    stops_optimal: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    stops_constant: dict[str, tuple[Any, ...]] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
 
@@ -99,6 +104,13 @@ class DemoResult:
         for r, rob in enumerate(sol.robots):
             rows.append((f"period of {rob.name} (s)", f"{rob.period:.4g}",
                          f"{float(np.asarray(cs.periods)[r]):.4g}"))
+
+        def waits(stops: dict[str, tuple[Any, ...]]) -> str:
+            every = [w for ws in stops.values() for w in ws]
+            return f"{len(every)} ({sum(float(w.duration_s) for w in every):.1f} s)"
+
+        rows.append(("waits at collision zones (total)", waits(self.stops_optimal),
+                     waits(self.stops_constant)))
         return rows
 
     def summary_table(self) -> Any:
@@ -145,9 +157,11 @@ def run_demo(
 
     The embedded scenario (three robots with footprints of 1.4, 1.3 and 1.1 m on a rounded
     rectangle, a circle and an ellipse over about 2 000 points with four production hot spots)
-    is solved for the maximum stability margin, simulated from a zero field for ``laps``
-    periods of the slowest robot under the optimal speeds and at constant maximum speed, and
-    drawn.
+    is solved for the maximum stability margin, run under the stop-and-go collision
+    supervisor (the circle and the ellipse share a collision zone) and simulated exactly from
+    a zero field for ``laps`` periods of the slowest robot, under the optimal speeds and at
+    constant maximum speed, then drawn. The animation shows one period of the slowest robot:
+    the last one in which a robot waits, else the last one.
 
     Parameters
     ----------
@@ -169,7 +183,7 @@ def run_demo(
     SolverError
         If the margin LP does not return a verified optimum.
     """
-    from persimon.avoidance import find_zones
+    from persimon.avoidance import find_zones, supervise
     from persimon.controllers import Status, solve, write_solution
     from persimon.plotting import animate, figure_to_png
     from persimon.report import standard_figures, write_report
@@ -189,6 +203,7 @@ def run_demo(
 
     text = demo_scenario_text()
     scenario = demo_scenario()
+
     def write_text(tmp: Path) -> None:
         tmp.write_text(text, encoding="utf-8")
 
@@ -205,23 +220,42 @@ def run_demo(
     files["solution"] = Path(write_solution(solution, out / "solution.json"))
     lap("solve")
 
+    try:
+        zones = find_zones(scenario)
+    except PersimonError:
+        # Paths too close all along for stop-and-go zones: run without the supervisor.
+        zones = ()
     n_frames = 24 if quick else 60
-    duration = float(laps) * max(r.period for r in solution.robots)
-    snap_times = np.linspace(0.0, duration, n_frames + 1)
-    sim_opt = simulate(scenario, solution, duration, samples=600, snapshot_times=snap_times)
-    sim_const = simulate(scenario, constant_max_speed_profiles(scenario), duration, samples=600,
-                         snapshot_times=snap_times)
+    T = max(r.period for r in solution.robots)
+    duration = float(laps) * T
+    profiles = {r.name: r.profile for r in solution.robots}
+    const = dict(zip(profiles, constant_max_speed_profiles(scenario), strict=True))
+    motion_opt: Any = solution
+    motion_const: Any = list(const.values())
+    stops_opt: dict[str, tuple[Any, ...]] = {}
+    stops_const: dict[str, tuple[Any, ...]] = {}
+    if zones:
+        # The circle and the ellipse pass within two body radii of each other: let the
+        # stop-and-go supervisor keep them apart, and simulate the trajectories it produced.
+        run_opt = supervise(scenario, profiles, duration, zones=zones)
+        run_const = supervise(scenario, const, duration, zones=zones)
+        motion_opt, motion_const = run_opt.trajectories, run_const.trajectories
+        stops_opt, stops_const = dict(run_opt.stops), dict(run_const.stops)
+    # Animate one period of the slowest robot: the last one that holds a wait (so the
+    # animation shows the supervisor at work), else the last one; an extra frame in the
+    # middle of every wait makes sure each is seen however short.
+    mids = [float(w.at_t) + 0.5 * float(w.duration_s) for ws in stops_opt.values() for w in ws]
+    end = duration if not mids else min(duration, max(max(mids) + 0.5 * T, T))
+    window = np.linspace(end - T, end, n_frames + 1)
+    snap_times = np.union1d(window, [t for t in mids if window[0] < t < window[-1]])
+    sim_opt = simulate(scenario, motion_opt, duration, samples=600, snapshot_times=snap_times)
+    sim_const = simulate(scenario, motion_const, duration, samples=600)
     files["simulation (optimal)"] = write_simulation(out / "simulation_optimal.json", sim_opt)
     files["simulation (constant)"] = write_simulation(out / "simulation_constant.json",
                                                       sim_const)
     lap("simulate")
 
     dpi = 70 if quick else 90
-    try:
-        zones = find_zones(scenario)
-    except PersimonError:
-        # Zones are decoration on the map here; paths too close for zones do not stop the demo.
-        zones = ()
     sims = {"optimal speeds": sim_opt, "constant max speed": sim_const}
     figures = standard_figures(scenario, solution, sims, zones=zones)
     # Render each figure once: the same PNG goes to its file and into the report.
@@ -231,7 +265,7 @@ def run_demo(
     lap("figures")
 
     frames = animate(scenario, sim_opt, [out / "animation.gif", out / "animation.mp4"],
-                     n_frames=n_frames, fps=12.0, dpi=60 if quick else 80, progress=progress,
+                     n_frames=None, fps=12.0, dpi=60 if quick else 80, progress=progress,
                      title="optimal speeds: circle area proportional to the field")
     files["animation (GIF)"] = out / "animation.gif"
     files["animation (MP4)"] = out / "animation.mp4"
@@ -242,4 +276,5 @@ def run_demo(
         frame_times=frames.times, fps=frames.fps, title="persimon demo report",
     )
     lap("report")
-    return DemoResult(out, scenario, solution, sim_opt, sim_const, files, seconds)
+    return DemoResult(out, scenario, solution, sim_opt, sim_const, stops_opt, stops_const, files,
+                      seconds)
