@@ -80,10 +80,10 @@ def test_dead_outside_does_not_block_but_dead_inside_does() -> None:
     # c dies outside every zone, b dies inside zone 1 (its in-zone token vanishes with it).
     deliver(ps, ps["b"].want(1, 0.0), 0.0, exclude=("c",))
     deliver(ps, ps["b"].commit(1), 0.0)
-    ps["a"].inzone_token(1, "b", ps["b"].inc, True, 0.0)
+    ps["a"].inzone_token(1, "b", ps["b"].inc, True, 0.0, visit=1)
     ps["a"].peer_alive("c", ps["c"].inc, False, 1.0)
     ps["a"].peer_alive("b", ps["b"].inc, False, 1.0)
-    ps["a"].inzone_token(1, "b", ps["b"].inc, False, 1.0)
+    ps["a"].inzone_token(1, "b", ps["b"].inc, False, 1.0, visit=1)
     assert ps["a"].required(0, 1.2) == {"b", "c"}  # still settling
     # c is excused everywhere; b only where it died outside (zone 0): zones are merged
     # whenever they touch, so a robot inside zone 1 cannot be in zone 0's conflict region.
@@ -93,6 +93,32 @@ def test_dead_outside_does_not_block_but_dead_inside_does() -> None:
     ps["a"].handle(ClearMessage(sender="operator", inc=0, msg_id="op:1", ts=0, zone=1,
                                 robot="b"), 2.0)
     assert ps["a"].required(1, 2.0) == set()
+
+
+def test_dead_just_after_leaving_does_not_block() -> None:
+    # b leaves zone 1 and dies a moment later: its token vanished at its exit, and its status
+    # after the exit says outside with one commit counted: it no longer blocks zone 1.
+    ps = team(names=("a", "b"), zones={1: ("a", "b")}, settle_s=0.5)
+    deliver(ps, ps["b"].want(1, 0.0), 0.0)
+    deliver(ps, ps["b"].commit(1), 0.0)
+    ps["a"].inzone_token(1, "b", ps["b"].inc, True, 0.0, visit=1)
+    ps["a"].inzone_token(1, "b", ps["b"].inc, False, 1.0, visit=1)
+    deliver(ps, ps["b"].leave(1, 1.0), 1.0)
+    ps["a"].peer_alive("b", ps["b"].inc, False, 1.05)
+    assert ps["a"].required(1, 1.6) == set()
+
+
+def test_dead_with_a_lost_exit_status_blocks() -> None:
+    # The same, but b's statuses after its exit were lost: a only knows that b committed
+    # (status "committed", 1 entry) and that its token vanished: b may have died inside.
+    ps = team(names=("a", "b"), zones={1: ("a", "b")}, settle_s=0.5)
+    deliver(ps, ps["b"].want(1, 0.0), 0.0)
+    deliver(ps, ps["b"].commit(1), 0.0)
+    ps["a"].inzone_token(1, "b", ps["b"].inc, True, 0.0, visit=1)
+    ps["a"].inzone_token(1, "b", ps["b"].inc, False, 1.0, visit=1)
+    ps["b"].leave(1, 1.0)  # never delivered
+    ps["a"].peer_alive("b", ps["b"].inc, False, 1.05)
+    assert ps["a"].required(1, 5.0) == {"b"}
 
 
 def test_unknown_dead_peer_blocks() -> None:

@@ -65,6 +65,8 @@ class AgentConfig:
         Zone protocol timing (:class:`~persimon.runtime.ZoneProtocol`).
     deceleration : float
         Braking and restart acceleration of the reference (m/s²).
+    tracking_margin : float
+        The tracking error (m) the zones were inflated for; exceeding it is reported.
     gains : TrackerGains
         Tracker gains and unicycle limits.
     faults : Faults
@@ -90,6 +92,7 @@ class AgentConfig:
     settle: float = 0.5
     status_period: float = 0.2
     deceleration: float = 1.0
+    tracking_margin: float = 0.05
     gains: TrackerGains = field(default_factory=TrackerGains)
     faults: Faults = field(default_factory=Faults)
     listen: tuple[str, ...] = ()
@@ -103,6 +106,9 @@ class AgentConfig:
             if not (math.isfinite(value) and value > 0):
                 msg = f"agent option {name} must be a finite number > 0 (got {value})"
                 raise InputError(msg)
+        if not self.request_lead >= 0:
+            msg = f"agent option request_lead must be >= 0 s (got {self.request_lead})"
+            raise InputError(msg)
         if self.retry >= self.lease:
             msg = (f"agent option retry ({self.retry} s) must be shorter than the lease "
                    f"({self.lease} s): grants would expire before they are renewed")
@@ -220,8 +226,8 @@ class Agent:
         if leg.stage == "wanting":
             if p.may_enter(leg.zone, now):
                 leg.stage = "committed"
-                self._commit_token(leg.zone)
                 self._outbox += p.commit(leg.zone)
+                self._commit_token(leg.zone)
                 ref.release()
             elif ref.s + ref.braking_distance() >= leg.stop or ref.s >= leg.stop:
                 # Never past the entry: brake harder if the stop point is already behind.
@@ -239,7 +245,9 @@ class Agent:
 
     def _commit_token(self, zone: int) -> None:
         if self.transport is not None:
-            self.transport.declare(f"inzone{zone}", f"inzone/{zone}/{self.name}/{self.inc}")
+            k = self.protocol.entries[zone]
+            self.transport.declare(f"inzone{zone}",
+                                   f"inzone/{zone}/{self.name}/{self.inc}/{k}")
 
     def step(self, now: float) -> None:
         """Advance the reference, the zone logic and the unicycle by one step ``dt``."""
@@ -252,7 +260,11 @@ class Agent:
         r = self.path.reference(self.ref.s, self.ref.sdot, self.ref.sddot)
         self.tracker.step(r, dt)
         err = self.tracker.error(r)
-        self.max_error = max(self.max_error, err)
+        if err > self.max_error:
+            if err > self.config.tracking_margin >= self.max_error:
+                log.warning("%s: tracking error %.3f m exceeds the zone margin %.3f m at t = "
+                            "%.2f s", self.name, err, self.config.tracking_margin, self.t)
+            self.max_error = err
         if self.t >= self._next_sample - 1e-12:
             self._next_sample = self.t + self.config.sample_period
             tr = self.tracker
@@ -272,7 +284,7 @@ class Agent:
                     self.protocol.peer_alive(item.robot, item.inc, item.present, now)
                 elif item.zone is not None:
                     self.protocol.inzone_token(item.zone, item.robot, item.inc, item.present,
-                                               now)
+                                               now, visit=item.visit)
             elif item.type == "start":
                 if self._epoch is None:
                     self._epoch = item.epoch
@@ -290,9 +302,12 @@ class Agent:
         if not self.samples["t"]:
             return
         leg = self.leg
-        msg = PoseMessage(**self.protocol._env(), **self.samples,
+        waiting = (self.protocol.missing(leg.zone, time.time())
+                   if leg is not None and leg.stage == "wanting" else [])
+        msg = PoseMessage(**self.protocol.envelope(), **self.samples,
                           state=leg.stage if leg else "free",
-                          zone=leg.zone if leg else None, laps=int(self.ref.s // self.L))
+                          zone=leg.zone if leg else None, laps=int(self.ref.s // self.L),
+                          waiting_for=waiting)
         self.transport.send(msg, faulty=False)
         for v in self.samples.values():
             v.clear()
@@ -354,6 +369,8 @@ class Agent:
         return {"robot": self.name, "t": self.t, "s": self.ref.s,
                 "laps": self.ref.s / self.L, "entered": self.entered,
                 "wait_time": self.wait_time, "max_tracking_error": self.max_error,
+                "tracking_margin": self.config.tracking_margin,
+                "margin_exceeded": self.max_error > self.config.tracking_margin,
                 "duplicates": p.duplicates,
                 "dropped": self.transport.dropped if self.transport else 0}
 

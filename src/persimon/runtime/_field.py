@@ -24,15 +24,24 @@ FloatArray = NDArray[np.float64]
 
 @dataclass
 class Track:
-    """Pose samples of one robot, appended in time order (simulated s, metres)."""
+    """Pose samples of one robot, appended in time order (simulated s, metres).
+
+    ``seg`` labels each sample with the incarnation of the agent that produced it: positions
+    are never interpolated between two incarnations (a restarted agent starts elsewhere).
+    """
 
     t: list[float] = field(default_factory=list)
     x: list[float] = field(default_factory=list)
     y: list[float] = field(default_factory=list)
     s: list[float] = field(default_factory=list)
+    seg: list[int] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if len(self.seg) != len(self.t):
+            self.seg = [0] * len(self.t)
 
     def extend(self, t: Sequence[float], x: Sequence[float], y: Sequence[float],
-               s: Sequence[float]) -> None:
+               s: Sequence[float], seg: int = 0) -> None:
         """Append samples later than the last one (out-of-order or repeated ones are dropped)."""
         last = self.t[-1] if self.t else -math.inf
         for ti, xi, yi, si in zip(t, x, y, s, strict=True):
@@ -41,6 +50,7 @@ class Track:
                 self.x.append(xi)
                 self.y.append(yi)
                 self.s.append(si)
+                self.seg.append(seg)
                 last = ti
 
     def positions(self, times: FloatArray, max_gap: float) -> FloatArray:
@@ -55,8 +65,10 @@ class Track:
         if t.size < 2:
             return out
         x, y = np.asarray(self.x[lo:hi]), np.asarray(self.y[lo:hi])
+        seg = np.asarray(self.seg[lo:hi])
         k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
-        ok = (times >= t[k]) & (times <= t[k + 1]) & (t[k + 1] - t[k] <= max_gap)
+        ok = ((times >= t[k]) & (times <= t[k + 1]) & (t[k + 1] - t[k] <= max_gap)
+              & (seg[k] == seg[k + 1]))
         out[:, 0] = np.interp(times, t, x)
         out[:, 1] = np.interp(times, t, y)
         out[~ok] = np.nan

@@ -75,11 +75,12 @@ class ReleaseMessage(_Envelope):
 
 
 class StatusMessage(_Envelope):
-    """Heartbeat: the sender's state for each of its zones and its position."""
+    """Heartbeat: the sender's state and number of commits for each of its zones."""
 
     type: Literal["status"] = "status"
     seq: int = Field(ge=0)
     zones: dict[int, ZoneState]
+    entries: dict[int, int] = Field(default_factory=dict)
     s: float
 
 
@@ -87,7 +88,9 @@ class PoseMessage(_Envelope):
     """A batch of pose samples for the monitor (agents never use other robots' poses).
 
     ``t`` (simulated s), ``x``, ``y`` (m), ``theta`` (rad), ``s`` (unwrapped reference arc
-    length, m) and ``err`` (tracking error, m) are parallel lists.
+    length, m) and ``err`` (tracking error, m) are parallel lists. ``state`` is the stage of
+    the robot's next zone (``free``, ``ahead``, ``wanting``, ``committed``, ``inside``),
+    ``zone`` its id, ``waiting_for`` the members whose grant is still missing.
     """
 
     type: Literal["pose"] = "pose"
@@ -100,6 +103,7 @@ class PoseMessage(_Envelope):
     state: str = ""
     zone: int | None = None
     laps: int = 0
+    waiting_for: list[str] = Field(default_factory=list)
 
 
 class ClearMessage(_Envelope):

@@ -27,6 +27,11 @@ __all__ = ["LOG_FORMAT", "Monitor", "clearance_matrix"]
 LOG_FORMAT = "persimon-runtime-log"
 LOG_VERSION = 1
 
+#: Longest gap (simulated s) between two pose samples of one incarnation that is still
+#: interpolated; agents sample every 0.1 s and pose batches travel reliably, so a longer gap
+#: means the agent was gone.
+MAX_GAP = 1.0
+
 
 def clearance_matrix(scenario: Any) -> np.ndarray:
     """``body_r + body_r' + safety_distance`` (m) for every robot pair, shape (R, R)."""
@@ -76,12 +81,13 @@ class Monitor:
         self.field = FieldIntegrator(scenario.points.xy, scenario.points.production,
                                      consumption,
                                      [float(r.footprint_radius) for r in scenario.robots],
-                                     dt=dt, max_gap=max(2.0, 0.5 * speedup))
+                                     dt=dt, max_gap=MAX_GAP)
         self.clearance = clearance_matrix(scenario)
         self.alive: dict[str, bool] = dict.fromkeys(self.names, False)
         self.state: dict[str, str] = dict.fromkeys(self.names, "-")
         self.zone: dict[str, int | None] = dict.fromkeys(self.names, None)
         self.laps: dict[str, int] = dict.fromkeys(self.names, 0)
+        self.waiting_for: dict[str, list[str]] = {n: [] for n in self.names}
         self.max_err: dict[str, float] = dict.fromkeys(self.names, 0.0)
         self.last_t: dict[str, float] = dict.fromkeys(self.names, -math.inf)
         self.occupancy: dict[int, set[str]] = {z.id: set() for z in zones}
@@ -167,15 +173,16 @@ class Monitor:
         name = m.sender
         if name not in self.index:
             return
-        self.tracks[self.index[name]].extend(m.t, m.x, m.y, m.s)
+        self.tracks[self.index[name]].extend(m.t, m.x, m.y, m.s, seg=m.inc)
         self.state[name], self.zone[name], self.laps[name] = m.state, m.zone, m.laps
+        self.waiting_for[name] = list(m.waiting_for)
         if m.err:
             self.max_err[name] = max(self.max_err[name], max(m.err))
         if m.t:
             self.last_t[name] = m.t[-1]
         self.write({"type": "pose", "robot": name, "inc": m.inc, "t": m.t, "x": m.x, "y": m.y,
                     "theta": m.theta, "s": m.s, "err": m.err, "state": m.state,
-                    "zone": m.zone, "laps": m.laps})
+                    "zone": m.zone, "laps": m.laps, "waiting_for": m.waiting_for})
 
     # ------------------------------------------------------------------ results
 
@@ -213,12 +220,13 @@ class Monitor:
         t = Table(title=f"persimon run — t = {self.sim_time():.1f} s of {self.duration:g} s, "
                         f"max field {self.field.max_field[-1]:.3g} "
                         f"(peak {self.field.peak_field:.3g})")
-        for col in ("robot", "alive", "laps", "state", "zone", "max tracking err (m)"):
+        for col in ("robot", "alive", "laps", "state", "zone", "waiting for",
+                    "max tracking err (m)"):
             t.add_column(col)
         for n in self.names:
             t.add_row(n, "yes" if self.alive[n] else "NO", str(self.laps[n]), self.state[n],
                       "-" if self.zone[n] is None else str(self.zone[n]),
-                      f"{self.max_err[n]:.3f}")
+                      ", ".join(self.waiting_for[n]) or "-", f"{self.max_err[n]:.3f}")
         seps = ", ".join(f"{k} {v['distance']:.2f}/{v['clearance']:.2f} m"
                          for k, v in self.min_separation().items() if v["distance"] is not None)
         t.caption = f"min separation / clearance: {seps or '-'}"

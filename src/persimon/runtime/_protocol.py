@@ -12,10 +12,11 @@ leases, retransmission and incarnations. The argument for safety and liveness is
   with priority (smaller ``(req_ts, name)``); otherwise it defers the request and grants it
   when it leaves ``z``. Grants are idempotent, so duplicates and retransmissions are harmless.
 * Required members of ``z``: every other member, except a *dead* one (its liveliness token
-  gone) that was last known outside ``z``: its last status said ``outside``/``wanting`` for
-  ``z``, no in-zone token of it for ``z`` was present at its death (or deleted within
-  ``settle_s`` of it), and ``settle_s`` has passed; or one an operator has cleared. A robot
-  that died inside a zone, or about which nothing is known, keeps blocking it.
+  gone) that was last known outside ``z``: no in-zone token of it for ``z`` is present,
+  ``settle_s`` has passed since its death, and its last status said ``outside``/``wanting``
+  for ``z`` after its last visit of ``z`` (the status counts its commits, each in-zone
+  token names its visit); or one an operator has cleared. A robot that died inside a zone,
+  or about which nothing is known, keeps blocking it.
 * A message from an older incarnation of a peer is ignored; a newer incarnation resets what
   was known about the peer (its earlier grants are void).
 """
@@ -50,8 +51,9 @@ class PeerView:
     dead_at: float | None = None
     status_seq: int = -1
     zones: dict[int, str] = field(default_factory=dict)
+    entries: dict[int, int] = field(default_factory=dict)
     tokens: set[int] = field(default_factory=set)
-    token_gone_at: dict[int, float] = field(default_factory=dict)
+    max_visit: dict[int, int] = field(default_factory=dict)
     cleared: set[int] = field(default_factory=set)
 
 
@@ -104,6 +106,7 @@ class ZoneProtocol:
         self._req_no = 0
         self._status_seq = 0
         self.state: dict[int, str] = dict.fromkeys(self.members, "outside")
+        self.entries: dict[int, int] = dict.fromkeys(self.members, 0)
         self.request: dict[int, tuple[int, int]] = {}
         self.grants: dict[int, dict[str, tuple[int, float, float]]] = {}
         self.deferred: dict[int, dict[str, tuple[int, int]]] = {z: {} for z in self.members}
@@ -118,21 +121,22 @@ class ZoneProtocol:
 
     # ------------------------------------------------------------------ envelopes
 
-    def _env(self) -> dict[str, Any]:
+    def envelope(self) -> dict[str, Any]:
+        """Envelope fields of a new message (advances the Lamport clock)."""
         self.clock += 1
         self._seq += 1
         return {"sender": self.me, "inc": self.inc, "msg_id": f"{self.me}:{self.inc}:{self._seq}",
                 "ts": self.clock}
 
     def _grant(self, z: int, to: str, to_inc: int, req: int) -> GrantMessage:
-        return GrantMessage(**self._env(), zone=z, to=to, to_inc=to_inc, req=req,
+        return GrantMessage(**self.envelope(), zone=z, to=to, to_inc=to_inc, req=req,
                             lease_s=self.lease_s)
 
     def status(self) -> StatusMessage:
         """A status heartbeat now."""
         self._status_seq += 1
-        return StatusMessage(**self._env(), seq=self._status_seq, zones=dict(self.state),
-                             s=self.position)
+        return StatusMessage(**self.envelope(), seq=self._status_seq, zones=dict(self.state),
+                             entries=dict(self.entries), s=self.position)
 
     # ------------------------------------------------------------------ own transitions
 
@@ -148,7 +152,7 @@ class ZoneProtocol:
     def _request(self, z: int, now: float) -> RequestMessage:
         req, ts = self.request[z]
         self._last_request[z] = now
-        return RequestMessage(**self._env(), zone=z, req=req, req_ts=ts)
+        return RequestMessage(**self.envelope(), zone=z, req=req, req_ts=ts)
 
     def required(self, z: int, now: float) -> set[str]:
         """Members of ``z`` whose grant this robot needs now."""
@@ -163,14 +167,25 @@ class ZoneProtocol:
             return True
         if now - p.dead_at < self.settle_s or z in p.tokens:
             return False
-        gone = p.token_gone_at.get(z)
-        if gone is not None and abs(gone - p.dead_at) <= self.settle_s:
-            return False
-        return p.zones.get(z) in ("outside", "wanting")
+        # Its last status must say outside *after* its last visit of z: a status counts the
+        # commits (``entries``), the in-zone token names the visit it belongs to. A token that
+        # vanished without such a status vanished with the robot, inside.
+        return (p.zones.get(z) in ("outside", "wanting")
+                and p.entries.get(z, 0) >= p.max_visit.get(z, 0))
 
     def blocking(self, z: int, now: float) -> list[str]:
         """Dead members of ``z`` that still block it (died inside it, or unknown)."""
         return sorted(n for n in self.required(z, now) if not self.peers[n].alive)
+
+    def missing(self, z: int, now: float) -> list[str]:
+        """Required members of ``z`` whose valid grant for the current request is missing."""
+        got = self.grants.get(z, {})
+        out = []
+        for n in sorted(self.required(z, now)):
+            g = got.get(n)
+            if g is None or g[0] != self.peers[n].inc or now - g[1] >= g[2]:
+                out.append(n)
+        return out
 
     def may_enter(self, z: int, now: float) -> bool:
         """Whether every required member has granted the current request within its lease."""
@@ -186,6 +201,7 @@ class ZoneProtocol:
     def commit(self, z: int) -> list[Any]:
         """Commit to enter ``z`` (from now on requests for ``z`` are deferred)."""
         self.state[z] = "committed"
+        self.entries[z] += 1
         self.grants.pop(z, None)
         return [self.status()]
 
@@ -202,7 +218,7 @@ class ZoneProtocol:
         out: list[Any] = [self._grant(z, n, inc, req)
                           for n, (inc, req) in sorted(self.deferred[z].items())]
         self.deferred[z].clear()
-        out.append(ReleaseMessage(**self._env(), zone=z))
+        out.append(ReleaseMessage(**self.envelope(), zone=z))
         out.append(self.status())
         return out
 
@@ -233,19 +249,20 @@ class ZoneProtocol:
         elif p.alive or p.dead_at is None:
             p.alive, p.dead_at = False, now
 
-    def inzone_token(self, z: int, name: str, inc: int, present: bool, now: float) -> None:
-        """A liveliness token ``inzone/<z>/<name>/<inc>`` appeared or vanished."""
+    def inzone_token(self, z: int, name: str, inc: int, present: bool, now: float,
+                     visit: int = 1) -> None:
+        """A liveliness token ``inzone/<z>/<name>/<inc>/<visit>`` appeared or vanished."""
         p = self.peers.get(name)
         if p is None or z not in self.members or inc < p.inc:
             return
         if inc > p.inc:
             self._new_incarnation(name, inc)
             p = self.peers[name]
+        p.max_visit[z] = max(p.max_visit.get(z, 0), int(visit))
         if present:
             p.tokens.add(z)
-        elif z in p.tokens:
+        else:
             p.tokens.discard(z)
-            p.token_gone_at[z] = now
 
     def _new_incarnation(self, name: str, inc: int) -> None:
         # A restarted robot knows nothing of what its previous life granted or asked for.
@@ -281,6 +298,7 @@ class ZoneProtocol:
         if isinstance(msg, StatusMessage):
             if msg.seq > p.status_seq:
                 p.status_seq, p.zones = msg.seq, {int(k): v for k, v in msg.zones.items()}
+                p.entries = {int(k): int(v) for k, v in msg.entries.items()}
             return []
         if isinstance(msg, RequestMessage):
             return self._on_request(msg)

@@ -11,7 +11,7 @@ import numpy as np
 
 from persimon.errors import SolutionFileError
 from persimon.runtime._field import FieldIntegrator, Track
-from persimon.runtime._monitor import LOG_FORMAT, clearance_matrix
+from persimon.runtime._monitor import LOG_FORMAT, MAX_GAP, clearance_matrix
 
 __all__ = ["replay_log"]
 
@@ -91,7 +91,8 @@ def replay_log(path: str | os.PathLike[str], scenario: Any = None, *,
             gap = tr.s[-1] - (rec["s"][0] + offset[name])
             offset[name] += max(0.0, np.ceil(gap / L)) * L
         incs[name] = inc
-        tr.extend(rec["t"], rec["x"], rec["y"], [s + offset[name] for s in rec["s"]])
+        tr.extend(rec["t"], rec["x"], rec["y"], [s + offset[name] for s in rec["s"]],
+                  seg=inc)
     duration = float(head["duration"])
     last = max((tr.t[-1] for tr in tracks.values() if tr.t), default=0.0)
     duration = min(duration, last) if last > 0 else duration
@@ -100,7 +101,7 @@ def replay_log(path: str | os.PathLike[str], scenario: Any = None, *,
     fi = FieldIntegrator(scenario.points.xy, scenario.points.production, consumption,
                          [float(r.footprint_radius) for r in scenario.robots],
                          dt=float(dt or head.get("dt", 0.05)),
-                         max_gap=max(2.0, 0.5 * float(head["speedup"])))
+                         max_gap=MAX_GAP)
     fi.advance(duration, [tracks[n] for n in names])
     trajectories = []
     for n in names:

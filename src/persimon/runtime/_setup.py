@@ -146,7 +146,7 @@ def make_agent(scenario_path: str, solution_path: str, robot: str, config: Any, 
         listen, connect = default_endpoints(base_port, i, len(scenario.robots))
         config = dataclasses.replace(config, listen=listen, connect=connect)
     a = float(scenario.avoidance.braking_deceleration) if deceleration is None else deceleration
-    config = dataclasses.replace(config, deceleration=a)
+    config = dataclasses.replace(config, deceleration=a, tracking_margin=tracking_margin)
     r = scenario.robots[i]
     return Agent(robot, r.path, solution.robots[i].profile, zones, config,
                  start=float(r.start) if start is None else float(start))

@@ -11,8 +11,8 @@ default nothing leaves the loopback interface. Key expressions (``<ns>`` is
     <ns>/clear                            operator commands
     <ns>/start                            the runner's start signal (epoch)
     <ns>/alive/<robot>/<inc>              liveliness token: the agent process is up
-    <ns>/inzone/<zone>/<robot>/<inc>      liveliness token: the robot is committed to / inside
-                                          the zone
+    <ns>/inzone/<zone>/<robot>/<inc>/<k>  liveliness token: the robot is committed to / inside
+                                          the zone, on its k-th visit (k = 1, 2, ...)
 
 Received samples are parsed and validated off the Zenoh callback thread's hands: the callback
 only queues raw bytes; :meth:`Transport.poll` validates them in the caller's thread.
@@ -76,6 +76,7 @@ class LivelinessEvent:
     inc: int
     present: bool
     zone: int | None = None
+    visit: int = 0
 
 
 def zenoh_config(listen: Sequence[str], connect: Sequence[str],
@@ -233,9 +234,9 @@ class Transport:
         try:
             if parts[0] == "alive" and len(parts) == 3:
                 return LivelinessEvent("alive", parts[1], int(parts[2]), present)
-            if parts[0] == "inzone" and len(parts) == 4:
+            if parts[0] == "inzone" and len(parts) == 5:
                 return LivelinessEvent("inzone", parts[2], int(parts[3]), present,
-                                       zone=int(parts[1]))
+                                       zone=int(parts[1]), visit=int(parts[4]))
         except ValueError:
             pass
         log.warning("%s: ignored a liveliness token with an unknown key %r", self.me, key)
