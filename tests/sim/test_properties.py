@@ -43,6 +43,7 @@ def worlds(draw: st.DrawFn) -> dict:
 
 
 def _run(w: dict, tr: Trajectory, dur: float, z0, **kw):  # type: ignore[no-untyped-def]
+    kw.setdefault("samples", 20)
     return simulate_arrays(w["arcs"], w["c"], w["p"], [tr], dur, initial_field=z0, **kw)
 
 

@@ -114,8 +114,8 @@ class DepositSource:
         self.mean_size = 1.0 / rate_scale
         self.seed = int(np.random.SeedSequence().entropy if seed is None else seed)  # type: ignore[arg-type]
         total = float(self.rate.sum())
-        # Window length: a power of two near 2e5 deposits per window over all points.
-        self.window = 2.0 ** np.round(np.log2(2e5 / total)) if total > 0 else np.inf
+        # Window length: a power of two near 2**14 deposits per window over all points.
+        self.window = 2.0 ** np.round(np.log2(2.0**14 / total)) if total > 0 else np.inf
         self._cache: tuple[int, IntArray, FloatArray, FloatArray] | None = None
 
     @property
@@ -132,6 +132,9 @@ class DepositSource:
         pt = np.repeat(np.arange(self.rate.size, dtype=np.intp), counts)
         t = (w + rng.random(pt.size)) * self.window
         size = rng.exponential(self.mean_size, pt.size)
+        # Time order, so that a chunk's deposits are one slice (found by bisection).
+        order = np.argsort(t, kind="stable")
+        pt, t, size = pt[order], t[order], size[order]
         self._cache = (w, pt, t, size)
         return pt, t, size
 
@@ -143,8 +146,8 @@ class DepositSource:
         parts = []
         for w in range(int(np.floor(ta / self.window)), int(np.floor(tb / self.window)) + 1):
             pt, t, size = self._window(w)
-            m = (t >= ta) & (t < tb)
-            parts.append((pt[m], t[m], size[m]))
+            lo, hi = np.searchsorted(t, [ta, tb], side="left")
+            parts.append((pt[lo:hi], t[lo:hi], size[lo:hi]))
         return (
             np.concatenate([p[0] for p in parts]),
             np.concatenate([p[1] for p in parts]),
@@ -202,7 +205,9 @@ def integrate(
         if deposits is not None:
             rate += deposits.total_rate
         per_point = rate / max(N, 1)
-        chunk_duration = (t_end - t_start) if per_point <= 0 else _EVENTS_PER_CHUNK / per_point
+        # Few points: longer chunks (the per-chunk overhead would dominate otherwise).
+        target = max(_EVENTS_PER_CHUNK, _CELL_BUDGET / 4 / max(N, 1))
+        chunk_duration = (t_end - t_start) if per_point <= 0 else target / per_point
         # Few samples per chunk keep the evaluation at samples cheap: rows that cannot hold
         # the maximum are skipped against a bound that is tighter over a short chunk.
         span = (t_end - t_start) * _SAMPLES_PER_CHUNK / max(sample_times.size, 1)
