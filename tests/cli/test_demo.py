@@ -108,3 +108,16 @@ def test_runs_well_under_a_minute(run: tuple[subprocess.CompletedProcess[str], P
     # Not a benchmark: a guard against the demo growing by an order of magnitude.
     _, _, cpu_seconds = run
     assert cpu_seconds < 60
+
+
+def test_out_that_is_a_file_exits_2(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from persimon.cli import app
+
+    target = tmp_path / "taken"
+    target.write_text("not a directory")
+    res = CliRunner().invoke(app, ["demo", "--out", str(target), "--no-progress"])
+    assert res.exit_code == 2
+    assert "exists and is not a directory" in res.stderr
+    assert target.read_text() == "not a directory"

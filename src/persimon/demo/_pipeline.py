@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from persimon._io import atomic_write
-from persimon.errors import PersimonError, SolverError
+from persimon.errors import InputError, PersimonError, SolverError
 
 __all__ = [
     "DEMO_SCENARIO",
@@ -180,6 +180,8 @@ def run_demo(
 
     Raises
     ------
+    InputError
+        If ``out_dir`` exists and is not a directory.
     SolverError
         If the margin LP does not return a verified optimum.
     """
@@ -190,6 +192,9 @@ def run_demo(
     from persimon.sim import simulate, write_simulation
 
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        msg = f"--out {out}: exists and is not a directory; give a directory to write into"
+        raise InputError(msg)
     out.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
     seconds: dict[str, float] = {}

@@ -120,7 +120,8 @@ def plot_field_surface(
         A 3-D axes; a new headless figure when omitted.
     title : str, optional
     zmax : float, optional
-        Upper z limit (field units), to keep several surfaces on one scale.
+        Upper z limit (field units), to keep several surfaces on one height scale; the
+        colours always span this field's own range, so its shape stays readable.
 
     Returns
     -------
@@ -151,7 +152,8 @@ def plot_field_surface(
     tri.set_mask(area <= 1e-9 * float(np.max(area)))
     top = float(zmax) if zmax is not None else max(float(z.max()), 1e-12)
     surface = ax.plot_trisurf(tri, z, cmap=FIELD_CMAP, linewidth=0, antialiased=False,
-                              alpha=0.9, vmin=0.0, vmax=top, zorder=1)
+                              alpha=0.9, vmin=0.0, vmax=max(float(z.max()), 1e-12),
+                              zorder=1)
     # The same piecewise-linear surface, evaluated off the points (0 outside their hull).
     interp = LinearNDInterpolator(xy, z, fill_value=0.0)
 
