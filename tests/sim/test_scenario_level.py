@@ -49,7 +49,7 @@ def test_trajectories_with_stops_and_errors() -> None:
     c = np.stack([np.asarray(x.consumption) for x in sc.robots])
     ref = simulate_arrays(arcs, c, sc.points.production, [ta, tb_stop], 150.0)
     np.testing.assert_allclose(stopped.final_field, ref.final_field, rtol=1e-12)
-    assert not np.allclose(stopped.final_field, moving.final_field)
+    assert not np.allclose(stopped.peak_per_point, moving.peak_per_point)
     assert stopped.trajectory("b").s[-1] < moving.trajectory("b").s[-1]
     with pytest.raises(InputError, match="no speed profile or trajectory for robot 'b'"):
         simulate(sc, {"a": ta}, 10.0)
