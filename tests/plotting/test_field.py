@@ -9,7 +9,7 @@ import pytest
 
 from persimon.errors import InputError
 from persimon.plotting import (
-    SNAPSHOT_MAX_AREA,
+    CIRCLE_MAX_AREA,
     field_marker_area,
     plot_field_snapshot,
     plot_field_surface,
@@ -19,9 +19,9 @@ from .conftest import render
 
 
 def test_marker_area_is_proportional_to_the_field() -> None:
-    # reference 4 gets SNAPSHOT_MAX_AREA; 1 gets a quarter of it; negatives clip to 0.
+    # reference 4 gets CIRCLE_MAX_AREA; 1 gets a quarter of it; negatives clip to 0.
     a = field_marker_area([4.0, 1.0, 0.0, -1.0], reference=4.0)
-    np.testing.assert_allclose(a, [SNAPSHOT_MAX_AREA, SNAPSHOT_MAX_AREA / 4, 0.0, 0.0])
+    np.testing.assert_allclose(a, [CIRCLE_MAX_AREA, CIRCLE_MAX_AREA / 4, 0.0, 0.0])
 
 
 def test_snapshot_circle_sizes_are_proportional_to_the_simulated_field(
@@ -37,8 +37,8 @@ def test_snapshot_circle_sizes_are_proportional_to_the_simulated_field(
     assert positive.sum() > 10
     # Area / field is one constant, and the largest field gets the largest circle.
     ratio = sizes[positive] / field[positive]
-    assert art.max_area == SNAPSHOT_MAX_AREA  # a coarse grid: the default cap
-    np.testing.assert_allclose(ratio, SNAPSHOT_MAX_AREA / field.max(), rtol=1e-12)
+    assert art.max_area == CIRCLE_MAX_AREA  # a coarse grid: the default cap
+    np.testing.assert_allclose(ratio, CIRCLE_MAX_AREA / field.max(), rtol=1e-12)
     np.testing.assert_array_equal(sizes[~positive], 0.0)
     assert art.time.get_text() == f"t = {opt.snapshot_times[k]:.1f} s"
 
@@ -58,12 +58,12 @@ def test_snapshot_draws_footprints_at_positions_and_marks_waiting_robots(
     assert art.labels[0].get_text() == "left"
     assert art.labels[1].get_text() == "right waiting"
     # A fixed reference: field 1 with reference 2 is half the largest area.
-    np.testing.assert_allclose(art.points.get_sizes(), SNAPSHOT_MAX_AREA / 2)
+    np.testing.assert_allclose(art.points.get_sizes(), CIRCLE_MAX_AREA / 2)
     # update() moves the robots and clears the waiting state.
     art.update(2 * field, pos[::-1], 5.0, [False, False])
     np.testing.assert_allclose(art.footprints[0].center, pos[1])
     assert art.labels[1].get_text() == "right"
-    np.testing.assert_allclose(art.points.get_sizes(), SNAPSHOT_MAX_AREA)
+    np.testing.assert_allclose(art.points.get_sizes(), CIRCLE_MAX_AREA)
 
 
 def test_surface_heights_are_the_field_and_robots_sit_at_their_positions(
@@ -94,15 +94,15 @@ def test_field_of_the_wrong_size_is_refused(scenario: Any) -> None:
 
 
 def test_dense_grids_get_smaller_circles_still_proportional_to_the_field() -> None:
-    from persimon.demo import demo_scenario
-
     from matplotlib.figure import Figure
+
+    from persimon.demo import demo_scenario
 
     sc = demo_scenario()  # about 2 000 points, 0.2 m apart
     field = np.asarray(sc.points.production)
     # One panel of a three-panel figure, as in the demo's snapshots figure.
     ax = Figure(figsize=(15.0, 4.8), layout="constrained").subplots(1, 3)[0]
     art = plot_field_snapshot(sc, field, ax=ax)
-    assert art.max_area < SNAPSHOT_MAX_AREA
+    assert art.max_area < CIRCLE_MAX_AREA
     np.testing.assert_allclose(art.points.get_sizes() / field, art.max_area / field.max(),
                                rtol=1e-12)

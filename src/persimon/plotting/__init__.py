@@ -18,7 +18,7 @@ from persimon.plotting._animation import (
 )
 from persimon.plotting._common import figure_to_png, robot_color
 from persimon.plotting._field import (
-    SNAPSHOT_MAX_AREA,
+    CIRCLE_MAX_AREA,
     SnapshotArtists,
     SurfaceArtists,
     field_marker_area,
@@ -34,9 +34,9 @@ plot_speed = plot_speed_profile
 
 __all__ = [
     "ANIMATION_FORMATS",
+    "CIRCLE_MAX_AREA",
     "Frames",
     "MaxFieldArtists",
-    "SNAPSHOT_MAX_AREA",
     "ScenarioMapArtists",
     "SlackArtists",
     "SnapshotArtists",

@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from matplotlib.text import Text
 
 __all__ = [
-    "SNAPSHOT_MAX_AREA",
+    "CIRCLE_MAX_AREA",
     "SnapshotArtists",
     "SurfaceArtists",
     "field_marker_area",
@@ -38,10 +38,10 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 #: Marker area (pt²) of a point whose field equals the reference (largest) value.
-SNAPSHOT_MAX_AREA = 120.0
+CIRCLE_MAX_AREA = 120.0
 
 
-def field_marker_area(field: ArrayLike, reference: float, max_area: float = SNAPSHOT_MAX_AREA
+def field_marker_area(field: ArrayLike, reference: float, max_area: float = CIRCLE_MAX_AREA
                       ) -> FloatArray:
     """Marker areas proportional to the field: ``max_area * field / reference`` (pt²).
 
@@ -216,7 +216,7 @@ class SnapshotArtists:
     time: Text
     reference: float
     names: tuple[str, ...]
-    max_area: float = SNAPSHOT_MAX_AREA
+    max_area: float = CIRCLE_MAX_AREA
 
     def update(
         self,
@@ -278,7 +278,7 @@ def plot_field_snapshot(
         Field value that gets the largest circle (default: the largest value of ``field``);
         fix it across frames so that sizes are comparable in an animation.
     max_area : float, optional
-        Marker area (pt²) at ``reference``. By default :data:`SNAPSHOT_MAX_AREA`, or less on
+        Marker area (pt²) at ``reference``. By default :data:`CIRCLE_MAX_AREA`, or less on
         a dense grid: at most 2.5 times the area of a marker that tiles the grid, so that
         the largest circles are about 1.6 grid spacings across and neighbours stay apart.
 
@@ -319,7 +319,7 @@ def plot_field_snapshot(
                     bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"}, zorder=5)
     ax.set_title("Field: circle area proportional to the field")
     if max_area is None:
-        max_area = min(SNAPSHOT_MAX_AREA, 2.5 * grid_marker_area(ax, xy))
+        max_area = min(CIRCLE_MAX_AREA, 2.5 * grid_marker_area(ax, xy))
     artists = SnapshotArtists(ax, points, tuple(paths), tuple(disks), tuple(labels), stamp, ref,
                               tuple(r.name for r in scenario.robots), float(max_area))
     artists.update(z, pos, time, waiting)
