@@ -337,3 +337,30 @@ def test_random_polylines_and_profiles(robots, policy) -> None:  # type: ignore[
         return
     event("rejected: " + ("whole loop" if "whole loop" in error else "starts"))
     assert "whole loop" in error or "both start inside" in error
+
+
+@pytest.mark.parametrize("policy", POLICIES)
+@pytest.mark.parametrize("make", LAYOUTS)
+def test_long_runs_starting_inside_and_before_a_zone(make, policy) -> None:  # type: ignore[no-untyped-def]
+    # Robot 0 starts in the middle of its first zone (it holds it at t = 0), robot 1 between
+    # the stop point and the entry of the same zone (it requests at t = 0 and waits there).
+    import dataclasses
+
+    sc = make()
+    z = find_zones(sc)[0]
+    m0, m1 = z.members[0], z.members[1]
+    robots = list(sc.robots)
+    i0 = next(i for i, r in enumerate(robots) if r.name == m0.name)
+    i1 = next(i for i, r in enumerate(robots) if r.name == m1.name)
+    L0, L1 = robots[i0].path.length, robots[i1].path.length
+    robots[i0] = dataclasses.replace(robots[i0], start=(0.5 * (m0.entry + m0.exit)) % L0)
+    before = m1.entry - 0.5 * ((m1.entry - m1.stop) % L1)
+    robots[i1] = dataclasses.replace(robots[i1], start=before % L1)
+    sc = dataclasses.replace(sc, robots=tuple(robots))
+    profiles = max_speed_profiles(sc)
+    run = supervise(sc, profiles, 2000.0, policy=policy)
+    first = run.stops[m1.name][0]
+    assert first.at_t == 0.0
+    assert first.where_s == pytest.approx(robots[i1].start)
+    assert run.stops[m0.name] == () or run.stops[m0.name][0].at_t > 0
+    check_run(sc, profiles, run, policy)
