@@ -1,5 +1,6 @@
 """Exact event-driven and fixed-step simulation of the field, and its steady state."""
 
+from persimon.sim._events import covered_intervals
 from persimon.sim._files import load_simulation, write_simulation
 from persimon.sim._fixed_step import simulate_fixed_step
 from persimon.sim._result import SimulationResult
@@ -9,6 +10,7 @@ from persimon.sim._steady import SteadyState, multi_robot_peak_bound, steady_sta
 __all__ = [
     "SimulationResult",
     "SteadyState",
+    "covered_intervals",
     "load_simulation",
     "multi_robot_peak_bound",
     "simulate",

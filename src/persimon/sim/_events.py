@@ -21,7 +21,14 @@ from numpy.typing import NDArray
 
 from persimon.motion import Trajectory
 
-__all__ = ["ArcsLike", "DepositSource", "Outcome", "coverage_intervals", "integrate"]
+__all__ = [
+    "ArcsLike",
+    "DepositSource",
+    "Outcome",
+    "coverage_intervals",
+    "covered_intervals",
+    "integrate",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -383,3 +390,41 @@ def _sample_rows(
     tf = Tc.ravel()[pos]
     out = np.maximum(0.0, zf + rf * (np.tile(ts, n) - tf)).reshape(n, nS)
     return np.asarray(out, dtype=np.float64)
+
+
+def covered_intervals(
+    arcs: ArcsLike, trajectory: Trajectory, t_start: float | None = None,
+    t_end: float | None = None,
+) -> tuple[IntArray, FloatArray, FloatArray]:
+    """Exact time intervals during which a robot's footprint covers each point.
+
+    Parameters
+    ----------
+    arcs : CoverageArcs
+        The robot's coverage arcs.
+    trajectory : Trajectory
+        Its motion.
+    t_start, t_end : float, optional
+        Window (default: the whole trajectory); intervals are clipped to it.
+
+    Returns
+    -------
+    point, entry, exit : ndarray, shape (M,)
+        Point index and entry/exit times in seconds, sorted by point then entry.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as NS
+    >>> from persimon.motion import SpeedProfile
+    >>> arcs = NS(length=10.0, n_points=1, indptr=np.array([0, 1]),
+    ...           start=np.array([9.0]), end=np.array([11.0]))   # across s = 0
+    >>> tr = Trajectory.from_profile(SpeedProfile.constant(10.0, 1.0), 9.5, 20.0)
+    >>> p, a, b = covered_intervals(arcs, tr)
+    >>> a.tolist(), b.tolist()      # from the start, then each lap (the last one cut at 20 s)
+    ([0.0, 9.5, 19.5], [1.5, 11.5, 20.0])
+    """
+    ta = trajectory.t0 if t_start is None else float(t_start)
+    tb = trajectory.t_end if t_end is None else float(t_end)
+    p, a, b, _ = coverage_intervals(arcs, trajectory, ta, tb)
+    order = np.lexsort((a, p))
+    return p[order], a[order], b[order]
