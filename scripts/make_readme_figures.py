@@ -33,10 +33,10 @@ def shrink(src: Path, dst: Path, max_width: int = 1000) -> int:
     while True:
         small = img.copy()
         if small.width > width:
-            small.thumbnail((width, width * small.height // small.width),
-                            Image.Resampling.LANCZOS)
+            small.thumbnail((width, width * small.height // small.width), Image.Resampling.LANCZOS)
         small.quantize(colors=128, method=Image.Quantize.MEDIANCUT).save(
-            dst, format="PNG", optimize=True)
+            dst, format="PNG", optimize=True
+        )
         size = dst.stat().st_size
         if size < LIMIT or width < 400:
             return size
@@ -45,8 +45,12 @@ def shrink(src: Path, dst: Path, max_width: int = 1000) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=ROOT / "persimon-demo",
-                        help="demo output directory (default: ./persimon-demo)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "persimon-demo",
+        help="demo output directory (default: ./persimon-demo)",
+    )
     args = parser.parse_args(argv)
     result = run_demo(args.out, progress=False)
     IMAGES.mkdir(parents=True, exist_ok=True)

@@ -12,22 +12,35 @@ from pathlib import Path
 import pytest
 
 FILES = [
-    "scenario.yaml", "solution.json", "simulation_optimal.json", "simulation_constant.json",
-    "scenario.png", "speed.png", "surface.png", "snapshots.png", "max-field.png", "slack.png",
-    "animation.gif", "animation.mp4", "report.html",
+    "scenario.yaml",
+    "solution.json",
+    "simulation_optimal.json",
+    "simulation_constant.json",
+    "scenario.png",
+    "speed.png",
+    "surface.png",
+    "snapshots.png",
+    "max-field.png",
+    "slack.png",
+    "animation.gif",
+    "animation.mp4",
+    "report.html",
 ]
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[subprocess.CompletedProcess[str],
-                                                            Path, float]:
+def run(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> tuple[subprocess.CompletedProcess[str], Path, float]:
     out = tmp_path_factory.mktemp("demo") / "out"
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     # The console script's module entry point, in a real process as a user would run it.
     proc = subprocess.run(
-        [sys.executable, "-m", "persimon", "demo", "--out", str(out), "--quick",
-         "--no-progress"],
-        capture_output=True, text=True, timeout=240, check=False,
+        [sys.executable, "-m", "persimon", "demo", "--out", str(out), "--quick", "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        check=False,
         env={"COLUMNS": "160", "PATH": "/usr/bin:/bin"},
     )
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -37,8 +50,9 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[subprocess.CompletedP
     return proc, out, cpu
 
 
-def test_exits_0_and_writes_every_file(run: tuple[subprocess.CompletedProcess[str], Path,
-                                                  float]) -> None:
+def test_exits_0_and_writes_every_file(
+    run: tuple[subprocess.CompletedProcess[str], Path, float],
+) -> None:
     proc, out, _ = run
     assert proc.returncode == 0, proc.stderr
     for name in FILES:
@@ -47,10 +61,10 @@ def test_exits_0_and_writes_every_file(run: tuple[subprocess.CompletedProcess[st
 
 
 def test_summary_shows_optimal_margin_above_constant_speed(
-        run: tuple[subprocess.CompletedProcess[str], Path, float]) -> None:
+    run: tuple[subprocess.CompletedProcess[str], Path, float],
+) -> None:
     proc, out, _ = run
-    row = re.search(r"stability margin \(field units/s\)\s*│\s*(\S+)\s*│\s*(\S+)\s*│",
-                    proc.stdout)
+    row = re.search(r"stability margin \(field units/s\)\s*│\s*(\S+)\s*│\s*(\S+)\s*│", proc.stdout)
     assert row is not None, proc.stdout
     optimal, constant = float(row.group(1)), float(row.group(2))
     assert optimal > 0
@@ -61,14 +75,16 @@ def test_summary_shows_optimal_margin_above_constant_speed(
     assert f"{sol['constant_speed']['stability_margin']:.4g}" == row.group(2)
     # The circle and the ellipse share a collision zone: at constant maximum speed (shorter
     # periods, more encounters) the supervisor makes robots wait.
-    waits = re.search(r"waits at collision zones \(total\)\s*│\s*(\d+) \([^)]*\)\s*│\s*(\d+) ",
-                      proc.stdout)
+    waits = re.search(
+        r"waits at collision zones \(total\)\s*│\s*(\d+) \([^)]*\)\s*│\s*(\d+) ", proc.stdout
+    )
     assert waits is not None, proc.stdout
     assert int(waits.group(2)) > 0
 
 
-def test_outputs_load_back_and_agree(run: tuple[subprocess.CompletedProcess[str], Path,
-                                                float]) -> None:
+def test_outputs_load_back_and_agree(
+    run: tuple[subprocess.CompletedProcess[str], Path, float],
+) -> None:
     from persimon.controllers import load_solution
     from persimon.scenario import load_scenario
     from persimon.sim import load_simulation
@@ -103,8 +119,9 @@ def test_figures_are_small(run: tuple[subprocess.CompletedProcess[str], Path, fl
             assert (out / name).stat().st_size < 400_000, name
 
 
-def test_runs_well_under_a_minute(run: tuple[subprocess.CompletedProcess[str], Path,
-                                             float]) -> None:
+def test_runs_well_under_a_minute(
+    run: tuple[subprocess.CompletedProcess[str], Path, float],
+) -> None:
     # Not a benchmark: a guard against the demo growing by an order of magnitude.
     _, _, cpu_seconds = run
     assert cpu_seconds < 60

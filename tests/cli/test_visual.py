@@ -18,16 +18,28 @@ from persimon.cli import app
 SCENARIO: dict[str, Any] = {
     "points": {
         "grid": {"rectangle": [0.0, 0.0, 4.0, 2.0], "spacing": 0.5},
-        "production": {"base": 0.02, "bumps": [
-            {"center": [1.0, 1.8], "sigma": 0.35, "amplitude": 0.6}]},
+        "production": {
+            "base": 0.02,
+            "bumps": [{"center": [1.0, 1.8], "sigma": 0.35, "amplitude": 0.6}],
+        },
     },
     "robots": [
-        {"name": "left", "path": {"circle": {"center": [1.0, 1.0], "radius": 0.6}},
-         "footprint": {"radius": 0.9}, "consumption": 3.0, "speed": {"min": 0.05, "max": 1.0},
-         "basis": {"kind": "rectangular", "count": 24}},
-        {"name": "right", "path": {"circle": {"center": [3.0, 1.0], "radius": 0.6}},
-         "footprint": {"radius": 0.9}, "consumption": 2.0, "speed": {"min": 0.05, "max": 0.8},
-         "basis": {"kind": "rectangular", "count": 12}},
+        {
+            "name": "left",
+            "path": {"circle": {"center": [1.0, 1.0], "radius": 0.6}},
+            "footprint": {"radius": 0.9},
+            "consumption": 3.0,
+            "speed": {"min": 0.05, "max": 1.0},
+            "basis": {"kind": "rectangular", "count": 24},
+        },
+        {
+            "name": "right",
+            "path": {"circle": {"center": [3.0, 1.0], "radius": 0.6}},
+            "footprint": {"radius": 0.9},
+            "consumption": 2.0,
+            "speed": {"min": 0.05, "max": 0.8},
+            "basis": {"kind": "rectangular", "count": 12},
+        },
     ],
 }
 
@@ -46,8 +58,10 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     sol = solve(sc)
     write_solution(sol, d / "solution.json")
     duration = 60.0
-    write_simulation(d / "optimal.json", simulate(sc, sol, duration, samples=120,
-                                                  snapshot_times=np.linspace(0, duration, 7)))
+    write_simulation(
+        d / "optimal.json",
+        simulate(sc, sol, duration, samples=120, snapshot_times=np.linspace(0, duration, 7)),
+    )
     const = [SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in sc.robots]
     write_simulation(d / "constant.json", simulate(sc, const, duration, samples=120))
     # A simulation of a different scenario (one robot), to be refused.
@@ -70,15 +84,18 @@ def _png_size(path: Path) -> tuple[int, int]:
         return im.size
 
 
-@pytest.mark.parametrize(("kind", "extra"), [
-    ("map", ["--zones"]),
-    ("speed", ["--solution", "solution.json", "--robot", "right"]),
-    ("speed", ["--solution", "solution.json"]),
-    ("surface", ["--simulation", "optimal.json"]),
-    ("snapshot", ["--simulation", "optimal.json", "--time", "20"]),
-    ("max-field", ["--simulation", "optimal.json", "--simulation", "constant.json"]),
-    ("slack", ["--solution", "solution.json"]),
-])
+@pytest.mark.parametrize(
+    ("kind", "extra"),
+    [
+        ("map", ["--zones"]),
+        ("speed", ["--solution", "solution.json", "--robot", "right"]),
+        ("speed", ["--solution", "solution.json"]),
+        ("surface", ["--simulation", "optimal.json"]),
+        ("snapshot", ["--simulation", "optimal.json", "--time", "20"]),
+        ("max-field", ["--simulation", "optimal.json", "--simulation", "constant.json"]),
+        ("slack", ["--solution", "solution.json"]),
+    ],
+)
 def test_plot_writes_each_kind(files: Path, kind: str, extra: list[str], tmp_path: Path) -> None:
     out = tmp_path / f"{kind}.png"
     args = [a if not a.endswith(".json") else files / a for a in extra]
@@ -93,31 +110,54 @@ def test_plot_writes_each_kind(files: Path, kind: str, extra: list[str], tmp_pat
 def test_plot_speed_of_all_robots_stacks_one_row_per_robot(files: Path, tmp_path: Path) -> None:
     one, both = tmp_path / "one.png", tmp_path / "both.png"
     for out, extra in ((one, ["--robot", "left"]), (both, [])):
-        res = _run("plot", files / "scenario.yaml", "--kind", "speed", "--solution",
-                   files / "solution.json", "-o", out, "--dpi", 40, *extra)
+        res = _run(
+            "plot",
+            files / "scenario.yaml",
+            "--kind",
+            "speed",
+            "--solution",
+            files / "solution.json",
+            "-o",
+            out,
+            "--dpi",
+            40,
+            *extra,
+        )
         assert res.exit_code == 0, res.output
     # 4 in per robot row: two rows are twice as tall.
     assert _png_size(both)[1] == 2 * _png_size(one)[1]
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["--kind", "pie"], "--kind must be one of map, speed"),
-    (["--kind", "speed"], "--kind speed needs --solution FILE"),
-    (["--kind", "surface"], "--kind surface needs --simulation FILE"),
-    (["--kind", "map", "-o", "x.jpg"], "the file name must end in .png or .svg or .pdf"),
-    (["--kind", "snapshot", "--simulation", "constant.json", "--time", "3"],
-     "the simulation file has no field snapshots"),
-    (["--kind", "snapshot", "--simulation", "optimal.json", "--time", "3"],
-     "not a snapshot time of the simulation"),
-    (["--kind", "surface", "--simulation", "other.json"],
-     "the simulation has robots ['left'] and 45 points but the scenario has robots "
-     "['left', 'right']"),
-    (["--kind", "speed", "--solution", "missing.json"], "missing.json"),
-    (["--kind", "speed", "--solution", "solution.json", "--robot", "mid"],
-     "--robot 'mid' is not in the scenario"),
-])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--kind", "pie"], "--kind must be one of map, speed"),
+        (["--kind", "speed"], "--kind speed needs --solution FILE"),
+        (["--kind", "surface"], "--kind surface needs --simulation FILE"),
+        (["--kind", "map", "-o", "x.jpg"], "the file name must end in .png or .svg or .pdf"),
+        (
+            ["--kind", "snapshot", "--simulation", "constant.json", "--time", "3"],
+            "the simulation file has no field snapshots",
+        ),
+        (
+            ["--kind", "snapshot", "--simulation", "optimal.json", "--time", "3"],
+            "not a snapshot time of the simulation",
+        ),
+        (
+            ["--kind", "surface", "--simulation", "other.json"],
+            "the simulation has robots ['left'] and 45 points but the scenario has robots "
+            "['left', 'right']",
+        ),
+        (["--kind", "speed", "--solution", "missing.json"], "missing.json"),
+        (
+            ["--kind", "speed", "--solution", "solution.json", "--robot", "mid"],
+            "--robot 'mid' is not in the scenario",
+        ),
+    ],
+)
 def test_plot_bad_input_exits_2_and_writes_nothing(
-        files: Path, tmp_path: Path, args: list[str], message: str) -> None:
+    files: Path, tmp_path: Path, args: list[str], message: str
+) -> None:
     args = [str(files / a) if a.endswith(".json") else a for a in args]
     out = tmp_path / "fig.png"
     if "-o" not in args:
@@ -139,9 +179,23 @@ def test_animate_writes_gif_and_mp4(files: Path, tmp_path: Path) -> None:
     from PIL import Image
 
     gif, mp4 = tmp_path / "a.gif", tmp_path / "a.mp4"
-    res = _run("animate", files / "scenario.yaml", "--solution", files / "solution.json",
-               "--simulation", files / "optimal.json", "-o", gif, "-o", mp4, "--frames", 4,
-               "--dpi", 30, "--no-progress")
+    res = _run(
+        "animate",
+        files / "scenario.yaml",
+        "--solution",
+        files / "solution.json",
+        "--simulation",
+        files / "optimal.json",
+        "-o",
+        gif,
+        "-o",
+        mp4,
+        "--frames",
+        4,
+        "--dpi",
+        30,
+        "--no-progress",
+    )
     assert res.exit_code == 0, res.output
     with Image.open(gif) as im:
         assert im.n_frames == 4
@@ -152,16 +206,36 @@ def test_animate_reruns_a_simulation_without_snapshots(files: Path, tmp_path: Pa
     from PIL import Image
 
     gif = tmp_path / "c.gif"
-    res = _run("animate", files / "scenario.yaml", "--simulation", files / "constant.json",
-               "-o", gif, "--frames", 3, "--dpi", 30, "--no-progress")
+    res = _run(
+        "animate",
+        files / "scenario.yaml",
+        "--simulation",
+        files / "constant.json",
+        "-o",
+        gif,
+        "--frames",
+        3,
+        "--dpi",
+        30,
+        "--no-progress",
+    )
     assert res.exit_code == 0, res.output
     with Image.open(gif) as im:
         assert im.n_frames == 3
 
 
 def test_animate_bad_suffix_exits_2_and_writes_nothing(files: Path, tmp_path: Path) -> None:
-    res = _run("animate", files / "scenario.yaml", "--simulation", files / "optimal.json",
-               "-o", tmp_path / "a.gif", "-o", tmp_path / "a.avi", "--no-progress")
+    res = _run(
+        "animate",
+        files / "scenario.yaml",
+        "--simulation",
+        files / "optimal.json",
+        "-o",
+        tmp_path / "a.gif",
+        "-o",
+        tmp_path / "a.avi",
+        "--no-progress",
+    )
     assert res.exit_code == 2
     assert "must end in .gif or .mp4" in res.stderr
     assert list(tmp_path.iterdir()) == []
@@ -171,9 +245,23 @@ def test_report_writes_one_self_contained_file(files: Path, tmp_path: Path) -> N
     import json
 
     out = tmp_path / "r.html"
-    res = _run("report", files / "scenario.yaml", "--solution", files / "solution.json",
-               "--simulation", files / "optimal.json", "--simulation", files / "constant.json",
-               "-o", out, "--frames", 5, "--no-progress", "--title", "test report")
+    res = _run(
+        "report",
+        files / "scenario.yaml",
+        "--solution",
+        files / "solution.json",
+        "--simulation",
+        files / "optimal.json",
+        "--simulation",
+        files / "constant.json",
+        "-o",
+        out,
+        "--frames",
+        5,
+        "--no-progress",
+        "--title",
+        "test report",
+    )
     assert res.exit_code == 0, res.output
     text = out.read_text(encoding="utf-8")
     assert "<title>test report</title>" in text
@@ -189,8 +277,17 @@ def test_report_writes_one_self_contained_file(files: Path, tmp_path: Path) -> N
 
 def test_report_mismatched_simulation_exits_2(files: Path, tmp_path: Path) -> None:
     out = tmp_path / "r.html"
-    res = _run("report", files / "scenario.yaml", "--solution", files / "solution.json",
-               "--simulation", files / "other.json", "-o", out, "--no-progress")
+    res = _run(
+        "report",
+        files / "scenario.yaml",
+        "--solution",
+        files / "solution.json",
+        "--simulation",
+        files / "other.json",
+        "-o",
+        out,
+        "--no-progress",
+    )
     assert res.exit_code == 2
     assert "pass the simulation of the same scenario" in res.stderr
     assert not out.exists()

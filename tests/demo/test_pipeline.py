@@ -13,8 +13,10 @@ def test_three_robots_with_heterogeneous_footprints_on_different_closed_paths() 
     assert len(sc.robots) == 3
     radii = [r.footprint_radius for r in sc.robots]
     assert len(set(radii)) == 3
-    kinds = [next(iter(set(r["path"]) - {"tolerance"}))
-             for r in yaml.safe_load(demo_scenario_text())["robots"]]
+    kinds = [
+        next(iter(set(r["path"]) - {"tolerance"}))
+        for r in yaml.safe_load(demo_scenario_text())["robots"]
+    ]
     assert kinds == ["rounded_rectangle", "circle", "ellipse"]
     lengths = [r.path.length for r in sc.robots]
     assert len({round(x, 6) for x in lengths}) == 3

@@ -17,9 +17,12 @@ import pytest
 SCENARIO: dict[str, Any] = {
     "points": {
         "grid": {"rectangle": [0.0, 0.0, 4.0, 2.0], "spacing": 0.5},
-        "production": {"base": 0.02, "bumps": [
-            {"center": [1.0, 1.8], "sigma": 0.35, "amplitude": 0.6},
-        ]},
+        "production": {
+            "base": 0.02,
+            "bumps": [
+                {"center": [1.0, 1.8], "sigma": 0.35, "amplitude": 0.6},
+            ],
+        },
     },
     "robots": [
         {

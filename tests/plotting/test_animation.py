@@ -26,8 +26,10 @@ def stopped_run(scenario: Any, solution: Any) -> tuple[Any, float]:
     """The optimal run with robot 'right' waiting 6 s at s = 1 m; returns (sim, t_stop)."""
     duration = 40.0
     prof = [r.profile for r in solution.robots]
-    trs = [Trajectory.from_profile(prof[0], 0.0, duration),
-           Trajectory.from_profile(prof[1], 0.0, duration).with_stops([(1.0, 6.0)])]
+    trs = [
+        Trajectory.from_profile(prof[0], 0.0, duration),
+        Trajectory.from_profile(prof[1], 0.0, duration).with_stops([(1.0, 6.0)]),
+    ]
     # The robot leaves s = 0 at t = 0, so it reaches s = 1 m after time_to(1) seconds.
     t_stop = float(prof[1].time_to(1.0))
     snaps = np.sort(np.r_[np.linspace(0.0, duration, 9), t_stop + 3.0])
@@ -49,7 +51,8 @@ def test_waiting_flags_cover_exactly_the_stop(scenario: Any, stopped_run: Any) -
 
 
 def test_frames_follow_the_snapshots_and_show_the_waiting_robot(
-        scenario: Any, stopped_run: Any) -> None:
+    scenario: Any, stopped_run: Any
+) -> None:
     sim, t_stop = stopped_run
     frames = render_frames(scenario, sim, n_frames=None, progress=False, dpi=40)
     np.testing.assert_array_equal(frames.times, sim.snapshot_times)
@@ -59,8 +62,10 @@ def test_frames_follow_the_snapshots_and_show_the_waiting_robot(
     assert frames.waiting[k].tolist() == [False, True]
     assert not frames.waiting[0].any()
     # Consecutive frames differ (robots move, circles grow).
-    diffs = [np.abs(frames.images[i + 1].astype(int) - frames.images[i]).sum()
-             for i in range(len(frames) - 1)]
+    diffs = [
+        np.abs(frames.images[i + 1].astype(int) - frames.images[i]).sum()
+        for i in range(len(frames) - 1)
+    ]
     assert min(diffs) > 0
 
 
@@ -101,15 +106,15 @@ def test_ensure_snapshots_reruns_exactly(scenario: Any, solution: Any) -> None:
     assert ensure_snapshots(scenario, direct) is direct
 
 
-def test_ensure_snapshots_refuses_a_run_it_cannot_reproduce(
-        scenario: Any, solution: Any) -> None:
+def test_ensure_snapshots_refuses_a_run_it_cannot_reproduce(scenario: Any, solution: Any) -> None:
     warm = simulate(scenario, solution, 20.0, samples=20, initial_field=5.0)
     with pytest.raises(InputError, match="does not reproduce its final field"):
         ensure_snapshots(scenario, warm)
 
 
 def test_bad_suffix_is_refused_and_nothing_written(
-        scenario: Any, simulations: Any, tmp_path: Path) -> None:
+    scenario: Any, simulations: Any, tmp_path: Path
+) -> None:
     opt, _ = simulations
     with pytest.raises(InputError, match=r"must end in \.gif or \.mp4"):
         animate(scenario, opt, tmp_path / "a.avi", n_frames=2, progress=False)

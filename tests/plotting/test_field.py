@@ -25,7 +25,8 @@ def test_marker_area_is_proportional_to_the_field() -> None:
 
 
 def test_snapshot_circle_sizes_are_proportional_to_the_simulated_field(
-        scenario: Any, simulations: Any) -> None:
+    scenario: Any, simulations: Any
+) -> None:
     opt, _ = simulations
     k = 6
     field = np.asarray(opt.snapshots[k])
@@ -43,8 +44,7 @@ def test_snapshot_circle_sizes_are_proportional_to_the_simulated_field(
     assert art.time.get_text() == f"t = {opt.snapshot_times[k]:.1f} s"
 
 
-def test_snapshot_draws_footprints_at_positions_and_marks_waiting_robots(
-        scenario: Any) -> None:
+def test_snapshot_draws_footprints_at_positions_and_marks_waiting_robots(scenario: Any) -> None:
     field = np.ones(len(scenario.points.xy))
     pos = np.array([[1.0, 1.6], [3.6, 1.0]])
     art = plot_field_snapshot(scenario, field, pos, waiting=[False, True], reference=2.0)
@@ -66,8 +66,7 @@ def test_snapshot_draws_footprints_at_positions_and_marks_waiting_robots(
     np.testing.assert_allclose(art.points.get_sizes(), CIRCLE_MAX_AREA)
 
 
-def test_surface_heights_are_the_field_and_robots_sit_at_their_positions(
-        scenario: Any) -> None:
+def test_surface_heights_are_the_field_and_robots_sit_at_their_positions(scenario: Any) -> None:
     xy = np.asarray(scenario.points.xy)
     field = xy[:, 0]  # z = x: a plane rising from 0 to 4 along x
     pos = np.array([[1.6, 1.0], [2.4, 1.0]])
@@ -104,5 +103,6 @@ def test_dense_grids_get_smaller_circles_still_proportional_to_the_field() -> No
     ax = Figure(figsize=(15.0, 4.8), layout="constrained").subplots(1, 3)[0]
     art = plot_field_snapshot(sc, field, ax=ax)
     assert art.max_area < CIRCLE_MAX_AREA
-    np.testing.assert_allclose(art.points.get_sizes() / field, art.max_area / field.max(),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        art.points.get_sizes() / field, art.max_area / field.max(), rtol=1e-12
+    )

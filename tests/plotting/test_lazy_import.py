@@ -13,6 +13,5 @@ def test_importing_persimon_and_its_figure_packages_does_not_import_matplotlib()
         "bad = sorted(top & {'matplotlib', 'mpl_toolkits'})\n"
         "assert not bad, bad\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=False)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr

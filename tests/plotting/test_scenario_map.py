@@ -17,8 +17,7 @@ def _luminance(rgba: np.ndarray) -> np.ndarray:
     return 0.2126 * rgba[:, 0] + 0.7152 * rgba[:, 1] + 0.0722 * rgba[:, 2]
 
 
-def test_points_are_the_scenario_points_coloured_monotonically_in_production(
-        scenario: Any) -> None:
+def test_points_are_the_scenario_points_coloured_monotonically_in_production(scenario: Any) -> None:
     art = plot_scenario(scenario)
     render(art.ax.figure)
     xy = np.asarray(scenario.points.xy)
@@ -58,8 +57,10 @@ def test_zones_are_drawn_on_each_member_path_with_their_stop_points() -> None:
 
     # Move the right circle over the left one: the paths now cross, so there is a zone.
     data = {**SCENARIO, "robots": [dict(SCENARIO["robots"][0]), dict(SCENARIO["robots"][1])]}
-    data["robots"][1]["path"] = {"circle": {"center": [1.8, 1.0], "radius": 0.6},
-                                 "tolerance": 0.002}
+    data["robots"][1]["path"] = {
+        "circle": {"center": [1.8, 1.0], "radius": 0.6},
+        "tolerance": 0.002,
+    }
     sc = build_scenario(data)
     zones = find_zones(sc)
     assert zones
@@ -73,8 +74,9 @@ def test_zones_are_drawn_on_each_member_path_with_their_stop_points() -> None:
         path = by_name[m.name].path
         np.testing.assert_allclose(stretch[0], path.point_at(m.entry), atol=1e-9)
         np.testing.assert_allclose(stretch[-1], path.point_at(m.exit), atol=1e-9)
-        np.testing.assert_allclose(art.zones[2 * k + 1].get_xydata()[0], path.point_at(m.stop),
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            art.zones[2 * k + 1].get_xydata()[0], path.point_at(m.stop), atol=1e-9
+        )
 
 
 def test_draws_into_given_axes_and_returns_it(scenario: Any) -> None:

@@ -31,7 +31,8 @@ def test_max_field_alone(simulations: Any) -> None:
 
 
 def test_slack_map_is_the_solution_slack_and_rings_the_binding_points(
-        scenario: Any, solution: Any) -> None:
+    scenario: Any, solution: Any
+) -> None:
     art = plot_slack(scenario, solution)
     render(art.ax.figure)
     np.testing.assert_array_equal(art.points.get_array(), solution.slack)
@@ -40,9 +41,12 @@ def test_slack_map_is_the_solution_slack_and_rings_the_binding_points(
     np.testing.assert_array_equal(art.binding.get_offsets(), xy[solution.binding])
     # Independent check of what "binding" means: those points have the smallest slack,
     # equal to the margin.
-    np.testing.assert_allclose(solution.slack[solution.binding], solution.stability_margin,
-                               rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(
+        solution.slack[solution.binding], solution.stability_margin, rtol=1e-6, atol=1e-9
+    )
     assert f"{solution.stability_margin:.4g}" in art.ax.get_title()
     assert art.colorbar is not None
-    assert art.colorbar.mappable.get_clim() == (pytest.approx(solution.slack.min()),
-                                                pytest.approx(solution.slack.max()))
+    assert art.colorbar.mappable.get_clim() == (
+        pytest.approx(solution.slack.min()),
+        pytest.approx(solution.slack.max()),
+    )

@@ -15,7 +15,8 @@ from .conftest import render
 
 
 def test_step_line_is_low_exactly_on_the_cells_the_lp_slowed_down(
-        scenario: Any, solution: Any) -> None:
+    scenario: Any, solution: Any
+) -> None:
     prof = solution.robots[0].profile
     art = plot_speed_profile(scenario, solution, 0)
     render(art.speed_ax.figure)

@@ -17,8 +17,7 @@ from persimon.report import render_report, write_report
 
 
 def _data(text: str) -> dict[str, Any]:
-    m = re.search(r'<script type="application/json" id="persimon-data">(.*?)</script>', text,
-                  re.S)
+    m = re.search(r'<script type="application/json" id="persimon-data">(.*?)</script>', text, re.S)
     assert m is not None
     return json.loads(m.group(1))
 
@@ -49,8 +48,10 @@ def test_report_carries_the_solution_numbers(built: Any, report_file: Path) -> N
     periods = re.search(r'<table id="periods-table">.*?</table>', text, re.S)
     assert periods is not None
     for r, rob in enumerate(sol.robots):
-        assert f"<td>{rob.name}</td><td>{rob.period:.4g}</td>" \
-               f"<td>{sol.constant_speed.periods[r]:.4g}</td>" in periods.group(0)
+        assert (
+            f"<td>{rob.name}</td><td>{rob.period:.4g}</td>"
+            f"<td>{sol.constant_speed.periods[r]:.4g}</td>" in periods.group(0)
+        )
     assert '<figure id="stability-margin"' in text
     assert '<div id="animation-player"' in text
 
@@ -58,8 +59,11 @@ def test_report_carries_the_solution_numbers(built: Any, report_file: Path) -> N
 def test_every_figure_and_frame_is_an_embedded_png(built: Any, report_file: Path) -> None:
     text = report_file.read_text(encoding="utf-8")
     for key in built.figures:
-        m = re.search(rf'<figure id="figure-{re.escape(key)}"><img alt="[^"]*" '
-                      r'src="data:image/png;base64,([^"]+)"', text)
+        m = re.search(
+            rf'<figure id="figure-{re.escape(key)}"><img alt="[^"]*" '
+            r'src="data:image/png;base64,([^"]+)"',
+            text,
+        )
         assert m is not None, key
         assert base64.b64decode(m.group(1))[:8] == b"\x89PNG\r\n\x1a\n"
     frames = _data(text)["animation"]["frames"]
@@ -75,8 +79,7 @@ def test_text_is_escaped(built: Any) -> None:
     assert "</script>" not in _data(text).__repr__()
 
 
-def test_mismatched_solution_is_refused_and_nothing_written(
-        built: Any, tmp_path: Path) -> None:
+def test_mismatched_solution_is_refused_and_nothing_written(built: Any, tmp_path: Path) -> None:
     from persimon.scenario import scenario_from_dict
 
     from .conftest import SCENARIO

@@ -14,12 +14,15 @@ __all__ = ["demo_command"]
 
 @command("demo")
 def demo_command(
-    out: Annotated[Path, typer.Option(
-        "--out", "-o", help="Directory for every output file.")] = Path("persimon-demo"),
-    quick: Annotated[bool, typer.Option(
-        "--quick", help="Fewer animation frames, lower resolution.")] = False,
-    progress: Annotated[bool, typer.Option("--progress/--no-progress",
-                                           help="Progress bar on stderr.")] = True,
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Directory for every output file.")
+    ] = Path("persimon-demo"),
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Fewer animation frames, lower resolution.")
+    ] = False,
+    progress: Annotated[
+        bool, typer.Option("--progress/--no-progress", help="Progress bar on stderr.")
+    ] = True,
 ) -> None:
     """Run the demo: three robots with heterogeneous footprints over a production map with
     hot spots, solved for the maximum stability margin and simulated at the optimal and at

@@ -31,8 +31,9 @@ PLOT_KINDS = {
 _IMAGE_SUFFIXES = (".png", ".svg", ".pdf")
 
 
-def _load_inputs(scenario_path: Path, solution_path: Path | None,
-                 simulation_paths: list[Path]) -> tuple[Any, Any, list[Any]]:
+def _load_inputs(
+    scenario_path: Path, solution_path: Path | None, simulation_paths: list[Path]
+) -> tuple[Any, Any, list[Any]]:
     from persimon.controllers import load_solution
     from persimon.scenario import load_scenario
     from persimon.sim import load_simulation
@@ -101,24 +102,36 @@ def _instant(sim: Any, time: float | None) -> tuple[float, np.ndarray]:
 @command("plot")
 def plot_command(
     scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
-    kind: Annotated[str, typer.Option(
-        "--kind", "-k",
-        help="map, speed, surface, snapshot, max-field or slack.")] = "map",
-    output: Annotated[Path, typer.Option(
-        "--output", "-o", help="Image to write (.png, .svg or .pdf).")] = Path("figure.png"),
-    solution: Annotated[Path | None, typer.Option(
-        "--solution", help="Solution file (speed, slack).")] = None,
-    simulation: Annotated[list[Path] | None, typer.Option(
-        "--simulation",
-        help="Simulation file (surface, snapshot, max-field); give it twice for max-field to "
-             "compare two runs (e.g. optimal, then constant speed).")] = None,
-    robot: Annotated[str | None, typer.Option(
-        "--robot", help="speed: only this robot (name); all robots by default.")] = None,
-    time: Annotated[float | None, typer.Option(
-        "--time", help="surface, snapshot: a snapshot time (s); the end of the run by "
-                       "default.")] = None,
-    zones: Annotated[bool, typer.Option(
-        "--zones/--no-zones", help="map: draw the collision zones.")] = False,
+    kind: Annotated[
+        str, typer.Option("--kind", "-k", help="map, speed, surface, snapshot, max-field or slack.")
+    ] = "map",
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="Image to write (.png, .svg or .pdf).")
+    ] = Path("figure.png"),
+    solution: Annotated[
+        Path | None, typer.Option("--solution", help="Solution file (speed, slack).")
+    ] = None,
+    simulation: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--simulation",
+            help="Simulation file (surface, snapshot, max-field); give it twice for max-field to "
+            "compare two runs (e.g. optimal, then constant speed).",
+        ),
+    ] = None,
+    robot: Annotated[
+        str | None,
+        typer.Option("--robot", help="speed: only this robot (name); all robots by default."),
+    ] = None,
+    time: Annotated[
+        float | None,
+        typer.Option(
+            "--time", help="surface, snapshot: a snapshot time (s); the end of the run by default."
+        ),
+    ] = None,
+    zones: Annotated[
+        bool, typer.Option("--zones/--no-zones", help="map: draw the collision zones.")
+    ] = False,
     dpi: Annotated[float, typer.Option("--dpi", help="Resolution of raster output.")] = 100.0,
 ) -> None:
     """Draw one figure of a scenario, solution or simulation to an image file."""
@@ -161,15 +174,18 @@ def plot_command(
         t, field = _instant(sims[0], time)
         pos, waiting = plotting.robot_states(sc, sims[0], [t])
         if kind == "surface":
-            fig = plotting.plot_field_surface(sc, field, pos[0],
-                                              title=f"Field at t = {t:.1f} s").ax.figure
+            fig = plotting.plot_field_surface(
+                sc, field, pos[0], title=f"Field at t = {t:.1f} s"
+            ).ax.figure
         else:
-            fig = plotting.plot_field_snapshot(sc, field, pos[0], time=t,
-                                               waiting=waiting[0]).ax.figure
+            fig = plotting.plot_field_snapshot(
+                sc, field, pos[0], time=t, waiting=waiting[0]
+            ).ax.figure
     elif kind == "max-field":
         labels = (sims_in[0].stem, sims_in[1].stem if len(sims_in) > 1 else "")
-        fig = plotting.plot_max_field(sims[0], sims[1] if len(sims) > 1 else None,
-                                      labels=labels).ax.figure
+        fig = plotting.plot_max_field(
+            sims[0], sims[1] if len(sims) > 1 else None, labels=labels
+        ).ax.figure
     else:
         fig = plotting.plot_slack(sc, sol).ax.figure
     _save_figure(fig, output, dpi)
@@ -179,18 +195,25 @@ def plot_command(
 @command("animate")
 def animate_command(
     scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
-    simulation: Annotated[Path, typer.Option(
-        "--simulation", help="Simulation file (persimon simulate).")],
-    output: Annotated[list[Path], typer.Option(
-        "--output", "-o", help="Animation to write, .gif or .mp4 (repeat for both).")],
-    solution: Annotated[Path | None, typer.Option(
-        "--solution", help="Solution file; checked against the scenario (optional).")] = None,
+    simulation: Annotated[
+        Path, typer.Option("--simulation", help="Simulation file (persimon simulate).")
+    ],
+    output: Annotated[
+        list[Path],
+        typer.Option("--output", "-o", help="Animation to write, .gif or .mp4 (repeat for both)."),
+    ],
+    solution: Annotated[
+        Path | None,
+        typer.Option("--solution", help="Solution file; checked against the scenario (optional)."),
+    ] = None,
     frames: Annotated[int, typer.Option("--frames", help="Number of frames.", min=1)] = 60,
     fps: Annotated[float, typer.Option("--fps", help="Frames per second.", min=0.1)] = 12.0,
-    dpi: Annotated[float, typer.Option("--dpi", help="Pixels per inch (frames 6.4 x 5.6 in).",
-                                       min=10)] = 80.0,
-    progress: Annotated[bool, typer.Option("--progress/--no-progress",
-                                           help="Progress bar on stderr.")] = True,
+    dpi: Annotated[
+        float, typer.Option("--dpi", help="Pixels per inch (frames 6.4 x 5.6 in).", min=10)
+    ] = 80.0,
+    progress: Annotated[
+        bool, typer.Option("--progress/--no-progress", help="Progress bar on stderr.")
+    ] = True,
 ) -> None:
     """Animate a simulation to GIF and/or MP4 (ffmpeg from the imageio-ffmpeg wheel).
 
@@ -213,17 +236,24 @@ def animate_command(
 def report_command(
     scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
     solution: Annotated[Path, typer.Option("--solution", help="Solution file (persimon solve).")],
-    output: Annotated[Path, typer.Option(
-        "--output", "-o", help="HTML file to write.")] = Path("report.html"),
-    simulation: Annotated[list[Path] | None, typer.Option(
-        "--simulation", help="Simulation file(s); the first is animated, the first two are "
-                             "compared.")] = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="HTML file to write.")] = Path(
+        "report.html"
+    ),
+    simulation: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--simulation",
+            help="Simulation file(s); the first is animated, the first two are compared.",
+        ),
+    ] = None,
     frames: Annotated[int, typer.Option("--frames", help="Animation frames.", min=1)] = 40,
-    zones: Annotated[bool, typer.Option(
-        "--zones/--no-zones", help="Draw the collision zones on the map.")] = False,
+    zones: Annotated[
+        bool, typer.Option("--zones/--no-zones", help="Draw the collision zones on the map.")
+    ] = False,
     title: Annotated[str, typer.Option("--title", help="Page title.")] = "persimon report",
-    progress: Annotated[bool, typer.Option("--progress/--no-progress",
-                                           help="Progress bar on stderr.")] = True,
+    progress: Annotated[
+        bool, typer.Option("--progress/--no-progress", help="Progress bar on stderr.")
+    ] = True,
 ) -> None:
     """Write one self-contained HTML report (opens offline): scenario, solution table,
     figures and an animation player."""
@@ -251,6 +281,7 @@ def report_command(
     if sims:
         fr = render_frames(sc, sims[0], n_frames=frames, progress=progress)
         pngs_frames, times = fr.pngs(), fr.times
-    write_report(output, sc, sol, named, figures=pngs, frames=pngs_frames, frame_times=times,
-                 title=title)
+    write_report(
+        output, sc, sol, named, figures=pngs, frames=pngs_frames, frame_times=times, title=title
+    )
     typer.echo(f"wrote {output}")

@@ -94,32 +94,53 @@ class DemoResult:
         sol = self.solution
         cs = sol.constant_speed
         rows = [
-            ("stability margin (field units/s)", f"{self.margin_optimal:.4g}",
-             f"{self.margin_constant:.4g}"),
-            ("peak field over the run", f"{self.sim_optimal.peak_field:.4g}",
-             f"{self.sim_constant.peak_field:.4g}"),
-            ("final max field", f"{float(np.max(self.sim_optimal.final_field)):.4g}",
-             f"{float(np.max(self.sim_constant.final_field)):.4g}"),
+            (
+                "stability margin (field units/s)",
+                f"{self.margin_optimal:.4g}",
+                f"{self.margin_constant:.4g}",
+            ),
+            (
+                "peak field over the run",
+                f"{self.sim_optimal.peak_field:.4g}",
+                f"{self.sim_constant.peak_field:.4g}",
+            ),
+            (
+                "final max field",
+                f"{float(np.max(self.sim_optimal.final_field)):.4g}",
+                f"{float(np.max(self.sim_constant.final_field)):.4g}",
+            ),
         ]
         for r, rob in enumerate(sol.robots):
-            rows.append((f"period of {rob.name} (s)", f"{rob.period:.4g}",
-                         f"{float(np.asarray(cs.periods)[r]):.4g}"))
+            rows.append(
+                (
+                    f"period of {rob.name} (s)",
+                    f"{rob.period:.4g}",
+                    f"{float(np.asarray(cs.periods)[r]):.4g}",
+                )
+            )
 
         def waits(stops: dict[str, tuple[Any, ...]]) -> str:
             every = [w for ws in stops.values() for w in ws]
             return f"{len(every)} ({sum(float(w.duration_s) for w in every):.1f} s)"
 
-        rows.append(("waits at collision zones (total)", waits(self.stops_optimal),
-                     waits(self.stops_constant)))
+        rows.append(
+            (
+                "waits at collision zones (total)",
+                waits(self.stops_optimal),
+                waits(self.stops_constant),
+            )
+        )
         return rows
 
     def summary_table(self) -> Any:
         """A :class:`rich.table.Table` of the results and the files written."""
         from rich.table import Table
 
-        t = Table(title=f"persimon demo: {len(self.scenario.points.xy)} points, "
-                        f"{len(self.scenario.robots)} robots, "
-                        f"{self.sim_optimal.duration:.0f} s simulated")
+        t = Table(
+            title=f"persimon demo: {len(self.scenario.points.xy)} points, "
+            f"{len(self.scenario.robots)} robots, "
+            f"{self.sim_optimal.duration:.0f} s simulated"
+        )
         t.add_column("quantity")
         t.add_column("optimal speeds", justify="right")
         t.add_column("constant max speed", justify="right")
@@ -256,8 +277,7 @@ def run_demo(
     sim_opt = simulate(scenario, motion_opt, duration, samples=600, snapshot_times=snap_times)
     sim_const = simulate(scenario, motion_const, duration, samples=600)
     files["simulation (optimal)"] = write_simulation(out / "simulation_optimal.json", sim_opt)
-    files["simulation (constant)"] = write_simulation(out / "simulation_constant.json",
-                                                      sim_const)
+    files["simulation (constant)"] = write_simulation(out / "simulation_constant.json", sim_const)
     lap("simulate")
 
     dpi = 70 if quick else 90
@@ -269,17 +289,32 @@ def run_demo(
         files[f"figure {key}"] = _write_bytes(out / f"{key}.png", png)
     lap("figures")
 
-    frames = animate(scenario, sim_opt, [out / "animation.gif", out / "animation.mp4"],
-                     n_frames=None, fps=12.0, dpi=60 if quick else 80, progress=progress,
-                     title="optimal speeds: circle area proportional to the field")
+    frames = animate(
+        scenario,
+        sim_opt,
+        [out / "animation.gif", out / "animation.mp4"],
+        n_frames=None,
+        fps=12.0,
+        dpi=60 if quick else 80,
+        progress=progress,
+        title="optimal speeds: circle area proportional to the field",
+    )
     files["animation (GIF)"] = out / "animation.gif"
     files["animation (MP4)"] = out / "animation.mp4"
     lap("animation")
 
     files["report"] = write_report(
-        out / "report.html", scenario, solution, sims, figures=pngs, frames=frames.pngs(),
-        frame_times=frames.times, fps=frames.fps, title="persimon demo report",
+        out / "report.html",
+        scenario,
+        solution,
+        sims,
+        figures=pngs,
+        frames=frames.pngs(),
+        frame_times=frames.times,
+        fps=frames.fps,
+        title="persimon demo report",
     )
     lap("report")
-    return DemoResult(out, scenario, solution, sim_opt, sim_const, stops_opt, stops_const, files,
-                      seconds)
+    return DemoResult(
+        out, scenario, solution, sim_opt, sim_const, stops_opt, stops_const, files, seconds
+    )

@@ -75,8 +75,9 @@ class Frames:
         """
         from PIL import Image
 
-        first = Image.fromarray(self.images[0]).quantize(colors=128,
-                                                         method=Image.Quantize.MEDIANCUT)
+        first = Image.fromarray(self.images[0]).quantize(
+            colors=128, method=Image.Quantize.MEDIANCUT
+        )
         return [first] + [
             Image.fromarray(im).quantize(palette=first, dither=Image.Dither.NONE)
             for im in self.images[1:]
@@ -137,8 +138,13 @@ def ensure_snapshots(scenario: Any, simulation: Any, n_frames: int = 60) -> Any:
 
     t0 = float(simulation.t_start)
     times = np.linspace(t0, t0 + float(simulation.duration), int(n_frames) + 1)
-    rerun = simulate(scenario, list(simulation.trajectories), float(simulation.duration),
-                     samples=max(2, int(np.size(simulation.times))), snapshot_times=times)
+    rerun = simulate(
+        scenario,
+        list(simulation.trajectories),
+        float(simulation.duration),
+        samples=max(2, int(np.size(simulation.times))),
+        snapshot_times=times,
+    )
     want = np.asarray(simulation.final_field, dtype=np.float64)
     got = np.asarray(rerun.final_field, dtype=np.float64)
     scale = max(1.0, float(np.max(np.abs(want), initial=0.0)))
@@ -152,8 +158,9 @@ def ensure_snapshots(scenario: Any, simulation: Any, n_frames: int = 60) -> Any:
     return rerun
 
 
-def robot_states(scenario: Any, simulation: Any, times: ArrayLike
-                 ) -> tuple[FloatArray, NDArray[np.bool_]]:
+def robot_states(
+    scenario: Any, simulation: Any, times: ArrayLike
+) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Robot positions and waiting flags at ``times``.
 
     Parameters
@@ -242,8 +249,15 @@ def render_frames(
     fig = Figure(figsize=size, dpi=dpi, layout="constrained")
     canvas: Any = FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    art = plot_field_snapshot(scenario, fields[0], positions[0], ax, time=float(times[0]),
-                              waiting=waiting[0], reference=reference)
+    art = plot_field_snapshot(
+        scenario,
+        fields[0],
+        positions[0],
+        ax,
+        time=float(times[0]),
+        waiting=waiting[0],
+        reference=reference,
+    )
     if title:
         ax.set_title(title)
     # Freeze the layout after the first draw: constrained layout would otherwise re-solve it
@@ -277,9 +291,14 @@ class _Progress:
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
-        self._bar = Progress("[progress.description]{task.description}", BarColumn(),
-                             MofNCompleteColumn(), TimeRemainingColumn(),
-                             console=Console(stderr=True), transient=True)
+        self._bar = Progress(
+            "[progress.description]{task.description}",
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+            transient=True,
+        )
         self._bar.__enter__()
         task = self._bar.add_task(self.what, total=self.total)
         return lambda: self._bar.advance(task)
@@ -291,8 +310,15 @@ class _Progress:
 
 def _write_gif(tmp: Path, frames: Frames) -> None:
     first, *rest = frames.paletted()
-    first.save(tmp, format="GIF", save_all=True, append_images=rest,
-               duration=round(1000 / frames.fps), loop=0, optimize=False)
+    first.save(
+        tmp,
+        format="GIF",
+        save_all=True,
+        append_images=rest,
+        duration=round(1000 / frames.fps),
+        loop=0,
+        optimize=False,
+    )
 
 
 def _write_mp4(tmp: Path, frames: Frames) -> None:
@@ -302,8 +328,15 @@ def _write_mp4(tmp: Path, frames: Frames) -> None:
     # yuv420p (what every player decodes) needs even sizes; pad by edge replication.
     ph, pw = (-h) % 2, (-w) % 2
     writer = imageio_ffmpeg.write_frames(
-        str(tmp), (w + pw, h + ph), fps=frames.fps, codec="libx264", pix_fmt_in="rgb24",
-        pix_fmt_out="yuv420p", macro_block_size=1, quality=7, ffmpeg_log_level="error",
+        str(tmp),
+        (w + pw, h + ph),
+        fps=frames.fps,
+        codec="libx264",
+        pix_fmt_in="rgb24",
+        pix_fmt_out="yuv420p",
+        macro_block_size=1,
+        quality=7,
+        ffmpeg_log_level="error",
         output_params=["-f", "mp4"],
     )
     writer.send(None)
@@ -376,8 +409,16 @@ def animate(
         if Path(p).suffix.lower() not in ANIMATION_FORMATS:
             msg = f"animation file {str(p)!r} must end in .gif or .mp4"
             raise InputError(msg)
-    frames = render_frames(scenario, simulation, n_frames=n_frames, fps=fps, size=size,
-                           dpi=dpi, progress=progress, title=title)
+    frames = render_frames(
+        scenario,
+        simulation,
+        n_frames=n_frames,
+        fps=fps,
+        size=size,
+        dpi=dpi,
+        progress=progress,
+        title=title,
+    )
     for p in paths:
         write_animation(frames, p)
     return frames

@@ -41,8 +41,9 @@ FloatArray = NDArray[np.float64]
 CIRCLE_MAX_AREA = 120.0
 
 
-def field_marker_area(field: ArrayLike, reference: float, max_area: float = CIRCLE_MAX_AREA
-                      ) -> FloatArray:
+def field_marker_area(
+    field: ArrayLike, reference: float, max_area: float = CIRCLE_MAX_AREA
+) -> FloatArray:
     """Marker areas proportional to the field: ``max_area * field / reference`` (pt²).
 
     A zero field gives a zero-area (invisible) marker, as in the paper's snapshots where the
@@ -61,13 +62,14 @@ def field_marker_area(field: ArrayLike, reference: float, max_area: float = CIRC
 def _positions(scenario: Any, positions: ArrayLike | None) -> FloatArray:
     n_robots = len(scenario.robots)
     if positions is None:
-        return np.array([np.asarray(r.path.point_at(float(getattr(r, "start", 0.0))))
-                         for r in scenario.robots], dtype=np.float64).reshape(n_robots, 2)
+        return np.array(
+            [np.asarray(r.path.point_at(float(getattr(r, "start", 0.0)))) for r in scenario.robots],
+            dtype=np.float64,
+        ).reshape(n_robots, 2)
     pos = np.asarray(positions, dtype=np.float64)
     if pos.shape != (n_robots, 2):
         msg = (
-            f"positions must be one (x, y) per robot, shape ({n_robots}, 2) "
-            f"(got shape {pos.shape})"
+            f"positions must be one (x, y) per robot, shape ({n_robots}, 2) (got shape {pos.shape})"
         )
         raise InputError(msg)
     return pos
@@ -147,13 +149,22 @@ def plot_field_surface(
     # A regular grid makes Delaunay emit slivers of zero area along straight borders; they
     # draw as nothing but upset shading, so mask them.
     a, b, c = (xy[tri.triangles[:, k]] for k in range(3))
-    area = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
-                        - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    area = 0.5 * np.abs(
+        (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    )
     tri.set_mask(area <= 1e-9 * float(np.max(area)))
     top = float(zmax) if zmax is not None else max(float(z.max()), 1e-12)
-    surface = ax.plot_trisurf(tri, z, cmap=FIELD_CMAP, linewidth=0, antialiased=False,
-                              alpha=0.9, vmin=0.0, vmax=max(float(z.max()), 1e-12),
-                              zorder=1)
+    surface = ax.plot_trisurf(
+        tri,
+        z,
+        cmap=FIELD_CMAP,
+        linewidth=0,
+        antialiased=False,
+        alpha=0.9,
+        vmin=0.0,
+        vmax=max(float(z.max()), 1e-12),
+        zorder=1,
+    )
     # The same piecewise-linear surface, evaluated off the points (0 outside their hull).
     interp = LinearNDInterpolator(xy, z, fill_value=0.0)
 
@@ -166,16 +177,25 @@ def plot_field_surface(
         color = robot_color(r)
         L = float(robot.path.length)
         v = np.asarray(robot.path.point_at(np.linspace(0.0, L, 400)), dtype=np.float64)
-        (pl,) = ax.plot(v[:, 0], v[:, 1], on_surface(v), color=color, lw=1.8,
-                        label=robot.name, zorder=3)
+        (pl,) = ax.plot(
+            v[:, 0], v[:, 1], on_surface(v), color=color, lw=1.8, label=robot.name, zorder=3
+        )
         paths.append(pl)
         rho = float(robot.footprint_radius)
         ring = pos[r] + rho * np.column_stack([np.cos(theta), np.sin(theta)])
-        (fp,) = ax.plot(ring[:, 0], ring[:, 1], on_surface(ring), color=color, lw=2.2,
-                        zorder=4)
+        (fp,) = ax.plot(ring[:, 0], ring[:, 1], on_surface(ring), color=color, lw=2.2, zorder=4)
         footprints.append(fp)
-        (rm,) = ax.plot([pos[r, 0]], [pos[r, 1]], on_surface(pos[r : r + 1]), marker="o",
-                        ms=9, color=color, mec="black", ls="none", zorder=5)
+        (rm,) = ax.plot(
+            [pos[r, 0]],
+            [pos[r, 1]],
+            on_surface(pos[r : r + 1]),
+            marker="o",
+            ms=9,
+            color=color,
+            mec="black",
+            ls="none",
+            zorder=5,
+        )
         robots.append(rm)
     ax.set_zlim(0.0, 1.05 * top)
     ax.set_xlabel("x (m)")
@@ -294,8 +314,16 @@ def plot_field_snapshot(
     ref = float(reference) if reference is not None else float(z.max())
     ref = ref if ref > 0 else 1.0
     ax = new_axes(ax, figsize=(6.0, 5.4))
-    points = ax.scatter(xy[:, 0], xy[:, 1], s=field_marker_area(z, ref), facecolor="#2ca02c",
-                        edgecolor="#1a6b1a", linewidths=0.3, alpha=0.8, zorder=2)
+    points = ax.scatter(
+        xy[:, 0],
+        xy[:, 1],
+        s=field_marker_area(z, ref),
+        facecolor="#2ca02c",
+        edgecolor="#1a6b1a",
+        linewidths=0.3,
+        alpha=0.8,
+        zorder=2,
+    )
     paths, disks, labels = [], [], []
     extent = [xy]
     for r, robot in enumerate(scenario.robots):
@@ -305,23 +333,58 @@ def plot_field_snapshot(
         v = np.vstack([v, v[:1]])
         (pl,) = ax.plot(v[:, 0], v[:, 1], color=color, lw=1.5, zorder=1)
         paths.append(pl)
-        disk = Circle((float(pos[r, 0]), float(pos[r, 1])), float(robot.footprint_radius),
-                      facecolor=color, edgecolor=color, lw=1.5, zorder=3)
+        disk = Circle(
+            (float(pos[r, 0]), float(pos[r, 1])),
+            float(robot.footprint_radius),
+            facecolor=color,
+            edgecolor=color,
+            lw=1.5,
+            zorder=3,
+        )
         ax.add_patch(disk)
         disks.append(disk)
-        labels.append(ax.text(0.0, 0.0, robot.name, ha="center", va="bottom", fontsize=8,
-                              color=color, fontweight="bold", zorder=4))
+        labels.append(
+            ax.text(
+                0.0,
+                0.0,
+                robot.name,
+                ha="center",
+                va="bottom",
+                fontsize=8,
+                color=color,
+                fontweight="bold",
+                zorder=4,
+            )
+        )
     all_xy = np.vstack(extent)
     set_equal_limits(ax, all_xy, pad=0.06 * float(np.ptp(all_xy)) + 1e-9)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    stamp = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=10,
-                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"}, zorder=5)
+    stamp = ax.text(
+        0.02,
+        0.98,
+        "",
+        transform=ax.transAxes,
+        ha="left",
+        va="top",
+        fontsize=10,
+        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"},
+        zorder=5,
+    )
     ax.set_title("Field: circle area proportional to the field")
     if max_area is None:
         max_area = min(CIRCLE_MAX_AREA, 2.5 * grid_marker_area(ax, xy))
-    artists = SnapshotArtists(ax, points, tuple(paths), tuple(disks), tuple(labels), stamp, ref,
-                              tuple(r.name for r in scenario.robots), float(max_area))
+    artists = SnapshotArtists(
+        ax,
+        points,
+        tuple(paths),
+        tuple(disks),
+        tuple(labels),
+        stamp,
+        ref,
+        tuple(r.name for r in scenario.robots),
+        float(max_area),
+    )
     artists.update(z, pos, time, waiting)
     return artists
 

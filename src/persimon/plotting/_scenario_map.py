@@ -102,8 +102,14 @@ def plot_scenario(
     xy = np.asarray(scenario.points.xy, dtype=np.float64)
     production = np.asarray(scenario.points.production, dtype=np.float64)
     points = ax.scatter(
-        xy[:, 0], xy[:, 1], c=production, s=36.0, cmap=PRODUCTION_CMAP, marker="s",
-        linewidths=0, zorder=1,
+        xy[:, 0],
+        xy[:, 1],
+        c=production,
+        s=36.0,
+        cmap=PRODUCTION_CMAP,
+        marker="s",
+        linewidths=0,
+        zorder=1,
     )
     cbar = None
     if colorbar:
@@ -121,8 +127,7 @@ def plot_scenario(
         start = float(getattr(robot, "start", 0.0))
         c = np.asarray(robot.path.point_at(start), dtype=np.float64)
         rho = float(robot.footprint_radius)
-        disk = Circle(tuple(c), rho, facecolor=color, edgecolor=color, alpha=0.35, lw=1.5,
-                      zorder=4)
+        disk = Circle(tuple(c), rho, facecolor=color, edgecolor=color, alpha=0.35, lw=1.5, zorder=4)
         ax.add_patch(disk)
         footprints.append(disk)
         extent.append(np.array([c - rho, c + rho]))
@@ -137,9 +142,16 @@ def plot_scenario(
                 if robot is None:
                     continue
                 seg = _stretch(robot.path, float(member.entry), float(member.exit))
-                (zl,) = ax.plot(seg[:, 0], seg[:, 1], color="black", lw=6, alpha=0.35,
-                                solid_capstyle="butt", zorder=2,
-                                label="collision zone" if z == 0 and not zone_lines else None)
+                (zl,) = ax.plot(
+                    seg[:, 0],
+                    seg[:, 1],
+                    color="black",
+                    lw=6,
+                    alpha=0.35,
+                    solid_capstyle="butt",
+                    zorder=2,
+                    label="collision zone" if z == 0 and not zone_lines else None,
+                )
                 zone_lines.append(zl)
                 sp = np.asarray(robot.path.point_at(float(member.stop)), dtype=np.float64)
                 (sm,) = ax.plot(*sp, marker="X", color="black", ms=8, zorder=6, ls="none")

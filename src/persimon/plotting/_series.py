@@ -57,8 +57,9 @@ def plot_max_field(
             continue
         t = np.asarray(sim.times, dtype=np.float64)
         m = np.asarray(sim.max_field, dtype=np.float64)
-        (line,) = ax.plot(t, m, color=color, ls=ls, lw=1.6,
-                          label=f"{label} (peak {float(np.max(m)):.4g})")
+        (line,) = ax.plot(
+            t, m, color=color, ls=ls, lw=1.6, label=f"{label} (peak {float(np.max(m)):.4g})"
+        )
         lines.append(line)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("max field over points")
@@ -116,8 +117,9 @@ def plot_slack(
     ax = new_axes(ax, figsize=(6.4, 5.0))
     xy = np.asarray(scenario.points.xy, dtype=np.float64)
     slack = as_points(solution.slack, xy.shape[0], "solution.slack")
-    pts = ax.scatter(xy[:, 0], xy[:, 1], c=slack, s=36.0, cmap="cividis", marker="s",
-                     linewidths=0, zorder=1)
+    pts = ax.scatter(
+        xy[:, 0], xy[:, 1], c=slack, s=36.0, cmap="cividis", marker="s", linewidths=0, zorder=1
+    )
     cbar = ax.figure.colorbar(pts, ax=ax, label="slack (field units/s)") if colorbar else None
     extent = [xy]
     for robot in scenario.robots:
@@ -132,9 +134,16 @@ def plot_slack(
     binding_idx = np.asarray(getattr(solution, "binding", ()), dtype=np.intp).ravel()
     ring = None
     if binding_idx.size:
-        ring = ax.scatter(xy[binding_idx, 0], xy[binding_idx, 1], s=2.2 * size,
-                          facecolor="none", edgecolor="#d62728", linewidths=1.2, zorder=3,
-                          label=f"binding points ({binding_idx.size})")
+        ring = ax.scatter(
+            xy[binding_idx, 0],
+            xy[binding_idx, 1],
+            s=2.2 * size,
+            facecolor="none",
+            edgecolor="#d62728",
+            linewidths=1.2,
+            zorder=3,
+            label=f"binding points ({binding_idx.size})",
+        )
     margin = float(solution.stability_margin)
     ax.set_title(f"Slack per point (margin B = {margin:.4g} field units/s)")
     ax.set_xlabel("x (m)")

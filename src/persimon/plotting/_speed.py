@@ -80,8 +80,9 @@ def step_xy(breakpoints: ArrayLike, values: ArrayLike) -> tuple[FloatArray, Floa
     return x, y
 
 
-def speed_segments(path: Any, profile: Any, *, max_step: float | None = None
-                   ) -> tuple[FloatArray, FloatArray]:
+def speed_segments(
+    path: Any, profile: Any, *, max_step: float | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Cut ``path`` into straight segments that each lie in one cell of ``profile``.
 
     Parameters
@@ -104,9 +105,16 @@ def speed_segments(path: Any, profile: Any, *, max_step: float | None = None
     L = float(path.length)
     cum = np.asarray(getattr(path, "cumulative", [0.0, L]), dtype=np.float64)
     step = L / 400 if max_step is None else float(max_step)
-    knots = np.unique(np.concatenate([
-        cum, np.asarray(profile.breakpoints, dtype=np.float64), np.arange(0.0, L, step), [L],
-    ]))
+    knots = np.unique(
+        np.concatenate(
+            [
+                cum,
+                np.asarray(profile.breakpoints, dtype=np.float64),
+                np.arange(0.0, L, step),
+                [L],
+            ]
+        )
+    )
     knots = knots[(knots >= 0) & (knots <= L)]
     xy = np.asarray(path.point_at(knots), dtype=np.float64)
     xy[-1] = xy[0] if np.isclose(knots[-1], L) else xy[-1]
@@ -192,14 +200,28 @@ def plot_speed_profile(
         path_ax.add_collection(lc)
         start = float(getattr(rob, "start", 0.0))
         p0 = np.asarray(rob.path.point_at(start), dtype=np.float64)
-        path_ax.plot(*p0, marker="o", color="black", ms=6, zorder=5, ls="none",
-                     label="start (s = 0)" if start == 0 else f"start (s = {start:g} m)")
+        path_ax.plot(
+            *p0,
+            marker="o",
+            color="black",
+            ms=6,
+            zorder=5,
+            ls="none",
+            label="start (s = 0)" if start == 0 else f"start (s = {start:g} m)",
+        )
         # Direction of travel, so v(s) on the right panel can be read off along the path.
         tangent = np.asarray(rob.path.point_at(start + 0.02 * rob.path.length)) - p0
-        path_ax.annotate("", xy=tuple(p0 + tangent), xytext=tuple(p0),
-                         arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.5})
-        set_equal_limits(path_ax, segments.reshape(-1, 2),
-                         pad=0.05 * float(np.ptp(segments.reshape(-1, 2))) + 1e-9)
+        path_ax.annotate(
+            "",
+            xy=tuple(p0 + tangent),
+            xytext=tuple(p0),
+            arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.5},
+        )
+        set_equal_limits(
+            path_ax,
+            segments.reshape(-1, 2),
+            pad=0.05 * float(np.ptp(segments.reshape(-1, 2))) + 1e-9,
+        )
         path_ax.set_xlabel("x (m)")
         path_ax.set_ylabel("y (m)")
         path_ax.set_title(f"{rob.name}: path coloured by speed")
@@ -209,8 +231,9 @@ def plot_speed_profile(
 
     color = robot_color(r)
     x, y = step_xy(profile.breakpoints, profile.speed)
-    (speed_line,) = speed_ax.plot(x, y, color=color, lw=2,
-                                  label=f"v(s), period {profile.period:.4g} s")
+    (speed_line,) = speed_ax.plot(
+        x, y, color=color, lw=2, label=f"v(s), period {profile.period:.4g} s"
+    )
     lb = np.asarray(limits.breakpoints, dtype=np.float64)
     xl, yl = step_xy(lb, limits.v_min)
     (vmin_line,) = speed_ax.plot(xl, yl, color="0.35", ls="--", lw=1.2, label="v_min")

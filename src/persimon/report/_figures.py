@@ -48,15 +48,19 @@ def standard_figures(
     )
 
     figures: dict[str, tuple[str, Any]] = {}
-    figures["scenario"] = ("Scenario: production rate, paths and footprints",
-                           plot_scenario(scenario, zones=zones or None).ax.figure)
+    figures["scenario"] = (
+        "Scenario: production rate, paths and footprints",
+        plot_scenario(scenario, zones=zones or None).ax.figure,
+    )
     n = len(scenario.robots)
     fig = Figure(figsize=(11.0, 4.0 * n), layout="constrained")
     axes = fig.subplots(n, 2, width_ratios=[1.0, 1.4], squeeze=False)
     for r in range(n):
         plot_speed_profile(scenario, solution, r, (axes[r, 0], axes[r, 1]))
-    figures["speed"] = ("Optimal speed along each path: the path coloured by speed, and v(s) "
-                        "with its limits", fig)
+    figures["speed"] = (
+        "Optimal speed along each path: the path coloured by speed, and v(s) with its limits",
+        fig,
+    )
 
     sims = list((simulations or {}).items())
     if sims:
@@ -66,10 +70,15 @@ def standard_figures(
         for k, (label, sim) in enumerate(shown):
             ax = fig.add_subplot(1, len(shown), k + 1, projection="3d", computed_zorder=False)
             pos = robot_states(scenario, sim, [sim.t_start + sim.duration])[0][0]
-            plot_field_surface(scenario, sim.final_field, pos, ax, zmax=top,
-                               title=f"{label}: field at t = {sim.t_start + sim.duration:.0f} s")
-        figures["surface"] = ("The field as a surface at the end of the run, on one scale",
-                              fig)
+            plot_field_surface(
+                scenario,
+                sim.final_field,
+                pos,
+                ax,
+                zmax=top,
+                title=f"{label}: field at t = {sim.t_start + sim.duration:.0f} s",
+            )
+        figures["surface"] = ("The field as a surface at the end of the run, on one scale", fig)
 
         label, sim = sims[0]
         fig = Figure(figsize=(15.0, 4.8), layout="constrained")
@@ -88,15 +97,20 @@ def standard_figures(
         ref = max(float(np.max(f)) for f in fields)
         for ax, field, t in zip(axes1, fields, times, strict=False):
             pos, waiting = robot_states(scenario, sim, [t])
-            plot_field_snapshot(scenario, field, pos[0], ax, time=t, waiting=waiting[0],
-                                reference=ref)
+            plot_field_snapshot(
+                scenario, field, pos[0], ax, time=t, waiting=waiting[0], reference=ref
+            )
             ax.set_title(f"{label}, t = {t:.0f} s")
         figures["snapshots"] = ("Snapshots: circle area proportional to the field", fig)
 
         second = sims[1][1] if len(sims) > 1 else None
         labels = (sims[0][0], sims[1][0] if len(sims) > 1 else "")
-        figures["max-field"] = ("Largest field value over time",
-                                plot_max_field(sims[0][1], second, labels=labels).ax.figure)
-    figures["slack"] = ("Tolerable production error per point; rings mark the binding points",
-                        plot_slack(scenario, solution).ax.figure)
+        figures["max-field"] = (
+            "Largest field value over time",
+            plot_max_field(sims[0][1], second, labels=labels).ax.figure,
+        )
+    figures["slack"] = (
+        "Tolerable production error per point; rings mark the binding points",
+        plot_slack(scenario, solution).ax.figure,
+    )
     return figures

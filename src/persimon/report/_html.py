@@ -72,8 +72,10 @@ def _scenario_section(scenario: Any) -> str:
         [
             ["points", f"{xy.shape[0]}"],
             ["region (m)", f"x {lo[0]:.3g}..{hi[0]:.3g}, y {lo[1]:.3g}..{hi[1]:.3g}"],
-            ["production (field units/s)",
-             f"min {p.min():.4g}, mean {p.mean():.4g}, max {p.max():.4g}"],
+            [
+                "production (field units/s)",
+                f"min {p.min():.4g}, mean {p.mean():.4g}, max {p.max():.4g}",
+            ],
             ["robots", f"{len(scenario.robots)}"],
         ],
         html_id="scenario-summary",
@@ -81,16 +83,26 @@ def _scenario_section(scenario: Any) -> str:
     rows = []
     for robot in scenario.robots:
         c = np.asarray(robot.consumption, dtype=np.float64)
-        rows.append([
-            robot.name,
-            _num(robot.path.length),
-            _num(robot.footprint_radius),
-            _num(float(c.mean())),
-            f"{_num(float(np.min(robot.speed.v_min)))}..{_num(float(np.max(robot.speed.v_max)))}",
-        ])
-    robots = _table(["robot", "path length (m)", "footprint radius (m)",
-                     "consumption (field units/s)", "speed limits (m/s)"], rows,
-                    html_id="robots-table")
+        rows.append(
+            [
+                robot.name,
+                _num(robot.path.length),
+                _num(robot.footprint_radius),
+                _num(float(c.mean())),
+                f"{_num(float(np.min(robot.speed.v_min)))}..{_num(float(np.max(robot.speed.v_max)))}",
+            ]
+        )
+    robots = _table(
+        [
+            "robot",
+            "path length (m)",
+            "footprint radius (m)",
+            "consumption (field units/s)",
+            "speed limits (m/s)",
+        ],
+        rows,
+        html_id="robots-table",
+    )
     return f'<section id="scenario"><h2>Scenario</h2>{facts}{robots}</section>'
 
 
@@ -101,27 +113,53 @@ def _solution_section(solution: Any) -> str:
     summary_rows = [
         ["objective", getattr(solution, "objective", "margin"), ""],
         ["status", str(status_text), ""],
-        [f"stability margin B ({MARGIN_UNIT})", _num(solution.stability_margin),
-         _num(None if cs is None else cs.stability_margin)],
+        [
+            f"stability margin B ({MARGIN_UNIT})",
+            _num(solution.stability_margin),
+            _num(None if cs is None else cs.stability_margin),
+        ],
     ]
     pmf = getattr(solution, "predicted_max_field", None)
     if pmf is not None or (cs is not None and cs.predicted_max_field is not None):
-        summary_rows.append(["predicted peak field", _num(pmf),
-                             _num(None if cs is None else cs.predicted_max_field)])
+        summary_rows.append(
+            [
+                "predicted peak field",
+                _num(pmf),
+                _num(None if cs is None else cs.predicted_max_field),
+            ]
+        )
     slack = np.asarray(solution.slack, dtype=np.float64)
     summary_rows.append(["binding points", str(len(np.asarray(solution.binding).ravel())), ""])
-    summary_rows.append(["slack range (field units/s)", f"{_num(slack.min())}..{_num(slack.max())}",
-                         ""])
-    summary = _table(["", "optimal", "constant max speed"], summary_rows,
-                     html_id="solution-table")
+    summary_rows.append(
+        ["slack range (field units/s)", f"{_num(slack.min())}..{_num(slack.max())}", ""]
+    )
+    summary = _table(["", "optimal", "constant max speed"], summary_rows, html_id="solution-table")
     rows = []
     for r, rob in enumerate(solution.robots):
         prof = rob.profile
         const_T = "n/a" if cs is None else _num(np.asarray(cs.periods)[r])
-        rows.append([rob.name, _num(rob.period), const_T, _num(float(np.min(prof.speed))),
-                     _num(float(np.max(prof.speed))), str(len(prof.speed))])
-    robots = _table(["robot", "period T (s)", "period at max speed (s)", "min speed (m/s)",
-                     "max speed (m/s)", "cells"], rows, html_id="periods-table")
+        rows.append(
+            [
+                rob.name,
+                _num(rob.period),
+                const_T,
+                _num(float(np.min(prof.speed))),
+                _num(float(np.max(prof.speed))),
+                str(len(prof.speed)),
+            ]
+        )
+    robots = _table(
+        [
+            "robot",
+            "period T (s)",
+            "period at max speed (s)",
+            "min speed (m/s)",
+            "max speed (m/s)",
+            "cells",
+        ],
+        rows,
+        html_id="periods-table",
+    )
     margin_fig = (
         '<figure id="stability-margin" aria-live="polite">'
         "<figcaption>Stability margin: the largest uniform production error the controller "
@@ -137,10 +175,20 @@ def _simulation_section(simulations: Mapping[str, Any]) -> str:
     rows = []
     for name, sim in simulations.items():
         final = np.asarray(sim.final_field, dtype=np.float64)
-        rows.append([name, _num(sim.duration), _num(sim.peak_field), _num(float(final.max())),
-                     _num(float(final.mean()))])
-    table = _table(["simulation", "duration (s)", "peak field", "final max field",
-                    "final mean field"], rows, html_id="simulation-table")
+        rows.append(
+            [
+                name,
+                _num(sim.duration),
+                _num(sim.peak_field),
+                _num(float(final.max())),
+                _num(float(final.mean())),
+            ]
+        )
+    table = _table(
+        ["simulation", "duration (s)", "peak field", "final max field", "final mean field"],
+        rows,
+        html_id="simulation-table",
+    )
     return f'<section id="simulations"><h2>Simulations</h2>{table}</section>'
 
 
@@ -222,13 +270,17 @@ def render_report(
     }
     # "</" inside a <script> block would end it early; JSON allows the escaped form.
     data_text = json.dumps(to_jsonable(data), allow_nan=False).replace("</", "<\\/")
-    body = "\n".join(s for s in (
-        _scenario_section(scenario),
-        _solution_section(solution),
-        _simulation_section(sims),
-        _figures_section(figs),
-        _animation_section(frames),
-    ) if s)
+    body = "\n".join(
+        s
+        for s in (
+            _scenario_section(scenario),
+            _solution_section(solution),
+            _simulation_section(sims),
+            _figures_section(figs),
+            _animation_section(frames),
+        )
+        if s
+    )
     from persimon import __version__
 
     page = _resource("report.html")
@@ -237,9 +289,13 @@ def render_report(
         f"stability margin {_num(solution.stability_margin)} {MARGIN_UNIT}"
     )
     # Substitute the data and code last so their text is never searched for placeholders.
-    for key, value in (("@TITLE@", _e(title)), ("@SUBTITLE@", _e(subtitle)),
-                       ("@VERSION@", _e(__version__)), ("@CSS@", _resource("report.css")),
-                       ("@BODY@", body)):
+    for key, value in (
+        ("@TITLE@", _e(title)),
+        ("@SUBTITLE@", _e(subtitle)),
+        ("@VERSION@", _e(__version__)),
+        ("@CSS@", _resource("report.css")),
+        ("@BODY@", body),
+    ):
         page = page.replace(key, value)
     head, _, tail = page.partition("@DATA@")
     tail_head, _, tail_tail = tail.partition("@JS@")
@@ -287,8 +343,18 @@ def write_report(
     Path
         The written file.
     """
-    text = render_report(scenario, solution, simulations, figures=figures, frames=frames,
-                         frame_times=frame_times, fps=fps, title=title, subtitle=subtitle)
+    text = render_report(
+        scenario,
+        solution,
+        simulations,
+        figures=figures,
+        frames=frames,
+        frame_times=frame_times,
+        fps=fps,
+        title=title,
+        subtitle=subtitle,
+    )
+
     def write(tmp: Path) -> None:
         tmp.write_text(text, encoding="utf-8")
 
