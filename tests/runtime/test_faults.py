@@ -145,6 +145,13 @@ def test_lost_delayed_duplicated_messages(runner_factory) -> None:
     faults = {n: Faults(drop=0.2, duplicate=0.2, delay=0.05, seed=k)
               for k, n in enumerate("abc")}
     r = runner_factory(150.0, faults=faults)
+    # Garbage on the protocol keys (bad JSON, another version, a wrong field type) is
+    # validated away by every receiver.
+    assert r.transport is not None
+    for k, junk in enumerate((b"{not json", b'{"v": 2, "type": "request"}',
+                              b'{"v": 1, "type": "grant", "from": "a", "inc": "x"}')):
+        r.transport.session.put(f"{r.transport.ns}/zone/0/request/junk{k}", junk)
+        r.transport.session.put(f"{r.transport.ns}/status/junk{k}", junk)
     res = r.finish()
     assert not res.collisions
     assert_mutual_exclusion(r.log_path)
@@ -154,6 +161,7 @@ def test_lost_delayed_duplicated_messages(runner_factory) -> None:
         assert res.agents[n] is not None
     assert sum(a["dropped"] for a in res.agents.values() if a) > 0
     assert sum(a["duplicates"] for a in res.agents.values() if a) > 0
+    assert all(res.agents[n]["invalid"] >= 3 for n in "abc")
     for v in res.summary["min_separation"].values():
         assert v["distance"] > v["clearance"]
 

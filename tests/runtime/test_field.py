@@ -55,3 +55,12 @@ def test_duplicate_and_out_of_order_samples_are_dropped() -> None:
     tr.extend([0.1, 0.2, 0.3], [9.0, 9.0, 3.0], [0.0] * 3, [0.0] * 3)
     assert tr.t == [0.0, 0.1, 0.2, 0.3]
     assert tr.x == [0.0, 1.0, 2.0, 3.0]
+
+
+def test_snapshots_at_the_first_grid_time_after_each_request() -> None:
+    tr = Track([0.0, 3.0], [9.0, 9.0], [0.0, 0.0], [0.0, 0.0])  # never covers the point
+    fi = FieldIntegrator([[0.0, 0.0]], [1.0], [[3.0]], [0.5], dt=0.1, max_gap=5.0,
+                         snapshot_times=[0.0, 1.04, 2.0])
+    fi.advance(3.0, [tr])
+    np.testing.assert_allclose(fi.snap_times, [0.0, 1.1, 2.0])
+    np.testing.assert_allclose(np.ravel(fi.snapshots), [0.0, 1.1, 2.0], atol=1e-9)

@@ -86,6 +86,13 @@ def test_replay_keys_match_the_simulation_file(tmp_path: Path) -> None:
         assert key in doc
     assert set(doc["robots"][0]["trajectory"]) >= {"t", "s"}
     assert load_simulation(out).peak_field == pytest.approx(1.0)
+    # Field snapshots from the poses are kept, so the animation does not re-run the
+    # simulator (whose references would not reproduce a field from actual poses).
+    from persimon.plotting import ensure_snapshots
+
+    assert ensure_snapshots(sc, sim) is sim
+    assert sim.snapshots.shape == (121, 9)
+    np.testing.assert_allclose(sim.snapshots[-1], sim.final_field)
 
 
 def test_replay_rejects_a_file_that_is_not_a_log(tmp_path: Path) -> None:

@@ -372,7 +372,8 @@ class Agent:
                 "tracking_margin": self.config.tracking_margin,
                 "margin_exceeded": self.max_error > self.config.tracking_margin,
                 "duplicates": p.duplicates,
-                "dropped": self.transport.dropped if self.transport else 0}
+                "dropped": self.transport.dropped if self.transport else 0,
+                "invalid": self.transport.invalid if self.transport else 0}
 
 
 def summary_line(summary: dict[str, Any]) -> str:

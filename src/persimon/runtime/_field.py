@@ -92,6 +92,9 @@ class FieldIntegrator:
         Integration step (simulated s).
     max_gap : float
         Longest gap between two samples (s) across which a robot is interpolated.
+    snapshot_times : array_like, optional
+        Times (s) at which to keep the whole field: the field is kept at the first grid time
+        at or after each (``snap_times`` has the grid times, ``snapshots`` the fields).
 
     Examples
     --------
@@ -106,7 +109,8 @@ class FieldIntegrator:
     """
 
     def __init__(self, xy: ArrayLike, production: ArrayLike, consumption: ArrayLike,
-                 radii: ArrayLike, dt: float, max_gap: float) -> None:
+                 radii: ArrayLike, dt: float, max_gap: float,
+                 snapshot_times: ArrayLike | None = None) -> None:
         self.xy = np.asarray(xy, dtype=np.float64)
         self.p = np.asarray(production, dtype=np.float64)
         self.c = np.asarray(consumption, dtype=np.float64)
@@ -122,6 +126,14 @@ class FieldIntegrator:
         R = self.c.shape[0]
         self.min_distance = np.full((R, R), np.inf)
         self.min_distance_time = np.full((R, R), np.nan)
+        self._snap_due = [] if snapshot_times is None else sorted(
+            float(x) for x in np.asarray(snapshot_times, dtype=np.float64))
+        self.snap_times: list[float] = []
+        self.snapshots: list[FloatArray] = []
+        while self._snap_due and self._snap_due[0] <= 0.0:
+            self._snap_due.pop(0)
+            self.snap_times.append(0.0)
+            self.snapshots.append(self.Z.copy())
 
     def advance(self, t_to: float, tracks: Sequence[Track], chunk: int = 256) -> None:
         """Integrate the field from the current time up to ``t_to`` (whole steps only)."""
@@ -141,6 +153,11 @@ class FieldIntegrator:
                 np.maximum(self.peak, self.Z, out=self.peak)
                 self.times.append(float(ends[j]))
                 self.max_field.append(float(self.Z.max()) if self.Z.size else 0.0)
+                if self._snap_due and ends[j] >= self._snap_due[0] - 1e-9:
+                    while self._snap_due and ends[j] >= self._snap_due[0] - 1e-9:
+                        self._snap_due.pop(0)
+                    self.snap_times.append(float(ends[j]))
+                    self.snapshots.append(self.Z.copy())
             self._k += k
             self.t = float(ends[-1])
             n_steps -= k

@@ -41,7 +41,7 @@ def _records(path: Path) -> list[dict[str, Any]]:
 
 
 def replay_log(path: str | os.PathLike[str], scenario: Any = None, *,
-               dt: float | None = None) -> Any:
+               dt: float | None = None, snapshots: int = 121) -> Any:
     """The :class:`~persimon.sim.SimulationResult` of a runtime log.
 
     The field is recomputed from the logged poses (the same fixed-step integration as the
@@ -57,6 +57,8 @@ def replay_log(path: str | os.PathLike[str], scenario: Any = None, *,
         Default: loaded from the path in the log header.
     dt : float, optional
         Field step (simulated s); default: the monitor's.
+    snapshots : int
+        Number of evenly spaced whole-field snapshots to keep (for the animation; 0: none).
 
     Returns
     -------
@@ -101,7 +103,9 @@ def replay_log(path: str | os.PathLike[str], scenario: Any = None, *,
     fi = FieldIntegrator(scenario.points.xy, scenario.points.production, consumption,
                          [float(r.footprint_radius) for r in scenario.robots],
                          dt=float(dt or head.get("dt", 0.05)),
-                         max_gap=MAX_GAP)
+                         max_gap=MAX_GAP,
+                         snapshot_times=np.linspace(0.0, duration, snapshots)
+                         if snapshots > 0 else None)
     fi.advance(duration, [tracks[n] for n in names])
     trajectories = []
     for n in names:
@@ -110,7 +114,12 @@ def replay_log(path: str | os.PathLike[str], scenario: Any = None, *,
             msg = f"runtime log {p}: robot {n!r} has fewer than 2 pose samples"
             raise SolutionFileError(msg)
         s = np.maximum.accumulate(np.asarray(tr.s))
-        trajectories.append(Trajectory(np.asarray(tr.t), s, lengths[n]))
+        times = np.asarray(tr.t)
+        if times[0] > 0.0:
+            # The first sample is taken one step after t = 0, where the robot was at rest at
+            # its first sampled position (to within one step): consumers expect [0, duration].
+            times, s = np.concatenate(([0.0], times)), np.concatenate(([s[0]], s))
+        trajectories.append(Trajectory(times, s, lengths[n]))
     clear = clearance_matrix(scenario)
     seps = {}
     for i, a in enumerate(names):
@@ -122,5 +131,8 @@ def replay_log(path: str | os.PathLike[str], scenario: Any = None, *,
         duration=fi.t, peak_field=fi.peak_field, final_field=fi.Z, peak_per_point=fi.peak,
         times=np.asarray(fi.times), max_field=np.asarray(fi.max_field),
         robot_names=tuple(names), trajectories=tuple(trajectories), method="runtime",
-        dt=fi.dt, metadata={"log": str(p), "session": head.get("session"),
+        dt=fi.dt,
+        snapshot_times=np.asarray(fi.snap_times) if fi.snap_times else None,
+        snapshots=np.asarray(fi.snapshots) if fi.snapshots else None,
+        metadata={"log": str(p), "session": head.get("session"),
                             "speedup": head["speedup"], "min_separation": seps})
