@@ -266,7 +266,7 @@ def test_report_writes_one_self_contained_file(files: Path, tmp_path: Path) -> N
     text = out.read_text(encoding="utf-8")
     assert "<title>test report</title>" in text
     for key in ("scenario", "speed", "surface", "snapshots", "max-field", "slack"):
-        assert f'<figure id="figure-{key}">' in text
+        assert f'<figure id="figure-{key}"' in text
     data = json.loads(re.search(r'id="persimon-data">(.*?)</script>', text, re.S).group(1))
     sol = json.loads((files / "solution.json").read_text())
     assert data["margin"]["optimal"] == sol["stability_margin"]
@@ -291,3 +291,22 @@ def test_report_mismatched_simulation_exits_2(files: Path, tmp_path: Path) -> No
     assert res.exit_code == 2
     assert "pass the simulation of the same scenario" in res.stderr
     assert not out.exists()
+
+
+def test_animate_with_the_progress_bar(files: Path, tmp_path: Path) -> None:
+    # The default: a rich progress bar on stderr, which must not break a non-terminal run.
+    gif = tmp_path / "p.gif"
+    res = _run(
+        "animate",
+        files / "scenario.yaml",
+        "--simulation",
+        files / "optimal.json",
+        "-o",
+        gif,
+        "--frames",
+        2,
+        "--dpi",
+        30,
+    )
+    assert res.exit_code == 0, res.output
+    assert gif.stat().st_size > 0

@@ -60,12 +60,16 @@ def test_every_figure_and_frame_is_an_embedded_png(built: Any, report_file: Path
     text = report_file.read_text(encoding="utf-8")
     for key in built.figures:
         m = re.search(
-            rf'<figure id="figure-{re.escape(key)}"><img alt="[^"]*" '
+            rf'<figure id="figure-{re.escape(key)}"(?: class="wide")?><img alt="[^"]*" '
             r'src="data:image/png;base64,([^"]+)"',
             text,
         )
         assert m is not None, key
-        assert base64.b64decode(m.group(1))[:8] == b"\x89PNG\r\n\x1a\n"
+        png = base64.b64decode(m.group(1))
+        assert png[:8] == b"\x89PNG\r\n\x1a\n"
+        # Multi-panel figures (wider than 900 px) span the whole row.
+        wide = int.from_bytes(png[16:20], "big") > 900
+        assert (f'id="figure-{key}" class="wide"' in text) == wide
     frames = _data(text)["animation"]["frames"]
     assert len(frames) == len(built.frames) == 9
     assert all(base64.b64decode(f)[:8] == b"\x89PNG\r\n\x1a\n" for f in frames)

@@ -3,7 +3,8 @@
 Each frame is the snapshot figure (:func:`~persimon.plotting.plot_field_snapshot`) at one
 sample time, with the field taken from the simulation's exact full-field snapshots (no
 fixed-step approximation). The figure is built once and its artists are moved from frame to
-frame, which is an order of magnitude faster than redrawing it.
+frame, about three times faster than redrawing it (measured on the demo: 1.5 s
+against 4.0 s of CPU for 31 frames of 2 019 points).
 
 GIFs are written with Pillow; MP4s with the ffmpeg binary that ships inside the
 ``imageio-ffmpeg`` wheel (:func:`imageio_ffmpeg.get_ffmpeg_exe`), so no system ffmpeg is

@@ -198,8 +198,12 @@ def _figures_section(figures: Sequence[ReportFigure]) -> str:
     items = []
     for f in figures:
         b64 = base64.b64encode(f.png).decode("ascii")
+        # Figures drawn wide (several panels) span the whole grid row so their text stays
+        # legible; the PNG width is in its IHDR chunk, big-endian at bytes 16..20.
+        wide = f.png[:8] == b"\x89PNG\r\n\x1a\n" and int.from_bytes(f.png[16:20], "big") > 900
+        cls = ' class="wide"' if wide else ""
         items.append(
-            f'<figure id="figure-{_e(f.key)}"><img alt="{_e(f.caption)}" '
+            f'<figure id="figure-{_e(f.key)}"{cls}><img alt="{_e(f.caption)}" '
             f'src="data:image/png;base64,{b64}"><figcaption>{_e(f.caption)}</figcaption></figure>'
         )
     grid = f'<div class="figures">{"".join(items)}</div>'
