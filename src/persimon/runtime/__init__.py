@@ -26,6 +26,7 @@ from persimon.runtime._runner import Runner, RunResult, run
 from persimon.runtime._setup import (
     DEFAULT_BASE_PORT,
     DEFAULT_TRACKING_MARGIN,
+    check_starts,
     default_endpoints,
     free_base_port,
     make_agent,
@@ -73,6 +74,7 @@ __all__ = [  # noqa: RUF022
     "Transport",
     "ZoneLeg",
     "ZoneProtocol",
+    "check_starts",
     "clear_zone",
     "clearance_matrix",
     "default_endpoints",

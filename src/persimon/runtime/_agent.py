@@ -173,6 +173,7 @@ class Agent:
         self.transport: Transport | None = None
         self._outbox: list[Any] = []
         self._epoch: float | None = None
+        self._target = -math.inf
 
     # ------------------------------------------------------------------ zone geometry
 
@@ -224,7 +225,10 @@ class Agent:
                 leg.stage = "wanting"
                 self._outbox += p.want(leg.zone, now)
         if leg.stage == "wanting":
-            if p.may_enter(leg.zone, now):
+            # Commit only with the simulated clock caught up with the wall clock: an agent that
+            # lags (a starved process steps in bursts) would otherwise enter at a simulated
+            # time earlier than the release it was granted after.
+            if self.t >= self._target - 2 * self.config.dt and p.may_enter(leg.zone, now):
                 leg.stage = "committed"
                 self._outbox += p.commit(leg.zone)
                 self._commit_token(leg.zone)
@@ -341,6 +345,7 @@ class Agent:
             while True:
                 wall = time.time()
                 target = min((wall - epoch) * c.speedup, c.duration)
+                self._target = target
                 self._dispatch(wall)
                 steps = 0
                 while self.t + c.dt <= target + 1e-9 and steps < 500:

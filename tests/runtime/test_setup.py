@@ -1,0 +1,46 @@
+"""Zone inflation for the tracking error, start checks, endpoints."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from persimon.avoidance import find_zones
+from persimon.errors import InputError
+from persimon.runtime import check_starts, default_endpoints, runtime_zones
+from persimon.scenario import load_scenario
+
+CHAIN = Path(__file__).parent / "data" / "chain.yaml"
+
+
+def test_runtime_zones_contain_the_plain_zones() -> None:
+    # Inflating the safety distance by 2 × margin can only lengthen every stretch.
+    sc = load_scenario(CHAIN)
+    plain, inflated = find_zones(sc), runtime_zones(sc, 0.05)
+    assert [z.names for z in plain] == [z.names for z in inflated]
+    for zp, zi in zip(plain, inflated, strict=True):
+        for mp, mi in zip(zp.members, zi.members, strict=True):
+            assert mi.entry < mp.entry
+            assert mi.exit > mp.exit
+    assert runtime_zones(sc, 0.0) == plain
+
+
+def test_two_robots_starting_in_one_zone_are_refused() -> None:
+    sc = load_scenario(CHAIN)
+    zones = runtime_zones(sc)
+    check_starts(sc, zones)  # the data file's starts are outside every zone
+    robots = list(sc.robots)
+    # Zone 0: a [8.28, 10.55] (past 0), b [3.57, 5.84]: put a at 9.0 and b at 4.0.
+    robots[0] = dataclasses.replace(robots[0], start=9.0)
+    robots[1] = dataclasses.replace(robots[1], start=4.0)
+    bad = dataclasses.replace(sc, robots=tuple(robots))
+    with pytest.raises(InputError, match=r"robots a \(start 9 m.*b \(start 4 m.* zone 0"):
+        check_starts(bad, zones)
+
+
+def test_default_endpoints_are_a_loopback_mesh() -> None:
+    listen, connect = default_endpoints(9000, 2, 3)
+    assert listen == ("tcp/127.0.0.1:9002",)
+    assert connect == ("tcp/127.0.0.1:9000", "tcp/127.0.0.1:9001", "tcp/127.0.0.1:9003")
