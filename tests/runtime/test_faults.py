@@ -8,6 +8,10 @@ process group on exit, whatever happens.
 from __future__ import annotations
 
 import math
+import os
+import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -190,3 +194,37 @@ def test_restarted_agent_rejoins(runner_factory) -> None:
     assert laps_after(p["c"], t_restart) > 4
     assert res.exit_codes["b"] == 0
     assert math.isfinite(res.summary["peak_field"])
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/status", encoding="utf-8") as fh:
+            return any(line.startswith("State:") and "Z" in line for line in fh)
+    except FileNotFoundError:
+        return True
+
+
+def test_agents_do_not_outlive_a_crashed_runner(tmp_path: Path) -> None:
+    # A runner process that dies without cleaning up (os._exit): its agents notice that
+    # their parent is gone and stop by themselves.
+    script = tmp_path / "crash.py"
+    script.write_text(
+        "import os, sys\n"
+        "from persimon.runtime import Runner\n"
+        f"r = Runner({str(SCENARIO)!r}, {str(SOLUTION)!r}, 10000.0, speedup=1.0,\n"
+        f"           workdir={str(tmp_path / 'work')!r}).start()\n"
+        "print(' '.join(str(p.pid) for p in r.procs.values()), flush=True)\n"
+        "os._exit(1)\n", encoding="utf-8")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=60)
+    pids = [int(p) for p in out.stdout.split()]
+    assert len(pids) == 3, out.stderr
+    deadline = time.time() + 15
+    try:
+        while time.time() < deadline and not all(_gone(p) for p in pids):
+            time.sleep(0.1)
+        assert all(_gone(p) for p in pids)
+    finally:
+        for p in pids:  # never leave them behind, even when the assertion fails
+            if not _gone(p):
+                os.killpg(p, signal.SIGKILL)

@@ -36,6 +36,9 @@ def agent_command(
     wait_start: Annotated[bool, typer.Option(
         "--wait-start", help="Wait for the runner's start message (it carries the epoch).")
     ] = False,
+    exit_with_parent: Annotated[bool, typer.Option(
+        "--exit-with-parent", help="Stop when the parent process (the runner) is gone.")
+    ] = False,
     start: Annotated[float | None, typer.Option(
         "--start", help="Start arc length (m); default: the scenario's.")] = None,
     listen: Annotated[list[str] | None, typer.Option("--listen", help=_EP)] = None,
@@ -71,7 +74,8 @@ def agent_command(
 
     logging.basicConfig(level=logging.INFO if verbose else logging.ERROR, stream=sys.stderr)
     config = AgentConfig(session=session, speedup=speedup, epoch=epoch,
-                         wait_start=wait_start, duration=duration,
+                         wait_start=wait_start, exit_with_parent=exit_with_parent,
+                         duration=duration,
                          lease=lease, retry=retry, request_lead=request_lead,
                          faults=Faults(drop=drop, duplicate=duplicate, delay=delay, seed=seed),
                          listen=tuple(listen or ()), connect=tuple(connect or ()),

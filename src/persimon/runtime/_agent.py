@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -51,6 +52,9 @@ class AgentConfig:
         Ignore ``epoch`` and wait for the runner's start message, which carries it.
     start_timeout : float
         Longest wait for the start message (wall s).
+    exit_with_parent : bool
+        Stop when the parent process (the runner) is gone, so no agent outlives a crashed
+        runner.
     duration : float
         Simulated seconds to run (``inf``: until killed).
     dt : float
@@ -82,6 +86,7 @@ class AgentConfig:
     epoch: float | None = None
     wait_start: bool = False
     start_timeout: float = 60.0
+    exit_with_parent: bool = False
     duration: float = math.inf
     dt: float = 0.01
     sample_period: float = 0.1
@@ -325,6 +330,7 @@ class Agent:
                                    zones=[z for z, _ in self.legs], faults=c.faults,
                                    config_file=c.zenoh_config)
         tr = self.transport
+        parent = os.getppid()
         try:
             tr.declare("alive", f"alive/{self.name}/{self.inc}")
             self._epoch = None if c.wait_start else (time.time() if c.epoch is None else c.epoch)
@@ -359,6 +365,9 @@ class Agent:
                     last_pose = wall
                     self._publish_pose()
                 if self.t + c.dt > c.duration:
+                    break
+                if c.exit_with_parent and os.getppid() != parent:
+                    log.warning("%s: the runner is gone; stopping", self.name)
                     break
                 if steps < 500:
                     time.sleep(0.002)

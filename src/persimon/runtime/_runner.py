@@ -72,6 +72,9 @@ class Runner:
         Inflation of the zones for the tracking error (m).
     agent_args : sequence of str
         Extra options for every ``persimon agent``.
+    workdir : path, optional
+        Directory for the zone table and the agents' outputs (kept); default: a temporary
+        directory removed by :meth:`close`.
     """
 
     def __init__(self, scenario: str | os.PathLike[str], solution: str | os.PathLike[str],
@@ -80,7 +83,8 @@ class Runner:
                  faults: Faults | Mapping[str, Faults] | None = None,
                  base_port: int | None = None, startup: float = 0.5,
                  startup_timeout: float = 60.0, tracking_margin: float = DEFAULT_TRACKING_MARGIN,
-                 agent_args: Sequence[str] = ()) -> None:
+                 agent_args: Sequence[str] = (),
+                 workdir: str | os.PathLike[str] | None = None) -> None:
         from persimon.avoidance import zones_to_json
         from persimon.controllers import load_solution
         from persimon.scenario import load_scenario
@@ -102,8 +106,12 @@ class Runner:
         self.startup = float(startup)
         self.startup_timeout = float(startup_timeout)
         self.agent_args = list(agent_args)
-        self._tmp = tempfile.TemporaryDirectory(prefix="persimon-run-")
-        self.workdir = Path(self._tmp.name)
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        if workdir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="persimon-run-")
+            workdir = self._tmp.name
+        self.workdir = Path(workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
         self.zones_file = self.workdir / "zones.json"
         write_json(self.zones_file, zones_to_json(self.zones))
         self.log_path = None if log is None else Path(log)
@@ -129,7 +137,7 @@ class Runner:
                "--solution", self.solution_path, "--robot", name,
                "--zones", str(self.zones_file), "--session", self.session,
                "--speedup", repr(self.speedup), "--duration", repr(self.duration),
-               "--base-port", str(self.base_port)]
+               "--base-port", str(self.base_port), "--exit-with-parent"]
         # The first agents wait for the start message; a restarted one joins the running clock.
         cmd += ["--wait-start"] if self.epoch is None else ["--epoch", repr(self.epoch)]
         if f.active:
@@ -296,7 +304,8 @@ class Runner:
         if self._log is not None:
             self._log.close()
             self._log = None
-        self._tmp.cleanup()
+        if self._tmp is not None:
+            self._tmp.cleanup()
 
     def __enter__(self) -> Runner:
         return self.start()
