@@ -238,8 +238,9 @@ class Agent:
                 self._outbox += p.commit(leg.zone)
                 self._commit_token(leg.zone)
                 ref.release()
-            elif ref.s + ref.braking_distance() >= leg.stop or ref.s >= leg.stop:
-                # Never past the entry: brake harder if the stop point is already behind.
+            elif ref.mode not in ("brake", "halt") and ref.s + ref.braking_distance() >= leg.stop:
+                # Never past the entry: if the stop point is already behind (the previous zone
+                # ended after it), brake harder, to rest half way to the entry at the latest.
                 ref.brake_to(leg.stop if ref.s < leg.stop else
                              min(ref.s + ref.braking_distance(), 0.5 * (ref.s + leg.entry)))
         if leg.stage == "committed" and ref.s >= leg.entry:
