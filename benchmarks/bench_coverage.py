@@ -4,7 +4,8 @@ Run:  .venv/bin/python benchmarks/bench_coverage.py [--points 100000] [--robots 
 
 Each robot travels a random smooth loop over a 100 m × 100 m field (a star-shaped curve
 ``r(θ) = r_0 (1 + Σ small harmonics)`` sampled at 2,000 vertices), footprint radius 2 m, points
-uniform. ``disk_coverage`` is timed for all robots together (best of 3, after a warm-up).
+uniform. ``disk_coverage`` is timed for all robots together (best of 3, after a warm-up),
+including one build of the points' KD-tree per run (robots share it, as in a scenario).
 
 Baseline, in the same run: the naive exact method that solves the segment–disk quadratic for
 every (point, segment) pair (numpy, in chunks of points) and merges per point; it is timed on a
@@ -20,7 +21,7 @@ import time
 
 import numpy as np
 
-from persimon.geometry import ClosedPath, CoverageArcs, disk_coverage
+from persimon.geometry import ClosedPath, CoverageArcs, _coverage, disk_coverage
 
 
 def random_loop(rng: np.random.Generator, m: int) -> ClosedPath:
@@ -83,6 +84,9 @@ def main() -> None:
     results: list[CoverageArcs] = []
 
     def run_all() -> None:
+        # As in Scenario.coverage(): the point tree is built once (first robot) and shared
+        # through disk_coverage's content-keyed cache; clear it so every run pays for it.
+        _coverage._TREE_CACHE.clear()
         results.clear()
         results.extend(disk_coverage(p, rho, q) for p in paths)
 

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from persimon.errors import InputError
 from persimon.geometry import ClosedPath, CoverageArcs, aligned_breakpoints, disk_coverage
+from persimon.geometry._coverage import _stable_order
 from persimon.motion import SpeedProfile
 
 SQUARE = ClosedPath.polyline([[0, 0], [4, 0], [4, 4], [0, 4]])  # L = 16, s = 0 at (0, 0)
@@ -214,6 +215,34 @@ def test_aligned_breakpoints() -> None:
     assert aligned_breakpoints(arcs, 16.0, merge_tolerance=100.0).tolist() == [0.0, 16.0]
     # Plain (m, 2) arrays are accepted too.
     assert aligned_breakpoints([[[2.0, 18.0]]], 16.0).tolist() == [0.0, 2.0, 16.0]
+
+
+@pytest.mark.parametrize("n", [1, 70, 65_536, 65_537, 3_000_000])
+def test_stable_radix_order_matches_numpy(n: int) -> None:
+    keys = np.random.default_rng(n).integers(0, n, size=5_000).astype(np.intp)
+    np.testing.assert_array_equal(_stable_order(keys, n), np.argsort(keys, kind="stable"))
+
+
+def test_many_points_share_one_tree_and_stay_exact() -> None:
+    # More than 65,536 points exercises the second radix digit of the merge sort; the same
+    # points for two paths reuse the cached tree. Oracle: the circle formula of
+    # test_circle_covered_length_matches_formula, here for points on a ring around the centre.
+    rng = np.random.default_rng(3)
+    far = rng.uniform(30, 40, size=(66_000, 2))  # never covered
+    ang = rng.uniform(0, 2 * np.pi, 4_000)
+    d = rng.uniform(8.5, 11.5, 4_000)
+    ring = np.column_stack((d * np.cos(ang), d * np.sin(ang)))  # indices 66,000 and up
+    xy = np.vstack((far, ring))
+    R, rho = 10.0, 2.0
+    p = ClosedPath.circle([0, 0], R, tolerance=1e-4)
+    a1 = disk_coverage(p, rho, xy)
+    a2 = disk_coverage(p.shifted(1.0), rho, xy)
+    assert a1.counts()[:66_000].sum() == 0
+    exact = 2 * R * np.arccos((R**2 + d**2 - rho**2) / (2 * R * d))
+    # |d length / dρ| = 2ρ / (d sin φ) ≤ 3.3 on this band, times ε = 1e-4, plus chord scaling.
+    np.testing.assert_allclose(a1.covered_length()[66_000:], exact, atol=5e-4)
+    np.testing.assert_allclose(a2.covered_length(), a1.covered_length(), atol=1e-9)
+    assert np.all(a1.counts()[66_000:] == 1)
 
 
 # ---------------------------------------------------------------- oracle and invariants

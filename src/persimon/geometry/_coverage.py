@@ -21,17 +21,18 @@ Algorithm of :func:`disk_coverage` (all steps vectorised over flat arrays):
    than ``2 sqrt(2ρ snap)`` may be missed; no other arc
    changes by more than rounding (for L = 300 m, ρ = 2 m and coordinates up to 100 m,
    ``snap`` = 4e-11 m and only arcs shorter than 25 µm can vanish).
-4. *Merge.* Pieces are sorted by (point, start); a segmented running maximum of the ends
-   (on integer ranks, so no offset arithmetic touches the floats) starts a new arc where a
-   piece begins strictly after every earlier piece of its point ends. Pieces that touch
-   (equal end and start, e.g. at a shared vertex or chunk boundary, where both use the same
-   stored arc length) are merged.
+4. *Merge.* Candidates are generated chunk by chunk (in ``s`` order) and each piece lies in
+   its chunk's range, so a stable sort by point alone orders every point's pieces by start,
+   and they never overlap. A new arc starts where a piece begins strictly after the previous
+   piece of its point ends; pieces that touch (equal end and start, at a shared vertex or
+   chunk boundary, where both use the same stored arc length) are merged.
 5. *Wrap-around.* A point whose first arc starts at 0 and last arc ends at ``L`` gets one arc
    ``[a, b + L]``; a point covered for the whole loop keeps ``[0, L]``.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -249,6 +250,42 @@ class CoverageArcs:
         return [pairs[ip[i] : ip[i + 1]] for i in range(self.n_points)]
 
 
+_TREE_CACHE: list[tuple[bytes, cKDTree]] = []
+
+
+def _point_tree(q: FloatArray) -> cKDTree:
+    """KD-tree of the points, cached by content (one entry).
+
+    Every robot of a scenario covers the same points; hashing the coordinates (about 1 ms per
+    100,000 points) is much cheaper than rebuilding the tree for each robot, and a content key
+    cannot go stale the way an identity key could.
+    """
+    qc = np.ascontiguousarray(q)
+    key = hashlib.blake2b(qc.view(np.uint8).data, digest_size=16).digest()
+    key += repr(qc.shape).encode()
+    for k, tree in _TREE_CACHE:
+        if k == key:
+            return tree
+    tree = cKDTree(qc)
+    _TREE_CACHE[:] = [(key, tree)]
+    return tree
+
+
+def _stable_order(keys: IntArray, n: int) -> IntArray:
+    """Stable argsort of integer keys in ``[0, n)``: LSD radix sort in 16-bit digits.
+
+    numpy sorts ``uint16`` with a stable radix sort, which is about twice as fast as its
+    timsort on 64-bit integers for the hundreds of thousands of pieces of a large scenario.
+    """
+    order = np.argsort((keys & 0xFFFF).astype(np.uint16), kind="stable")
+    shift = 16
+    while (n - 1) >> shift:
+        digit = ((keys[order] >> shift) & 0xFFFF).astype(np.uint16)
+        order = order[np.argsort(digit, kind="stable")]
+        shift += 16
+    return order
+
+
 def _chunks(path: ClosedPath, radius: float) -> tuple[IntArray, FloatArray, FloatArray]:
     """Split segments into chunks of length ≤ 2ρ: (segment, s_start, s_end) per chunk."""
     cum = path.cumulative
@@ -325,12 +362,12 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     # The small relative slack keeps points at exactly the ball radius (rounding) inside;
     # extra candidates are harmless, the quadratic rejects them.
     ball = (rho + 0.5 * (s1 - s0)) * (1.0 + 1e-9)
-    tree = cKDTree(q)
+    tree = _point_tree(q)
     hits = tree.query_ball_point(centre, ball, return_sorted=False)
     nhit = np.fromiter((len(h) for h in hits), dtype=np.intp, count=len(hits))
     if nhit.sum() == 0:
         return CoverageArcs(L, N, np.zeros(N + 1, dtype=np.intp), empty, empty)
-    pt = np.concatenate([np.asarray(h, dtype=np.intp) for h in hits if h])
+    pt = np.concatenate([h for h in hits if h]).astype(np.intp, copy=False)
     ch = np.repeat(np.arange(seg.size, dtype=np.intp), nhit)
 
     # Rounding scale of arc lengths here: a few hundred ulp of the largest magnitudes
@@ -360,21 +397,18 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     if pt.size == 0:
         return CoverageArcs(L, N, np.zeros(N + 1, dtype=np.intp), empty, empty)
 
-    # 4. Merge touching/overlapping pieces per point with a segmented running max.
-    order = np.lexsort((a, pt))
+    # 4. Merge touching pieces per point. Candidates come in chunk order, chunks in s order,
+    # and each piece lies inside its own chunk's range, so a *stable* sort by point alone
+    # orders every point's pieces by start, and consecutive pieces of a point never overlap:
+    # a piece continues the current arc exactly when it starts where the previous one ends.
+    order = _stable_order(pt, N)
     pt, a, b = pt[order], a[order], b[order]
     K = pt.size
-    rank_order = np.argsort(b, kind="stable")
-    rank = np.empty(K, dtype=np.int64)
-    rank[rank_order] = np.arange(K, dtype=np.int64)
-    key = pt.astype(np.int64) * K + rank
-    run = np.maximum.accumulate(key)
-    run_end = b[rank_order[run - pt.astype(np.int64) * K]]  # max end so far within the point
     new = np.ones(K, dtype=bool)
-    new[1:] = (pt[1:] != pt[:-1]) | (a[1:] > run_end[:-1])
+    new[1:] = (pt[1:] != pt[:-1]) | (a[1:] > b[:-1])
     starts = a[new]
     last = np.append(np.flatnonzero(new)[1:] - 1, K - 1)
-    ends = run_end[last]
+    ends = b[last]
     arc_pt = pt[new]
 
     # 5. Wrap-around: first arc from 0 and last arc to L of the same point become one arc.
