@@ -24,9 +24,9 @@ and, where it helps, what to do.
 
 from __future__ import annotations
 
-__all__ = [
-    "EXIT_CODES",
+__all__ = [  # noqa: RUF022 - plain sorted() order, pinned by tests/test_exported_members.py
     "DeadlockError",
+    "EXIT_CODES",
     "InfeasibleError",
     "InputError",
     "PersimonError",
