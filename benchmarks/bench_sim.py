@@ -9,8 +9,10 @@ Usage::
    disk footprints of 1.5 m, exact arcs from ``persimon.geometry.disk_coverage``), speed
    profiles of 16 cells, and consumption that makes every point stable with margin p/2.
 2. Runs the exact simulator over 20 laps of the slowest robot.
-3. Halves the fixed-step ``dt`` until its peak field is within 0.1% of the exact peak, then
-   reports the time of that run next to the exact one (ratio = how much faster exact is).
+3. Halves the fixed-step ``dt`` until (a) its peak field is within 0.1% of the exact peak,
+   then further until (b) every point's peak is within 0.1% of the exact peak field (short
+   grazing arcs that a step can miss make (b) much stricter), and reports the time of each
+   of those runs next to the exact one (ratio = how much faster exact is).
 4. Reports the event rate (point-events per second) of the exact simulator at 100,000 points.
 """
 
@@ -92,18 +94,42 @@ def main() -> None:
     peak = exact.peak_field
     print(f"exact      : peak {peak:.6f}  {exact.n_events} point-events  {t_exact:.3f} s")
 
+    def fixed(dt: float):  # type: ignore[no-untyped-def]
+        fs, t_fs = timed(lambda: simulate_fixed_step(
+            w["arcs"], w["cons"], w["prod"], w["trs"], w["duration"], dt))
+        e_peak = abs(fs.peak_field - peak) / peak
+        e_pts = float(np.max(np.abs(fs.peak_per_point - exact.peak_per_point))) / peak
+        print(f"fixed-step : dt {dt:.5f} s  peak {fs.peak_field:.6f}  peak error "
+              f"{100 * e_peak:.3f}%  worst point-peak error {100 * e_pts:.3f}%  {t_fs:.2f} s",
+              flush=True)
+        return e_peak, e_pts, t_fs
+
+    # (a) The brief's criterion: halve dt until the fixed-step PEAK FIELD is within 0.1%.
     dt = min(p.period for p in w["profiles"]) / 100.0
     while True:
-        fs, t_fs = timed(lambda dt=dt: simulate_fixed_step(
-            w["arcs"], w["cons"], w["prod"], w["trs"], w["duration"], dt))
-        err = abs(fs.peak_field - peak) / peak
-        print(f"fixed-step : dt {dt:.5f} s  peak {fs.peak_field:.6f}  error {100 * err:.3f}%  "
-              f"{t_fs:.2f} s")
-        if err <= 1e-3:
+        e_peak, e_pts, t_fs = fixed(dt)
+        if e_peak <= 1e-3:
             break
         dt /= 2.0
-    print(f"at 0.1% peak accuracy: exact {t_exact:.3f} s, fixed-step {t_fs:.2f} s "
-          f"(dt = {dt:.5f} s): exact is {t_fs / t_exact:.0f}x faster")
+    dt_a, t_a = dt, t_fs
+    # (b) Stricter: every point's peak within 0.1% of the peak field. The error is O(dt),
+    # so jump by the halvings the last error asks for, then keep halving until it holds.
+    while e_pts > 1e-3:
+        dt /= 2.0 ** max(1, int(np.ceil(np.log2(e_pts / 1e-3))))
+        e_peak, e_pts, t_fs = fixed(dt)
+    dt_b, t_b = dt, t_fs
+    # The jump may overshoot: double back while the criterion still holds, so (b) is timed
+    # at the largest dt = dt0 / 2^k that meets it.
+    while 2.0 * dt < dt_a:
+        e_peak, e_pts, t_fs = fixed(2.0 * dt)
+        if e_pts > 1e-3:
+            break
+        dt *= 2.0
+        dt_b, t_b = dt, t_fs
+    print(f"(a) peak field within 0.1%      : exact {t_exact:.3f} s, fixed-step {t_a:.2f} s "
+          f"(dt = {dt_a:.5f} s): exact is {t_a / t_exact:.0f}x faster")
+    print(f"(b) every point's peak within 0.1%: exact {t_exact:.3f} s, fixed-step {t_b:.2f} s "
+          f"(dt = {dt_b:.5f} s): exact is {t_b / t_exact:.0f}x faster")
 
     wr = build(n_rate, seed=1)
     res, t_rate = timed(lambda: simulate_arrays(wr["arcs"], wr["cons"], wr["prod"], wr["trs"],
