@@ -375,7 +375,12 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     snap = 1e-13 * (L + rho + float(np.max(np.abs(path.vertices))))
 
     # 3. Quadratic per candidate pair, in arc length along the segment.
-    dk, lk = d[ch], seg_len[ch]
+    # Distances use the segment's own length |d|; the stored arc lengths (a cumulative sum,
+    # off by rounding of L, which matters relative to a very short segment) only place the
+    # piece in s, through the per-chunk scale ℓ_stored / |d| (1 up to rounding).
+    true_len = np.hypot(d[:, 0], d[:, 1])
+    scale = seg_len / true_len
+    dk, lk = d[ch], true_len[ch]
     w = q[pt] - P0[ch]
     along = (w[:, 0] * dk[:, 0] + w[:, 1] * dk[:, 1]) / lk  # metres from P0 to the foot
     h = np.abs(w[:, 0] * dk[:, 1] - w[:, 1] * dk[:, 0]) / lk  # distance to the line
@@ -384,9 +389,9 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     inside = h < rho - snap
     pt, ch, along, h = pt[inside], ch[inside], along[inside], h[inside]
     half = np.sqrt((rho - h) * (rho + h))
-    base = cum0[ch]
-    a = np.maximum(base + (along - half), s0[ch])
-    b = np.minimum(base + (along + half), s1[ch])
+    base, sc = cum0[ch], scale[ch]
+    a = np.maximum(base + (along - half) * sc, s0[ch])
+    b = np.minimum(base + (along + half) * sc, s1[ch])
     # Snap ends within rounding of a chunk bound onto the stored bound *exactly*, so that
     # pieces meeting at a vertex compare equal (and merge) even when the disk boundary passes
     # through the vertex, where the roots land a few ulp either side of it.
