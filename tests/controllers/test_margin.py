@@ -178,3 +178,17 @@ def test_dedupe_keeps_the_dominating_production() -> None:
     assert Gd.shape[0] == 3
     assert inv[0] == inv[1]
     assert pd[inv[0]] == 0.3
+
+
+def test_waiting_per_lap_hand_derived() -> None:
+    # Same instance as the single-arc test, with a worst-case stop of Δ = 0.5 s per lap
+    # (theory §5): τ/(T + Δ) is still increasing in α_in and decreasing in α_out, so the
+    # optimum keeps v_min on the arc and v_max elsewhere: B* = 2·6/(9.5 + 0.5) − 0.3 = 0.9.
+    pb = problem(0.3, [robot("a", arcs(10.0, [[(2.0, 5.0)]]), 2.0, 0.5, 2.0, count=10)])
+    sol = solve(pb, waiting_per_lap={"a": 0.5})
+    assert sol.status is Status.OPTIMAL
+    assert sol.stability_margin == pytest.approx(0.9, rel=1e-9)
+    assert sol.stats["nominal_margin"] == pytest.approx(2 * 6 / 9.5 - 0.3, rel=1e-9)
+    assert stability_margin(pb, sol, waiting_per_lap=[0.5]) == pytest.approx(0.9, rel=1e-9)
+    with pytest.raises(ValueError, match="margin objective only"):
+        solve(pb, "minmax", waiting_per_lap=[0.5])

@@ -83,9 +83,9 @@ def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatAr
 
 
 def _fixed_rows(
-    bases: list[Basis], offsets: list[int], n_y: int
+    bases: list[Basis], offsets: list[int], n_y: int, waiting: FloatArray
 ) -> tuple[sps.csr_array, FloatArray, FloatArray]:
-    """``Σ Λ y = 1`` per robot and the two box rows per coefficient."""
+    """``Σ Λ y + Δ t = 1`` per robot and the two box rows per coefficient."""
     n = len(bases)
     n_col = n_y + n + 1
     rows: list[NDArray[np.generic]] = []
@@ -96,9 +96,10 @@ def _fixed_rows(
     r0 = 0
     for r, (b, off) in enumerate(zip(bases, offsets, strict=True)):
         J = b.size
-        rows.append(np.full(J, r0))
-        cols.append(off + np.arange(J))
-        vals.append(b.Lambda)
+        # With waiting Δ_r per lap the lap lasts T_r + Δ_r and t_r = 1/(T_r + Δ_r).
+        rows.append(np.full(J + 1, r0))
+        cols.append(np.append(off + np.arange(J), n_y + r))
+        vals.append(np.append(b.Lambda, waiting[r]))
         lo.append(np.ones(1))
         hi.append(np.ones(1))
         r0 += 1
@@ -146,6 +147,7 @@ def solve_margin_lp(
     tolerance: float = 1e-9,
     initial_rows: int = 250,
     max_rounds: int = 200,
+    waiting: FloatArray | None = None,
 ) -> MarginResult:
     """Solve §4.1 for point rows ``G = [c_1 Φ_1, ..., c_n Φ_n]`` (N, Σ J_r) and productions ``p``.
 
@@ -153,6 +155,10 @@ def solve_margin_lp(
     rows) solves on a subset of points, computes every point's slack with one sparse mat-vec,
     adds the most violated rows and warm-starts the dual simplex, until no point is violated
     by more than ``tolerance`` times the scale of ``p`` and ``c``.
+
+    ``waiting`` (n,) is a worst-case stop time per lap ``Δ_r`` (s) for each robot (collision
+    avoidance, theory §5): the normalisation row becomes ``Σ_j Λ_rj y_rj + Δ_r t_r = 1``, so
+    ``B*`` is the margin guaranteed when every lap lasts up to ``T_r + Δ_r``.
     """
     t0 = time.perf_counter()
     n = len(bases)
@@ -168,7 +174,8 @@ def solve_margin_lp(
     if row_generation is None:
         row_generation = N > ROW_GENERATION_THRESHOLD
 
-    A_fix, lo_fix, hi_fix = _fixed_rows(bases, list(offsets[:-1]), n_y)
+    wait = np.zeros(n) if waiting is None else np.asarray(waiting, dtype=np.float64)
+    A_fix, lo_fix, hi_fix = _fixed_rows(bases, list(offsets[:-1]), n_y, wait)
     cost = np.zeros(n_col)
     cost[-1] = -1.0  # maximise B
     col_lo = np.zeros(n_col)

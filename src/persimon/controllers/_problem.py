@@ -165,11 +165,15 @@ class ControlProblem:
         One entry per robot, all over the same ``N`` points.
     xy : array_like, shape (N, 2), optional
         Point positions in metres, only used to name points in messages.
+    waiting : array_like, shape (n,), optional
+        Worst-case stop time per lap ``Δ_r`` (s) of each robot (collision avoidance, theory
+        §5); every lap may last up to ``T_r + Δ_r``. Default zeros.
     """
 
     production: FloatArray
     robots: tuple[RobotProblem, ...]
     xy: FloatArray | None = field(default=None)
+    waiting: FloatArray | None = field(default=None)
 
     def __post_init__(self) -> None:
         p = _frozen(self.production)
@@ -191,6 +195,14 @@ class ControlProblem:
         object.__setattr__(self, "robots", tuple(self.robots))
         if self.xy is not None:
             object.__setattr__(self, "xy", _frozen(self.xy, ndim=2))
+        w = _frozen(np.zeros(len(self.robots)) if self.waiting is None else self.waiting)
+        if w.shape != (len(self.robots),) or not np.all(np.isfinite(w) & (w >= 0)):
+            msg = (
+                f"waiting per lap needs one finite time >= 0 s per robot, "
+                f"{len(self.robots)} (got {w.tolist()})"
+            )
+            raise InputError(msg)
+        object.__setattr__(self, "waiting", w)
 
     @property
     def n_points(self) -> int:

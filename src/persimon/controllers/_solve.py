@@ -21,6 +21,7 @@ from persimon.controllers._verify import (
     counted_points,
     point_slack,
     steady_state_peak,
+    waiting_array,
 )
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile
@@ -96,7 +97,11 @@ def best_alone(problem: ControlProblem) -> tuple[FloatArray, FloatArray]:
         zero = r.v_min <= 0
         inv_min = 1.0 / np.where(zero, 1.0, r.v_min)
         tau = Phi @ np.where(zero, 0.0, inv_min)
-        rest_t = float(lam @ (1.0 / r.v_max)) - Phi @ (1.0 / r.v_max)
+        rest_t = (
+            float(lam @ (1.0 / r.v_max))
+            - Phi @ (1.0 / r.v_max)
+            + float(np.asarray(problem.waiting)[k])
+        )
         on_zero = (Phi @ zero.astype(float)) > 0
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = np.where(tau + rest_t > 0, tau / (tau + rest_t), 0.0)
@@ -167,6 +172,7 @@ def solve(
     count: int | None = None,
     degree: int | None = None,
     row_generation: bool | None = None,
+    waiting_per_lap: Any = None,
 ) -> Solution:
     """Optimal speed controllers for a :class:`ControlProblem` or a Scenario (theory §4).
 
@@ -182,7 +188,12 @@ def solve(
     basis, count, degree : optional
         Override every robot's basis settings.
     row_generation : bool, optional
-        Force (or forbid) row generation for the margin LP; automatic by default.
+        Force (or forbid) row generation; automatic by default.
+    waiting_per_lap : mapping robot name -> s, or sequence (n,), optional
+        Margin objective: worst-case stop time per lap ``Δ_r`` (collision avoidance, theory
+        §5). The LP then maximises the margin guaranteed with laps of up to ``T_r + Δ_r``
+        (``Σ_j Λ_rj y_rj + Δ_r t_r = 1``), and ``stability_margin`` and ``slack`` are that
+        guaranteed figure (``stats["nominal_margin"]`` holds the margin without waiting).
 
     Returns
     -------
@@ -209,7 +220,15 @@ def solve(
         problem = ControlProblem.from_scenario(problem, basis=basis, count=count, degree=degree)
     else:
         problem = _with_basis(problem, basis, count, degree)
+    if waiting_per_lap is not None:
+        problem = dataclasses.replace(problem, waiting=waiting_array(problem, waiting_per_lap))
     n = len(problem.robots)
+    if objective == "minmax" and np.any(np.asarray(problem.waiting) > 0):
+        msg = (
+            "waiting_per_lap applies to the margin objective only (a waiting robot's field is "
+            "not periodic); use --objective margin"
+        )
+        raise InputError(msg)
     if objective == "minmax" and n != 1:
         msg = (
             f"--objective minmax handles exactly one robot (got {n}): with several robots "
@@ -256,7 +275,13 @@ def solve(
     if objective == "margin":
         G = _point_rows(problem, phis, idx)
         t_lp = time.perf_counter()
-        res = solve_margin_lp(G, problem.production[idx], bases, row_generation=row_generation)
+        res = solve_margin_lp(
+            G,
+            problem.production[idx],
+            bases,
+            row_generation=row_generation,
+            waiting=np.asarray(problem.waiting),
+        )
         stats.update(
             rows_used=res.rows_used,
             rows_distinct=res.rows_total,
@@ -494,6 +519,16 @@ def _result(
         slack = point_slack(problem, profiles)
     mask = counted_points(problem)
     margin = float(np.min(slack[mask])) if mask.any() else float("inf")
+    wait = np.asarray(problem.waiting)
+    if np.any(wait > 0):
+        nominal = point_slack(problem, profiles, np.zeros(wait.size))
+        stats = {
+            **stats,
+            "waiting_per_lap": {
+                r.name: float(w) for r, w in zip(problem.robots, wait, strict=True)
+            },
+            "nominal_margin": float(np.min(nominal[mask])) if mask.any() else float("inf"),
+        }
     robots = []
     for k, (r, prof) in enumerate(zip(problem.robots, profiles, strict=True)):
         coef = knots = None

@@ -7,7 +7,7 @@ Charnes–Cooper recovery) rather than repeating it.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,6 +24,7 @@ __all__ = [
     "robot_tau",
     "stability_margin",
     "steady_state_peak",
+    "waiting_array",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -67,13 +68,41 @@ def counted_points(problem_or_scenario: Any) -> NDArray[np.bool_]:
     return np.asarray((problem.production > 0) | covered)
 
 
-def point_slack(problem_or_scenario: Any, profiles: Sequence[SpeedProfile] | Any) -> FloatArray:
+def waiting_array(problem: ControlProblem, waiting_per_lap: Any) -> FloatArray:
+    """``Δ_r`` (s) per robot from None, a sequence in robot order or a mapping by name."""
+    n = len(problem.robots)
+    if waiting_per_lap is None:
+        return np.zeros(n)
+    if isinstance(waiting_per_lap, Mapping):
+        unknown = set(waiting_per_lap) - {r.name for r in problem.robots}
+        if unknown:
+            msg = f"waiting_per_lap names unknown robots {sorted(unknown)}"
+            raise InputError(msg)
+        out = np.array([float(waiting_per_lap.get(r.name, 0.0)) for r in problem.robots])
+    else:
+        out = np.asarray(waiting_per_lap, dtype=np.float64).ravel()
+        if out.size != n:
+            msg = f"waiting_per_lap needs one value per robot, {n} (got {out.size})"
+            raise InputError(msg)
+    if not np.all(np.isfinite(out) & (out >= 0)):
+        msg = f"waiting_per_lap must be finite times >= 0 s (got {out.tolist()})"
+        raise InputError(msg)
+    return out
+
+
+def point_slack(
+    problem_or_scenario: Any, profiles: Sequence[SpeedProfile] | Any, waiting_per_lap: Any = None
+) -> FloatArray:
     """Tolerable production error per point, ``Σ_r c_r τ_r / T_r − p`` (field units / s).
 
     Parameters
     ----------
     problem_or_scenario : ControlProblem or Scenario
     profiles : sequence of SpeedProfile (one per robot, in order) or a Solution
+    waiting_per_lap : mapping name -> s, or sequence (n,), optional
+        Worst-case stop time per lap ``Δ_r``: the period becomes ``T_r + Δ_r`` (theory §5;
+        the footprint's extra coverage while waiting is not counted, so this is a bound).
+        Default: the problem's own ``waiting`` (zeros unless set).
 
     Returns
     -------
@@ -81,26 +110,34 @@ def point_slack(problem_or_scenario: Any, profiles: Sequence[SpeedProfile] | Any
     """
     problem = _as_problem(problem_or_scenario)
     profs = _as_profiles(profiles, len(problem.robots))
+    wait = (
+        np.asarray(problem.waiting, dtype=np.float64)
+        if waiting_per_lap is None
+        else waiting_array(problem, waiting_per_lap)
+    )
     total = np.zeros(problem.n_points)
-    for r, prof in zip(problem.robots, profs, strict=True):
+    for r, prof, w in zip(problem.robots, profs, wait, strict=True):
         if abs(prof.length - r.length) > 1e-6 * r.length:
             msg = (
                 f"robots[{r.index}] ({r.name}): profile length {prof.length:.9g} m does not "
                 f"match the path length {r.length:.9g} m"
             )
             raise InputError(msg)
-        total += r.consumption * robot_tau(r.arcs, prof) / prof.period
+        total += r.consumption * robot_tau(r.arcs, prof) / (prof.period + w)
     return total - problem.production
 
 
-def stability_margin(problem_or_scenario: Any, profiles: Sequence[SpeedProfile] | Any) -> float:
+def stability_margin(
+    problem_or_scenario: Any, profiles: Sequence[SpeedProfile] | Any, waiting_per_lap: Any = None
+) -> float:
     """``B = min_q (Σ_r c_r τ_r / T_r − p)`` over the counted points (theory §2).
 
     Positive means the field stays bounded for every initial field, phase and period; it is
-    the largest uniform error in ``p`` the controllers tolerate.
+    the largest uniform error in ``p`` the controllers tolerate. With ``waiting_per_lap`` the
+    periods are ``T_r + Δ_r`` (see :func:`point_slack`).
     """
     problem = _as_problem(problem_or_scenario)
-    slack = point_slack(problem, profiles)
+    slack = point_slack(problem, profiles, waiting_per_lap)
     mask = counted_points(problem)
     return float(np.min(slack[mask])) if mask.any() else float("inf")
 
