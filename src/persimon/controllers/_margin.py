@@ -123,6 +123,7 @@ def _fixed_rows(
     A = sps.csr_array(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r0, n_col)
     )
+    A.eliminate_zeros()  # a zero waiting time adds no coefficient
     return (
         A,
         np.concatenate([np.asarray(x, dtype=float) for x in lo]),
