@@ -35,9 +35,14 @@ def problem(p: float | Sequence[float], robots: Sequence[RobotProblem]) -> Contr
 
 
 def random_instance(
-    seed: int, n_points: int, n_robots: int, length: float = 10.0, max_arcs: int = 2
+    seed: int,
+    n_points: int,
+    n_robots: int,
+    length: float = 10.0,
+    max_arcs: int = 2,
+    p_scale: float = 1.0,
 ) -> ControlProblem:
-    """Random arcs (possibly wrapping), consumption and production; feasible by design."""
+    """Random arcs (possibly wrapping), consumption and production (scaled by p_scale)."""
     rng = np.random.default_rng(seed)
     robots = []
     covered = np.zeros(n_points, dtype=bool)
@@ -63,5 +68,5 @@ def random_instance(
         robots.append(
             robot(f"r{r}", ar, rng.uniform(1.0, 3.0, n_points), 0.2, 1.0, count=8, index=r)
         )
-    p = np.where(covered, rng.uniform(0.001, 0.02, n_points), 0.0)
+    p = np.where(covered, p_scale * rng.uniform(0.001, 0.02, n_points), 0.0)
     return problem(p, robots)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import numpy as np
 import pytest
 import scipy.sparse as sps
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from persimon.controllers import Status, build_basis, solve, stability_margin
 from persimon.controllers._margin import dedupe_rows, solve_margin_lp
@@ -192,3 +195,49 @@ def test_waiting_per_lap_hand_derived() -> None:
     assert stability_margin(pb, sol, waiting_per_lap=[0.5]) == pytest.approx(0.9, rel=1e-9)
     with pytest.raises(ValueError, match="margin objective only"):
         solve(pb, "minmax", waiting_per_lap=[0.5])
+
+
+def test_aligned_optimum_beats_random_controllers() -> None:
+    # Theory §3: on aligned cells the LP is optimal over ALL position-dependent controllers.
+    # Oracle: random piecewise-constant controllers on their own random breakpoints, within
+    # the limits, scored by the public recomputation; none may beat the aligned optimum.
+    from persimon.motion import SpeedProfile
+
+    pb = random_instance(21, 12, 2)
+    aligned = [dataclasses.replace(r, basis="aligned") for r in pb.robots]
+    pb = dataclasses.replace(pb, robots=tuple(aligned))
+    best = solve(pb)
+    assert best.status is Status.OPTIMAL
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        profiles = []
+        for r in pb.robots:
+            k = int(rng.integers(1, 30))
+            b = np.concatenate(([0.0], np.sort(rng.uniform(0, r.length, k)), [r.length]))
+            b = np.unique(b)
+            if rng.uniform() < 0.5:  # bang-bang controllers are the strongest adversaries
+                v = rng.choice([r.v_min[0], r.v_max[0]], b.size - 1)
+            else:
+                v = rng.uniform(r.v_min[0], r.v_max[0], b.size - 1)
+            profiles.append(SpeedProfile(b, v))
+        assert stability_margin(pb, profiles) <= best.stability_margin + 1e-12
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 10_000), n_robots=st.integers(1, 3))
+def test_invariants_on_random_instances(seed: int, n_robots: int) -> None:
+    # Whatever the instance: the optimum never loses to constant maximum speed, the speeds
+    # stay inside the limits, and row generation finds the same optimum as the full LP.
+    pb = random_instance(seed, 400, n_robots, p_scale=0.3)  # 400 rows > 250 initial rows
+    full = solve(pb, row_generation=False)
+    rowgen = solve(pb, row_generation=True)
+    assert full.status in (Status.OPTIMAL, Status.INFEASIBLE)
+    assert rowgen.status is full.status
+    if full.status is Status.OPTIMAL:
+        assert rowgen.stats["rows_used"] <= full.stats["rows_used"]
+    assert rowgen.stability_margin == pytest.approx(full.stability_margin, rel=1e-7, abs=1e-10)
+    assert full.constant_speed is not None
+    assert full.stability_margin >= full.constant_speed.stability_margin - 1e-12
+    for rs, r in zip(full.robots, pb.robots, strict=True):
+        assert np.all(rs.profile.speed >= r.v_min[0] * (1 - 1e-12))
+        assert np.all(rs.profile.speed <= r.v_max[0] * (1 + 1e-12))

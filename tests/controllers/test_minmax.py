@@ -110,9 +110,10 @@ def test_self_crossing_path_peak_is_exact_and_below_the_bound() -> None:
     assert float(np.max(brute)) == pytest.approx(sol.predicted_max_field, abs=2e-3)
 
 
-def test_mixed_points_on_a_self_crossing_path_match_brute_force() -> None:
+@pytest.mark.parametrize("basis", ["aligned", "rectangular", "bspline"])
+def test_mixed_points_on_a_self_crossing_path_match_brute_force(basis: str) -> None:
     pb = _bow_tie([[0.0, 0.0], [0.2, 0.05], [1.9, 0.0], [-1.9, 0.0], [1.0, 0.5]])
-    sol = solve(pb, "minmax", min_margin=0.02)
+    sol = solve(pb, "minmax", min_margin=0.02, basis=basis, count=10, degree=2)
     assert sol.status is Status.OPTIMAL
     brute = _fixed_step_peak(pb, sol.robots[0].profile, z0=3.0, laps=60, steps_per_lap=4000)
     assert float(np.max(brute)) == pytest.approx(sol.predicted_max_field, abs=2e-3)
