@@ -268,12 +268,23 @@ def run_demo(
         motion_opt, motion_const = run_opt.trajectories, run_const.trajectories
         stops_opt, stops_const = dict(run_opt.stops), dict(run_const.stops)
     # Animate one period of the slowest robot: the last one that holds a wait (so the
-    # animation shows the supervisor at work), else the last one; an extra frame in the
-    # middle of every wait makes sure each is seen however short.
+    # animation shows the supervisor at work), else the last one.
     mids = [float(w.at_t) + 0.5 * float(w.duration_s) for ws in stops_opt.values() for w in ws]
     end = duration if not mids else min(duration, max(max(mids) + 0.5 * T, T))
     window = np.linspace(end - T, end, n_frames + 1)
-    snap_times = np.union1d(window, [t for t in mids if window[0] < t < window[-1]])
+    waits = [
+        (float(w.at_t), float(w.at_t) + float(w.duration_s))
+        for ws in stops_opt.values()
+        for w in ws
+    ]
+    # A frame already inside a wait shows it; only otherwise add one at the wait's middle
+    # (never a near-duplicate of an existing frame, which GIF writers would merge).
+    extra = [
+        0.5 * (a + b)
+        for a, b in waits
+        if window[0] < 0.5 * (a + b) < window[-1] and not np.any((window >= a) & (window <= b))
+    ]
+    snap_times = np.union1d(window, extra)
     sim_opt = simulate(scenario, motion_opt, duration, samples=600, snapshot_times=snap_times)
     sim_const = simulate(scenario, motion_const, duration, samples=600)
     files["simulation (optimal)"] = write_simulation(out / "simulation_optimal.json", sim_opt)
