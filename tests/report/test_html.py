@@ -100,3 +100,14 @@ def test_report_without_simulations_has_an_empty_player(built: Any) -> None:
     assert '<div id="animation-player"' in text
     assert _data(text)["animation"]["frames"] == []
     assert "No simulation was given" in text
+
+
+def test_solution_without_constant_speed_comparison(built: Any) -> None:
+    import dataclasses
+
+    bare = dataclasses.replace(built.solution, constant_speed=None)
+    text = render_report(built.scenario, bare)
+    assert _data(text)["margin"]["constant"] is None
+    table = re.search(r'<table id="periods-table">.*?</table>', text, re.S)
+    assert table is not None
+    assert table.group(0).count("<td>n/a</td>") == len(bare.robots)
