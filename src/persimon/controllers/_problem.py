@@ -113,7 +113,7 @@ class RobotProblem:
         if self.basis not in BASIS_KINDS:
             msg = f"{where}.basis.kind must be one of {', '.join(BASIS_KINDS)} (got {self.basis!r})"
             raise InputError(msg)
-        if int(self.count) < 1:
+        if self.basis != "aligned" and int(self.count) < 1:
             msg = f"{where}.basis.count must be >= 1 (got {self.count})"
             raise InputError(msg)
         object.__setattr__(self, "consumption", c)
