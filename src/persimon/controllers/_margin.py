@@ -77,6 +77,14 @@ def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatAr
     inverse = np.empty(order.size, dtype=np.intp)
     inverse[order] = np.cumsum(new) - 1
     first = order[new]
+    if first.size == G.shape[0]:  # nothing to merge: keep G as it is (no copy)
+        return G, np.asarray(p, dtype=np.float64), np.arange(G.shape[0])
+    # Renumber groups in the order of their first row (memory-friendly row gathering).
+    perm = np.argsort(first)
+    rank = np.empty(first.size, dtype=np.intp)
+    rank[perm] = np.arange(first.size)
+    inverse = rank[inverse]
+    first = first[perm]
     p_group = np.full(first.size, -np.inf)
     np.maximum.at(p_group, inverse, p)
     return sps.csr_array(G[first]), p_group, inverse
