@@ -181,6 +181,13 @@ def test_dedupe_keeps_the_dominating_production() -> None:
     assert Gd.shape[0] == 3
     assert inv[0] == inv[1]
     assert pd[inv[0]] == 0.3
+    for i in range(4):  # every point maps to a row identical to its own
+        np.testing.assert_array_equal(Gd[[inv[i]]].toarray(), G[[i]].toarray())
+    # All rows distinct: the matrix comes back as it is.
+    G3 = sps.csr_array(np.eye(3))
+    Gd3, pd3, inv3 = dedupe_rows(G3, np.array([0.1, 0.2, 0.3]))
+    assert Gd3.shape == (3, 3)
+    assert inv3.tolist() == [0, 1, 2]
 
 
 def test_waiting_per_lap_hand_derived() -> None:
