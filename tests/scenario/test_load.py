@@ -238,7 +238,18 @@ BAD_VALUES = [
     (
         "robots.0.path",
         {"waypoints": [[0, 0], [1, 0], [1, 1]], "tolerance": 0},
-        "robots[0].path.tolerance: must be > 0 m (got 0)",
+        "robots[0].path.tolerance: must be >= 1e-06 m (got 0)",
+    ),
+    (
+        "robots.0.path",
+        {"circle": {"center": [0, 0], "radius": 1e9}, "tolerance": 1e-6},
+        "robots[0].path.tolerance: too small for a curve of this size (about 7.02e+07 polyline "
+        "vertices, more than 200000); give a larger tolerance (got 1e-06 m)",
+    ),
+    (
+        "robots.0.path",
+        {"circle": {"center": [0, 0], "radius": 1e300}},
+        "robots[0].path.tolerance: too small for a curve of this size (about 7.02e+151",
     ),
     ("robots", [], "robots: must have at least 1 items (got 0)"),
     ("points.xy", [], "points.xy: must list at least one point (got an empty list)"),

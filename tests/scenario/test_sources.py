@@ -210,7 +210,7 @@ def test_rounded_rectangle(doc: dict[str, Any]) -> None:
         doc,
         {
             "rounded_rectangle": {"center": [0, 0], "width": 6, "height": 4, "corner_radius": 1},
-            "tolerance": 1e-7,
+            "tolerance": 1e-6,
         },
     )
     # Straight parts 2 (6 - 2) + 2 (4 - 2) = 12, four quarter circles = 2π.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import tomllib
@@ -298,6 +299,7 @@ def _build_path(ps: PathSchema, where: str, base: Path) -> Any:
     from persimon.geometry import ClosedPath
 
     tol = ps.tolerance
+    _check_vertex_budget(ps, where)
     try:
         if ps.waypoints is not None or ps.file is not None:
             if ps.file is not None:
@@ -340,6 +342,39 @@ def _build_path(ps: PathSchema, where: str, base: Path) -> Any:
     except InputError as e:
         msg = f"{where}: {e}"
         raise ScenarioError(msg) from None
+    except (ValueError, ArithmeticError) as e:
+        # Degenerate numbers (say, a huge radius) that the geometry could not sample.
+        msg = f"{where}: cannot build this path ({type(e).__name__}: {e}); check its numbers"
+        raise ScenarioError(msg) from None
+
+
+#: Most polyline vertices a smooth path may be sampled into.
+MAX_VERTICES = 200_000
+
+
+def _check_vertex_budget(ps: PathSchema, where: str) -> None:
+    """Refuse a tolerance so small (or a curve so large) that sampling would not end."""
+    if ps.circle is not None:
+        size = ps.circle.radius
+    elif ps.ellipse is not None:
+        size = max(ps.ellipse.a, ps.ellipse.b) ** 2 / min(ps.ellipse.a, ps.ellipse.b)
+    elif ps.rounded_rectangle is not None:
+        size = ps.rounded_rectangle.corner_radius
+    elif ps.spline is not None:
+        cp = np.array(ps.spline.control_points, dtype=np.float64)
+        size = float(np.ptp(cp, axis=0).max())
+    else:
+        return
+    # A circle of radius R sampled with sagitta <= tol needs about π sqrt(R / (2 tol)) chords;
+    # the ellipse's largest radius of curvature is a²/b. Splines are judged by their extent.
+    estimate = math.pi * math.sqrt(size / (2.0 * ps.tolerance))
+    if not math.isfinite(estimate) or estimate > MAX_VERTICES:
+        msg = (
+            f"{where}.tolerance: too small for a curve of this size (about {estimate:.3g} "
+            f"polyline vertices, more than {MAX_VERTICES}); give a larger tolerance "
+            f"(got {ps.tolerance:g} m)"
+        )
+        raise ScenarioError(msg)
 
 
 def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:

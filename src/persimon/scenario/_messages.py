@@ -23,14 +23,23 @@ def field_path(loc: tuple[int | str, ...] | list[int | str]) -> str:
     'robots[1].speed.min'
     >>> field_path(())
     'scenario'
+    >>> field_path(("points", "my key"))
+    "points['my key']"
     """
     out = ""
     for item in loc:
         if isinstance(item, int):
             out += f"[{item}]"
+        elif not _plain_key(str(item)):
+            out += f"[{str(item)!r}]"
         else:
             out += f".{item}" if out else str(item)
     return out or "scenario"
+
+
+def _plain_key(key: str) -> bool:
+    # Keys that could not be confused with path syntax are shown bare; others quoted.
+    return key.replace("_", "a").replace("-", "a").isalnum() and key.isascii()
 
 
 def show(value: Any, *, limit: int = 60) -> str:
@@ -52,7 +61,7 @@ def show(value: Any, *, limit: int = 60) -> str:
     if isinstance(value, str):
         text = repr(value)
     elif isinstance(value, dict):
-        keys = ", ".join(str(k) for k in value)
+        keys = ", ".join(str(k) if _plain_key(str(k)) else repr(str(k)) for k in value)
         text = f"a mapping with keys {{{keys}}}" if value else "an empty mapping"
     else:
         text = str(value)

@@ -202,7 +202,8 @@ class PathSchema(_Model):
     rounded_rectangle: RoundedRectangleSchema | None = None
     spline: SplineSchema | None = None
     file: str | None = None
-    tolerance: PositiveMetres = 1e-3
+    # Below a micrometre the polyline only grows (vertices ~ tolerance^-1/2), never better.
+    tolerance: Annotated[float, Strict(), Field(ge=1e-6, json_schema_extra=_unit("m"))] = 1e-3
 
     @model_validator(mode="after")
     def _one_kind(self) -> PathSchema:
