@@ -207,3 +207,13 @@ def test_real_process_has_no_traceback(tmp_path: Path) -> None:
         f"persimon: error: {bad}: robots[0].sped: unknown key (did you mean 'speed'?)\n"
     )
     assert not out.exists()
+
+
+def test_unwritable_output_exit_2(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    out = blocker / "cov.json"  # a file where a folder should be
+    code, _, stderr = _run("coverage", str(_scenario(tmp_path, MINIMAL)), "-o", str(out))
+    assert code == 2
+    assert stderr.startswith(f"persimon: error: cannot write the coverage file {out}: ")
+    assert stderr.count("\n") == 1

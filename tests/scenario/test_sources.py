@@ -249,6 +249,17 @@ def test_spline_needs_three_distinct_points(doc: dict[str, Any]) -> None:
         _path(doc, {"spline": {"control_points": [[0, 0], [1, 0], [0, 0]]}})
 
 
+def test_huge_spline_for_its_tolerance_is_refused(doc: dict[str, Any]) -> None:
+    # Extent 1e6 m at tolerance 1e-3 m: nine decades, beyond what the sampler resolves.
+    with pytest.raises(ScenarioError, match=r"robots\[0\].path.tolerance: too small for a curve"):
+        _path(doc, {"spline": {"control_points": [[0, 0], [1e6, 0], [0, 1e6]]}})
+
+
+def test_nearly_degenerate_spline_is_a_clean_error(doc: dict[str, Any]) -> None:
+    with pytest.raises(ScenarioError, match=r"^robots\[0\].path: "):
+        _path(doc, {"spline": {"control_points": [[0, 0], [1, 0], [0, 1e-9], [1, 1e-9]]}})
+
+
 def test_path_from_csv(tmp_path: Path, doc: dict[str, Any]) -> None:
     (tmp_path / "loop.csv").write_text("x,y\n-1,-1\n5,-1\n5,1\n-1,1\n-1,-1\n")
     p = _path(doc, {"file": "loop.csv"}, tmp_path)

@@ -10,6 +10,7 @@ import typer
 
 from persimon._io import write_json
 from persimon.cli._app import command
+from persimon.errors import InputError
 
 __all__ = ["coverage", "coverage_document"]
 
@@ -57,7 +58,11 @@ def coverage(
     check_coverable(sc)
     doc = coverage_document(sc)
     # Compact JSON: one arc list per point and robot grows quickly with the number of points.
-    write_json(output, doc, indent=None)
+    try:
+        write_json(output, doc, indent=None)
+    except OSError as e:
+        msg = f"cannot write the coverage file {output}: {e.strerror or e}"
+        raise InputError(msg) from None
 
     table = Table(title=f"coverage of {len(sc.points)} points → {output}")
     table.add_column("robot")

@@ -333,7 +333,10 @@ def _build_path(ps: PathSchema, where: str, base: Path) -> Any:
                 f"control points (got {distinct})"
             )
             raise ScenarioError(msg)
-        return ClosedPath.spline(cp, tolerance=tol)
+        # Nearly degenerate control points give 0/0 curvature samples; the geometry reports
+        # them as a ScenarioError, so numpy's warnings would only add noise on stderr.
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            return ClosedPath.spline(cp, tolerance=tol)
     except ScenarioError as e:
         if str(e).startswith(where):
             raise
@@ -368,7 +371,9 @@ def _check_vertex_budget(ps: PathSchema, where: str) -> None:
     # A circle of radius R sampled with sagitta <= tol needs about π sqrt(R / (2 tol)) chords;
     # the ellipse's largest radius of curvature is a²/b. Splines are judged by their extent.
     estimate = math.pi * math.sqrt(size / (2.0 * ps.tolerance))
-    if not math.isfinite(estimate) or estimate > MAX_VERTICES:
+    # Beyond eight decades between the curve's size and the tolerance, double precision
+    # arc-length tables stop resolving the refinement (seen as non-terminating sampling).
+    if not math.isfinite(estimate) or estimate > MAX_VERTICES or size > 1e8 * ps.tolerance:
         msg = (
             f"{where}.tolerance: too small for a curve of this size (about {estimate:.3g} "
             f"polyline vertices, more than {MAX_VERTICES}); give a larger tolerance "
