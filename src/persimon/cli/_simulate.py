@@ -200,7 +200,8 @@ def _cover_run(tr: Any, profile: Any, stops: Any, duration: float) -> Any:
     last = stops[-1] if stops else None
     waiting = last is not None and float(last.at_t) + float(last.duration_s) >= tr.t_end
     if waiting:
-        tail = Trajectory([tr.t_end, duration], [tr.s[-1], tr.s[-1]], tr.length)
+        tail = Trajectory(np.array([tr.t_end, duration]), np.array([tr.s[-1], tr.s[-1]]),
+                          tr.length)
     else:
         tail = Trajectory.from_profile(profile, float(tr.s[-1]), rest, t0=tr.t_end)
     return Trajectory.concatenate([tr, tail])
