@@ -48,9 +48,7 @@ BASES = [(MINIMAL, p) for p in _paths(MINIMAL)[1:]] + [
 
 
 @given(
-    # The extensions example is only a source of key paths here: building its smooth paths
-    # hundreds of times would make this test slow.
-    st.just(MINIMAL),
+    st.sampled_from([MINIMAL, EXTENSIONS]),
     st.lists(st.tuples(st.sampled_from(BASES), json_values), min_size=1, max_size=3),
 )
 @settings(max_examples=200, deadline=None)
