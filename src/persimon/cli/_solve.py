@@ -58,16 +58,19 @@ def solve_command(
         ),
     ] = None,
 ) -> None:
-    """Compute speed controllers that keep the field bounded, verify them, write them as JSON.
+    """Compute speed controllers that keep the field bounded, verify them, write JSON.
 
-    The margin objective maximises the stability margin (the largest uniform error in the
-    production rates the robots tolerate) for any number of robots; each robot runs its own
-    controller with its own period, no communication needed. The minmax objective minimises the
-    steady-state peak field of one robot. Exit status 2 for invalid input, 3 if no controller
-    within the speed limits can keep every point bounded (the message names the points and the
-    limit that binds), 4 if the solver fails or its answer does not survive recomputation.
-    Nothing is written on error.
+    margin: maximise the stability margin (the largest uniform error in the
+    production rates the robots tolerate), any number of robots; each robot
+    runs its own controller with its own period, no communication needed.
+    minmax: minimise the steady-state peak field of one robot.
+
+    Exit status 2 for invalid input, 3 if no controller within the speed
+    limits keeps every point bounded (the message names the points and the
+    limit that binds), 4 if the solver fails or its answer does not survive
+    recomputation. Nothing is written on error.
     """
+
     from rich.console import Console
     from rich.table import Table
 
