@@ -185,7 +185,7 @@ def test_dedupe_keeps_the_dominating_production() -> None:
         np.testing.assert_array_equal(Gd[[inv[i]]].toarray(), G[[i]].toarray())
     # All rows distinct: the matrix comes back as it is.
     G3 = sps.csr_array(np.eye(3))
-    Gd3, pd3, inv3 = dedupe_rows(G3, np.array([0.1, 0.2, 0.3]))
+    Gd3, _, inv3 = dedupe_rows(G3, np.array([0.1, 0.2, 0.3]))
     assert Gd3.shape == (3, 3)
     assert inv3.tolist() == [0, 1, 2]
 

@@ -36,6 +36,9 @@ def test_min_margin_is_enforced_and_too_large_is_infeasible() -> None:
     bad = solve(problem(0.3, [robot("a", a, 2.0, 0.5, 2.0, count=10)]), "minmax", min_margin=1.0)
     assert bad.status is Status.INFEASIBLE
     assert "--min-margin" in bad.message
+    # Alone, the best margin of the point is 2·6/(6 + 3.5) − 0.3 = 0.963 < 1: it is named.
+    assert "even alone, points[0] (0, 0) cannot reach it (best 0.963158" in bad.message
+    assert bad.infeasible_points == (0,)
 
 
 def test_two_arcs_exact_windows_beat_the_single_arc_bound() -> None:

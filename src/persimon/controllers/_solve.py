@@ -272,6 +272,7 @@ def solve(
     mask = counted_points(problem)
     idx = np.flatnonzero(mask)
     stats: dict[str, Any] = {"basis_sizes": [b.size for b in bases]}
+    infeasible = np.zeros(0, dtype=np.intp)
     if objective == "margin":
         G = _point_rows(problem, phis, idx)
         t_lp = time.perf_counter()
@@ -313,11 +314,22 @@ def solve(
         )
         status, text, coefs, lp_value = mres.status, mres.message, mres.coefficients, mres.peak
         if status is Status.INFEASIBLE:
-            text = (
-                f"no controller within the speed limits keeps the margin >= {min_margin:g} "
-                f"(--min-margin); lower --min-margin or use --objective margin to see the "
-                f"largest margin possible"
+            best, _ = best_alone(problem)
+            short = best.sum(axis=0) - problem.production
+            bad = np.flatnonzero(mask & (short < min_margin))
+            bad = bad[np.argsort(short[bad])]
+            where = (
+                f"; even alone, {_name_points(problem, bad)} cannot reach it (best "
+                f"{float(short[bad[0]]):.6g} at {problem.point_label(int(bad[0]))})"
+                if bad.size
+                else " for all points at once"
             )
+            text = (
+                f"no controller within the speed limits keeps the stability margin >= "
+                f"{min_margin:g} field units/s (--min-margin){where}; lower --min-margin or use "
+                f"--objective margin to see the largest margin possible"
+            )
+            infeasible = bad
     if status is not Status.OPTIMAL:
         profiles = [_max_speed_profile(r) for r in problem.robots]
         return _result(
@@ -326,8 +338,8 @@ def solve(
             status,
             profiles,
             None,
-            f"HiGHS: {text}",
-            np.zeros(0, dtype=np.intp),
+            text if status is Status.INFEASIBLE else f"HiGHS: {text}",
+            infeasible,
             lp_value,
             min_margin,
             constant,
