@@ -154,11 +154,15 @@ def test_empty_inputs_and_errors() -> None:
     far = disk_coverage(SQUARE, 1.0, [[100.0, 100.0]])
     assert far.indptr.tolist() == [0, 0]
     assert far.to_json_lists() == [[]]
-    with pytest.raises(InputError, match=r"footprint radius must be a finite length > 0 m"):
+    with pytest.raises(
+        InputError, match=r"footprint radius must be a length > 0 m and at most 1e\+09 m"
+    ):
         disk_coverage(SQUARE, 0.0, [[0, 0]])
     with pytest.raises(InputError, match=r"points must be an \(N, 2\) array"):
         disk_coverage(SQUARE, 1.0, [0, 0])
-    with pytest.raises(InputError, match=r"points\[1\] \(nan, 0.0\) must be finite"):
+    with pytest.raises(
+        InputError, match=r"points\[1\] \(nan, 0.0\) must have finite coordinates within"
+    ):
         disk_coverage(SQUARE, 1.0, [[0, 0], [float("nan"), 0]])
     with pytest.raises(InputError, match="point index 3 is out of range for 1 points"):
         far.arcs_of(3)

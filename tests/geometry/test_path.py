@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -127,9 +128,13 @@ def test_smaller_tolerance_means_more_vertices() -> None:
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("inf")])
 def test_circle_rejects_bad_values(bad: float) -> None:
-    with pytest.raises(ScenarioError, match="circle radius must be a finite length > 0 m"):
+    with pytest.raises(
+        ScenarioError, match=r"circle radius must be a length at least 1e-06 m and at most 1e\+09 m"
+    ):
         ClosedPath.circle([0, 0], bad)
-    with pytest.raises(ScenarioError, match="circle tolerance must be a finite length > 0 m"):
+    with pytest.raises(
+        ScenarioError, match=r"circle tolerance must be a length > 0 m and at most 1e\+09 m"
+    ):
         ClosedPath.circle([0, 0], 1.0, tolerance=bad)
 
 
@@ -241,3 +246,35 @@ def test_reversed_and_shifted() -> None:
         q = p.shifted(s0)
         assert q.length == pytest.approx(p.length)
         np.testing.assert_allclose(q.point_at(s[:-1]), p.point_at(s0 + s[:-1]), atol=1e-9)
+
+
+# ---------------------------------------------------------------- limits
+@pytest.mark.parametrize(
+    ("build", "message"),
+    [
+        (lambda: ClosedPath.circle([0, 0], 1.0, tolerance=1e-300), "needs more than 2000000"),
+        (lambda: ClosedPath.circle([1e10, 0], 1.0), r"within ±1e\+09 m"),
+        (lambda: ClosedPath.ellipse([0, 0], 1.0, 1e-300), r"ellipse b must be a length at least"),
+        (lambda: ClosedPath.ellipse([0, 0], 2.0, 1.0, float("nan")), "finite angle"),
+        (lambda: ClosedPath.spline([[0, 0], [1, 0], [1, 1]], tolerance=1e-300), "needs more"),
+        (lambda: ClosedPath.spline([[0, 0], [1, 0], [1, 1e-300], [0, 1]]), "too close for"),
+        (
+            lambda: ClosedPath.spline([[0, 0], [1, 0], [0, 1e-9], [1, 1e-9]]),
+            r"turn of radius .* sharper than 1e-06 m",
+        ),
+        (lambda: ClosedPath.polyline([[0, 0], [1, 0], [1, 1e-300]]), "too close to tell apart"),
+        (lambda: ClosedPath.polyline([[0, 0], [1, 0], [1, 1e300]]), r"within ±1e\+09 m"),
+    ],
+)
+def test_out_of_range_inputs_are_clean_errors(build: Callable[[], object], message: str) -> None:
+    with pytest.raises(ScenarioError, match=message):
+        build()
+
+
+def test_thin_ellipse_refines_only_at_its_tips() -> None:
+    # Aspect ratio 1e6: curvature 1e6 /m at the tips, 1e-12 /m at the flanks. The fewest pieces
+    # any sampling needs is about ∫ sqrt(κ / 8 tol) ds = sqrt(ab) ∫ (a² sin² t + b² cos² t)^(-1/4)
+    # dt / sqrt(8 tol), a few thousand here.
+    p = ClosedPath.ellipse([0, 0], 1e6, 1.0, tolerance=1e-6)
+    assert p.source_error <= 1e-6
+    assert p.n_vertices < 10_000

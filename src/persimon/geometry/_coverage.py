@@ -44,6 +44,7 @@ from scipy import sparse
 from scipy.spatial import cKDTree
 
 from persimon.errors import InputError
+from persimon.geometry._path import MAX_COORDINATE
 
 if TYPE_CHECKING:
     from persimon.geometry._path import ClosedPath
@@ -290,7 +291,10 @@ def _chunks(path: ClosedPath, radius: float) -> tuple[IntArray, FloatArray, Floa
     """Split segments into chunks of length ≤ 2ρ: (segment, s_start, s_end) per chunk."""
     cum = path.cumulative
     seg_len = np.diff(cum)
-    n = np.maximum(1, np.ceil(seg_len / (2.0 * radius))).astype(np.intp)
+    # Chunks no shorter than L / 2^20, so a footprint tiny against the path cannot ask for
+    # billions of queries; longer chunks only mean looser balls, never wrong arcs.
+    chunk = max(2.0 * radius, float(cum[-1]) / 2.0**20)
+    n = np.maximum(1, np.ceil(seg_len / chunk)).astype(np.intp)
     seg = np.repeat(np.arange(seg_len.size, dtype=np.intp), n)
     j = np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)
     s0 = cum[seg] + (j / n[seg]) * seg_len[seg]
@@ -334,16 +338,22 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     [[[1.0, 3.0]], [], []]
     """
     rho = float(radius)
-    if not (math.isfinite(rho) and rho > 0):
-        msg = f"footprint radius must be a finite length > 0 m (got {radius})"
+    if not (0 < rho <= MAX_COORDINATE):
+        msg = (
+            f"footprint radius must be a length > 0 m and at most {MAX_COORDINATE:g} m "
+            f"(got {radius})"
+        )
         raise InputError(msg)
     q = np.asarray(xy, dtype=np.float64)
     if q.ndim != 2 or q.shape[1] != 2:
         msg = f"points must be an (N, 2) array of [x, y] in metres (got shape {q.shape})"
         raise InputError(msg)
-    if not np.all(np.isfinite(q)):
-        bad = int(np.flatnonzero(~np.all(np.isfinite(q), axis=1))[0])
-        msg = f"points[{bad}] {tuple(q[bad].tolist())} must be finite"
+    if not np.all(np.abs(q) <= MAX_COORDINATE):
+        bad = int(np.flatnonzero(~np.all(np.abs(q) <= MAX_COORDINATE, axis=1))[0])
+        msg = (
+            f"points[{bad}] {tuple(q[bad].tolist())} must have finite coordinates within "
+            f"±{MAX_COORDINATE:g} m"
+        )
         raise InputError(msg)
     N = q.shape[0]
     # The stored last cumulative length, so that pieces ending on the last vertex equal L.

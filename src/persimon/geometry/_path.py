@@ -11,11 +11,18 @@ from scipy.interpolate import CubicSpline
 
 from persimon.errors import ScenarioError
 from persimon.geometry import _polyline as pl
-from persimon.geometry._smooth import sample_curve
+from persimon.geometry._smooth import MAX_VERTICES, sample_curve
 
-__all__ = ["ClosedPath"]
+__all__ = ["MAX_COORDINATE", "MAX_VERTICES", "MIN_SIZE", "ClosedPath"]
 
 FloatArray = NDArray[np.float64]
+
+#: Largest coordinate or length accepted, metres: far beyond any field, and small enough
+#: that squares and sums of coordinates never overflow.
+MAX_COORDINATE = 1e9
+#: Smallest size (radius, semi-axis, side, spline extent) of a smooth path, metres: below it
+#: curvatures overflow, and no robot drives such a path.
+MIN_SIZE = 1e-6
 
 
 def _frozen(a: ArrayLike) -> FloatArray:
@@ -25,18 +32,22 @@ def _frozen(a: ArrayLike) -> FloatArray:
 
 
 def _xy(value: ArrayLike, what: str) -> FloatArray:
-    """A finite (2,) point."""
+    """A finite (2,) point within the coordinate limit."""
     p = np.asarray(value, dtype=np.float64)
-    if p.shape != (2,) or not np.all(np.isfinite(p)):
-        msg = f"{what} must be a finite point [x, y] in metres (got {np.asarray(value).tolist()})"
+    if p.shape != (2,) or not np.all(np.abs(p) <= MAX_COORDINATE):
+        msg = (
+            f"{what} must be a point [x, y] with finite coordinates within ±{MAX_COORDINATE:g} m "
+            f"(got {np.asarray(value).tolist()})"
+        )
         raise ScenarioError(msg)
     return p
 
 
-def _positive(value: float, what: str) -> float:
+def _positive(value: float, what: str, minimum: float = 0.0) -> float:
     v = float(value)
-    if not (math.isfinite(v) and v > 0):
-        msg = f"{what} must be a finite length > 0 m (got {value})"
+    if not (minimum < v <= MAX_COORDINATE) or v == 0.0:
+        low = f"at least {minimum:g} m" if minimum > 0 else "> 0 m"
+        msg = f"{what} must be a length {low} and at most {MAX_COORDINATE:g} m (got {value})"
         raise ScenarioError(msg)
     return v
 
@@ -47,9 +58,12 @@ def _distinct_loop(points: ArrayLike, what: str) -> FloatArray:
     if p.ndim != 2 or p.shape[1] != 2:
         msg = f"{what} must be a list of [x, y] pairs (got an array of shape {p.shape})"
         raise ScenarioError(msg)
-    if not np.all(np.isfinite(p)):
-        bad = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
-        msg = f"{what}[{bad}] must be finite numbers (got {p[bad].tolist()})"
+    if not np.all(np.abs(p) <= MAX_COORDINATE):
+        bad = int(np.flatnonzero(~np.all(np.abs(p) <= MAX_COORDINATE, axis=1))[0])
+        msg = (
+            f"{what}[{bad}] must be finite coordinates within ±{MAX_COORDINATE:g} m "
+            f"(got {p[bad].tolist()})"
+        )
         raise ScenarioError(msg)
     if p.shape[0] > 0:
         keep = np.ones(p.shape[0], dtype=bool)
@@ -67,17 +81,33 @@ def _distinct_loop(points: ArrayLike, what: str) -> FloatArray:
     return p
 
 
+def _angle(value: float, what: str) -> float:
+    v = float(value)
+    if not math.isfinite(v):
+        msg = f"{what} must be a finite angle in radians (got {value})"
+        raise ScenarioError(msg)
+    return v
+
+
 def _rotation(angle: float) -> FloatArray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s], [s, c]])
 
 
-def _circle_count(radius: float, tolerance: float, turn: float) -> int:
+def _circle_count(
+    radius: float, tolerance: float, turn: float, what: str, limit: int = MAX_VERTICES
+) -> int:
     """Fewest equal chords over an arc of ``turn`` radians with sagitta ≤ tolerance."""
     # Sagitta of a chord spanning angle φ: R (1 - cos(φ / 2)).
     if tolerance >= radius:
         return 1
     half = math.acos(1.0 - tolerance / radius)
+    if half == 0.0 or turn / (2.0 * half) > limit:
+        msg = (
+            f"{what} needs more than {limit} vertices to stay within the tolerance "
+            f"{tolerance} m of a {radius} m radius; use a larger tolerance"
+        )
+        raise ScenarioError(msg)
     return max(1, math.ceil(turn / (2.0 * half) - 1e-12))
 
 
@@ -150,9 +180,15 @@ class ClosedPath:
         cls, vertices: FloatArray, source_error: float, curvature: FloatArray | None
     ) -> ClosedPath:
         cum = pl.cumulative_length(vertices)
-        if not np.all(np.diff(cum) > 0):
-            # Only reachable through duplicate samples of a degenerate smooth curve.
-            msg = "path has a zero-length segment; the waypoints must be distinct"
+        seg = np.diff(cum)
+        if not np.all(seg > 0):
+            # Waypoints that differ by less than rounding of the running arc length.
+            i = int(np.flatnonzero(~(seg > 0))[0])
+            msg = (
+                f"path vertices {i} and {(i + 1) % seg.size} are too close to tell apart "
+                f"({vertices[i].tolist()} and {vertices[(i + 1) % seg.size].tolist()}); "
+                "merge them or move them apart"
+            )
             raise ScenarioError(msg)
         return cls(vertices, cum, float(cum[-1]), source_error, curvature)
 
@@ -211,9 +247,9 @@ give the corners of a closed loop (the last one joins the first)
         (62.811, 62.832)
         """
         c = _xy(center, "circle center")
-        r = _positive(radius, "circle radius")
+        r = _positive(radius, "circle radius", MIN_SIZE)
         tol = _positive(tolerance, "circle tolerance")
-        n = max(8, _circle_count(r, tol, 2.0 * math.pi))
+        n = max(8, _circle_count(r, tol, 2.0 * math.pi, "circle"))
         ang = 2.0 * math.pi * np.arange(n) / n
         v = c + r * np.column_stack((np.cos(ang), np.sin(ang)))
         err = r * (1.0 - math.cos(math.pi / n))
@@ -254,10 +290,10 @@ give the corners of a closed loop (the last one joins the first)
         9.688
         """
         c = _xy(center, "ellipse center")
-        ra = _positive(a, "ellipse a")
-        rb = _positive(b, "ellipse b")
+        ra = _positive(a, "ellipse a", MIN_SIZE)
+        rb = _positive(b, "ellipse b", MIN_SIZE)
         tol = _positive(tolerance, "ellipse tolerance")
-        R = _rotation(float(angle))
+        R = _rotation(_angle(angle, "ellipse angle"))
 
         def curve(t: FloatArray, order: int) -> FloatArray:
             ct, st = np.cos(t), np.sin(t)
@@ -315,8 +351,8 @@ give the corners of a closed loop (the last one joins the first)
         11.141
         """
         c = _xy(center, "rounded rectangle center")
-        w = _positive(width, "rounded rectangle width")
-        h = _positive(height, "rounded rectangle height")
+        w = _positive(width, "rounded rectangle width", MIN_SIZE)
+        h = _positive(height, "rounded rectangle height", MIN_SIZE)
         tol = _positive(tolerance, "rounded rectangle tolerance")
         r = float(corner_radius)
         if not (math.isfinite(r) and 0.0 <= r <= 0.5 * min(w, h)):
@@ -325,7 +361,11 @@ give the corners of a closed loop (the last one joins the first)
                 f"= {0.5 * min(w, h)} m (got {corner_radius})"
             )
             raise ScenarioError(msg)
-        n = _circle_count(r, tol, 0.5 * math.pi) if r > 0 else 0
+        n = (
+            _circle_count(r, tol, 0.5 * math.pi, "rounded rectangle", MAX_VERTICES // 4)
+            if r > 0
+            else 0
+        )
         step = 2.0 * r * math.sin(0.25 * math.pi / n) if n else 0.0
         hw, hh = 0.5 * w, 0.5 * h
         # Corner centres and start angles, counterclockwise from the bottom-right corner.
@@ -335,62 +375,57 @@ give the corners of a closed loop (the last one joins the first)
             ((-hw + r, hh - r), 0.5 * math.pi),
             ((-hw + r, -hh + r), math.pi),
         ]
-        pts: list[tuple[float, float]] = []
-        kap: list[float] = []
+        pts: list[FloatArray] = []
+        kap: list[FloatArray] = []
         junction = 0.5 / r if r > 0 else 0.0
+        eps = 1e-12 * max(w, h)
+
+        def add(xy: ArrayLike, k: ArrayLike) -> None:
+            pts.append(np.atleast_2d(np.asarray(xy, dtype=np.float64)))
+            kap.append(np.atleast_1d(np.asarray(k, dtype=np.float64)))
 
         def edge(a: tuple[float, float], b: tuple[float, float], ka: float, ramp_a: bool) -> None:
-            pts.append(a)
-            kap.append(ka)
+            add(a, ka)
             e = math.dist(a, b)
-            if r == 0 or e <= 1e-12 * max(w, h):
+            if r == 0 or e <= eps:
                 return
             d = min(step, e / 3.0)
             ux, uy = (b[0] - a[0]) / e, (b[1] - a[1]) / e
             if ramp_a:
-                pts.append((a[0] + d * ux, a[1] + d * uy))
-                kap.append(0.0)
-            pts.append((b[0] - d * ux, b[1] - d * uy))
-            kap.append(0.0)
+                add((a[0] + d * ux, a[1] + d * uy), 0.0)
+            add((b[0] - d * ux, b[1] - d * uy), 0.0)
 
         start = (0.0, -hh)
         prev, prev_k, ramp = start, 0.0, False
         for (cx, cy), a0 in corners:
             first = (cx + r * math.cos(a0), cy + r * math.sin(a0))
             edge(prev, first, prev_k, ramp)
-            for j in range(n):
-                phi = a0 + 0.5 * math.pi * j / n
-                pts.append((cx + r * math.cos(phi), cy + r * math.sin(phi)))
-                kap.append(junction if j == 0 else 1.0 / r)
+            if n:
+                phi = a0 + 0.5 * math.pi * np.arange(n) / n
+                arc_k = np.full(n, 1.0 / r)
+                arc_k[0] = junction
+                add(np.column_stack((cx + r * np.cos(phi), cy + r * np.sin(phi))), arc_k)
             end = a0 + 0.5 * math.pi
             prev, prev_k, ramp = (cx + r * math.cos(end), cy + r * math.sin(end)), junction, True
         # Last half of the bottom edge, back to the start (not repeated).
-        if r > 0 and math.dist(prev, start) > 1e-12 * max(w, h):
-            pts.append(prev)
-            kap.append(prev_k)
+        if r > 0 and math.dist(prev, start) > eps:
+            add(prev, prev_k)
             e = math.dist(prev, start)
             d = min(step, e / 3.0)
-            pts.append((prev[0] + d * (start[0] - prev[0]) / e, prev[1]))
-            kap.append(0.0)
+            add((prev[0] + d * (start[0] - prev[0]) / e, prev[1]), 0.0)
         elif r == 0:
-            pts.append(prev)
-            kap.append(0.0)
+            add(prev, 0.0)
+        v, k = np.concatenate(pts), np.concatenate(kap)
         # Edges of zero length (corner_radius = height / 2, say) leave coincident vertices
-        # (equal up to rounding); keep the first of each run, and the larger curvature.
-        eps = 1e-12 * max(w, h)
-        v_list: list[tuple[float, float]] = []
-        k_list: list[float] = []
-        for p, kp in zip(pts, kap, strict=True):
-            if v_list and math.dist(p, v_list[-1]) <= eps:
-                k_list[-1] = max(k_list[-1], kp)
-                continue
-            v_list.append(p)
-            k_list.append(kp)
-        while len(v_list) > 1 and math.dist(v_list[-1], v_list[0]) <= eps:
-            k_list[0] = max(k_list[0], k_list.pop())
-            v_list.pop()
-        v, k = np.asarray(v_list), np.asarray(k_list)
-        v = c + v @ _rotation(float(angle)).T
+        # (equal up to rounding); keep the first of each run, with the run's largest curvature.
+        keep = np.ones(v.shape[0], dtype=bool)
+        keep[1:] = np.hypot(*(v[1:] - v[:-1]).T) > eps
+        k = np.maximum.reduceat(k, np.flatnonzero(keep))
+        v = v[keep]
+        while v.shape[0] > 1 and math.dist(tuple(v[-1]), tuple(v[0])) <= eps:
+            k[0] = max(k[0], k[-1])
+            v, k = v[:-1], k[:-1]
+        v = c + v @ _rotation(_angle(angle, "rounded rectangle angle")).T
         err = r * (1.0 - math.cos(0.25 * math.pi / n)) if n else 0.0
         return cls._from_vertices(v, err, k if r > 0 else None)
 
@@ -401,9 +436,10 @@ give the corners of a closed loop (the last one joins the first)
         The interpolant is :class:`scipy.interpolate.CubicSpline` with ``bc_type='periodic'`` in
         the chord-length parameter (cumulative distance between control points), so it passes
         through every control point with continuous curvature. It is sampled with the control
-        points as knots and pieces of equal arc length, refined until ``κ̂ h² / 8 ≤ tolerance``
-        for each piece (``h`` its arc length, ``κ̂`` the largest curvature among 17 samples of
-        it). ``source_error`` is the largest such value. The path is arc-length parametrised:
+        points as knots, pieces refined (split in equal parameter steps) until
+        ``κ̂ h² / 8 ≤ tolerance`` for each piece (``h`` its arc length, ``κ̂`` the largest
+        curvature among 17 samples of it). ``source_error`` is the largest such value. The
+        path is arc-length parametrised:
         ``s`` is the length along the polyline, which is shorter than the curve's by at most
         ``κ² h³ / 24`` per piece.
 
@@ -425,7 +461,21 @@ give the corners of a closed loop (the last one joins the first)
         P = _distinct_loop(control_points, "control points")
         tol = _positive(tolerance, "spline tolerance")
         closed = np.vstack((P, P[:1]))
-        t = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))))
+        chord = np.hypot(*np.diff(closed, axis=0).T)
+        if chord.sum() < MIN_SIZE:
+            msg = (
+                f"control points span only {chord.sum():g} m; a spline path must be at least "
+                f"{MIN_SIZE:g} m long"
+            )
+            raise ScenarioError(msg)
+        if np.any(chord <= 1e-9 * chord.sum()):
+            i = int(np.argmin(chord))
+            msg = (
+                f"control points {i} and {(i + 1) % P.shape[0]} are {chord[i]:g} m apart, too "
+                "close for a spline through them; merge them or move them apart"
+            )
+            raise ScenarioError(msg)
+        t = np.concatenate(([0.0], np.cumsum(chord)))
         cs = CubicSpline(t, closed, bc_type="periodic")
         period = float(t[-1])
 

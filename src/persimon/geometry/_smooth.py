@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from persimon.errors import ScenarioError
 
-__all__ = ["sample_curve"]
+__all__ = ["MAX_VERTICES", "MIN_RADIUS", "sample_curve"]
 
 FloatArray = NDArray[np.float64]
 Curve = Callable[[FloatArray, int], FloatArray]
@@ -36,7 +36,10 @@ _GL_W = 0.5 * _GL_W
 
 _GRID_PER_KNOT = 32  # fine grid for the arc-length table
 _SUBSAMPLES = 16  # curvature samples per piece (17 points with both ends)
-_MAX_VERTICES = 2_000_000
+#: Smallest radius of curvature a smooth path may have, metres.
+MIN_RADIUS = 1e-6
+#: Largest number of vertices a smooth path may be sampled into.
+MAX_VERTICES = 2_000_000
 
 
 def _speed(curve: Curve, t: FloatArray) -> FloatArray:
@@ -49,6 +52,19 @@ def _curvature(curve: Curve, t: FloatArray) -> FloatArray:
     d2 = curve(t, 2)
     cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
     return np.asarray(cross / np.hypot(d1[..., 0], d1[..., 1]) ** 3)
+
+
+def _check_sharpness(kappa: FloatArray, what: str) -> None:
+    """Refuse near-cusps: turns sharper than MIN_RADIUS, which no robot can follow."""
+    k = float(np.max(kappa)) if kappa.size else 0.0
+    if not k * MIN_RADIUS <= 1.0:  # also catches NaN and inf (a real cusp)
+        radius = 1.0 / k if k > 0 and np.isfinite(k) else 0.0
+        msg = (
+            f"{what} has a turn of radius {radius:.3g} m, sharper than {MIN_RADIUS:g} m "
+            "(a near-cusp: the curve doubles back); move the control points apart or use "
+            "a polyline"
+        )
+        raise ScenarioError(msg)
 
 
 def sample_curve(
@@ -93,7 +109,21 @@ def sample_curve(
         pts = tg[i][:, None] + _GL_X[None, :] * step[:, None]
         return np.asarray(Sg[i] + (_speed(curve, pts) @ _GL_W) * step)
 
+    # Fail fast when the tolerance is out of reach: the fewest pieces any sampling can use is
+    # about ∫ sqrt(|κ| / (8 tol)) ds; estimated from below with the smaller curvature at the
+    # two ends of each fine-table cell.
+    kg = np.abs(_curvature(curve, tg))
+    _check_sharpness(kg, what)
+    with np.errstate(over="ignore", invalid="ignore"):
+        need = float(np.sum(np.sqrt(np.minimum(kg[:-1], kg[1:]) / (8.0 * tolerance)) * cell_len))
+    if not need <= MAX_VERTICES:
+        msg = (
+            f"{what} needs more than {MAX_VERTICES} vertices to stay within the tolerance "
+            f"{tolerance} m; use a larger tolerance"
+        )
+        raise ScenarioError(msg)
     tk = knots.copy()
+    rounds = 0
     sub = np.linspace(0.0, 1.0, _SUBSAMPLES + 1)
     while True:
         S = arclen(tk)
@@ -101,33 +131,29 @@ def sample_curve(
         ts = tk[:-1, None] + sub[None, :] * np.diff(tk)[:, None]
         kmax = np.max(np.abs(_curvature(curve, ts)), axis=1)
         err = kmax * h**2 / 8.0
-        if not np.all(np.isfinite(err)):
-            msg = (
-                f"{what} has a cusp or a point where it stops (infinite curvature); "
-                "move the control points apart"
-            )
-            raise ScenarioError(msg)
+        _check_sharpness(kmax, what)
         bad = err > tolerance
         if not np.any(bad):
             break
-        # Split a failing piece into k pieces of equal arc length: the bound scales with h²,
+        # Split a failing piece into k pieces: the bound scales with h²,
         # so k = ceil(sqrt(err / tol)) pieces would do if κ̂ stayed the same; 10 % extra
-        # absorbs the change of κ̂ on the sub-pieces, and the loop re-checks anyway.
-        k = np.where(bad, np.ceil(np.sqrt(err / tolerance) * 1.1), 1.0).astype(np.intp)
-        if int(k.sum()) > _MAX_VERTICES:
+        # absorbs the change of κ̂ on the sub-pieces, and the loop re-checks anyway. At most
+        # 16 per round, so refinement concentrates where the curvature is (a thin ellipse's
+        # tips) instead of spreading one tip's κ̂ over a whole quarter.
+        ratio = np.minimum(err, 1e6 * tolerance) / tolerance  # no overflow for tiny tol
+        k = np.where(bad, np.minimum(np.ceil(np.sqrt(ratio) * 1.1), 16.0), 1.0).astype(np.intp)
+        rounds += 1
+        if int(k.sum()) > MAX_VERTICES or rounds > 200:
             msg = (
-                f"{what} needs more than {_MAX_VERTICES} vertices to stay within the tolerance "
+                f"{what} needs more than {MAX_VERTICES} vertices to stay within the tolerance "
                 f"{tolerance} m; use a larger tolerance"
             )
             raise ScenarioError(msg)
         piece = np.repeat(np.arange(k.size), k)
         j = np.arange(piece.size) - np.repeat(np.cumsum(k) - k, k)
-        s_new = S[piece] + (j / k[piece]) * h[piece]
-        # Invert S(t) on the fine table (piecewise linear: exact enough for placing samples;
-        # the bound is re-evaluated on the actual samples).
-        t_new = np.interp(s_new, Sg, tg)
-        # Keep the knots exactly (j == 0 is the piece start).
-        t_new = np.where(j == 0, tk[piece], t_new)
+        # Equal parameter steps: robust where the speed |c'| varies wildly inside a fine-table
+        # cell (a thin ellipse's tip), where inverting the table would misplace samples.
+        t_new = tk[piece] + (j / k[piece]) * np.diff(tk)[piece]
         tk = np.append(t_new, tk[-1])
     t_vert = tk[:-1]
     return curve(t_vert, 0), _curvature(curve, t_vert), float(np.max(err))
