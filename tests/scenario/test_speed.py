@@ -166,7 +166,9 @@ def _limits_and_cells(draw: st.DrawFn) -> tuple[SpeedLimits, np.ndarray]:
     L = draw(st.floats(1.0, 50.0))
     k = draw(st.integers(1, 8))
     cuts = draw(st.lists(st.floats(0.01, 0.99), min_size=k - 1, max_size=k - 1, unique=True))
-    B = np.array([0.0, *sorted(c * L for c in cuts), L])
+    # Distinct fractions can still round to the same arc length once scaled by L.
+    B = np.unique(np.array([0.0, *(c * L for c in cuts), L]))
+    k = B.size - 1
     vmin = np.array(draw(st.lists(st.floats(0.05, 1.0), min_size=k, max_size=k)))
     extra = np.array(draw(st.lists(st.floats(0.0, 2.0), min_size=k, max_size=k)))
     lim = SpeedLimits(B, vmin, vmin + extra)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -176,6 +177,8 @@ class Solution:
             "stability_margin": self.stability_margin,
             "predicted_max_field": self.predicted_max_field,
             "min_margin": self.min_margin,
+            # worst-case stop time per lap the margin was planned and verified with (theory §5)
+            "waiting_per_lap": self.stats.get("waiting_per_lap"),
             "lp_objective": self.lp_objective,
             "robots": [
                 {
@@ -273,6 +276,15 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
     n_pts = len(doc.get("slack") or [])
     slack = np.asarray(doc.get("slack") or [], dtype=np.float64)
     margin = doc.get("stability_margin")
+    waiting = doc.get("waiting_per_lap")
+    if waiting is not None and not (
+        isinstance(waiting, dict)
+        and all(
+            isinstance(w, int | float) and not isinstance(w, bool) and math.isfinite(w) and w >= 0
+            for w in waiting.values()
+        )
+    ):
+        raise _fail(path, "waiting_per_lap", "an object of robot name -> seconds >= 0", waiting)
     if scenario is not None:
         from persimon.controllers._problem import ControlProblem
         from persimon.controllers._verify import point_slack, stability_margin
@@ -309,8 +321,10 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
                 )
             )
         robots = fixed
-        slack = point_slack(problem, [r.profile for r in robots])
-        margin = stability_margin(problem, [r.profile for r in robots])
+        if waiting is not None and set(waiting) - set(names):
+            raise _fail(path, "waiting_per_lap", f"keys among {names}", sorted(waiting))
+        slack = point_slack(problem, [r.profile for r in robots], waiting)
+        margin = stability_margin(problem, [r.profile for r in robots], waiting)
         n_pts = slack.size
     try:
         status = Status(doc.get("status", "optimal"))
@@ -326,6 +340,7 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
         slack=slack if slack.size == n_pts else np.zeros(0),
         binding=np.asarray(binding, dtype=np.intp),
         message=str(doc.get("message", "")),
+        stats={} if waiting is None else {"waiting_per_lap": dict(waiting)},
     )
 
 
