@@ -186,6 +186,12 @@ def test_rounded_rectangle_limits() -> None:
     assert sharp.curvature is None
     disk = ClosedPath.rounded_rectangle([0, 0], 2.0, 2.0, 1.0, tolerance=1e-4)
     np.testing.assert_allclose(np.hypot(*disk.vertices.T), 1.0)
+    assert disk.curvature is not None
+    np.testing.assert_allclose(disk.curvature, 1.0)  # no edges: no curvature jumps
+    stadium = ClosedPath.rounded_rectangle([0, 0], 4.0, 2.0, 1.0, tolerance=1e-4)
+    assert stadium.curvature is not None
+    # s = 1 + π/2: where the two right-hand corners meet (the right edge has length 0).
+    assert float(stadium.curvature_at(1 + math.pi / 2)) == pytest.approx(1.0)
     assert np.all(np.diff(disk.cumulative) > 0)
     with pytest.raises(ScenarioError, match="corner_radius must be between 0 and"):
         ClosedPath.rounded_rectangle([0, 0], 2.0, 1.0, 0.6)

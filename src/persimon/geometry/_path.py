@@ -163,6 +163,12 @@ class ClosedPath:
                 f"(got shape {c.shape})"
             )
             raise ScenarioError(msg)
+        if not np.all(np.isfinite(v)) or abs(float(self.length) - c[-1]) > 1e-9 * c[-1]:
+            msg = (
+                "ClosedPath vertices must be finite and length must equal cumulative[-1] "
+                f"(got length {self.length}, cumulative[-1] {c[-1]})"
+            )
+            raise ScenarioError(msg)
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "cumulative", c)
         object.__setattr__(self, "length", float(self.length))
@@ -399,11 +405,13 @@ give the corners of a closed loop (the last one joins the first)
         prev, prev_k, ramp = start, 0.0, False
         for (cx, cy), a0 in corners:
             first = (cx + r * math.cos(a0), cy + r * math.sin(a0))
-            edge(prev, first, prev_k, ramp)
+            # Between two corners with no edge the curvature does not jump: 1/r, not 1/(2r).
+            joined = r > 0 and math.dist(prev, first) <= eps
+            edge(prev, first, 1.0 / r if joined else prev_k, ramp)
             if n:
                 phi = a0 + 0.5 * math.pi * np.arange(n) / n
                 arc_k = np.full(n, 1.0 / r)
-                arc_k[0] = junction
+                arc_k[0] = 1.0 / r if joined else junction
                 add(np.column_stack((cx + r * np.cos(phi), cy + r * np.sin(phi))), arc_k)
             end = a0 + 0.5 * math.pi
             prev, prev_k, ramp = (cx + r * math.cos(end), cy + r * math.sin(end)), junction, True
