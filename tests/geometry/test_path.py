@@ -224,13 +224,23 @@ def test_spline_within_tolerance_by_dense_sampling(tol: float) -> None:
 
 def test_spline_arc_length_parametrisation() -> None:
     p = ClosedPath.spline(CONTROL, tolerance=1e-4)
-    # Equal-arc-length pieces: the spacing varies little except at the knots, where pieces end.
-    seg = np.diff(p.cumulative)
-    assert seg.max() < 10 * np.median(seg)
-    # Moving ds along the path moves ds in the plane.
+    closed = np.vstack((CONTROL, CONTROL[:1]))
+    t = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))))
+    cs = CubicSpline(t, closed, bc_type="periodic")
+    dense = cs(np.linspace(0, t[-1], 400_001))
+    curve_length = float(np.sum(np.linalg.norm(np.diff(dense, axis=0), axis=1)))
+    # The polyline is inscribed: shorter than the curve, by at most κ² h³ / 24 per piece.
+    assert 0 < curve_length - p.length < 1e-4 * curve_length
+    # Vertices are samples of the curve itself.
+    _, j = cKDTree(dense).query(p.vertices)
+    assert np.max(np.linalg.norm(dense[j] - p.vertices, axis=1)) < 1e-4
+    # s is arc length along the polyline: |γ(s₂) - γ(s₁)| <= |s₂ - s₁|, equal within a segment.
     s = np.linspace(0, p.length, 1000)
     step = np.linalg.norm(np.diff(p.point_at(s), axis=0), axis=1)
     assert np.all(step <= s[1] - s[0] + 1e-12)
+    k = 3
+    a, b = p.cumulative[k] + 0.1 * np.diff(p.cumulative)[k], p.cumulative[k + 1]
+    assert np.linalg.norm(p.point_at(b) - p.point_at(a)) == pytest.approx(b - a)
 
 
 def test_spline_needs_three_points() -> None:
