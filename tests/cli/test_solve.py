@@ -84,6 +84,27 @@ def test_minmax_with_two_robots_exits_2_pointing_to_margin(tmp_path: Path) -> No
     assert not out.exists()
 
 
+def test_zero_minimum_speed_is_refused_for_margin_with_the_reason(tmp_path: Path) -> None:
+    sc = _scenario(tmp_path, ONE_ROBOT.replace("{min: 0.1, max: 1.0}", "{min: 0, max: 1.0}"))
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out)])
+    assert res.exit_code == 2
+    assert "robots[0].speed.min must be > 0 m/s for the margin objective" in res.output
+    assert "grow without bound" in res.output
+    assert not out.exists()
+
+
+def test_zero_minimum_speed_is_fine_for_minmax(tmp_path: Path) -> None:
+    # minmax optimises the peak with v_max bounding the period from below: v_min = 0 is valid.
+    sc = _scenario(tmp_path, ONE_ROBOT.replace("{min: 0.1, max: 1.0}", "{min: 0, max: 1.0}"))
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), "--objective", "minmax"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "optimal"
+    assert doc["predicted_max_field"] > 0
+
+
 def test_minimum_speed_too_high_exits_3_naming_points_and_limit(tmp_path: Path) -> None:
     sc = _scenario(
         tmp_path,

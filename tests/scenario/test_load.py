@@ -118,8 +118,7 @@ def _with_two_robots(doc: dict[str, Any]) -> dict[str, Any]:
 
 BAD_VALUES = [
     # (field to set, value, expected message)
-    ("robots.0.speed.min", -0.5, "robots[0].speed.min: must be > 0 m/s (got -0.5)"),
-    ("robots.0.speed.min", 0, "robots[0].speed.min: must be > 0 m/s (got 0)"),
+    ("robots.0.speed.min", -0.5, "robots[0].speed.min: must be >= 0 m/s (got -0.5)"),
     ("robots.0.speed.max", 0.0, "robots[0].speed.max: must be > 0 m/s (got 0.0)"),
     ("robots.0.speed.max", -1, "robots[0].speed.max: must be > 0 m/s (got -1)"),
     ("robots.0.footprint.radius", 0, "robots[0].footprint.radius: must be > 0 m (got 0)"),
@@ -337,7 +336,7 @@ def test_unknown_key_in_second_robot(doc: dict[str, Any]) -> None:
 def test_second_robot_error_has_its_index(doc: dict[str, Any]) -> None:
     _with_two_robots(doc)
     doc["robots"][1]["speed"]["min"] = -0.5
-    assert _error(doc) == "robots[1].speed.min: must be > 0 m/s (got -0.5)"
+    assert _error(doc) == "robots[1].speed.min: must be >= 0 m/s (got -0.5)"
 
 
 def test_duplicate_robot_names(doc: dict[str, Any]) -> None:
@@ -418,7 +417,7 @@ def test_file_errors_are_prefixed_with_the_file(write: Write, doc: dict[str, Any
     p = write(doc, "s.yaml")
     with pytest.raises(ScenarioError) as info:
         load_scenario(p)
-    assert str(info.value) == f"{p}: robots[0].speed.min: must be > 0 m/s (got -0.5)"
+    assert str(info.value) == f"{p}: robots[0].speed.min: must be >= 0 m/s (got -0.5)"
 
 
 def test_yaml_nan_rejected(tmp_path: Path) -> None:

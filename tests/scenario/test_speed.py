@@ -132,8 +132,14 @@ def test_lateral_limit_below_minimum_is_an_error(doc: dict[str, Any]) -> None:
 
 
 def test_speed_limits_validation() -> None:
-    with pytest.raises(ScenarioError, match="must satisfy 0 < v_min <= v_max"):
+    with pytest.raises(ScenarioError, match=r"must satisfy 0 <= v_min <= v_max, v_max > 0"):
         SpeedLimits([0.0, 1.0], [2.0], [1.0])
+    with pytest.raises(ScenarioError, match=r"got v_min -0.1, v_max 1 m/s"):
+        SpeedLimits([0.0, 1.0], [-0.1], [1.0])
+    with pytest.raises(ScenarioError, match=r"got v_min 0, v_max 0 m/s"):
+        SpeedLimits([0.0, 1.0], [0.0], [0.0])
+    # a zero minimum speed is a valid limit (the margin objective refuses it at solve time)
+    assert SpeedLimits([0.0, 1.0], [0.0], [1.0]).v_min.tolist() == [0.0]
     with pytest.raises(ScenarioError, match="must start at 0 and increase strictly"):
         SpeedLimits([0.0, 1.0, 1.0], [1.0, 1.0], [1.0, 1.0])
     lim = SpeedLimits([0.0, 1.0, 2.0, 3.0], [0.1, 0.1, 0.2], [1.0, 1.0, 1.0])

@@ -55,6 +55,9 @@ Metres = Annotated[float, Strict(), Field(json_schema_extra=_unit("m"))]
 PositiveMetres = Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("m"))]
 NonNegMetres = Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("m"))]
 Speed = Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("m/s"))]
+# A zero minimum speed is a valid limit (minmax accepts it); the margin objective refuses it
+# at solve time with the reason (the period would grow without bound).
+MinSpeed = Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("m/s"))]
 Rate = Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("field units/s"))]
 XY = tuple[Real, Real]
 
@@ -233,7 +236,7 @@ class OverrideSchema(_Model):
 
     from_: Annotated[NonNegMetres, Field(alias="from")]
     to: NonNegMetres
-    min: Speed | None = None
+    min: MinSpeed | None = None
     max: Speed | None = None
 
     @model_validator(mode="after")
@@ -248,7 +251,7 @@ class OverrideSchema(_Model):
 
 
 class SpeedSchema(_Model):
-    min: Speed
+    min: MinSpeed
     max: Speed
     overrides: list[OverrideSchema] = Field(default_factory=list)
     lateral_acceleration: (

@@ -29,7 +29,7 @@ class SpeedLimits:
     breakpoints : array_like, shape (K + 1,)
         Strictly increasing arc lengths in metres from 0 to the path length ``L``.
     v_min, v_max : array_like, shape (K,)
-        Minimum and maximum speed on each piece, m/s, with ``0 < v_min <= v_max``
+        Minimum and maximum speed on each piece, m/s, with ``0 <= v_min <= v_max``, ``v_max > 0``
         (``v_max`` may be ``inf`` only where no limit applies; scenario files always give one).
 
     Adjacent pieces with equal limits are merged, so two descriptions of the same limits give
@@ -62,12 +62,12 @@ class SpeedLimits:
                 f"(got {lo.size} and {hi.size})"
             )
             raise ScenarioError(msg)
-        bad = ~(np.isfinite(lo) & (lo > 0) & (hi >= lo) & ~np.isnan(hi))
+        bad = ~(np.isfinite(lo) & (lo >= 0) & (hi >= lo) & (hi > 0) & ~np.isnan(hi))
         if np.any(bad):
             k = int(np.flatnonzero(bad)[0])
             msg = (
-                f"speed limits on [{b[k]:g}, {b[k + 1]:g}) m must satisfy 0 < v_min <= v_max "
-                f"(got v_min {lo[k]:g}, v_max {hi[k]:g} m/s)"
+                f"speed limits on [{b[k]:g}, {b[k + 1]:g}) m must satisfy "
+                f"0 <= v_min <= v_max, v_max > 0 (got v_min {lo[k]:g}, v_max {hi[k]:g} m/s)"
             )
             raise ScenarioError(msg)
         # Merge equal neighbours so the representation is canonical.
