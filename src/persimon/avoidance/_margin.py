@@ -525,8 +525,11 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
                  history: Sequence[tuple[float, float]]) -> Any:
     """A :class:`~persimon.controllers.Solution` carrying the plan (writable as a file).
 
-    ``stability_margin``/``slack`` are the nominal ones (no waiting), recomputed from the
-    speeds; the guarantee is in ``message`` and ``stats["avoidance"]``.
+    ``stability_margin``, ``slack`` and ``binding`` are the *guaranteed* figures: recomputed
+    from the speeds with the plan's worst-case waiting ``Δ_r`` added to each period, which is
+    also stored as ``stats["waiting_per_lap"]`` (written to the solution file, so
+    ``load_solution`` recomputes the same margin). The margin without waiting is
+    ``stats["nominal_margin"]``; the planning details are in ``stats["avoidance"]``.
     """
     import dataclasses
 
@@ -535,18 +538,26 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
     profs = [plan.profiles[r.name] for r in scenario.robots]
     note = (f"planned with worst-case stop-and-go waiting ({policy}, {bound} bound): "
             f"guaranteed margin {plan.guaranteed_margin:.6g} field units/s")
-    extra = {"avoidance": {
-        "policy": policy, "bound": bound, "guaranteed_margin": plan.guaranteed_margin,
-        "waiting_per_lap": dict(plan.waiting), "history": [list(h) for h in history],
-    }}
-    sol = plan.solution
-    if sol is not None:
-        return dataclasses.replace(sol, message=(sol.message + "; " if sol.message else "")
-                                   + note, stats={**sol.stats, **extra})
-    slack = point_slack(scenario, profs)
+    waiting = {r.name: float(plan.waiting.get(r.name, 0.0)) for r in scenario.robots}
     mask = _counted(scenario)
+    slack = point_slack(scenario, profs, waiting)
     margin = float(np.min(slack[mask])) if mask.any() else math.inf
     binding = np.flatnonzero(mask & (slack <= margin + 1e-9 * max(1.0, abs(margin))))
+    extra = {
+        "waiting_per_lap": waiting,
+        "nominal_margin": plan.nominal_margin,
+        "avoidance": {
+            "policy": policy, "bound": bound, "guaranteed_margin": plan.guaranteed_margin,
+            "waiting_per_lap": dict(waiting), "history": [list(h) for h in history],
+        },
+    }
+    sol = plan.solution
+    if sol is not None:
+        return dataclasses.replace(
+            sol, stability_margin=margin, slack=slack, binding=binding,
+            message=(sol.message + "; " if sol.message else "") + note,
+            stats={**sol.stats, **extra},
+        )
     robots = tuple(
         RobotSolution(r.name, float(r.path.length), p, p.period,
                       basis={"kind": "rectangular", "count": int(p.speed.size)})
@@ -573,9 +584,9 @@ def plan_with_avoidance(
     """Controllers whose guaranteed margin with stop-and-go waiting stays positive.
 
     The contract for ``persimon solve``: returns ``(solution, waiting)`` — a
-    :class:`~persimon.controllers.Solution` (its ``stability_margin`` is the nominal one; the
-    guarantee is in ``message`` and ``stats["avoidance"]``) and the worst-case waiting per
-    lap ``Δ_r`` in seconds. See :func:`avoidance_plan` for the method and the options.
+    :class:`~persimon.controllers.Solution` (its ``stability_margin`` and ``slack`` are the
+    guaranteed ones, with ``Δ_r`` in ``stats["waiting_per_lap"]``; the margin without waiting
+    is ``stats["nominal_margin"]``) and the worst-case waiting per lap ``Δ_r`` in seconds. See :func:`avoidance_plan` for the method and the options.
     """
     plan = avoidance_plan(scenario, policy=policy, objective=objective, iterations=iterations,
                           bound=bound, zones=zones, count=count)
