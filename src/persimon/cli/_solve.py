@@ -57,6 +57,20 @@ def solve_command(
             "rate in Hz (into --csv DIR, else beside the output).",
         ),
     ] = None,
+    avoid_collisions: Annotated[
+        bool,
+        typer.Option(
+            "--avoid-collisions",
+            help="Plan for stop-and-go collision avoidance on crossing paths (margin only): the "
+            "worst-case waiting per lap is added to each period, and the margin written is "
+            "the guaranteed one.",
+        ),
+    ] = False,
+    policy: Annotated[
+        str,
+        typer.Option("--policy", help="Supervisor policy with --avoid-collisions: fcfs or "
+                     "tightest-margin."),
+    ] = "fcfs",
 ) -> None:
     """Compute speed controllers that keep the field bounded, verify them, write JSON.
 
@@ -89,7 +103,21 @@ def solve_command(
         raise InputError(msg)
     sc = load_scenario(scenario)
     check_coverable(sc)
-    sol = solve(sc, objective, min_margin=min_margin, basis=basis, count=count, degree=degree)
+    if avoid_collisions:
+        if objective != "margin" or basis is not None or degree is not None:
+            msg = (
+                "--avoid-collisions plans the margin objective on each robot's own basis "
+                f"(got --objective {objective}"
+                + (f", --basis {basis}" if basis is not None else "")
+                + (f", --degree {degree}" if degree is not None else "")
+                + "); drop those options"
+            )
+            raise InputError(msg)
+        from persimon.avoidance import plan_with_avoidance
+
+        sol, _ = plan_with_avoidance(sc, policy=policy, count=count)
+    else:
+        sol = solve(sc, objective, min_margin=min_margin, basis=basis, count=count, degree=degree)
     if sol.status is Status.INFEASIBLE:
         raise InfeasibleError(sol.message, sol.infeasible_points)
     if sol.status is not Status.OPTIMAL:
@@ -122,9 +150,16 @@ def solve_command(
         )
     console = Console()
     console.print(table)
+    waiting = sol.stats.get("waiting_per_lap")
+    if waiting:
+        console.print(
+            "worst-case waiting per lap: "
+            + ", ".join(f"{n} {w:.3g} s" for n, w in waiting.items())
+            + f"; nominal margin without waiting {_fmt(sol.stats.get('nominal_margin'))}"
+        )
     console.print(
-        f"stability margin: {_fmt(sol.stability_margin)} field units/s "
-        f"(constant max speed: {_fmt(cs.stability_margin if cs else None)})"
+        f"{'guaranteed ' if waiting else ''}stability margin: {_fmt(sol.stability_margin)} "
+        f"field units/s (constant max speed: {_fmt(cs.stability_margin if cs else None)})"
     )
     if sol.predicted_max_field is not None:
         console.print(

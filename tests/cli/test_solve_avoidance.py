@@ -1,0 +1,79 @@
+"""``persimon solve --avoid-collisions``: plans with worst-case stop-and-go waiting (theory §5)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from persimon.cli import app
+from persimon.controllers import load_solution
+from persimon.scenario import load_scenario
+
+# Two unit-speed-ish loops whose circles cross twice: robots must take turns at two zones.
+CROSSING = """
+points:
+  grid: {rectangle: [-3, -1, 3, 1], spacing: 0.5}
+  production: 0.05
+robots:
+  - name: a
+    path: {circle: {center: [-1.2, 0], radius: 2.0}}
+    footprint: {radius: 1.3}
+    consumption: 1.0
+    speed: {min: 0.1, max: 1.0}
+    basis: {kind: rectangular, count: 24}
+  - name: b
+    path: {circle: {center: [1.2, 0], radius: 2.0}}
+    footprint: {radius: 1.3}
+    consumption: 1.0
+    speed: {min: 0.1, max: 1.0}
+    basis: {kind: rectangular, count: 24}
+    start: 3.0
+"""
+
+
+def _run(tmp_path: Path, *extra: str) -> tuple[int, str, Path]:
+    sc = tmp_path / "crossing.yaml"
+    sc.write_text(CROSSING)
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), *extra])
+    return res.exit_code, res.output, out
+
+
+def test_guaranteed_margin_is_written_and_survives_reloading(tmp_path: Path) -> None:
+    code, text, out = _run(tmp_path, "--avoid-collisions")
+    assert code == 0, text
+    assert "guaranteed stability margin" in text
+    doc = json.loads(out.read_text())
+    waiting = doc["waiting_per_lap"]
+    assert set(waiting) == {"a", "b"}
+    assert all(w > 0 for w in waiting.values())  # the paths cross: somebody may wait
+    # Independent recomputation of the guarantee from the speeds alone:
+    # B = min_q Σ_r c τ_r / (T_r + Δ_r) − p, with τ from the exact coverage arcs.
+    sc = load_scenario(tmp_path / "crossing.yaml")
+    arcs = sc.coverage()
+    rate = 0.0
+    for r, robot in enumerate(doc["robots"]):
+        sol_r = load_solution(out).robots[r]
+        tau = arcs[r].tau(sol_r.profile)
+        rate = rate + 1.0 * tau / (sol_r.profile.period + waiting[robot["name"]])
+    guaranteed = float((rate - 0.05).min())
+    assert abs(guaranteed - doc["stability_margin"]) < 1e-9
+    assert guaranteed < doc["stats"]["nominal_margin"]
+    # load_solution reads waiting_per_lap and recomputes the same guaranteed margin
+    assert abs(load_solution(out, sc).stability_margin - doc["stability_margin"]) < 1e-12
+
+
+def test_avoid_collisions_refuses_minmax(tmp_path: Path) -> None:
+    code, text, out = _run(tmp_path, "--avoid-collisions", "--objective", "minmax")
+    assert code == 2
+    assert "--avoid-collisions plans the margin objective" in text
+    assert not out.exists()
+
+
+def test_unknown_policy_exits_2(tmp_path: Path) -> None:
+    code, text, out = _run(tmp_path, "--avoid-collisions", "--policy", "random")
+    assert code == 2
+    assert "policy must be one of" in text
+    assert not out.exists()
