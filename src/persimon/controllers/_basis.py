@@ -22,6 +22,7 @@ import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import BSpline
 
+from persimon._arrays import frozen
 from persimon.controllers._overlap import (
     ArcsLike,
     gather_points,
@@ -39,12 +40,6 @@ FloatArray = NDArray[np.float64]
 
 #: Fine cells per B-spline knot interval in the piecewise-constant rendering.
 RENDER_SUBDIVISIONS = 16
-
-
-def _ro(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 def limit_bounds(
@@ -302,13 +297,22 @@ def build_basis(robot: RobotProblem) -> Basis:
         return Basis(
             "bspline",
             L,
-            _ro(knots),
+            frozen(knots),
             d,
-            _ro(np.full(robot.count, h)),
-            _ro(low),
-            _ro(up),
-            _ro(render),
+            frozen(np.full(robot.count, h)),
+            frozen(low),
+            frozen(up),
+            frozen(render),
         )
     knots[-1] = L
     low, up = limit_bounds(knots[:-1], knots[1:], robot)
-    return Basis(robot.basis, L, _ro(knots), 0, _ro(np.diff(knots)), _ro(low), _ro(up), _ro(knots))
+    return Basis(
+        robot.basis,
+        L,
+        frozen(knots),
+        0,
+        frozen(np.diff(knots)),
+        frozen(low),
+        frozen(up),
+        frozen(knots),
+    )

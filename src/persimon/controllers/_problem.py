@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon._arrays import frozen
 from persimon.controllers._overlap import ArcsLike
 from persimon.errors import InputError
 
@@ -20,11 +21,10 @@ BASIS_KINDS = ("rectangular", "aligned", "bspline")
 
 
 def _frozen(a: ArrayLike, ndim: int = 1) -> FloatArray:
-    out = np.array(a, dtype=np.float64, copy=True)
+    out = frozen(a)
     if out.ndim != ndim:
         msg = f"expected a {ndim}-d array (got shape {out.shape})"
         raise InputError(msg)
-    out.setflags(write=False)
     return out
 
 

@@ -11,8 +11,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from persimon._arrays import frozen_or_none
 from persimon._io import atomic_write, write_json
 from persimon.controllers._highs import Status
 from persimon.errors import InputError, SolutionFileError
@@ -31,14 +32,6 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 FORMAT = "persimon-solution"
 VERSION = 1
-
-
-def _ro(a: ArrayLike | None) -> Any:
-    if a is None:
-        return None
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,8 +64,8 @@ class RobotSolution:
     knots: FloatArray | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "coefficients", _ro(self.coefficients))
-        object.__setattr__(self, "knots", _ro(self.knots))
+        object.__setattr__(self, "coefficients", frozen_or_none(self.coefficients))
+        object.__setattr__(self, "knots", frozen_or_none(self.knots))
         object.__setattr__(self, "basis", dict(self.basis))
 
 
@@ -85,7 +78,7 @@ class ConstantSpeedComparison:
     periods: FloatArray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "periods", _ro(self.periods))
+        object.__setattr__(self, "periods", frozen_or_none(self.periods))
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,7 +126,7 @@ class Solution:
     stats: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "slack", _ro(self.slack))
+        object.__setattr__(self, "slack", frozen_or_none(self.slack))
         b = np.array(self.binding, dtype=np.intp, copy=True)
         b.setflags(write=False)
         object.__setattr__(self, "binding", b)

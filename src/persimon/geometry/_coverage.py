@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 from scipy.spatial import cKDTree
 
+from persimon._arrays import frozen
 from persimon.errors import InputError
 from persimon.geometry._path import MAX_COORDINATE
 
@@ -54,12 +55,6 @@ __all__ = ["CoverageArcs", "aligned_breakpoints", "disk_coverage"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
-
-
-def _frozen(a: ArrayLike, dtype: type = np.float64) -> NDArray[np.generic]:
-    out: NDArray[np.generic] = np.array(a, dtype=dtype, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,9 +92,9 @@ class CoverageArcs:
     end: FloatArray
 
     def __post_init__(self) -> None:
-        indptr = _frozen(self.indptr, np.intp)
-        start = _frozen(self.start)
-        end = _frozen(self.end)
+        indptr = frozen(self.indptr, np.intp)
+        start = frozen(self.start)
+        end = frozen(self.end)
         n = int(self.n_points)
         if indptr.shape != (n + 1,) or start.shape != end.shape or start.ndim != 1:
             msg = (

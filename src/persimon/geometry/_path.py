@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
+from persimon._arrays import frozen
 from persimon.errors import ScenarioError
 from persimon.geometry import _polyline as pl
 from persimon.geometry._smooth import MAX_VERTICES, sample_curve
@@ -23,12 +24,6 @@ MAX_COORDINATE = 1e9
 #: Smallest size (radius, semi-axis, side, spline extent) of a smooth path, metres: below it
 #: curvatures overflow, and no robot drives such a path.
 MIN_SIZE = 1e-6
-
-
-def _frozen(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 def _xy(value: ArrayLike, what: str) -> FloatArray:
@@ -152,8 +147,8 @@ class ClosedPath:
     curvature: FloatArray | None = None
 
     def __post_init__(self) -> None:
-        v = _frozen(self.vertices)
-        c = _frozen(self.cumulative)
+        v = frozen(self.vertices)
+        c = frozen(self.cumulative)
         if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3:
             msg = f"ClosedPath vertices must have shape (M, 2) with M >= 3 (got {v.shape})"
             raise ScenarioError(msg)
@@ -174,7 +169,7 @@ class ClosedPath:
         object.__setattr__(self, "length", float(self.length))
         object.__setattr__(self, "source_error", float(self.source_error))
         if self.curvature is not None:
-            k = _frozen(self.curvature)
+            k = frozen(self.curvature)
             if k.shape != (v.shape[0],):
                 msg = f"ClosedPath curvature must have shape ({v.shape[0]},) (got {k.shape})"
                 raise ScenarioError(msg)

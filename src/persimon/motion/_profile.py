@@ -7,17 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon._arrays import frozen
 from persimon.errors import InputError
 
 __all__ = ["SpeedProfile"]
 
 FloatArray = NDArray[np.float64]
-
-
-def _frozen(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,8 +40,8 @@ class SpeedProfile:
     speed: FloatArray
 
     def __post_init__(self) -> None:
-        b = _frozen(self.breakpoints)
-        v = _frozen(self.speed)
+        b = frozen(self.breakpoints)
+        v = frozen(self.speed)
         if b.ndim != 1 or b.size < 2:
             msg = f"breakpoints must be a list of at least 2 arc lengths (got shape {b.shape})"
             raise InputError(msg)
@@ -119,7 +114,7 @@ class SpeedProfile:
         return laps * self.period + np.interp(sw, self.breakpoints, cum)
 
     def position_after(self, t: ArrayLike, start: float = 0.0) -> FloatArray:
-        """Unwrapped arc length reached ``t`` seconds after leaving ``start`` (inverse of time_to)."""
+        """Unwrapped arc length ``t`` seconds after leaving ``start`` (the inverse of time_to)."""
         t = np.asarray(t, dtype=np.float64) + float(self.time_to(start))
         laps = np.floor(t / self.period)
         tw = t - laps * self.period
@@ -127,7 +122,7 @@ class SpeedProfile:
         return laps * self.length + np.interp(tw, cum, self.breakpoints)
 
     def resampled(self, breakpoints: ArrayLike) -> SpeedProfile:
-        """The same controller on a refinement of the breakpoints (each new cell inside one old cell)."""
+        """The same controller on refined breakpoints (each new cell inside one old cell)."""
         b = np.asarray(breakpoints, dtype=np.float64)
         mids = 0.5 * (b[:-1] + b[1:])
         return SpeedProfile(b, self.speed_at(mids))

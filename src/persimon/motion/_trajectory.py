@@ -9,18 +9,13 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon._arrays import frozen
 from persimon.errors import InputError
 from persimon.motion._profile import SpeedProfile
 
 __all__ = ["Trajectory", "project_onto_path"]
 
 FloatArray = NDArray[np.float64]
-
-
-def _frozen(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,8 +52,8 @@ class Trajectory:
     length: float
 
     def __post_init__(self) -> None:
-        t = _frozen(self.t)
-        s = _frozen(self.s)
+        t = frozen(self.t)
+        s = frozen(self.s)
         L = float(self.length)
         if t.ndim != 1 or t.size < 2 or s.shape != t.shape:
             msg = (
@@ -320,7 +315,12 @@ class Trajectory:
 
 
 def _interp_segment(
-    t: FloatArray, s: FloatArray, q: FloatArray, i: NDArray[np.intp], *, before: float,
+    t: FloatArray,
+    s: FloatArray,
+    q: FloatArray,
+    i: NDArray[np.intp],
+    *,
+    before: float,
     after: float,
 ) -> FloatArray:
     """Linear inverse of ``s(t)`` on segment ``[i-1, i]``; ``before``/``after`` outside."""

@@ -6,8 +6,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from persimon._arrays import frozen
 from persimon.errors import ScenarioError
 from persimon.scenario._speed import SpeedLimits
 
@@ -18,12 +19,6 @@ __all__ = ["AvoidanceSettings", "BasisSpec", "Points", "Robot", "Scenario"]
 
 FloatArray = NDArray[np.float64]
 BasisKind = Literal["rectangular", "aligned", "bspline"]
-
-
-def _frozen(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,8 +43,8 @@ class Points:
     production: FloatArray
 
     def __post_init__(self) -> None:
-        xy = _frozen(self.xy)
-        p = _frozen(self.production)
+        xy = frozen(self.xy)
+        p = frozen(self.production)
         if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] < 1:
             msg = f"points.xy must have shape (N, 2) with N >= 1 (got shape {xy.shape})"
             raise ScenarioError(msg)
@@ -166,7 +161,7 @@ class Robot:
     body_radius: float = 0.2
 
     def __post_init__(self) -> None:
-        c = _frozen(self.consumption)
+        c = frozen(self.consumption)
         if c.ndim != 1 or not np.all(np.isfinite(c) & (c >= 0)):
             msg = f"robot {self.name!r}: consumption must be finite rates >= 0 (got {c.tolist()})"
             raise ScenarioError(msg)

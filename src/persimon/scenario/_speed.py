@@ -7,17 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon._arrays import frozen
 from persimon.errors import ScenarioError
 
 __all__ = ["SpeedLimits"]
 
 FloatArray = NDArray[np.float64]
-
-
-def _frozen(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,9 +69,9 @@ class SpeedLimits:
         keep = np.ones(lo.size, dtype=bool)
         keep[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
         starts = np.flatnonzero(keep)
-        object.__setattr__(self, "breakpoints", _frozen(np.append(b[starts], b[-1])))
-        object.__setattr__(self, "v_min", _frozen(lo[starts]))
-        object.__setattr__(self, "v_max", _frozen(hi[starts]))
+        object.__setattr__(self, "breakpoints", frozen(np.append(b[starts], b[-1])))
+        object.__setattr__(self, "v_min", frozen(lo[starts]))
+        object.__setattr__(self, "v_max", frozen(hi[starts]))
 
     @classmethod
     def constant(cls, length: float, v_min: float, v_max: float) -> SpeedLimits:

@@ -6,21 +6,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from persimon._arrays import frozen_or_none
 from persimon.motion import Trajectory
 
 __all__ = ["SimulationResult"]
 
 FloatArray = NDArray[np.float64]
-
-
-def _frozen(a: ArrayLike | None) -> Any:
-    if a is None:
-        return None
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,9 +77,16 @@ class SimulationResult:
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name in ("final_field", "peak_per_point", "times", "max_field", "peak_time",
-                     "snapshot_times", "snapshots"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+        for name in (
+            "final_field",
+            "peak_per_point",
+            "times",
+            "max_field",
+            "peak_time",
+            "snapshot_times",
+            "snapshots",
+        ):
+            object.__setattr__(self, name, frozen_or_none(getattr(self, name)))
         object.__setattr__(self, "duration", float(self.duration))
         object.__setattr__(self, "peak_field", float(self.peak_field))
         object.__setattr__(self, "t_start", float(self.t_start))

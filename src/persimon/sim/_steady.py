@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon._arrays import frozen
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile, Trajectory
 from persimon.sim._events import ArcsLike, integrate
@@ -18,12 +19,6 @@ FloatArray = NDArray[np.float64]
 
 #: Largest number of breakpoints w = k T_r examined by the multi-robot bound.
 _MAX_BREAKPOINTS = 2_000_000
-
-
-def _frozen(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 def arc_times(arcs: ArcsLike, profile: SpeedProfile) -> tuple[FloatArray, FloatArray]:
@@ -38,8 +33,9 @@ def _tau(arcs: ArcsLike, profile: SpeedProfile) -> FloatArray:
     ip: NDArray[np.intp] = np.asarray(arcs.indptr, dtype=np.intp)
     counts = ip[1:] - ip[:-1]
     owner = np.repeat(np.arange(counts.size), counts)
-    return np.asarray(np.bincount(owner, weights=x - e, minlength=int(arcs.n_points)),
-                      dtype=np.float64)
+    return np.asarray(
+        np.bincount(owner, weights=x - e, minlength=int(arcs.n_points)), dtype=np.float64
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,13 +64,13 @@ class SteadyState:
     time_to_steady: FloatArray | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "peak", _frozen(self.peak))
+        object.__setattr__(self, "peak", frozen(self.peak))
         st = np.array(self.stable, dtype=bool, copy=True)
         st.setflags(write=False)
         object.__setattr__(self, "stable", st)
-        object.__setattr__(self, "field_at_start", _frozen(self.field_at_start))
+        object.__setattr__(self, "field_at_start", frozen(self.field_at_start))
         if self.time_to_steady is not None:
-            object.__setattr__(self, "time_to_steady", _frozen(self.time_to_steady))
+            object.__setattr__(self, "time_to_steady", frozen(self.time_to_steady))
 
     @property
     def peak_field(self) -> float:
@@ -174,8 +170,16 @@ def steady_state_peak(
     lap = Trajectory.from_profile(profile, start, 3.0 * T)
     cz = c[None, :]
     one = integrate(
-        [arcs], cz, p.copy(), [lap], 0.0, T, np.zeros(N), np.array([0.0, T]),
-        chunk_duration=T, track_zero=True,
+        [arcs],
+        cz,
+        p.copy(),
+        [lap],
+        0.0,
+        T,
+        np.zeros(N),
+        np.array([0.0, T]),
+        chunk_duration=T,
+        track_zero=True,
     )
     z_per0 = np.where(stable | (p == 0), one.final, np.inf)
     tts = None
@@ -190,7 +194,15 @@ def steady_state_peak(
         # Below the orbit: they meet when the orbit touches zero (the lower one is then 0).
         low = ok & (z0 <= zp)
         run = integrate(
-            [arcs], cz, p.copy(), [lap], 0.0, T, zp, np.array([0.0, T]), chunk_duration=T,
+            [arcs],
+            cz,
+            p.copy(),
+            [lap],
+            0.0,
+            T,
+            zp,
+            np.array([0.0, T]),
+            chunk_duration=T,
             track_zero=True,
         )
         tts[low] = np.where(z0[low] == zp[low], 0.0, run.first_zero[low])
@@ -201,8 +213,16 @@ def steady_state_peak(
         if np.any(high):
             big = float(np.max(c * T)) + 1.0
             free = integrate(
-                [arcs], cz, p.copy(), [lap], 0.0, T, np.full(N, big), np.array([0.0, T]),
-                chunk_duration=T, track_zero=True,
+                [arcs],
+                cz,
+                p.copy(),
+                [lap],
+                0.0,
+                T,
+                np.full(N, big),
+                np.array([0.0, T]),
+                chunk_duration=T,
+                track_zero=True,
             )
             m_lap = np.minimum(free.trough - big, 0.0)
             D = np.where(high, c * tau - p * T, 1.0)
@@ -210,8 +230,16 @@ def steady_state_peak(
             j0 = np.maximum(0.0, j_star - 1.0)
             zstart = np.where(high, np.maximum(z0 - j0 * D, 0.0), 0.0)
             run2 = integrate(
-                [arcs], cz, p.copy(), [lap], 0.0, 3.0 * T, zstart,
-                np.array([0.0, 3.0 * T]), chunk_duration=T, track_zero=True,
+                [arcs],
+                cz,
+                p.copy(),
+                [lap],
+                0.0,
+                3.0 * T,
+                zstart,
+                np.array([0.0, 3.0 * T]),
+                chunk_duration=T,
+                track_zero=True,
             )
             tts[high] = (run2.first_zero + j0 * T)[high]
         idle = ~stable & (p == 0)  # never covered and nothing produced: the field stays
@@ -278,7 +306,7 @@ def multi_robot_peak_bound(
     best = np.zeros(cols.size)
     step = max(1, _MAX_BREAKPOINTS // 4 // max(cols.size, 1))
     for k0 in range(0, w.size, step):
-        wk = w[k0:k0 + step]
+        wk = w[k0 : k0 + step]
         # Breakpoints of robot r strictly below w (left limit); the relative slack treats a
         # breakpoint that coincides with w up to rounding as not yet passed.
         n_below = np.ceil(wk[None, :] / T[:, None] * (1 - 1e-12)) - 1.0  # (R, W)
