@@ -364,3 +364,20 @@ def test_long_runs_starting_inside_and_before_a_zone(make, policy) -> None:  # t
     assert first.where_s == pytest.approx(robots[i1].start)
     assert run.stops[m0.name] == () or run.stops[m0.name][0].at_t > 0
     check_run(sc, profiles, run, policy)
+
+
+def test_a_run_ending_during_a_wait_still_spans_the_whole_duration() -> None:
+    sc = two_loops()
+    profiles = max_speed_profiles(sc)
+    first = supervise(sc, profiles, 400.0)
+    stop = next(s for stops in first.stops.values() for s in stops if s.duration_s > 0)
+    duration = stop.at_t + 0.5 * stop.duration_s  # the run ends while this robot waits
+    run = supervise(sc, profiles, duration)
+    for r in sc.robots:
+        tr = run.trajectories[r.name]
+        assert tr.t[0] == 0.0
+        assert tr.t[-1] == duration
+    waiting = [n for n, stops in run.stops.items() if stops and stops[-1].at_t == stop.at_t]
+    assert waiting, "the robot waiting at the end keeps its final stop"
+    tr = run.trajectories[waiting[0]]
+    assert tr.s[-1] == tr.s[-2]  # and stands still until the end

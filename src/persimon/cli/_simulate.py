@@ -146,10 +146,8 @@ def simulate_command(
             msg = "collision avoidance is not available in this build"
             raise InputError(msg) from e
         run = supervise(sc, profiles, duration, policy=policy)
-        motion = {
-            name: _cover_run(tr, profiles[name], run.stops.get(name, ()), duration)
-            for name, tr in run.trajectories.items()
-        }
+        # the supervisor's trajectories span [0, duration], stops included
+        motion = dict(run.trajectories)
         for name in motion:
             stops = [
                 dataclasses.asdict(s) if dataclasses.is_dataclass(s) else dict(s)
@@ -183,28 +181,6 @@ def simulate_command(
         f"{result.peak_field:.6g}, final max {float(np.max(result.final_field)):.6g}, "
         f"{result.n_events} point-events; wrote {output}"
     )
-
-
-def _cover_run(tr: Any, profile: Any, stops: Any, duration: float) -> Any:
-    """Make a supervised trajectory span ``[0, duration]``.
-
-    A robot still waiting when the run ends may come back with its trajectory ending where
-    the wait began; the recorded stop says it stays there, otherwise it drives on under its
-    own controller (both exact).
-    """
-    from persimon.motion import Trajectory
-
-    if tr.t_end >= duration:
-        return tr
-    rest = duration - tr.t_end
-    last = stops[-1] if stops else None
-    waiting = last is not None and float(last.at_t) + float(last.duration_s) >= tr.t_end
-    if waiting:
-        tail = Trajectory(np.array([tr.t_end, duration]), np.array([tr.s[-1], tr.s[-1]]),
-                          tr.length)
-    else:
-        tail = Trajectory.from_profile(profile, float(tr.s[-1]), rest, t0=tr.t_end)
-    return Trajectory.concatenate([tr, tail])
 
 
 def _load_profiles(path: Path, scenario: Any) -> dict[str, Any]:
