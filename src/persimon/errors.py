@@ -78,7 +78,7 @@ class DeadlockError(PersimonError, RuntimeError):
     """A cycle of robots waiting for each other was detected. CLI exit status 5."""
 
 
-class RuntimeFault(PersimonError, RuntimeError):
+class RuntimeFault(PersimonError, RuntimeError):  # noqa: N818 - a fault, not a bug report
     """The distributed runtime (agents, transport, monitor) failed. CLI exit status 6."""
 
 
@@ -104,5 +104,5 @@ def exit_code_for(error: BaseException) -> int:
     """
     for cls in type(error).__mro__:
         if cls in EXIT_CODES:
-            return EXIT_CODES[cls]  # type: ignore[index]
+            return EXIT_CODES[cls]
     return 1

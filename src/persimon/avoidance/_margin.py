@@ -451,7 +451,7 @@ def avoidance_plan(
         if use_controllers:  # pragma: no cover - depends on the controllers package
             from persimon.controllers import solve
 
-            sol = solve(scenario, "margin", waiting_per_lap=dict(waiting))  # type: ignore[call-arg]
+            sol = solve(scenario, "margin", waiting_per_lap=dict(waiting))
             profs = {r.name: r.profile for r in sol.robots}
             return margin_with_waiting(scenario, profs, waiting), profs, sol
         m, profs = solve_margin_with_waiting(scenario, waiting, count=count)
@@ -586,7 +586,8 @@ def plan_with_avoidance(
     The contract for ``persimon solve``: returns ``(solution, waiting)`` — a
     :class:`~persimon.controllers.Solution` (its ``stability_margin`` and ``slack`` are the
     guaranteed ones, with ``Δ_r`` in ``stats["waiting_per_lap"]``; the margin without waiting
-    is ``stats["nominal_margin"]``) and the worst-case waiting per lap ``Δ_r`` in seconds. See :func:`avoidance_plan` for the method and the options.
+    is ``stats["nominal_margin"]``) and the worst-case waiting per lap ``Δ_r`` in seconds.
+    See :func:`avoidance_plan` for the method and the options.
     """
     plan = avoidance_plan(scenario, policy=policy, objective=objective, iterations=iterations,
                           bound=bound, zones=zones, count=count)
