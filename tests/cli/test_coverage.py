@@ -116,7 +116,7 @@ def test_examples_arcs_agree_with_sampling(tmp_path: Path, example: str) -> None
         ),
         (
             MINIMAL.replace("min: 0.1", "min: -0.5"),
-            "robots[0].speed.min: must be > 0 m/s (got -0.5)",
+            "robots[0].speed.min: must be >= 0 m/s (got -0.5)",
         ),
         (MINIMAL.replace("min: 0.1", "min: 2.0"), "robots[0].speed.min: must be <= "),
         (MINIMAL.replace("radius: 1.5", "radius: 0"), "robots[0].footprint.radius: must be > 0 m"),

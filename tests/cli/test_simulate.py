@@ -127,3 +127,25 @@ def test_avoid_collisions_adds_stops_and_distances(files: Path) -> None:
     for robot in doc["robots"]:
         assert "stops" in robot
         assert "min_distance" in robot
+
+
+def test_unwritable_npz_folder_exits_2_and_writes_no_json(files: Path) -> None:
+    out = files / "sim.json"
+    (files / "blocker").write_text("")
+    res = _run(str(files / "sc.yaml"), "--solution", str(files / "sol.json"),
+               "--duration", "20", "-o", str(out), "--npz", str(files / "blocker" / "s.npz"),
+               "--no-progress")
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith("persimon: error: cannot write the --npz folder ")
+    assert res.stderr.count("\n") == 1
+    assert not out.exists()
+
+
+def test_unwritable_output_exits_2_without_traceback(files: Path) -> None:
+    (files / "blocker").write_text("")
+    out = files / "blocker" / "sim.json"
+    res = _run(str(files / "sc.yaml"), "--solution", str(files / "sol.json"),
+               "--duration", "20", "-o", str(out), "--no-progress")
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith("persimon: error: cannot write the output folder ")
+    assert res.stderr.count("\n") == 1

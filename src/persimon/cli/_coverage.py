@@ -10,7 +10,6 @@ import typer
 
 from persimon._io import write_json
 from persimon.cli._app import command
-from persimon.errors import InputError
 
 __all__ = ["coverage", "coverage_document"]
 
@@ -58,11 +57,7 @@ def coverage(
     check_coverable(sc)
     doc = coverage_document(sc)
     # Compact JSON: one arc list per point and robot grows quickly with the number of points.
-    try:
-        write_json(output, doc, indent=None)
-    except OSError as e:
-        msg = f"cannot write the coverage file {output}: {e.strerror or e}"
-        raise InputError(msg) from None
+    write_json(output, doc, indent=None, what="coverage file")
 
     table = Table(title=f"coverage of {len(sc.points)} points → {output}")
     table.add_column("robot")

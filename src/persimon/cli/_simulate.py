@@ -11,6 +11,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from persimon._io import check_writable
 from persimon.cli._app import command
 from persimon.errors import InputError
 
@@ -173,6 +174,10 @@ def simulate_command(
             random_production=random_production, seed=seed, samples=samples,
         )
     elapsed = time.perf_counter() - started
+    # Both outputs' folders are checked first: a bad --npz must not leave the JSON behind.
+    check_writable(output.parent, "output folder")
+    if npz is not None:
+        check_writable(npz.parent, "--npz folder")
     write_simulation(output, result, robot_extra=extra)
     if npz is not None:
         write_simulation(npz.with_suffix(".npz"), result, robot_extra=extra)

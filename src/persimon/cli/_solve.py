@@ -8,6 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from persimon._io import check_writable
 from persimon.cli._app import command
 
 __all__ = ["solve_command"]
@@ -124,6 +125,10 @@ def solve_command(
         msg = f"solve failed with status {sol.status.value}: {sol.message}"
         raise SolverError(msg)
 
+    # Every output folder is made and checked first: a bad --csv must not leave the solution.
+    check_writable(output.parent, "output folder")
+    if csv is not None:
+        check_writable(csv, "--csv folder")
     write_solution(sol, output)
     if csv is not None:
         write_speed_csv(sol, csv)
