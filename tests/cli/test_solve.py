@@ -155,3 +155,57 @@ def test_real_subprocess_stdout_has_no_solver_banner(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "HiGHS" not in proc.stdout
     assert out.exists()
+
+
+def test_unwritable_csv_folder_exits_2_and_writes_no_solution(tmp_path: Path) -> None:
+    # The solution is written first in the pipeline; a bad --csv must still leave nothing.
+    sc = _scenario(tmp_path, ONE_ROBOT)
+    out = tmp_path / "sol.json"
+    (tmp_path / "blocker").write_text("")
+    res = CliRunner().invoke(
+        app, ["solve", str(sc), "-o", str(out), "--csv", str(tmp_path / "blocker" / "csv")]
+    )
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith("persimon: error: cannot write the --csv folder ")
+    assert res.stderr.count("\n") == 1
+    assert not out.exists()
+
+
+def test_unwritable_output_exits_2_without_traceback(tmp_path: Path) -> None:
+    sc = _scenario(tmp_path, ONE_ROBOT)
+    (tmp_path / "blocker").write_text("")
+    out = tmp_path / "blocker" / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out)])
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith("persimon: error: cannot write the output folder ")
+    assert res.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("basis", ["rectangular", "bspline"])
+def test_basis_override_of_an_aligned_robot_needs_count(tmp_path: Path, basis: str) -> None:
+    # r2 is aligned (no count in the file): overriding to a counted basis without --count
+    # used to build a 1-cell basis silently (or fail blaming robots[1].basis with count 1).
+    sc = _scenario(tmp_path, TWO_ROBOTS)
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), "--basis", basis])
+    assert res.exit_code == 2, res.output
+    assert "robots[1] (r2)" in res.stderr
+    assert "--count" in res.stderr
+    assert res.stderr.count("\n") == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "option"),
+    [(["--basis", "square"], "--basis"), (["--basis", "bspline", "--degree", "9"], "--degree")],
+)
+def test_bad_basis_override_names_the_option(
+    tmp_path: Path, args: list[str], option: str
+) -> None:
+    sc = _scenario(tmp_path, ONE_ROBOT)
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), *args])
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith("persimon: error:")
+    assert option in res.stderr
+    assert not out.exists()

@@ -229,10 +229,27 @@ class ControlProblem:
 
         ``basis``, ``count`` and ``degree`` override every robot's ``basis`` settings.
         """
+        # The overrides are checked here, where they can be named as options: the per-robot
+        # checks below would blame the scenario file's robots[i].basis for them.
+        if basis is not None and basis not in BASIS_KINDS:
+            msg = f"basis (--basis) must be one of {', '.join(BASIS_KINDS)} (got {basis!r})"
+            raise InputError(msg)
+        if degree is not None and not 0 <= int(degree) <= 5:
+            msg = f"degree (--degree) must be an integer from 0 to 5 (got {degree})"
+            raise InputError(msg)
         arcs_all = scenario.coverage()
         robots = []
         for i, (robot, arcs) in enumerate(zip(scenario.robots, arcs_all, strict=True)):
             spec = robot.basis
+            kind = str(basis if basis is not None else spec.kind)
+            if kind != "aligned" and count is None and spec.count is None:
+                # An aligned basis in the file has no count; one cannot be made up silently.
+                msg = (
+                    f"basis {kind} for robots[{i}] ({robot.name}) needs a number of cells / "
+                    f"basis functions: robots[{i}].basis is {spec.kind} without a count; "
+                    "give --count N (count= in the library)"
+                )
+                raise InputError(msg)
             robots.append(
                 RobotProblem(
                     name=str(robot.name),
@@ -241,7 +258,7 @@ class ControlProblem:
                     limit_breakpoints=np.asarray(robot.speed.breakpoints, dtype=np.float64),
                     v_min=np.asarray(robot.speed.v_min, dtype=np.float64),
                     v_max=np.asarray(robot.speed.v_max, dtype=np.float64),
-                    basis=str(basis if basis is not None else spec.kind),
+                    basis=kind,
                     count=int(count if count is not None else (spec.count or 1)),
                     degree=int(degree if degree is not None else getattr(spec, "degree", 3)),
                     merge_tolerance=float(getattr(spec, "merge_tolerance", 1e-6)),
