@@ -36,7 +36,7 @@ def to_jsonable(obj: Any) -> Any:
 
 
 def atomic_write(
-    path: str | os.PathLike[str], write: Callable[[Path], None], *, what: str = "file"
+    path: str | os.PathLike[str], write: Callable[[Path], object], *, what: str = "file"
 ) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it into place.
 
