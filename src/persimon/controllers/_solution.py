@@ -139,15 +139,22 @@ class Solution:
         """The executed profile of every robot, in order."""
         return tuple(r.profile for r in self.robots)
 
-    def plot(self, ax: Any = None) -> list[Any]:
-        """Step plot of every robot's speed against arc length; returns the artists.
+    def plot(self, ax: Any = None, *, scenario: Any = None, robot: int | str = 0) -> Any:
+        """Speed against arc length; returns the artists.
 
-        matplotlib is imported here, not at module import; ``plt.show()`` is never called.
+        Without ``scenario``: a step plot of every robot's ``v(s)`` on ``ax``. With it: the full
+        speed figure of one ``robot`` (path coloured by speed and ``v(s)`` with its limits) from
+        :func:`persimon.plotting.plot_speed_profile`. matplotlib is imported here, not at
+        module import; ``plt.show()`` is never called.
         """
-        if ax is None:
-            import matplotlib.pyplot as plt
+        if scenario is not None:
+            from persimon.plotting import plot_speed_profile
 
-            _, ax = plt.subplots()
+            return plot_speed_profile(scenario, self, robot, ax)
+        if ax is None:
+            from matplotlib.figure import Figure
+
+            ax = Figure(layout="constrained").add_subplot()
         artists = []
         for r in self.robots:
             b, v = r.profile.breakpoints, r.profile.speed

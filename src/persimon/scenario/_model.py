@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -241,6 +241,16 @@ class Scenario:
                 return r
         msg = f"no robot named {name!r} (the scenario has {', '.join(self.names)})"
         raise ScenarioError(msg)
+
+    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
+        """Scenario map (paths, footprints, points coloured by production); returns the artists.
+
+        Delegates to :func:`persimon.plotting.plot_scenario` (keyword arguments such as
+        ``zones=`` are passed on); matplotlib is imported only when this is called.
+        """
+        from persimon.plotting import plot_scenario
+
+        return plot_scenario(self, ax, **kwargs)
 
     def coverage(self) -> tuple[CoverageArcs, ...]:
         """Exact coverage arcs ``F_r(q)`` per robot (computed on first call, then cached)."""

@@ -113,13 +113,13 @@ class SimulationResult:
         """The trajectory of the robot called ``name``."""
         return self.trajectories[self.robot_names.index(name)]
 
-    def plot(self, ax: Any = None) -> Any:
-        """Plot ``max_field`` against time on ``ax`` (created if None); returns the line."""
-        if ax is None:
-            import matplotlib.pyplot as plt  # lazily: the core imports without matplotlib
+    def plot(self, ax: Any = None, *, compare: Any = None) -> Any:
+        """Maximum field over time (against ``compare``, e.g. constant speed); returns artists.
 
-            _, ax = plt.subplots()
-        (line,) = ax.plot(self.times, self.max_field, label="max field")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("max over points of the field")
-        return line
+        Delegates to :func:`persimon.plotting.plot_max_field`: ``artists.lines[0]`` holds
+        exactly ``(times, max_field)``. matplotlib is imported only when this is called and
+        ``plt.show()`` is never called.
+        """
+        from persimon.plotting import plot_max_field
+
+        return plot_max_field(self, compare, ax)
