@@ -379,6 +379,13 @@ def _verify_and_wrap(
     constant: ConstantSpeedComparison,
     stats: dict[str, Any],
 ) -> Solution:
+    def refuse(msg: str, peak: float | None) -> Solution:
+        """A "success" that did not survive recomputation: status ERROR, nothing binding."""
+        return _result(
+            problem, objective, Status.ERROR, profiles, peak, msg, np.zeros(0, dtype=np.intp),
+            lp_value, min_margin, constant, stats, (bases, coefs),
+        )
+
     slack = point_slack(problem, profiles)
     mask = counted_points(problem)
     margin = float(np.min(slack[mask]))
@@ -394,20 +401,7 @@ def _verify_and_wrap(
                 f"verification failed: robots[{r.index}] ({r.name}) rendering of the smooth "
                 f"speed differs from quadrature by {err:.3g} (relative)"
             )
-            return _result(
-                problem,
-                objective,
-                Status.ERROR,
-                profiles,
-                None,
-                msg,
-                np.zeros(0, dtype=np.intp),
-                lp_value,
-                min_margin,
-                constant,
-                stats,
-                (bases, coefs),
-            )
+            return refuse(msg, None)
     if objective == "margin":
         tol = _verify_tolerance(problem, lp_value)
         if abs(margin - lp_value) > tol:
@@ -415,20 +409,7 @@ def _verify_and_wrap(
                 f"verification failed: the margin recomputed from the returned speeds is "
                 f"{margin:.9g} but the LP reported {lp_value:.9g} (tolerance {tol:.3g})"
             )
-            return _result(
-                problem,
-                objective,
-                Status.ERROR,
-                profiles,
-                None,
-                msg,
-                np.zeros(0, dtype=np.intp),
-                lp_value,
-                min_margin,
-                constant,
-                stats,
-                (bases, coefs),
-            )
+            return refuse(msg, None)
         if margin <= tol:
             bad = np.flatnonzero(mask & (slack <= tol))
             bad = bad[np.argsort(slack[bad])]
@@ -466,20 +447,7 @@ def _verify_and_wrap(
                 f"{peak:.9g} (LP {lp_value:.9g}, tolerance {tol:.3g}) and the recomputed "
                 f"margin is {margin:.9g} (required {min_margin:.9g})"
             )
-            return _result(
-                problem,
-                objective,
-                Status.ERROR,
-                profiles,
-                peak,
-                msg,
-                np.zeros(0, dtype=np.intp),
-                lp_value,
-                min_margin,
-                constant,
-                stats,
-                (bases, coefs),
-            )
+            return refuse(msg, peak)
     binding = np.flatnonzero(mask & (slack <= margin + _verify_tolerance(problem, margin)))
     return _result(
         problem,
