@@ -173,3 +173,18 @@ def test_bad_inputs_are_input_errors() -> None:
     other = Trajectory.from_profile(SpeedProfile.constant(7.0, 1.0), 0.0, 10.0)
     with pytest.raises(InputError, match="length"):
         simulate_arrays([a], [[1.0]], [1.0], [other], 5.0)
+
+
+def test_per_point_inputs_name_the_point_and_the_quantity() -> None:
+    from persimon.sim._simulate import field_inputs
+
+    z0, p = field_inputs(3, [0.1, 0.2, 0.3], 2.0, None)
+    assert z0.tolist() == [2.0, 2.0, 2.0]
+    assert p.tolist() == [0.1, 0.2, 0.3]
+    with pytest.raises(InputError, match=r"initial field at points\[1\] must be finite and >= 0"):
+        field_inputs(3, [0.1, 0.2, 0.3], [0.0, -1.0, 0.0], None)
+    with pytest.raises(InputError, match=r"true production at points\[2\] must be finite"):
+        field_inputs(3, [0.1, 0.2, 0.3], 0.0, [0.1, 0.1, float("nan")])
+    with pytest.raises(InputError, match=r"true production must be one number or one value"):
+        field_inputs(3, [0.1, 0.2, 0.3], 0.0, [0.1, 0.1])
+    assert field_inputs(3, [0.1, 0.2, 0.3], 0.0, 0.5)[1].tolist() == [0.5, 0.5, 0.5]

@@ -18,6 +18,24 @@ __all__ = ["as_trajectories", "field_inputs", "simulate", "simulate_arrays"]
 FloatArray = NDArray[np.float64]
 
 
+def _per_point(value: ArrayLike, n_points: int, what: str) -> FloatArray:
+    """``value`` as one finite number >= 0 per point, shape (N,); a scalar is broadcast."""
+    a = np.asarray(value, dtype=np.float64)
+    if a.ndim == 0:
+        a = np.full(n_points, float(a))
+    if a.shape != (n_points,):
+        msg = (
+            f"{what} must be one number or one value per point, shape ({n_points},) "
+            f"(got {a.shape})"
+        )
+        raise InputError(msg)
+    if not np.all(np.isfinite(a)) or np.any(a < 0):
+        i = int(np.flatnonzero(~(np.isfinite(a) & (a >= 0)))[0])
+        msg = f"{what} at points[{i}] must be finite and >= 0 (got {a[i]})"
+        raise InputError(msg)
+    return a
+
+
 def field_inputs(
     n_points: int,
     production: ArrayLike,
@@ -29,34 +47,9 @@ def field_inputs(
     if p.shape != (n_points,):
         msg = f"production must have one rate per point, shape ({n_points},) (got {p.shape})"
         raise InputError(msg)
-    if true_production is not None:
-        p = np.asarray(true_production, dtype=np.float64)
-        if p.ndim == 0:
-            p = np.full(n_points, float(p))
-        if p.shape != (n_points,):
-            msg = (
-                f"true production must have one rate per point, shape ({n_points},) "
-                f"(got {p.shape})"
-            )
-            raise InputError(msg)
-    if not np.all(np.isfinite(p)) or np.any(p < 0):
-        i = int(np.flatnonzero(~(np.isfinite(p) & (p >= 0)))[0])
-        msg = f"production at points[{i}] must be a finite rate >= 0 (got {p[i]})"
-        raise InputError(msg)
-    z0 = np.asarray(initial_field, dtype=np.float64)
-    if z0.ndim == 0:
-        z0 = np.full(n_points, float(z0))
-    if z0.shape != (n_points,):
-        msg = (
-            f"initial field must be one number or one value per point, shape ({n_points},) "
-            f"(got {z0.shape})"
-        )
-        raise InputError(msg)
-    if not np.all(np.isfinite(z0)) or np.any(z0 < 0):
-        i = int(np.flatnonzero(~(np.isfinite(z0) & (z0 >= 0)))[0])
-        msg = f"initial field at points[{i}] must be finite and >= 0 (got {z0[i]})"
-        raise InputError(msg)
-    return z0, p
+    p = _per_point(p if true_production is None else true_production, n_points,
+                   "production" if true_production is None else "true production")
+    return _per_point(initial_field, n_points, "initial field"), p
 
 
 def simulate_arrays(
