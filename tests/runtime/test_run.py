@@ -130,3 +130,21 @@ def test_run_cli_writes_log_and_replay(tmp_path: Path) -> None:
     sim = load_simulation(rep)
     assert sim.method == "runtime"
     assert sim.robot_names == ("a", "b", "c")
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("which", ["--log", "--replay-out"])
+def test_run_with_an_unwritable_output_exits_2_at_once(tmp_path: Path, which: str) -> None:
+    # A plain file where a folder should be. The log used to be opened after the monitor's
+    # Zenoh session: the OSError was a traceback and the open session kept the process alive.
+    (tmp_path / "blocker").write_text("")
+    bad = tmp_path / "blocker" / "out"
+    log = bad if which == "--log" else tmp_path / "run.jsonl"
+    extra = [] if which == "--log" else ["--replay-out", str(bad)]
+    p = subprocess.run([sys.executable, "-m", "persimon", "run", str(CHAIN), "--solution",
+                        str(CHAIN_SOL), "--duration", "5", "--log", str(log), *extra,
+                        "--no-live"], capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.startswith("persimon: error: cannot write the ")
+    assert p.stderr.count("\n") == 1
+    assert not (tmp_path / "run.jsonl").exists()

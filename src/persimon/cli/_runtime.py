@@ -107,11 +107,15 @@ def run_command(
 
     Exit status 6 if two robots came closer than their clearance.
     """
+    from persimon._io import check_writable
     from persimon.errors import RuntimeFault
     from persimon.runtime import Faults, replay_log, run
     from persimon.sim import write_simulation
 
     faults = Faults(drop=drop, delay=delay, duplicate=duplicate)
+    if replay_out is not None:
+        # Checked before the (long) run, not after it.
+        check_writable(replay_out.parent, "--replay-out folder")
     res = run(scenario, solution, duration, speedup=speedup, log=log, base_port=base_port,
               faults=faults, live=live and sys.stdout.isatty())
     s = res.summary

@@ -177,12 +177,19 @@ class Runner:
         travels in a start message, repeated until every agent has reported a pose.
         """
         n = len(self.names)
+        # The log first: an unwritable log is the user's error, found before any session or
+        # process exists (an open Zenoh session left behind kept the command from exiting).
+        if self.log_path is not None:
+            try:
+                self.log_path.parent.mkdir(parents=True, exist_ok=True)
+                self._log = self.log_path.open("w", encoding="utf-8")
+            except OSError as e:
+                msg = (f"cannot write the log {self.log_path}: {e.strerror or e}; "
+                       "choose a writable location")
+                raise InputError(msg) from None
         self.transport = Transport(
             self.session, "monitor", [f"tcp/127.0.0.1:{self.base_port + n}"],
             [f"tcp/127.0.0.1:{self.base_port + i}" for i in range(n)], poses=True)
-        if self.log_path is not None:
-            self.log_path.parent.mkdir(parents=True, exist_ok=True)
-            self._log = self.log_path.open("w", encoding="utf-8")
         self.monitor = Monitor(self.scenario, self.zones, self.transport, log=self._log,
                                speedup=self.speedup, epoch=None, duration=self.duration,
                                header={"scenario": self.scenario_path,
@@ -308,7 +315,12 @@ class Runner:
             self._tmp.cleanup()
 
     def __enter__(self) -> Runner:
-        return self.start()
+        try:
+            return self.start()
+        except BaseException:
+            # __exit__ does not run when __enter__ fails: release what start() acquired.
+            self.close()
+            raise
 
     def __exit__(self, *exc: object) -> None:
         self.close()
