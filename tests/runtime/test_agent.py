@@ -58,3 +58,13 @@ def test_enters_after_the_grant_and_releases_at_the_exit() -> None:
     assert a.ref.s > 4.0
     assert any(m.type == "release" for m in a._outbox)
     assert a.max_error < 0.05
+
+
+@pytest.mark.parametrize("duration", [0.0, -1.0, float("nan")])
+def test_config_refuses_a_duration_that_is_not_positive(duration: float) -> None:
+    # `persimon agent --duration -1` used to exit 0 at once, having run nothing.
+    from persimon.errors import InputError
+
+    with pytest.raises(InputError, match="duration must be > 0 s or inf"):
+        AgentConfig(duration=duration)
+    assert AgentConfig(duration=float("inf")).duration == float("inf")

@@ -228,3 +228,18 @@ def test_agents_do_not_outlive_a_crashed_runner(tmp_path: Path) -> None:
         for p in pids:  # never leave them behind, even when the assertion fails
             if not _gone(p):
                 os.killpg(p, signal.SIGKILL)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [({"drop": 2.0}, "drop"), ({"drop": 1.0}, "drop"), ({"drop": -0.1}, "drop"),
+     ({"duplicate": 1.5}, "duplicate"), ({"delay": -1.0}, "delay"),
+     ({"delay": math.inf}, "delay")],
+)
+def test_fault_probabilities_and_delay_are_checked(kwargs: dict[str, float], field: str) -> None:
+    # `persimon run --drop 2` used to run with every message dropped, no error.
+    from persimon.errors import InputError
+
+    with pytest.raises(InputError, match=f"fault injection {field} must be"):
+        Faults(**kwargs)
+    assert Faults(drop=0.5, duplicate=1.0, delay=0.2).active

@@ -44,3 +44,13 @@ def test_default_endpoints_are_a_loopback_mesh() -> None:
     listen, connect = default_endpoints(9000, 2, 3)
     assert listen == ("tcp/127.0.0.1:9002",)
     assert connect == ("tcp/127.0.0.1:9000", "tcp/127.0.0.1:9001", "tcp/127.0.0.1:9003")
+
+
+def test_make_agent_with_a_missing_zones_file_is_an_input_error(tmp_path: Path) -> None:
+    # Was a FileNotFoundError traceback from `persimon agent --zones missing.json`.
+    from persimon.runtime import AgentConfig, make_agent
+
+    missing = tmp_path / "missing.json"
+    with pytest.raises(InputError, match=r"--zones file .*missing\.json cannot be read"):
+        make_agent(str(CHAIN), str(CHAIN.with_name("chain_solution.json")), "a",
+                   AgentConfig(), zones_path=str(missing))

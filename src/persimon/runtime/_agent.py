@@ -111,6 +111,9 @@ class AgentConfig:
             if not (math.isfinite(value) and value > 0):
                 msg = f"agent option {name} must be a finite number > 0 (got {value})"
                 raise InputError(msg)
+        if not self.duration > 0:  # inf (run until killed) is fine, 0, < 0 and NaN are not
+            msg = f"agent option duration must be > 0 s or inf (got {self.duration})"
+            raise InputError(msg)
         if not self.request_lead >= 0:
             msg = f"agent option request_lead must be >= 0 s (got {self.request_lead})"
             raise InputError(msg)

@@ -139,7 +139,13 @@ def make_agent(scenario_path: str, solution_path: str, robot: str, config: Any, 
     i = robot_index(scenario, robot)
     solution = load_solution(solution_path, scenario)
     if zones_path is not None:
-        zones = zones_from_json(Path(zones_path).read_text(encoding="utf-8"))
+        try:
+            text = Path(zones_path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            msg = (f"--zones file {zones_path} cannot be read ({e}); give the zone table "
+                   "written by persimon zones -o, or omit --zones")
+            raise InputError(msg) from None
+        zones = zones_from_json(text)
     else:
         zones = runtime_zones(scenario, tracking_margin)
     if not config.listen and not config.connect:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import heapq
 import json
 import logging
+import math
 import queue
 import random
 import time
@@ -32,7 +33,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from persimon.errors import RuntimeFault
+from persimon.errors import InputError, RuntimeFault
 from persimon.runtime._messages import encode, parse_message
 
 __all__ = ["Faults", "LivelinessEvent", "Transport", "zenoh_config"]
@@ -60,6 +61,19 @@ class Faults:
     duplicate: float = 0.0
     delay: float = 0.0
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        # A probability of 2 used to be accepted and acted on as "always".
+        if not 0 <= self.drop < 1:
+            msg = f"fault injection drop must be a probability in [0, 1) (got {self.drop})"
+            raise InputError(msg)
+        if not 0 <= self.duplicate <= 1:
+            msg = (f"fault injection duplicate must be a probability in [0, 1] "
+                   f"(got {self.duplicate})")
+            raise InputError(msg)
+        if not (math.isfinite(self.delay) and self.delay >= 0):
+            msg = f"fault injection delay must be a finite time >= 0 s (got {self.delay})"
+            raise InputError(msg)
 
     @property
     def active(self) -> bool:
