@@ -23,5 +23,26 @@ for _name in _COMMAND_MODULES:
 
 
 def main() -> None:
-    """Entry point of the ``persimon`` console script."""
-    app()
+    """Entry point of the ``persimon`` console script.
+
+    Usage errors found while parsing (a missing or unknown option, a value of the wrong type)
+    are printed like every other error: one line ``persimon: error: ...`` on stderr, exit 2,
+    instead of typer's multi-line box.
+    """
+    import sys
+
+    # typer ships its own copy of click; its exceptions are what the parser raises.
+    from typer._click.exceptions import ClickException, NoArgsIsHelpError
+
+    try:
+        code = app(standalone_mode=False)
+    except NoArgsIsHelpError:
+        app()  # no arguments at all: the usual help screen
+        return
+    except ClickException as e:
+        ctx = getattr(e, "ctx", None)
+        where = f" (see {ctx.command_path} --help)" if ctx is not None else ""
+        line = " ".join(e.format_message().split())
+        print(f"persimon: error: {line}{where}", file=sys.stderr)
+        sys.exit(e.exit_code)
+    sys.exit(code if isinstance(code, int) else 0)
