@@ -243,3 +243,14 @@ def test_fault_probabilities_and_delay_are_checked(kwargs: dict[str, float], fie
     with pytest.raises(InputError, match=f"fault injection {field} must be"):
         Faults(**kwargs)
     assert Faults(drop=0.5, duplicate=1.0, delay=0.2).active
+
+
+@pytest.mark.parametrize(("zone", "repeat", "what"), [(-1, 5, "--zone"), (0, 0, "--repeat")])
+def test_clear_zone_checks_its_arguments_before_connecting(
+    zone: int, repeat: int, what: str
+) -> None:
+    # zone -1 used to be a pydantic ValidationError traceback; --repeat 0 silently sent once.
+    from persimon.errors import InputError
+
+    with pytest.raises(InputError, match=f"clear-zone {what} must be"):
+        clear_zone("s", zone, "a", ["tcp/127.0.0.1:1"], repeat=repeat)

@@ -158,7 +158,9 @@ def replay_command(
 def clear_zone_command(
     zone: Annotated[int, typer.Option("--zone", help="Zone id (from the zone table).")],
     robot: Annotated[str, typer.Option("--robot", help="The dead robot that blocks it.")],
-    connect: Annotated[list[str], typer.Option("--connect", help=_EP)],
+    connect: Annotated[list[str], typer.Option(
+        "--connect", help="Zenoh endpoint of a running agent, e.g. tcp/127.0.0.1:7447 "
+        "(repeatable; at least one).")],
     session: Annotated[str, typer.Option("--session", help="Session name of the run.")
                        ] = "persimon",
     repeat: Annotated[int, typer.Option("--repeat", help="Times to send the command.")] = 5,

@@ -24,11 +24,18 @@ def clear_zone(session: str, zone: int, robot: str, connect: Sequence[str], *,
     if not connect:
         msg = "clear-zone needs at least one --connect endpoint of an agent of the session"
         raise InputError(msg)
+    # Checked before any session opens (a negative zone was a pydantic traceback).
+    if isinstance(zone, bool) or not isinstance(zone, int) or zone < 0:
+        msg = f"clear-zone --zone must be a zone id >= 0 from the zone table (got {zone!r})"
+        raise InputError(msg)
+    if repeat < 1:
+        msg = f"clear-zone --repeat must be >= 1 (got {repeat})"
+        raise InputError(msg)
     tr = Transport(session, "operator", list(listen), list(connect))
     try:
         time.sleep(settle)
         op = uuid.uuid4().hex[:8]
-        for k in range(max(1, repeat)):
+        for k in range(repeat):
             tr.send(ClearMessage(sender="operator", inc=0, msg_id=f"operator:{op}:{k}", ts=0,
                                  zone=zone, robot=robot), faulty=False)
             time.sleep(0.1)
