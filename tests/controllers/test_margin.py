@@ -248,3 +248,30 @@ def test_invariants_on_random_instances(seed: int, n_robots: int) -> None:
     for rs, r in zip(full.robots, pb.robots, strict=True):
         assert np.all(rs.profile.speed >= r.v_min[0] * (1 - 1e-12))
         assert np.all(rs.profile.speed <= r.v_max[0] * (1 + 1e-12))
+
+
+def test_zero_consumption_at_a_point_is_a_robot_that_does_not_serve_it() -> None:
+    # The scenario file allows c(q) = 0 (a robot whose sensor ignores that point); solve used
+    # to refuse it ("consumption[1] must be > 0"). Oracle: a point with p = 0 that the robot
+    # does not serve cannot matter, so the margin equals that of the scenario without it.
+    from persimon.controllers import Status, solve
+    from persimon.scenario import scenario_from_dict
+
+    def doc(xy: list[list[float]], c: list[float], p: list[float]) -> dict:
+        return {
+            "points": {"xy": xy, "production": p},
+            "robots": [{
+                "name": "r1", "path": {"waypoints": [[0, 0], [4, 0], [4, 4], [0, 4]]},
+                "footprint": {"radius": 0.8}, "consumption": c,
+                "speed": {"min": 0.2, "max": 1.0},
+                "basis": {"kind": "rectangular", "count": 16},
+            }],
+        }
+
+    with_zero = scenario_from_dict(doc([[2, 0.3], [0.3, 2]], [2.0, 0.0], [0.1, 0.0]))
+    without = scenario_from_dict(doc([[2, 0.3]], [2.0], [0.1]))
+    a, b = solve(with_zero), solve(without)
+    assert a.status is Status.OPTIMAL
+    assert b.status is Status.OPTIMAL
+    assert a.stability_margin == pytest.approx(b.stability_margin, rel=1e-9)
+    assert a.stability_margin > 0

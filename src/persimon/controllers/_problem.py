@@ -106,9 +106,11 @@ class RobotProblem:
                 f"(got min {lo.tolist()}, max {hi.tolist()})"
             )
             raise InputError(msg)
-        if np.any(c <= 0) or not np.all(np.isfinite(c)):
-            i = int(np.flatnonzero(~(np.isfinite(c) & (c > 0)))[0])
-            msg = f"{where}.consumption[{i}] must be > 0 (got {c[i]})"
+        # c = 0 is a robot that does not serve that point (the scenario file allows it): its
+        # coverage there is simply not counted.
+        if np.any(c < 0) or not np.all(np.isfinite(c)):
+            i = int(np.flatnonzero(~(np.isfinite(c) & (c >= 0)))[0])
+            msg = f"{where}.consumption[{i}] must be >= 0 (got {c[i]})"
             raise InputError(msg)
         if self.basis not in BASIS_KINDS:
             msg = f"{where}.basis.kind must be one of {', '.join(BASIS_KINDS)} (got {self.basis!r})"

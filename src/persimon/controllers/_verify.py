@@ -56,15 +56,15 @@ def _as_profiles(profiles: Any, n: int) -> list[SpeedProfile]:
 
 
 def counted_points(problem_or_scenario: Any) -> NDArray[np.bool_]:
-    """Points that count in the margin: ``p > 0`` or covered by at least one robot.
+    """Points that count in the margin: ``p > 0`` or served (covered with ``c > 0``) by a robot.
 
-    A point with zero production that no robot ever covers keeps a zero field forever and no
+    A point with zero production that no robot ever serves keeps a zero field forever and no
     controller can change it, so it is left out of the minimum (it would pin the margin at 0).
     """
     problem = _as_problem(problem_or_scenario)
     covered = np.zeros(problem.n_points, dtype=bool)
     for r in problem.robots:
-        covered |= np.diff(np.asarray(r.arcs.indptr)) > 0
+        covered |= (np.diff(np.asarray(r.arcs.indptr)) > 0) & (np.asarray(r.consumption) > 0)
     return np.asarray((problem.production > 0) | covered)
 
 
