@@ -209,3 +209,13 @@ def test_bad_basis_override_names_the_option(
     assert res.stderr.startswith("persimon: error:")
     assert option in res.stderr
     assert not out.exists()
+
+
+def test_min_margin_with_the_margin_objective_is_refused(tmp_path: Path) -> None:
+    # Was silently ignored: the file then said min_margin 0 while the user asked for 0.1.
+    sc = _scenario(tmp_path, ONE_ROBOT)
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), "--min-margin", "0.1"])
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith("persimon: error: --min-margin 0.1 applies to --objective minmax")
+    assert not out.exists()

@@ -216,6 +216,13 @@ def solve(
     if not (np.isfinite(min_margin) and min_margin >= 0):
         msg = f"--min-margin must be a number >= 0 field units/s (got {min_margin})"
         raise InputError(msg)
+    if objective == "margin" and min_margin > 0:
+        # The margin objective already maximises the margin; a floor there was silently ignored.
+        msg = (
+            f"--min-margin {min_margin:g} applies to --objective minmax only; the margin "
+            "objective maximises the margin (check stability_margin in the result instead)"
+        )
+        raise InputError(msg)
     if not isinstance(problem, ControlProblem):
         problem = ControlProblem.from_scenario(problem, basis=basis, count=count, degree=degree)
     else:
