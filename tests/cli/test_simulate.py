@@ -149,3 +149,12 @@ def test_unwritable_output_exits_2_without_traceback(files: Path) -> None:
     assert res.exit_code == 2, res.output
     assert res.stderr.startswith("persimon: error: cannot write the output folder ")
     assert res.stderr.count("\n") == 1
+
+
+def test_seed_without_random_production_is_refused(files: Path) -> None:
+    out = files / "sim.json"
+    res = _run(str(files / "sc.yaml"), "--solution", str(files / "sol.json"),
+               "--duration", "20", "-o", str(out), "--seed", "5", "--no-progress")
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith("persimon: error: --seed 5 needs --random-production")
+    assert not out.exists()

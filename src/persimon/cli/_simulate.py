@@ -131,6 +131,10 @@ def simulate_command(
     if samples < 200:
         msg = f"--samples must be >= 200 (got {samples})"
         raise InputError(msg)
+    if seed is not None and random_production is None:
+        # Deterministic production has nothing to seed: the seed would be silently ignored.
+        msg = f"--seed {seed} needs --random-production K (the production is deterministic)"
+        raise InputError(msg)
     sc = load_scenario(scenario)
     profiles = _load_profiles(solution, sc)
     n = int(np.asarray(sc.points.production).size)
