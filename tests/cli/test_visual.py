@@ -64,6 +64,9 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
     const = [SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in sc.robots]
     write_simulation(d / "constant.json", simulate(sc, const, duration, samples=120))
+    # Random production: its field cannot be recomputed from the trajectories alone.
+    write_simulation(d / "random.json", simulate(sc, const, duration, samples=120,
+                                                 random_production=2.0, seed=1))
     # A simulation of a different scenario (one robot), to be refused.
     one = {**SCENARIO, "robots": SCENARIO["robots"][:1]}
     (d / "one.yaml").write_text(yaml.safe_dump(one), encoding="utf-8")
@@ -136,12 +139,12 @@ def test_plot_speed_of_all_robots_stacks_one_row_per_robot(files: Path, tmp_path
         (["--kind", "surface"], "--kind surface needs --simulation FILE"),
         (["--kind", "map", "-o", "x.jpg"], "the file name must end in .png or .svg or .pdf"),
         (
-            ["--kind", "snapshot", "--simulation", "constant.json", "--time", "3"],
-            "the simulation file has no field snapshots",
+            ["--kind", "snapshot", "--simulation", "constant.json", "--time", "61"],
+            "--time 61 is outside the simulated run [0, 60] s",
         ),
         (
-            ["--kind", "snapshot", "--simulation", "optimal.json", "--time", "3"],
-            "not a snapshot time of the simulation",
+            ["--kind", "snapshot", "--simulation", "random.json", "--time", "3"],
+            "does not reproduce its final field",
         ),
         (
             ["--kind", "surface", "--simulation", "other.json"],
@@ -310,3 +313,25 @@ def test_animate_with_the_progress_bar(files: Path, tmp_path: Path) -> None:
     )
     assert res.exit_code == 0, res.output
     assert gif.stat().st_size > 0
+
+
+def test_field_at_a_time_without_snapshot_is_the_exact_field_then(files: Path) -> None:
+    # `plot --kind snapshot --time T` used to refuse every T but the end for files written by
+    # `persimon simulate` (which keeps no snapshots). Oracle: a separate, shorter simulation
+    # that ENDS at T (its final field, no snapshot code involved).
+    from persimon.cli._visual import _instant
+    from persimon.motion import SpeedProfile
+    from persimon.scenario import load_scenario
+    from persimon.sim import load_simulation, simulate
+
+    sc = load_scenario(files / "scenario.yaml")
+    const = [SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in sc.robots]
+    t, field = _instant(sc, load_simulation(files / "constant.json"), 23.5)
+    assert t == 23.5
+    want = simulate(sc, const, 23.5, samples=10).final_field
+    np.testing.assert_allclose(field, want, rtol=1e-9, atol=1e-12)
+    assert field.max() > 0
+    res = _run("plot", files / "scenario.yaml", "--kind", "snapshot", "--simulation",
+               files / "constant.json", "--time", "23.5", "-o", files / "snap_23.png")
+    assert res.exit_code == 0, res.output
+    assert (files / "snap_23.png").stat().st_size > 0

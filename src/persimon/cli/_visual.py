@@ -76,27 +76,42 @@ def _save_figure(fig: Any, output: Path, dpi: float) -> None:
     atomic_write(output, write)
 
 
-def _instant(sim: Any, time: float | None) -> tuple[float, np.ndarray]:
-    """The field at ``time`` (a snapshot time, or the end of the run by default)."""
-    t_end = float(sim.t_start + sim.duration)
-    if time is None or np.isclose(time, t_end, rtol=0, atol=1e-9 * max(1.0, t_end)):
+def _instant(scenario: Any, sim: Any, time: float | None) -> tuple[float, np.ndarray]:
+    """The exact field at ``time`` (the end of the run by default).
+
+    A snapshot kept in the file is used as is; any other time inside the run is recomputed
+    exactly from the file's own trajectories (as ``persimon animate`` does), which needs a run
+    that started from a zero field with deterministic production (checked on the final field).
+    """
+    t0 = float(sim.t_start)
+    t_end = float(t0 + sim.duration)
+    tol = 1e-9 * max(1.0, abs(t_end))
+    if time is None or abs(time - t_end) <= tol:
         return t_end, np.asarray(sim.final_field, dtype=np.float64)
+    if not (np.isfinite(time) and t0 - tol <= time <= t_end + tol):
+        msg = f"--time {time:g} is outside the simulated run [{t0:g}, {t_end:g}] s"
+        raise InputError(msg)
     st = sim.snapshot_times
-    if st is None or sim.snapshots is None:
+    if st is not None and sim.snapshots is not None and len(st):
+        st = np.asarray(st, dtype=np.float64)
+        k = int(np.argmin(np.abs(st - time)))
+        if abs(st[k] - time) <= 1e-6 * max(1.0, abs(time)):
+            return float(st[k]), np.asarray(sim.snapshots[k], dtype=np.float64)
+    from persimon.sim import simulate
+
+    rerun = simulate(scenario, list(sim.trajectories), float(sim.duration), samples=2,
+                     snapshot_times=[float(time)])
+    want = np.asarray(sim.final_field, dtype=np.float64)
+    got = np.asarray(rerun.final_field, dtype=np.float64)
+    scale = max(1.0, float(np.max(np.abs(want), initial=0.0)))
+    if want.shape != got.shape or float(np.max(np.abs(want - got), initial=0.0)) > 1e-6 * scale:
         msg = (
-            f"--time {time:g}: the simulation file has no field snapshots, so only the end of "
-            f"the run (t = {t_end:g} s) is known; omit --time"
+            f"--time {time:g}: not a snapshot time of the simulation, and re-running its "
+            "trajectories from a zero field does not reproduce its final field (it started "
+            "from another field or used random production); omit --time or pick a snapshot time"
         )
         raise InputError(msg)
-    st = np.asarray(st, dtype=np.float64)
-    k = int(np.argmin(np.abs(st - time)))
-    if abs(st[k] - time) > 1e-6 * max(1.0, abs(time)):
-        msg = (
-            f"--time {time:g}: not a snapshot time of the simulation; the snapshots are at "
-            f"{st[0]:g}..{st[-1]:g} s (nearest {st[k]:g} s)"
-        )
-        raise InputError(msg)
-    return float(st[k]), np.asarray(sim.snapshots[k], dtype=np.float64)
+    return float(time), np.asarray(rerun.snapshots[0], dtype=np.float64)
 
 
 @command("plot")
@@ -126,7 +141,9 @@ def plot_command(
     time: Annotated[
         float | None,
         typer.Option(
-            "--time", help="surface, snapshot: a snapshot time (s); the end of the run by default."
+            "--time",
+            help="surface, snapshot: a time (s) inside the run, the end by default; the field "
+            "there is exact (a kept snapshot, or recomputed from the trajectories).",
         ),
     ] = None,
     zones: Annotated[
@@ -171,7 +188,7 @@ def plot_command(
         for row, name in enumerate(chosen):
             plotting.plot_speed_profile(sc, sol, name, (axes[row, 0], axes[row, 1]))
     elif kind in ("surface", "snapshot"):
-        t, field = _instant(sims[0], time)
+        t, field = _instant(sc, sims[0], time)
         pos, waiting = plotting.robot_states(sc, sims[0], [t])
         if kind == "surface":
             fig = plotting.plot_field_surface(
