@@ -88,6 +88,15 @@ def test_minimal_file_loads(tmp_path: Path) -> None:
             r"robots\[0\]\.speed\[1\] must be a speed > 0",
         ),
         ([{"name": "r1", "breakpoints": [0, 12], "speed": "fast"}], r"robots\[0\]\.speed must be"),
+        # The bad element is named, not the whole (possibly huge) list.
+        (
+            [{"name": "r1", "breakpoints": [0, 6, 12], "speed": [1.0, "fast"]}],
+            r"robots\[0\]\.speed\[1\] must be a number \(got 'fast'\)$",
+        ),
+        (
+            [{"name": "r1", "breakpoints": [0, True, 12], "speed": [1.0, 1.0]}],
+            r"robots\[0\]\.breakpoints\[1\] must be a number \(got True\)$",
+        ),
         ([], "robots must be a non-empty list"),
     ],
 )

@@ -251,10 +251,12 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
             raise _fail(path, f"robots[{i}].name", "a non-empty string", name)
         for key in ("breakpoints", "speed"):
             v = rd.get(key)
-            if not isinstance(v, list) or not all(
-                isinstance(x, int | float) and not isinstance(x, bool) for x in v
-            ):
+            if not isinstance(v, list):
                 raise _fail(path, f"robots[{i}].{key}", "a list of numbers", v)
+            for j, x in enumerate(v):
+                # Name the element: the whole list can be thousands of numbers long.
+                if not isinstance(x, int | float) or isinstance(x, bool):
+                    raise _fail(path, f"robots[{i}].{key}[{j}]", "a number", x)
         speed = np.asarray(rd["speed"], dtype=np.float64)
         bad = np.flatnonzero(~(np.isfinite(speed) & (speed > 0)))
         if bad.size:
