@@ -158,3 +158,20 @@ def test_seed_without_random_production_is_refused(files: Path) -> None:
     assert res.exit_code == 2, res.output
     assert res.stderr.startswith("persimon: error: --seed 5 needs --random-production")
     assert not out.exists()
+
+
+def test_snapshots_keeps_the_whole_field_at_evenly_spaced_times(files: Path) -> None:
+    # Without it a random-production run could never be animated or plotted at a time.
+    out = files / "sim.json"
+    res = _run(str(files / "sc.yaml"), "--solution", str(files / "sol.json"),
+               "--duration", "160", "-o", str(out), "--snapshots", "5",
+               "--random-production", "3", "--seed", "2", "--no-progress")
+    assert res.exit_code == 0, res.output
+    doc = json.loads(out.read_text())
+    assert doc["snapshot_times"] == [0.0, 40.0, 80.0, 120.0, 160.0]
+    assert np.shape(doc["snapshots"]) == (5, 4)
+    np.testing.assert_allclose(doc["snapshots"][-1], doc["final_field"], rtol=0, atol=1e-12)
+    bad = _run(str(files / "sc.yaml"), "--solution", str(files / "sol.json"),
+               "--duration", "160", "-o", str(files / "b.json"), "--snapshots", "1")
+    assert bad.exit_code == 2
+    assert "--snapshots must be 0 (none) or >= 2" in bad.stderr

@@ -144,7 +144,7 @@ def test_plot_speed_of_all_robots_stacks_one_row_per_robot(files: Path, tmp_path
         ),
         (
             ["--kind", "snapshot", "--simulation", "random.json", "--time", "3"],
-            "does not reproduce its final field",
+            "does not reproduce it",
         ),
         (
             ["--kind", "surface", "--simulation", "other.json"],

@@ -108,8 +108,24 @@ def test_ensure_snapshots_reruns_exactly(scenario: Any, solution: Any) -> None:
 
 def test_ensure_snapshots_refuses_a_run_it_cannot_reproduce(scenario: Any, solution: Any) -> None:
     warm = simulate(scenario, solution, 20.0, samples=20, initial_field=5.0)
-    with pytest.raises(InputError, match="does not reproduce its final field"):
+    with pytest.raises(InputError, match="does not reproduce it"):
         ensure_snapshots(scenario, warm)
+
+
+def test_ensure_snapshots_refuses_a_warm_start_that_ends_like_a_cold_one(
+    scenario: Any, solution: Any
+) -> None:
+    # A warm start that every point forgets by the end has the cold run's final field: the
+    # final-field check alone accepted it and animated zero-start frames for a run that
+    # started at 5. Oracle for "forgotten": the two direct runs end with the same field.
+    duration = 400.0
+    cold = simulate(scenario, solution, duration, samples=50)
+    warm = simulate(scenario, solution, duration, samples=50, initial_field=0.5)
+    np.testing.assert_allclose(warm.final_field, cold.final_field, rtol=1e-12, atol=1e-12)
+    assert warm.peak_field > cold.peak_field or warm.max_field[0] > cold.max_field[0]
+    with pytest.raises(InputError, match="does not reproduce it"):
+        ensure_snapshots(scenario, warm)
+    assert ensure_snapshots(scenario, cold).snapshots is not None
 
 
 def test_bad_suffix_is_refused_and_nothing_written(

@@ -109,6 +109,9 @@ def simulate_command(
         "--samples", help="Sample times for max_field (>= 200).")] = 500,
     npz: Annotated[Path | None, typer.Option(
         "--npz", help="Also write the result as a NumPy archive.")] = None,
+    snapshots: Annotated[int, typer.Option(
+        "--snapshots", help="Keep the whole field at this many evenly spaced times, both ends "
+                            "included (for plot --time and animate of any run).")] = 0,
     avoid_collisions: Annotated[bool, typer.Option(
         "--avoid-collisions", help="Run the stop-and-go collision supervisor first.")] = False,
     policy: Annotated[str, typer.Option(
@@ -130,6 +133,9 @@ def simulate_command(
         raise InputError(msg)
     if samples < 200:
         msg = f"--samples must be >= 200 (got {samples})"
+        raise InputError(msg)
+    if snapshots < 0 or snapshots == 1:
+        msg = f"--snapshots must be 0 (none) or >= 2 (got {snapshots})"
         raise InputError(msg)
     if seed is not None and random_production is None:
         # Deterministic production has nothing to seed: the seed would be silently ignored.
@@ -160,6 +166,7 @@ def simulate_command(
             ]
             extra[name] = {"stops": stops, "min_distance": run.min_distance.get(name, {})}
     laps = max(duration / p.period for p in profiles.values())
+    snap_times = np.linspace(0.0, duration, snapshots) if snapshots else None
     show = progress if progress is not None else laps > _PROGRESS_LAPS
     started = time.perf_counter()
     if show:
@@ -170,12 +177,13 @@ def simulate_command(
             result = simulate(
                 sc, motion, duration, initial_field=z0, true_production=p_true,
                 random_production=random_production, seed=seed, samples=samples,
-                progress=lambda f: bar.update(task, completed=f),
+                snapshot_times=snap_times, progress=lambda f: bar.update(task, completed=f),
             )
     else:
         result = simulate(
             sc, motion, duration, initial_field=z0, true_production=p_true,
             random_production=random_production, seed=seed, samples=samples,
+            snapshot_times=snap_times,
         )
     elapsed = time.perf_counter() - started
     # Both outputs' folders are checked first: a bad --npz must not leave the JSON behind.

@@ -97,20 +97,9 @@ def _instant(scenario: Any, sim: Any, time: float | None) -> tuple[float, np.nda
         k = int(np.argmin(np.abs(st - time)))
         if abs(st[k] - time) <= 1e-6 * max(1.0, abs(time)):
             return float(st[k]), np.asarray(sim.snapshots[k], dtype=np.float64)
-    from persimon.sim import simulate
+    from persimon.plotting import ensure_snapshots
 
-    rerun = simulate(scenario, list(sim.trajectories), float(sim.duration), samples=2,
-                     snapshot_times=[float(time)])
-    want = np.asarray(sim.final_field, dtype=np.float64)
-    got = np.asarray(rerun.final_field, dtype=np.float64)
-    scale = max(1.0, float(np.max(np.abs(want), initial=0.0)))
-    if want.shape != got.shape or float(np.max(np.abs(want - got), initial=0.0)) > 1e-6 * scale:
-        msg = (
-            f"--time {time:g}: not a snapshot time of the simulation, and re-running its "
-            "trajectories from a zero field does not reproduce its final field (it started "
-            "from another field or used random production); omit --time or pick a snapshot time"
-        )
-        raise InputError(msg)
+    rerun = ensure_snapshots(scenario, sim, times=[float(time)])
     return float(time), np.asarray(rerun.snapshots[0], dtype=np.float64)
 
 

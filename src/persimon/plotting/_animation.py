@@ -119,43 +119,63 @@ def frame_times(simulation: Any, n_frames: int | None = None) -> FloatArray:
     return st[idx]
 
 
-def ensure_snapshots(scenario: Any, simulation: Any, n_frames: int = 60) -> Any:
+def ensure_snapshots(
+    scenario: Any, simulation: Any, n_frames: int = 60, *, times: ArrayLike | None = None
+) -> Any:
     """``simulation`` itself if it kept field snapshots, else an exact re-run that keeps them.
 
     The re-run follows the simulation's own trajectories (stops included) from a zero field
-    with ``n_frames + 1`` evenly spaced snapshot times, using the exact event-driven
-    simulator, and must reproduce the file's final field; a run that started from another
-    field or used random production cannot be reproduced and is refused.
+    with ``n_frames + 1`` evenly spaced snapshot times (or at ``times``, s, which forces a
+    re-run), using the exact event-driven simulator, and must reproduce the file's final
+    field, per-point peaks and sampled maximum field; a run that started from another field or
+    used random production cannot be reproduced and is refused.
 
     Raises
     ------
     InputError
-        If the re-run does not reproduce ``simulation.final_field``.
+        If the re-run does not reproduce the file.
     """
     st = getattr(simulation, "snapshot_times", None)
-    if st is not None and len(st) and getattr(simulation, "snapshots", None) is not None:
+    if (
+        times is None
+        and st is not None
+        and len(st)
+        and getattr(simulation, "snapshots", None) is not None
+    ):
         return simulation
     from persimon.sim import simulate
 
     t0 = float(simulation.t_start)
-    times = np.linspace(t0, t0 + float(simulation.duration), int(n_frames) + 1)
+    if times is None:
+        times = np.linspace(t0, t0 + float(simulation.duration), int(n_frames) + 1)
     rerun = simulate(
         scenario,
         list(simulation.trajectories),
         float(simulation.duration),
         samples=max(2, int(np.size(simulation.times))),
-        snapshot_times=times,
+        snapshot_times=np.asarray(times, dtype=np.float64),
     )
-    want = np.asarray(simulation.final_field, dtype=np.float64)
-    got = np.asarray(rerun.final_field, dtype=np.float64)
-    scale = max(1.0, float(np.max(np.abs(want), initial=0.0)))
-    if want.shape != got.shape or float(np.max(np.abs(want - got), initial=0.0)) > 1e-6 * scale:
-        msg = (
-            "the simulation file has no field snapshots and re-running its trajectories from a "
-            "zero field does not reproduce its final field (it started from another field or "
-            "used random production); simulate again keeping snapshots"
-        )
-        raise InputError(msg)
+    # The final field alone is not enough: a field that started high (--initial-field) is
+    # often forgotten by the end, while the early frames would silently show the wrong field.
+    # The per-point peaks and the sampled maximum (which include t = 0) catch that.
+    pairs = [(simulation.final_field, rerun.final_field),
+             (simulation.peak_per_point, rerun.peak_per_point)]
+    if np.size(simulation.times) == np.size(rerun.times) and np.allclose(
+        simulation.times, rerun.times, rtol=0, atol=1e-9 * max(1.0, abs(t0) + simulation.duration)
+    ):
+        pairs.append((simulation.max_field, rerun.max_field))
+    for a, b in pairs:
+        want = np.asarray(a, dtype=np.float64)
+        got = np.asarray(b, dtype=np.float64)
+        scale = max(1.0, float(np.max(np.abs(want), initial=0.0)))
+        if want.shape != got.shape or float(np.max(np.abs(want - got), initial=0.0)) > 1e-6 * scale:
+            msg = (
+                "the simulation file has no field snapshots there and re-running its "
+                "trajectories from a zero field does not reproduce it (it started from "
+                "another field or used random production); simulate again with "
+                "--snapshots N to keep the field"
+            )
+            raise InputError(msg)
     return rerun
 
 
