@@ -35,3 +35,35 @@ def test_help_and_success_keep_exit_0(tmp_path: Path) -> None:
                        capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert p.returncode == 0
     assert "--objective" in p.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["coverage", "{sc}", "-o", "{d}/out.txt"], "must end in .json (got '.txt')"),
+        (["solve", "{sc}", "-o", "{d}/out.yaml"], "must end in .json (got '.yaml')"),
+        (["zones", "{sc}", "-o", "{d}/out"], "must end in .json (got 'no suffix')"),
+        (["simulate", "{sc}", "--solution", "{sol}", "--duration", "5", "-o", "{d}/out.txt"],
+         "must end in .json or .npz"),
+        (["simulate", "{sc}", "--solution", "{sol}", "--duration", "5", "-o", "{d}/ok.json",
+          "--npz", "{d}/out.txt"], "--npz"),
+    ],
+)
+def test_output_names_must_say_what_is_written(
+    tmp_path: Path, args: list[str], expected: str
+) -> None:
+    # JSON used to be written silently into result.txt / sol.yaml / a suffix-less name.
+    from typer.testing import CliRunner
+
+    from persimon.cli import app
+
+    sol = tmp_path / "sol.json"
+    sol.write_text('{"robots": [{"name": "r1", "breakpoints": [0, 14], "speed": [1.0]},'
+                   ' {"name": "r2", "breakpoints": [0, 10.0240], "speed": [0.8]}]}')
+    d = tmp_path / "out"
+    argv = [a.format(sc=EXAMPLE, sol=sol, d=d) for a in args]
+    res = CliRunner().invoke(app, argv)
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith("persimon: error: ")
+    assert expected in res.stderr
+    assert not d.exists()

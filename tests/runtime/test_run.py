@@ -138,7 +138,7 @@ def test_run_with_an_unwritable_output_exits_2_at_once(tmp_path: Path, which: st
     # A plain file where a folder should be. The log used to be opened after the monitor's
     # Zenoh session: the OSError was a traceback and the open session kept the process alive.
     (tmp_path / "blocker").write_text("")
-    bad = tmp_path / "blocker" / "out"
+    bad = tmp_path / "blocker" / "out.json"
     log = bad if which == "--log" else tmp_path / "run.jsonl"
     extra = [] if which == "--log" else ["--replay-out", str(bad)]
     p = subprocess.run([sys.executable, "-m", "persimon", "run", str(CHAIN), "--solution",

@@ -11,7 +11,7 @@ import typer
 
 from persimon.errors import PersimonError, exit_code_for
 
-__all__ = ["app", "command"]
+__all__ = ["app", "check_suffix", "command"]
 
 app = typer.Typer(
     name="persimon",
@@ -27,6 +27,24 @@ app = typer.Typer(
 )
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+
+def check_suffix(path: Any, suffixes: tuple[str, ...], option: str = "--output") -> None:
+    """Refuse an output name whose suffix does not say what is written (before any work).
+
+    A JSON document written to ``result.txt`` or ``sol.yaml`` would be silently misnamed.
+    """
+    from pathlib import Path
+
+    from persimon.errors import InputError
+
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        msg = (
+            f"{option} {p}: the file name must end in {' or '.join(suffixes)} "
+            f"(got {p.suffix or 'no suffix'!r})"
+        )
+        raise InputError(msg)
 
 
 def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:

@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 from persimon._io import write_json
-from persimon.cli._app import command
+from persimon.cli._app import check_suffix, command
 
 __all__ = ["coverage", "coverage_document"]
 
@@ -53,6 +53,7 @@ def coverage(
 
     from persimon.scenario import check_coverable, load_scenario
 
+    check_suffix(output, (".json",))
     sc = load_scenario(scenario)
     check_coverable(sc)
     doc = coverage_document(sc)

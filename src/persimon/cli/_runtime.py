@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from persimon.cli._app import command
+from persimon.cli._app import check_suffix, command
 
 __all__ = ["agent_command", "clear_zone_command", "replay_command", "run_command"]
 
@@ -115,6 +115,7 @@ def run_command(
     faults = Faults(drop=drop, delay=delay, duplicate=duplicate)
     if replay_out is not None:
         # Checked before the (long) run, not after it.
+        check_suffix(replay_out, (".json", ".npz"), "--replay-out")
         check_writable(replay_out.parent, "--replay-out folder")
     res = run(scenario, solution, duration, speedup=speedup, log=log, base_port=base_port,
               faults=faults, live=live and sys.stdout.isatty())
@@ -148,6 +149,7 @@ def replay_command(
     from persimon.scenario import load_scenario
     from persimon.sim import write_simulation
 
+    check_suffix(output, (".json", ".npz"))
     sc = None if scenario is None else load_scenario(scenario)
     result = replay_log(log, sc)
     write_simulation(output, result)

@@ -12,7 +12,7 @@ import numpy as np
 import typer
 
 from persimon._io import check_writable
-from persimon.cli._app import command
+from persimon.cli._app import check_suffix, command
 from persimon.errors import InputError
 
 __all__ = ["parse_per_point", "parse_true_production", "simulate_command"]
@@ -141,6 +141,9 @@ def simulate_command(
         # Deterministic production has nothing to seed: the seed would be silently ignored.
         msg = f"--seed {seed} needs --random-production K (the production is deterministic)"
         raise InputError(msg)
+    check_suffix(output, (".json", ".npz"))
+    if npz is not None:
+        check_suffix(npz, (".npz",), "--npz")
     sc = load_scenario(scenario)
     profiles = _load_profiles(solution, sc)
     n = int(np.asarray(sc.points.production).size)

@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 from persimon._io import check_writable
-from persimon.cli._app import command
+from persimon.cli._app import check_suffix, command
 
 __all__ = ["solve_command"]
 
@@ -102,6 +102,7 @@ def solve_command(
     if trajectory_rate is not None and not (np.isfinite(trajectory_rate) and trajectory_rate > 0):
         msg = f"--trajectory-rate must be a rate > 0 Hz (got {trajectory_rate})"
         raise InputError(msg)
+    check_suffix(output, (".json",))
     sc = load_scenario(scenario)
     check_coverable(sc)
     if avoid_collisions:

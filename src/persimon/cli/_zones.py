@@ -8,7 +8,7 @@ from typing import Annotated, Any
 import typer
 
 from persimon._io import write_json
-from persimon.cli._app import command
+from persimon.cli._app import check_suffix, command
 from persimon.errors import InputError
 
 __all__ = ["zones_command", "zones_document"]
@@ -68,6 +68,7 @@ def zones_command(
     if policy not in Supervisor.policies:
         msg = f"--policy must be one of {', '.join(Supervisor.policies)} (got {policy!r})"
         raise InputError(msg)
+    check_suffix(output, (".json",))
     sc = load_scenario(scenario)
     sol = None
     if solution is not None:
