@@ -31,7 +31,8 @@ def main() -> None:
     """
     import sys
 
-    # typer ships its own copy of click; its exceptions are what the parser raises.
+    # typer ships its own copy of click (typer._click, typer >= 0.29 as pinned in
+    # pyproject.toml); its exceptions are what the parser raises.
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
 
     try:
