@@ -77,3 +77,35 @@ def test_unknown_policy_exits_2(tmp_path: Path) -> None:
     assert code == 2
     assert "policy must be one of" in text
     assert not out.exists()
+
+
+def test_policy_without_avoid_collisions_is_refused_not_ignored(tmp_path: Path) -> None:
+    code, text, out = _run(tmp_path, "--policy", "tightest-margin")
+    assert code == 2
+    assert "--policy tightest-margin needs --avoid-collisions" in text
+    assert not out.exists()
+
+
+def test_simulate_and_zones_refuse_a_policy_that_would_be_ignored(tmp_path: Path) -> None:
+    code, _, sol = _run(tmp_path)
+    assert code == 0
+    sc = tmp_path / "crossing.yaml"
+    sim = tmp_path / "sim.json"
+    res = CliRunner().invoke(app, ["simulate", str(sc), "--solution", str(sol), "--duration",
+                                   "50", "--policy", "fcfs", "-o", str(sim)])
+    assert res.exit_code == 2
+    assert "--policy fcfs needs --avoid-collisions" in res.output
+    assert not sim.exists()
+    zones = tmp_path / "zones.json"
+    res = CliRunner().invoke(app, ["zones", str(sc), "--policy", "fcfs", "-o", str(zones)])
+    assert res.exit_code == 2
+    assert "--policy fcfs needs --solution" in res.output
+    assert not zones.exists()
+    # with what they need, the same policies run
+    res = CliRunner().invoke(app, ["simulate", str(sc), "--solution", str(sol), "--duration",
+                                   "50", "--avoid-collisions", "--policy", "tightest-margin",
+                                   "-o", str(sim)])
+    assert res.exit_code == 0, res.output
+    res = CliRunner().invoke(app, ["zones", str(sc), "--solution", str(sol), "--policy",
+                                   "tightest-margin", "-o", str(zones)])
+    assert res.exit_code == 0, res.output

@@ -114,8 +114,9 @@ def simulate_command(
                             "included (for plot --time and animate of any run).")] = 0,
     avoid_collisions: Annotated[bool, typer.Option(
         "--avoid-collisions", help="Run the stop-and-go collision supervisor first.")] = False,
-    policy: Annotated[str, typer.Option(
-        "--policy", help="Supervisor policy with --avoid-collisions.")] = "fcfs",
+    policy: Annotated[str | None, typer.Option(
+        "--policy", help="Supervisor policy with --avoid-collisions: fcfs (default) or "
+        "tightest-margin.")] = None,
     progress: Annotated[bool | None, typer.Option(
         "--progress/--no-progress", help="Progress bar (default: on for long runs).")] = None,
 ) -> None:
@@ -141,6 +142,9 @@ def simulate_command(
         # Deterministic production has nothing to seed: the seed would be silently ignored.
         msg = f"--seed {seed} needs --random-production K (the production is deterministic)"
         raise InputError(msg)
+    if policy is not None and not avoid_collisions:
+        msg = f"--policy {policy} needs --avoid-collisions (no supervisor runs without it)"
+        raise InputError(msg)
     check_suffix(output, (".json", ".npz"))
     if npz is not None:
         check_suffix(npz, (".npz",), "--npz")
@@ -154,12 +158,9 @@ def simulate_command(
     motion: dict[str, Any] = dict(profiles)
     extra: dict[str, dict[str, Any]] = {}
     if avoid_collisions:
-        try:
-            from persimon.avoidance import supervise
-        except ImportError as e:
-            msg = "collision avoidance is not available in this build"
-            raise InputError(msg) from e
-        run = supervise(sc, profiles, duration, policy=policy)
+        from persimon.avoidance import supervise
+
+        run = supervise(sc, profiles, duration, policy=policy or "fcfs")
         # the supervisor's trajectories span [0, duration], stops included
         motion = dict(run.trajectories)
         for name in motion:

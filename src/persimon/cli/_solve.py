@@ -68,10 +68,10 @@ def solve_command(
         ),
     ] = False,
     policy: Annotated[
-        str,
-        typer.Option("--policy", help="Supervisor policy with --avoid-collisions: fcfs or "
-                     "tightest-margin."),
-    ] = "fcfs",
+        str | None,
+        typer.Option("--policy", help="Supervisor policy with --avoid-collisions: fcfs "
+                     "(default) or tightest-margin."),
+    ] = None,
 ) -> None:
     """Compute speed controllers that keep the field bounded, verify them, write JSON.
 
@@ -102,6 +102,9 @@ def solve_command(
     if trajectory_rate is not None and not (np.isfinite(trajectory_rate) and trajectory_rate > 0):
         msg = f"--trajectory-rate must be a rate > 0 Hz (got {trajectory_rate})"
         raise InputError(msg)
+    if policy is not None and not avoid_collisions:
+        msg = f"--policy {policy} needs --avoid-collisions (it chooses the supervisor planned for)"
+        raise InputError(msg)
     check_suffix(output, (".json",))
     sc = load_scenario(scenario)
     check_coverable(sc)
@@ -117,7 +120,7 @@ def solve_command(
             raise InputError(msg)
         from persimon.avoidance import plan_with_avoidance
 
-        sol, _ = plan_with_avoidance(sc, policy=policy, count=count)
+        sol, _ = plan_with_avoidance(sc, policy=policy or "fcfs", count=count)
     else:
         sol = solve(sc, objective, min_margin=min_margin, basis=basis, count=count, degree=degree)
     if sol.status is Status.INFEASIBLE:

@@ -49,8 +49,9 @@ def zones_command(
     solution: Annotated[Path | None, typer.Option(
         "--solution", help="Also bound the waiting per lap of these controllers and the "
                            "stability margin that survives it.")] = None,
-    policy: Annotated[str, typer.Option(
-        "--policy", help="Supervisor policy for --solution: fcfs or tightest-margin.")] = "fcfs",
+    policy: Annotated[str | None, typer.Option(
+        "--policy", help="Supervisor policy for --solution: fcfs (default) or "
+        "tightest-margin.")] = None,
 ) -> None:
     """Find the collision zones: stretches where two robots could come closer than their
     body radii plus the safety distance, merged so that every stop point (one braking
@@ -65,9 +66,13 @@ def zones_command(
     from persimon.avoidance import Supervisor
     from persimon.scenario import load_scenario
 
-    if policy not in Supervisor.policies:
+    if policy is not None and policy not in Supervisor.policies:
         msg = f"--policy must be one of {', '.join(Supervisor.policies)} (got {policy!r})"
         raise InputError(msg)
+    if policy is not None and solution is None:
+        msg = f"--policy {policy} needs --solution (the waiting bounds depend on the speeds)"
+        raise InputError(msg)
+    policy = policy or "fcfs"
     check_suffix(output, (".json",))
     sc = load_scenario(scenario)
     sol = None
