@@ -13,7 +13,6 @@ from persimon.avoidance._margin import (
     margin_with_waiting,
     plan_with_avoidance,
     slowest_profiles,
-    solve_margin_with_waiting,
     worst_case_waiting,
 )
 from persimon.controllers import solve, stability_margin
@@ -21,6 +20,7 @@ from persimon.errors import InputError
 from persimon.motion import SpeedProfile
 from persimon.sim import simulate
 
+from ._oracle import oracle_margin_with_waiting
 from .layouts import eight_and_circle, three_loops, two_loops
 from .test_supervisor import _zone_sc, max_speed_profiles
 
@@ -59,14 +59,21 @@ def test_fcfs_bound_is_attained() -> None:
     assert tr.s[-1] == pytest.approx(3.9)
 
 
-def test_local_margin_lp_agrees_with_the_controllers_package() -> None:
-    # Second method: the waiting-aware LP with Δ = 0 on the same rectangular cells must
-    # reproduce persimon.controllers.solve's optimum.
+def test_controllers_margin_lp_with_waiting_matches_an_independent_oracle() -> None:
+    # Second method (tests/avoidance/_oracle.py, scipy linprog on its own matrices): the
+    # waiting-aware LP on the same rectangular cells must reach persimon.controllers.solve's
+    # optimum, with Δ = 0 and with Δ > 0 (Charnes–Cooper with t = 1/(T + Δ)).
     for make in LAYOUTS:
         sc = make()
-        m, profiles = solve_margin_with_waiting(sc, {})
-        assert m == pytest.approx(solve(sc).stability_margin, rel=1e-7, abs=1e-9)
-        assert stability_margin(sc, [profiles[r.name] for r in sc.robots]) == pytest.approx(m)
+        for delta in (0.0, 2.5):
+            waiting = {r.name: delta * (k + 1) for k, r in enumerate(sc.robots)}
+            m, profiles = oracle_margin_with_waiting(sc, waiting)
+            sol = solve(sc, waiting_per_lap=waiting)
+            assert m == pytest.approx(sol.stability_margin, rel=1e-7, abs=1e-9)
+            got = margin_with_waiting(sc, {r.name: r.profile for r in sol.robots}, waiting)
+            assert got == pytest.approx(m, rel=1e-7, abs=1e-9)
+        assert stability_margin(sc, [profiles[r.name] for r in sc.robots]) == pytest.approx(
+            margin_with_waiting(sc, profiles, {}))
 
 
 def test_waiting_lowers_the_margin_monotonically() -> None:

@@ -18,7 +18,6 @@ from persimon.avoidance._margin import (
     plan_with_avoidance,
     robot_margins,
     slowest_profiles,
-    solve_margin_with_waiting,
     worst_case_waiting,
     zone_waiting_bounds,
 )
@@ -58,7 +57,6 @@ __all__ = [
     "plan_with_avoidance",
     "robot_margins",
     "slowest_profiles",
-    "solve_margin_with_waiting",
     "supervise",
     "worst_case_waiting",
     "zone_waiting_bounds",

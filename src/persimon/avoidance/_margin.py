@@ -43,16 +43,13 @@ Planning with it stays linear (Charnes–Cooper with ``t_r = 1/(T_r + Δ_r)``):
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
-from scipy.optimize import linprog
 
 from persimon.avoidance._supervisor import POLICIES, Supervisor
 from persimon.avoidance._zones import Zone, find_zones
@@ -68,7 +65,6 @@ __all__ = [
     "plan_with_avoidance",
     "robot_margins",
     "slowest_profiles",
-    "solve_margin_with_waiting",
     "worst_case_waiting",
     "zone_waiting_bounds",
 ]
@@ -190,21 +186,18 @@ def _fastest_periods(scenario: Any) -> dict[str, float]:
 
 
 def _counted(scenario: Any) -> NDArray[np.bool_]:
-    covered = np.zeros(scenario.n_points, dtype=bool)
-    for arcs in scenario.coverage():
-        covered |= np.asarray(arcs.counts()) > 0
-    return np.asarray((np.asarray(scenario.points.production) > 0) | covered)
+    """The points that count in a margin: the controllers' definition, so both agree."""
+    from persimon.controllers import counted_points
+
+    return counted_points(scenario)
 
 
 def _rates(scenario: Any, profiles: Mapping[str, SpeedProfile],
            waiting: Mapping[str, float]) -> FloatArray:
-    total = np.zeros(scenario.n_points)
-    for r, arcs in zip(scenario.robots, scenario.coverage(), strict=True):
-        p = profiles[r.name]
-        tau = np.asarray(arcs.tau(p), dtype=np.float64)
-        total += np.asarray(r.consumption) * tau / (p.period + float(waiting.get(r.name, 0.0)))
-    out: FloatArray = total - np.asarray(scenario.points.production, dtype=np.float64)
-    return out
+    """Per point ``Σ_r c_r τ_r / (T_r + Δ_r) − p``: the controllers' own recomputation."""
+    from persimon.controllers import point_slack
+
+    return point_slack(scenario, [profiles[r.name] for r in scenario.robots], dict(waiting))
 
 
 def margin_with_waiting(scenario: Any, profiles: Mapping[str, SpeedProfile],
@@ -278,84 +271,6 @@ def guaranteed_margin(
 # --------------------------------------------------------------------------- planning
 
 
-def solve_margin_with_waiting(
-    scenario: Any, waiting: Mapping[str, float], *, count: int | None = None,
-) -> tuple[float, dict[str, SpeedProfile]]:
-    """The margin LP of theory §4.1 with ``Δ_r`` added to each period (module docstring).
-
-    Rectangular cells: ``count`` equal cells per robot (default its basis ``count``, else
-    40). Solved with HiGHS through :func:`scipy.optimize.linprog`; the margin is recomputed
-    from the returned speeds before it is returned.
-
-    Returns
-    -------
-    margin : float
-        ``min_q Σ c τ/(T + Δ) − p`` of the returned controllers (field units/s).
-    profiles : dict of str to SpeedProfile
-    """
-    robots = scenario.robots
-    mask = _counted(scenario)
-    idx = np.flatnonzero(mask)
-    p = np.asarray(scenario.points.production, dtype=np.float64)[idx]
-    blocks, lam, lo_b, hi_b, bps = [], [], [], [], []
-    for r, arcs in zip(robots, scenario.coverage(), strict=True):
-        J = int(count or getattr(r.basis, "count", None) or 40)
-        b = np.linspace(0.0, r.path.length, J + 1)
-        vmin, vmax = r.speed.cell_bounds(b)
-        phi = sps.csr_array(arcs.cell_overlap(b))[idx]
-        blocks.append(sps.csr_array(phi.multiply(np.asarray(r.consumption)[idx][:, None])))
-        lam.append(np.diff(b))
-        lo_b.append(1.0 / np.asarray(vmax, dtype=np.float64))
-        hi_b.append(1.0 / np.asarray(vmin, dtype=np.float64))
-        bps.append(b)
-    sizes = [lam_r.size + 1 for lam_r in lam]  # y_r (J_r) then t_r
-    offs = np.concatenate(([0], np.cumsum(sizes)))
-    n_var = int(offs[-1]) + 1  # + B
-    # Point rows: -Σ c Φ y + B <= -p.
-    cols = []
-    for blk in blocks:
-        cols.append(-blk)
-        cols.append(sps.csr_array((idx.size, 1)))
-    A_pts = sps.hstack([*cols, sps.csr_array(np.ones((idx.size, 1)))], format="csr")
-    rows_ub = [A_pts]
-    b_ub = [-p]
-    A_eq = sps.lil_array((len(robots), n_var))
-    for k, r in enumerate(robots):
-        J = lam[k].size
-        o = int(offs[k])
-        A_eq[k, o:o + J] = lam[k]
-        A_eq[k, o + J] = float(waiting.get(r.name, 0.0))
-        # y - t/vmin <= 0 and t/vmax - y <= 0
-        box = sps.lil_array((2 * J, n_var))
-        for j in range(J):
-            box[j, o + j] = 1.0
-            box[j, o + J] = -hi_b[k][j]
-            box[J + j, o + j] = -1.0
-            box[J + j, o + J] = lo_b[k][j]
-        rows_ub.append(sps.csr_array(box))
-        b_ub.append(np.zeros(2 * J))
-    c = np.zeros(n_var)
-    c[-1] = -1.0
-    bounds = [(0, None)] * (n_var - 1) + [(None, None)]
-    res = linprog(c, A_ub=sps.vstack(rows_ub, format="csr"), b_ub=np.concatenate(b_ub),
-                  A_eq=sps.csr_array(A_eq), b_eq=np.ones(len(robots)), bounds=bounds,
-                  method="highs")
-    if res.status != 0 or res.x is None:
-        msg = f"the margin LP with waiting failed: {res.message} (HiGHS status {res.status})"
-        raise SolverError(msg)
-    profiles = {}
-    for k, r in enumerate(robots):
-        J = lam[k].size
-        o = int(offs[k])
-        t = float(res.x[o + J])
-        alpha = np.clip(res.x[o:o + J] / t, lo_b[k], hi_b[k])
-        profiles[r.name] = SpeedProfile(bps[k], 1.0 / alpha)
-    margin = margin_with_waiting(scenario, profiles, waiting)
-    if abs(margin - (-res.fun)) > 1e-6 * max(1.0, abs(margin)):
-        msg = (f"the margin LP with waiting reported {-res.fun:.9g} but the returned speeds "
-               f"give {margin:.9g}; refusing an unverified result")
-        raise SolverError(msg)
-    return margin, profiles
 
 
 @dataclass(frozen=True, eq=False)
@@ -395,12 +310,6 @@ class AvoidancePlan:
     solution: Any = None
 
 
-def _controllers_accept_waiting() -> bool:
-    from persimon.controllers import solve
-
-    return "waiting_per_lap" in inspect.signature(solve).parameters
-
-
 def avoidance_plan(
     scenario: Any,
     *,
@@ -422,8 +331,8 @@ def avoidance_plan(
     counts at the fastest periods), a ``Δ`` valid for every controller, so one solve gives
     a consistent plan.
 
-    Uses ``persimon.controllers.solve(..., waiting_per_lap=Δ)`` when that keyword exists,
-    else the LP of :func:`solve_margin_with_waiting`.
+    Each plan is :func:`persimon.controllers.solve` with ``waiting_per_lap=Δ`` (verified
+    there against an independent recomputation).
 
     Raises
     ------
@@ -445,17 +354,15 @@ def avoidance_plan(
     if zones is None:
         zones = find_zones(scenario)
     names = [r.name for r in scenario.robots]
-    use_controllers = _controllers_accept_waiting()
-
     def solve_with(waiting: Mapping[str, float]) -> tuple[float, dict[str, SpeedProfile], Any]:
-        if use_controllers:  # pragma: no cover - depends on the controllers package
-            from persimon.controllers import solve
+        from persimon.controllers import Status, solve
 
-            sol = solve(scenario, "margin", waiting_per_lap=dict(waiting))
-            profs = {r.name: r.profile for r in sol.robots}
-            return margin_with_waiting(scenario, profs, waiting), profs, sol
-        m, profs = solve_margin_with_waiting(scenario, waiting, count=count)
-        return m, profs, None
+        sol = solve(scenario, "margin", count=count, waiting_per_lap=dict(waiting))
+        if sol.status is not Status.OPTIMAL:
+            msg = f"the margin LP with waiting {dict(waiting)} failed: {sol.message}"
+            raise SolverError(msg)
+        profs = {r.name: r.profile for r in sol.robots}
+        return margin_with_waiting(scenario, profs, waiting), profs, sol
 
     def bound_of(profs: Mapping[str, SpeedProfile]) -> dict[str, float]:
         theta = None
@@ -497,7 +404,7 @@ def avoidance_plan(
         # Iteration 0 is the plain margin optimum of persimon.controllers (no waiting).
         from persimon.controllers import Status, solve
 
-        plain = solve(scenario, "margin")
+        plain = solve(scenario, "margin", count=count)
         if plain.status is Status.OPTIMAL:
             profs = {r.name: r.profile for r in plain.robots}
             waiting = bound_of(profs)
@@ -533,7 +440,7 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
     """
     import dataclasses
 
-    from persimon.controllers import RobotSolution, Solution, Status, point_slack
+    from persimon.controllers import point_slack
 
     profs = [plan.profiles[r.name] for r in scenario.robots]
     note = (f"planned with worst-case stop-and-go waiting ({policy}, {bound} bound): "
@@ -552,22 +459,11 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
         },
     }
     sol = plan.solution
-    if sol is not None:
-        return dataclasses.replace(
-            sol, stability_margin=margin, slack=slack, binding=binding,
-            message=(sol.message + "; " if sol.message else "") + note,
-            stats={**sol.stats, **extra},
-        )
-    robots = tuple(
-        RobotSolution(r.name, float(r.path.length), p, p.period,
-                      basis={"kind": "rectangular", "count": int(p.speed.size)})
-        for r, p in zip(scenario.robots, profs, strict=True)
-    )
-    return Solution(
-        objective="margin", status=Status.OPTIMAL, stability_margin=margin,
-        predicted_max_field=None, robots=robots, slack=slack, binding=binding,
-        message=note, lp_objective=float(history[-1][0]) if history else math.nan,
-        stats=extra,
+    assert sol is not None  # every candidate plan comes from persimon.controllers.solve
+    return dataclasses.replace(
+        sol, stability_margin=margin, slack=slack, binding=binding,
+        message=(sol.message + "; " if sol.message else "") + note,
+        stats={**sol.stats, **extra},
     )
 
 

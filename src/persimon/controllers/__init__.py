@@ -21,7 +21,12 @@ from persimon.controllers._solution import (
     write_trajectory_csv,
 )
 from persimon.controllers._solve import solve
-from persimon.controllers._verify import point_slack, stability_margin, steady_state_peak
+from persimon.controllers._verify import (
+    counted_points,
+    point_slack,
+    stability_margin,
+    steady_state_peak,
+)
 
 __all__ = [
     "Basis",
@@ -32,6 +37,7 @@ __all__ = [
     "Solution",
     "Status",
     "build_basis",
+    "counted_points",
     "load_solution",
     "point_slack",
     "solve",
