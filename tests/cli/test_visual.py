@@ -13,35 +13,9 @@ from typer.testing import CliRunner
 
 from persimon.cli import app
 
-# Two robots on circles over a 4 m x 2 m grid of 45 points (every point within 1.5 m of a
-# circle centre, so covered); a hot spot near the top of the left circle.
-SCENARIO: dict[str, Any] = {
-    "points": {
-        "grid": {"rectangle": [0.0, 0.0, 4.0, 2.0], "spacing": 0.5},
-        "production": {
-            "base": 0.02,
-            "bumps": [{"center": [1.0, 1.8], "sigma": 0.35, "amplitude": 0.6}],
-        },
-    },
-    "robots": [
-        {
-            "name": "left",
-            "path": {"circle": {"center": [1.0, 1.0], "radius": 0.6}},
-            "footprint": {"radius": 0.9},
-            "consumption": 3.0,
-            "speed": {"min": 0.05, "max": 1.0},
-            "basis": {"kind": "rectangular", "count": 24},
-        },
-        {
-            "name": "right",
-            "path": {"circle": {"center": [3.0, 1.0], "radius": 0.6}},
-            "footprint": {"radius": 0.9},
-            "consumption": 2.0,
-            "speed": {"min": 0.05, "max": 0.8},
-            "basis": {"kind": "rectangular", "count": 12},
-        },
-    ],
-}
+# Two robots on circles over a 4 m x 2 m grid of 45 points, a hot spot near the top of the
+# left circle: the scenario the report tests build, defined once in tests/report/conftest.py.
+from report.conftest import SCENARIO
 
 
 @pytest.fixture(scope="module")
