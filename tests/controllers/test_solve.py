@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from persimon.controllers import RobotProblem, Status, build_basis, solve
+from persimon.controllers._objective import Optimum, Options
 from persimon.controllers._solve import _constant_comparison, _verify_and_wrap
 from persimon.errors import InputError
 
@@ -74,9 +75,8 @@ def test_verification_refuses_an_lp_value_that_does_not_hold_up() -> None:
         "margin",
         list(sol.profiles),
         [b],
-        (alpha,),
-        sol.lp_objective * 1.01 + 1e-3,
-        0.0,
+        Optimum(Status.OPTIMAL, "", (alpha,), sol.lp_objective * 1.01 + 1e-3),
+        Options(),
         _constant_comparison(pb),
         {},
     )

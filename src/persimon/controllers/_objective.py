@@ -1,0 +1,88 @@
+"""The interface every LP objective implements (strategies looked up by name in ``_solve``).
+
+An objective module (``_objective_margin``, ``_objective_minmax``, ...) exposes three functions
+with the signatures of :class:`Objective`:
+
+* ``check(problem, options)`` raises :class:`~persimon.errors.InputError` for options or limits
+  the objective cannot take (before any LP is built);
+* ``optimise(problem, bases, phis, counted, options) -> Optimum`` builds and solves its LPs
+  (the first stage and any later stage) and returns the basis coefficients of every robot;
+* ``verify(problem, profiles, slack, optimum, options) -> Verdict`` judges the rendered
+  profiles from figures recomputed independently of the LP (``_verify``).
+
+``_solve.solve`` does what is common: validation, the "alone" diagnosis, building the bases and
+``Φ``, rendering, the rendering check of smooth bases and the :class:`Solution`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+from persimon.controllers._basis import Basis
+from persimon.controllers._highs import Status
+from persimon.controllers._problem import ControlProblem
+from persimon.motion import SpeedProfile
+
+__all__ = ["Objective", "Optimum", "Options", "Verdict"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Options:
+    """What ``solve`` passes through to an objective (validated by ``solve``)."""
+
+    min_margin: float = 0.0
+    row_generation: bool | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Optimum:
+    """An objective's LP outcome: coefficients per robot and the LP's first-stage value."""
+
+    status: Status
+    message: str
+    coefficients: tuple[FloatArray, ...]
+    value: float
+    stats: dict[str, Any] = field(default_factory=dict)
+    infeasible: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+
+
+@dataclass(frozen=True, eq=False)
+class Verdict:
+    """The objective's judgement of the rendered profiles (recomputed, not LP) figures."""
+
+    status: Status
+    message: str
+    peak: float | None
+    points: NDArray[np.intp]
+
+
+class Objective(Protocol):
+    """The functions an objective module exposes (a module satisfies this protocol)."""
+
+    def check(self, problem: ControlProblem, options: Options) -> None: ...
+
+    def optimise(
+        self,
+        problem: ControlProblem,
+        bases: list[Basis],
+        phis: list[sps.csr_array],
+        counted: NDArray[np.bool_],
+        options: Options,
+    ) -> Optimum: ...
+
+    def verify(
+        self,
+        problem: ControlProblem,
+        profiles: list[SpeedProfile],
+        bases: list[Basis],
+        slack: FloatArray,
+        optimum: Optimum,
+        options: Options,
+    ) -> Verdict: ...
