@@ -1,6 +1,8 @@
-"""Motion along a path: speed profiles and time-parametrised trajectories ``s(t)``."""
+"""Motion along a path: speed profiles, drivable profiles and trajectories ``s(t)``."""
 
+from persimon.motion._drivable import DrivableProfile, per_cell
 from persimon.motion._profile import SpeedProfile
-from persimon.motion._trajectory import Trajectory, project_onto_path
+from persimon.motion._projection import project_onto_path
+from persimon.motion._trajectory import Trajectory
 
-__all__ = ["SpeedProfile", "Trajectory", "project_onto_path"]
+__all__ = ["DrivableProfile", "SpeedProfile", "Trajectory", "per_cell", "project_onto_path"]

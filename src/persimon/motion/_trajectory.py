@@ -1,4 +1,4 @@
-"""Trajectories ``s(t)``: piecewise-linear unwrapped arc length against time."""
+"""Trajectories ``s(t)``: unwrapped arc length, constant acceleration between knots."""
 
 from __future__ import annotations
 
@@ -11,19 +11,29 @@ from numpy.typing import ArrayLike, NDArray
 
 from persimon._arrays import frozen
 from persimon.errors import InputError
+from persimon.motion import _pieces
+from persimon.motion._drivable import DrivableProfile
 from persimon.motion._profile import SpeedProfile
 
-__all__ = ["Trajectory", "project_onto_path"]
+__all__ = ["Trajectory"]
 
 FloatArray = NDArray[np.float64]
 
+#: Relative tolerance of the knot relations ``s_{k+1} = s_k + v_k Δ + a_k Δ²/2``: a few
+#: thousand roundings of float64 sums at the scale of the largest arc length.
+KNOT_RTOL = 1e-9
 
-@dataclass(frozen=True, eq=False)
+
+@dataclass(frozen=True, eq=False, init=False)
 class Trajectory:
     """Motion of one robot along its closed path: unwrapped arc length ``s(t)``.
 
-    ``s`` is linear between consecutive knots; the speed between knots is ``Δs / Δt``, and a
-    stop is two knots with equal ``s``. ``s mod length`` is the position on the path.
+    Between knots ``t_k < t_{k+1}`` the acceleration is constant:
+    ``s(t) = s_k + v_k τ + a_k τ² / 2`` with ``τ = t - t_k``, so ``v`` is the speed just
+    after knot ``k`` and ``a`` the acceleration on ``[t_k, t_{k+1})``. Where acceleration is
+    limited the speed is continuous (``v_{k+1} = v_k + a_k Δ``); without limits ``a = 0``
+    and ``v`` may jump at knots (piecewise-linear ``s(t)``). A stop is a piece with
+    ``v = a = 0``. ``s mod length`` is the position on the path.
 
     Parameters
     ----------
@@ -33,73 +43,85 @@ class Trajectory:
         Unwrapped arc length at the knots in metres, non-decreasing.
     length : float
         Path length ``L`` in metres (> 0).
+    v, a : array_like, shape (K,), optional
+        Speed just after each knot (m/s, >= 0) and acceleration on the piece after it
+        (m/s²; ``a[-1]`` is 0, ``v[-1]`` the final speed). Both or neither; without them
+        ``v = Δs / Δt`` and ``a = 0``.
 
     Examples
     --------
     >>> p = SpeedProfile([0.0, 1.0, 3.0], [0.5, 2.0])     # 2 s on cell 0, 1 s on cell 1
     >>> tr = Trajectory.from_profile(p, start=0.0, duration=6.0)
-    >>> tr.t.tolist(), tr.s.tolist()
-    ([0.0, 2.0, 3.0, 5.0, 6.0], [0.0, 1.0, 3.0, 4.0, 6.0])
+    >>> tr.t.tolist(), tr.s.tolist(), tr.v.tolist()
+    ([0.0, 2.0, 3.0, 5.0, 6.0], [0.0, 1.0, 3.0, 4.0, 6.0], [0.5, 2.0, 0.5, 2.0, 2.0])
     >>> float(tr.position(2.5)), float(tr.time_at(4.0))
     (2.0, 5.0)
     >>> stopped = tr.with_stops([(1.0, 10.0)])            # wait 10 s at s = 1 m
     >>> stopped.t.tolist(), stopped.s.tolist()
     ([0.0, 2.0, 12.0, 13.0, 15.0, 16.0], [0.0, 1.0, 1.0, 3.0, 4.0, 6.0])
+    >>> ramp = Trajectory([0.0, 2.0], [0.0, 2.0], 10.0, v=[0.0, 2.0], a=[1.0, 0.0])
+    >>> float(ramp.position(1.0)), float(ramp.time_at(0.5)), float(ramp.speed_at(1.5))
+    (0.5, 1.0, 1.5)
     """
 
     t: FloatArray
     s: FloatArray
     length: float
+    v: FloatArray
+    a: FloatArray
 
-    def __post_init__(self) -> None:
-        t = frozen(self.t)
-        s = frozen(self.s)
-        L = float(self.length)
-        if t.ndim != 1 or t.size < 2 or s.shape != t.shape:
-            msg = (
-                "a trajectory needs t and s of equal shape (K,) with K >= 2 knots "
-                f"(got t {t.shape}, s {s.shape})"
-            )
+    def __init__(
+        self,
+        t: ArrayLike,
+        s: ArrayLike,
+        length: float,
+        v: ArrayLike | None = None,
+        a: ArrayLike | None = None,
+    ) -> None:
+        tt = np.array(t, dtype=np.float64)
+        ss = np.array(s, dtype=np.float64)
+        L = float(length)
+        _check_knots(tt, ss, L)
+        if (v is None) != (a is None):
+            msg = "a trajectory needs both v and a or neither (got only one)"
             raise InputError(msg)
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(s))):
-            msg = "trajectory t and s must be finite (got NaN or infinity)"
-            raise InputError(msg)
-        dt = np.diff(t)
-        if np.any(dt <= 0):
-            k = int(np.flatnonzero(dt <= 0)[0])
-            msg = (
-                f"trajectory times must increase strictly (t[{k}] = {t[k]} s, "
-                f"t[{k + 1}] = {t[k + 1]} s); drop repeated samples"
-            )
-            raise InputError(msg)
-        ds = np.diff(s)
-        if np.any(ds < 0):
-            k = int(np.flatnonzero(ds < 0)[0])
-            msg = (
-                f"trajectory arc length must not decrease (s[{k}] = {s[k]} m, "
-                f"s[{k + 1}] = {s[k + 1]} m); robots only move forward, unwrap s across laps"
-            )
-            raise InputError(msg)
-        if not (np.isfinite(L) and L > 0):
-            msg = f"trajectory length must be a path length > 0 m (got {self.length})"
-            raise InputError(msg)
-        object.__setattr__(self, "t", t)
-        object.__setattr__(self, "s", s)
+        if v is None or a is None:
+            vv = np.diff(ss) / np.diff(tt)
+            vv = np.append(vv, vv[-1])
+            aa = np.zeros_like(tt)
+        else:
+            vv = np.array(v, dtype=np.float64)
+            aa = np.array(a, dtype=np.float64)
+            _check_motion(tt, ss, vv, aa)
+        object.__setattr__(self, "t", frozen(tt))
+        object.__setattr__(self, "s", frozen(ss))
         object.__setattr__(self, "length", L)
+        object.__setattr__(self, "v", frozen(vv))
+        object.__setattr__(self, "a", frozen(aa))
 
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_profile(
-        cls, profile: SpeedProfile, start: float, duration: float, t0: float = 0.0
+        cls,
+        profile: SpeedProfile | DrivableProfile,
+        start: float,
+        duration: float,
+        t0: float = 0.0,
+        *,
+        from_rest: bool = False,
     ) -> Trajectory:
-        """The exact trajectory of ``ds/dt = v(s)`` from arc length ``start`` at time ``t0``.
+        """The exact trajectory of the profile's motion from arc length ``start`` at ``t0``.
 
-        Knots sit at both ends and at every crossing of a cell boundary, so the result is
-        exact (the speed is constant between knots).
+        A :class:`SpeedProfile` is driven with jumps at its breakpoints; a
+        :class:`DrivableProfile` with its constant-acceleration ramps. At ``t0`` the robot
+        is already in its periodic motion, at the profile's speed at ``start``; with
+        ``from_rest=True`` it starts at rest and accelerates at ``max_accel`` (per cell)
+        until it meets the periodic motion. Knots sit at both ends and at every piece
+        boundary, so the result is exact.
 
         Parameters
         ----------
-        profile : SpeedProfile
+        profile : SpeedProfile or DrivableProfile
             The speed controller.
         start : float
             Arc length at ``t0`` in metres (unwrapped values are kept as given).
@@ -107,6 +129,8 @@ class Trajectory:
             Length of the trajectory in seconds (> 0).
         t0 : float
             Start time in seconds.
+        from_rest : bool
+            Start at rest and ramp up within the limits.
         """
         duration = float(duration)
         start = float(start)
@@ -116,44 +140,37 @@ class Trajectory:
         if not np.isfinite(start):
             msg = f"start must be a finite arc length in metres (got {start})"
             raise InputError(msg)
-        L = profile.length
-        T = profile.period
-        b = profile.breakpoints
-        cum = np.concatenate(([0.0], np.cumsum(profile.cell_times)))
-        tau0 = float(profile.time_to(start))
-        tau1 = tau0 + duration
-        # Breakpoint crossings: cell boundary j of lap k is reached at k*T + cum[j]
-        # (time measured from arc length 0), so knot times are exact multiples of the
-        # profile's own cell times rather than accumulated sums.
-        k_lo = int(np.floor(tau0 / T))
-        k_hi = int(np.floor(tau1 / T))
-        laps = np.arange(k_lo, k_hi + 1, dtype=np.float64)
-        J = b.size - 1
-        times = (laps[:, None] * T + cum[None, :J]).ravel()
-        arcs = (laps[:, None] * L + b[None, :J]).ravel()
-        inside = (times > tau0) & (times < tau1)
-        times = times[inside]
-        arcs = arcs[inside]
-        s_end = float(profile.position_after(duration, start))
-        t_all = np.concatenate(([0.0], times - tau0, [duration])) + float(t0)
-        t_all[0], t_all[-1] = float(t0), float(t0) + duration
-        s_all = np.concatenate(([start], arcs, [s_end]))
-        # Rounding can make a knot coincide with an end; drop such knots so t increases.
-        keep = np.concatenate(([True], np.diff(t_all) > 0))
-        keep[-1] = True
-        if keep.size > 2 and not (t_all[-1] > t_all[keep][-2]):
-            keep[np.flatnonzero(keep)[-2]] = False
-        t_all, s_all = t_all[keep], s_all[keep]
-        s_all = np.maximum.accumulate(s_all)
-        return cls(t_all, s_all, L)
+        drv = profile if isinstance(profile, DrivableProfile) else DrivableProfile(profile)
+        if from_rest:
+            ramp = _pieces.ramp_from_rest(drv, start)
+            if ramp is not None:
+                rt, rs, rv, ra = ramp
+                rt = rt + float(t0)
+                if rt[-1] >= float(t0) + duration:
+                    part = cls(rt, rs, drv.length, rv, ra)
+                    if rt[-1] == float(t0) + duration:
+                        return part
+                    return part.split_at(float(t0) + duration)[0]
+                head = cls(rt, rs, drv.length, rv, ra)
+                tail = cls.from_profile(drv, rs[-1], float(t0) + duration - rt[-1], rt[-1])
+                return cls.concatenate([head, tail])
+        t, s, v, a = _pieces.periodic_knots(drv, start, duration)
+        return cls(t + float(t0), s, drv.length, v, a)
 
     @classmethod
-    def from_samples(cls, t: ArrayLike, s: ArrayLike, length: float) -> Trajectory:
-        """A trajectory recorded elsewhere: times (s) and unwrapped arc lengths (m).
+    def from_samples(
+        cls,
+        t: ArrayLike,
+        s: ArrayLike,
+        length: float,
+        v: ArrayLike | None = None,
+        a: ArrayLike | None = None,
+    ) -> Trajectory:
+        """A trajectory recorded elsewhere: times (s), unwrapped arc lengths (m), optional v, a.
 
         Use :func:`project_onto_path` to turn recorded poses ``(x, y)`` into unwrapped ``s``.
         """
-        return cls(np.asarray(t, dtype=np.float64), np.asarray(s, dtype=np.float64), length)
+        return cls(t, s, length, v, a)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -173,8 +190,28 @@ class Trajectory:
 
     @property
     def speed(self) -> FloatArray:
-        """Speed between consecutive knots in m/s, shape (K - 1,) (0 while stopped)."""
+        """Mean speed between consecutive knots in m/s, shape (K - 1,) (0 while stopped)."""
         return np.diff(self.s) / np.diff(self.t)
+
+    @property
+    def end_speeds(self) -> FloatArray:
+        """Speed just before each knot ``k + 1``, ``v_k + a_k Δ_k`` in m/s, shape (K - 1,)."""
+        return np.maximum(self.v[:-1] + self.a[:-1] * np.diff(self.t), 0.0)
+
+    @property
+    def speed_jumps(self) -> FloatArray:
+        """``v_{k+1} - (v_k + a_k Δ_k)`` in m/s, shape (K - 1,): 0 where speed is continuous."""
+        return self.v[1:] - self.end_speeds
+
+    @property
+    def peak_accel(self) -> float:
+        """Largest acceleration on any piece in m/s² (0 without ramps)."""
+        return float(max(0.0, np.max(self.a[:-1])))
+
+    @property
+    def peak_decel(self) -> float:
+        """Largest braking deceleration on any piece in m/s² (0 without ramps)."""
+        return float(max(0.0, -np.min(self.a[:-1])))
 
     # ------------------------------------------------------------------ queries
     def _check_times(self, t: FloatArray) -> None:
@@ -185,21 +222,42 @@ class Trajectory:
             )
             raise InputError(msg)
 
+    def _piece(self, t: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2)
+        return k, t - self.t[k]
+
     def position(self, t: ArrayLike) -> FloatArray:
         """Unwrapped arc length (m) at times ``t`` (s) within ``[t0, t_end]``; broadcasts."""
         ta = np.asarray(t, dtype=np.float64)
         self._check_times(ta)
-        return np.interp(ta, self.t, self.s)
+        k, tau = self._piece(ta)
+        out = self.s[k] + tau * (self.v[k] + 0.5 * self.a[k] * tau)
+        return np.asarray(np.clip(out, self.s[k], self.s[k + 1]), dtype=np.float64)
+
+    def speed_at(self, t: ArrayLike) -> FloatArray:
+        """Speed (m/s) at times ``t`` (s); the value just after ``t`` at a knot."""
+        ta = np.asarray(t, dtype=np.float64)
+        self._check_times(ta)
+        k, tau = self._piece(ta)
+        out = np.where(ta >= self.t[-1], self.v[-1], self.v[k] + self.a[k] * tau)
+        return np.asarray(np.maximum(out, 0.0), dtype=np.float64)
+
+    def accel_at(self, t: ArrayLike) -> FloatArray:
+        """Acceleration (m/s²) at times ``t`` (s); the value on the piece after ``t``."""
+        ta = np.asarray(t, dtype=np.float64)
+        self._check_times(ta)
+        k, _ = self._piece(ta)
+        return np.asarray(np.where(ta >= self.t[-1], 0.0, self.a[k]), dtype=np.float64)
 
     def time_at(self, s: ArrayLike) -> FloatArray:
         """First time (s) at which the robot reaches unwrapped arc length ``s`` (m).
 
-        Exact inverse of the piecewise-linear ``s(t)``; values already passed at ``t0``
+        Exact inverse of the piecewise-quadratic ``s(t)``; values already passed at ``t0``
         give ``t0`` and values never reached give ``+inf``.
         """
         sa = np.asarray(s, dtype=np.float64)
         i = np.searchsorted(self.s, sa, side="left")
-        return _interp_segment(self.t, self.s, sa, i, before=self.t[0], after=np.inf)
+        return self._invert(sa, i, before=self.t[0], after=np.inf)
 
     def last_time_at(self, s: ArrayLike) -> FloatArray:
         """Last time (s) at which ``s(t) <= s``: the robot leaves arc length ``s`` (m).
@@ -209,23 +267,49 @@ class Trajectory:
         """
         sa = np.asarray(s, dtype=np.float64)
         i = np.searchsorted(self.s, sa, side="right")
-        return _interp_segment(self.t, self.s, sa, i, before=-np.inf, after=self.t[-1])
+        return self._invert(sa, i, before=-np.inf, after=self.t[-1])
+
+    def _invert(
+        self, q: FloatArray, i: NDArray[np.intp], *, before: float, after: float
+    ) -> FloatArray:
+        K = self.t.size
+        k = np.clip(i - 1, 0, K - 2)
+        tau = _pieces.time_to_cover(q - self.s[k], self.v[k], self.a[k])
+        tau = np.clip(tau, 0.0, self.t[k + 1] - self.t[k])
+        out = self.t[k] + tau
+        out = np.where(i <= 0, before, out)
+        out = np.where(i >= K, after, out)
+        return np.asarray(out, dtype=np.float64)
 
     # ------------------------------------------------------------------ editing
     def with_stops(
-        self, stops: Iterable[Sequence[float]], *, at: Literal["s", "t"] = "s"
+        self,
+        stops: Iterable[Sequence[float]],
+        *,
+        at: Literal["s", "t"] = "s",
+        max_decel: float | None = None,
+        max_accel: float | None = None,
     ) -> Trajectory:
-        """Insert stops: a flat stretch of ``s`` and a delay of everything after it.
+        """Insert stops: the robot waits, and everything after it is delayed.
+
+        Without limits the stop is instant (speed jumps to 0 and back). With ``max_decel``
+        the robot brakes at that deceleration so that it comes to rest exactly at the stop
+        point (a ramp before it, ``v² <= 2 d (s* - s)``), and with ``max_accel`` it
+        re-accelerates after the wait (``v² <= 2 a (s - s*)``) until it meets its former
+        motion; the time lost on the ramps is added to the delay.
 
         Parameters
         ----------
         stops : iterable of (where, duration)
             ``where`` is an unwrapped arc length in metres (``at="s"``: the robot stops when
-            it first reaches it) or a time in seconds on THIS trajectory (``at="t"``);
-            ``duration`` >= 0 seconds. Locations refer to the trajectory before any of the
-            stops are inserted, so the order of the list does not matter.
+            it first reaches it) or a time in seconds on THIS trajectory (``at="t"``: without
+            ``max_decel`` it stops at ``s(t)``, with it it starts braking at ``t`` and stops
+            at ``s(t) + v(t)² / (2 max_decel)``); ``duration`` >= 0 seconds. Locations refer
+            to the trajectory before any stop is inserted, so the order does not matter.
         at : {"s", "t"}
             How ``where`` is given.
+        max_decel, max_accel : float, optional
+            Braking and re-acceleration limits in m/s² (> 0); ``None``: instant.
         """
         arr = np.asarray(list(stops), dtype=np.float64).reshape(-1, 2)
         if arr.size == 0:
@@ -234,6 +318,8 @@ class Trajectory:
         if not np.all(np.isfinite(arr)) or np.any(dur < 0):
             msg = "stops must be finite (where, duration) pairs with duration >= 0 s"
             raise InputError(msg)
+        dec = _limit(max_decel, "max_decel")
+        acc = _limit(max_accel, "max_accel")
         if at == "s":
             ts = self.time_at(where)
             if np.any(~np.isfinite(ts)):
@@ -243,25 +329,41 @@ class Trajectory:
                     f"(trajectory ends at s = {self.s[-1]} m)"
                 )
                 raise InputError(msg)
+            qs = where
         elif at == "t":
             ts = where
             self._check_times(ts)
+            qs = self.position(ts)
+            if np.isfinite(dec):
+                qs = qs + self.speed_at(ts) ** 2 / (2.0 * dec)
         else:
             msg = f"at must be 's' or 't' (got {at!r})"
             raise InputError(msg)
-        order = np.argsort(ts, kind="stable")
-        ts, dur = ts[order], dur[order]
-        ss = np.interp(ts, self.t, self.s)
-        shift = np.concatenate(([0.0], np.cumsum(dur)))
-        # An original knot is delayed by every stop strictly before it; a stop at the
-        # same time as a knot starts at that knot.
-        k_shift = shift[np.searchsorted(ts, self.t, side="left")]
-        t_new = np.concatenate((self.t + k_shift, ts + shift[:-1], ts + shift[1:]))
-        s_new = np.concatenate((self.s, ss, ss))
-        order = np.lexsort((s_new, t_new))
-        t_new, s_new = t_new[order], s_new[order]
-        keep = np.concatenate(([True], np.diff(t_new) > 0))
-        return Trajectory(t_new[keep], np.maximum.accumulate(s_new[keep]), self.length)
+        if np.isfinite(dec) or np.isfinite(acc):
+            t, s, v, a = self.t, self.s, self.v, self.a
+            for m in np.argsort(qs, kind="stable")[::-1]:
+                t, s, v, a = _pieces.brake_and_wait(
+                    t, s, v, a, float(qs[m]), float(dur[m]), dec, acc, index=int(m)
+                )
+            return Trajectory(t, s, self.length, v, a)
+        t, s, v, a = _pieces.insert_knots(self.t, self.s, self.v, self.a, ts)
+        idx = np.searchsorted(t, ts)
+        uidx, inv = np.unique(idx, return_inverse=True)
+        d = np.bincount(inv, dur)
+        uidx, d = uidx[d > 0], d[d > 0]
+        mark = np.zeros(t.size)
+        mark[uidx] = d
+        shifted = t + np.cumsum(mark) - mark
+        t_new = np.insert(shifted, uidx + 1, shifted[uidx] + d)
+        s_new = np.insert(s, uidx + 1, s[uidx])
+        v_stop, a_stop = v.copy(), a.copy()
+        v_stop[uidx], a_stop[uidx] = 0.0, 0.0
+        v_new = np.insert(v_stop, uidx + 1, v[uidx])
+        a_new = np.insert(a_stop, uidx + 1, a[uidx])
+        # A stop too short to move a float time (d below the spacing of t) is no stop: keep
+        # the later of two equal times, which carries the motion on.
+        keep = np.concatenate((np.diff(t_new) > 0, [True]))
+        return Trajectory(t_new[keep], s_new[keep], self.length, v_new[keep], a_new[keep])
 
     def split_at(self, t: float) -> tuple[Trajectory, Trajectory]:
         """The parts before and after time ``t`` (strictly inside); both contain ``t``."""
@@ -269,139 +371,123 @@ class Trajectory:
         if not (self.t[0] < t < self.t[-1]):
             msg = f"split time must lie strictly inside [{self.t[0]}, {self.t[-1]}] s (got {t})"
             raise InputError(msg)
-        st = float(np.interp(t, self.t, self.s))
-        i = int(np.searchsorted(self.t, t, side="left"))
-        j = int(np.searchsorted(self.t, t, side="right"))
+        tt, ss, vv, aa = _pieces.insert_knots(self.t, self.s, self.v, self.a, np.array([t]))
+        i = int(np.searchsorted(tt, t))
+        v_end = float(self.speed_at(t))
         before = Trajectory(
-            np.concatenate((self.t[:i], [t])), np.concatenate((self.s[:i], [st])), self.length
+            tt[: i + 1], ss[: i + 1], self.length, np.append(vv[:i], v_end), np.append(aa[:i], 0.0)
         )
-        after = Trajectory(
-            np.concatenate(([t], self.t[j:])), np.concatenate(([st], self.s[j:])), self.length
-        )
+        after = Trajectory(tt[i:], ss[i:], self.length, vv[i:], aa[i:])
         return before, after
 
     @classmethod
     def concatenate(cls, parts: Sequence[Trajectory], *, tol: float = 1e-9) -> Trajectory:
         """Join consecutive trajectories; each must start where and when the previous ended.
 
-        ``tol`` is the allowed relative mismatch of the joining time and arc length.
+        ``tol`` is the allowed relative mismatch of the joining time and arc length. At a
+        joint the knot (and its ``v``, ``a``) of the later part is kept.
         """
         if not parts:
             msg = "concatenate needs at least one trajectory (got none)"
             raise InputError(msg)
         L = parts[0].length
-        ts, ss = [parts[0].t], [parts[0].s]
+        cols: list[list[FloatArray]] = [[], [], [], []]
         for k in range(1, len(parts)):
-            a, b = parts[k - 1], parts[k]
-            scale = max(1.0, abs(a.t_end), abs(float(a.s[-1])), L)
+            prev, nxt = parts[k - 1], parts[k]
+            scale = max(1.0, abs(prev.t_end), abs(float(prev.s[-1])), L)
             if (
-                abs(b.length - L) > tol * L
-                or abs(b.t0 - a.t_end) > tol * scale
-                or abs(float(b.s[0] - a.s[-1])) > tol * scale
+                abs(nxt.length - L) > tol * L
+                or abs(nxt.t0 - prev.t_end) > tol * scale
+                or abs(float(nxt.s[0] - prev.s[-1])) > tol * scale
             ):
                 msg = (
                     f"parts[{k}] does not continue parts[{k - 1}]: it starts at "
-                    f"t = {b.t0} s, s = {b.s[0]} m, length {b.length} m; expected "
-                    f"t = {a.t_end} s, s = {a.s[-1]} m, length {L} m"
+                    f"t = {nxt.t0} s, s = {nxt.s[0]} m, length {nxt.length} m; expected "
+                    f"t = {prev.t_end} s, s = {prev.s[-1]} m, length {L} m"
                 )
                 raise InputError(msg)
-            ts.append(b.t[1:])
-            ss.append(b.s[1:])
-        return cls(np.concatenate(ts), np.maximum.accumulate(np.concatenate(ss)), L)
+        for k, p in enumerate(parts):
+            end = None if k == len(parts) - 1 else -1
+            for col, arr in zip(cols, (p.t, p.s, p.v, p.a), strict=True):
+                col.append(arr[:end])
+        t, s, v, a = (np.concatenate(c) for c in cols)
+        return cls(t, np.maximum.accumulate(s), L, v, a)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready form ``{"t": [...], "s": [...], "length": L}``."""
-        return {"t": self.t.tolist(), "s": self.s.tolist(), "length": self.length}
+        """Plain JSON-ready form ``{"t", "s", "v", "a": [...], "length": L}``."""
+        return {
+            "t": self.t.tolist(),
+            "s": self.s.tolist(),
+            "v": self.v.tolist(),
+            "a": self.a.tolist(),
+            "length": self.length,
+        }
 
 
-def _interp_segment(
-    t: FloatArray,
-    s: FloatArray,
-    q: FloatArray,
-    i: NDArray[np.intp],
-    *,
-    before: float,
-    after: float,
-) -> FloatArray:
-    """Linear inverse of ``s(t)`` on segment ``[i-1, i]``; ``before``/``after`` outside."""
-    K = t.size
-    ic = np.clip(i, 1, K - 1)
-    t0, t1 = t[ic - 1], t[ic]
-    s0, s1 = s[ic - 1], s[ic]
-    ds = s1 - s0
-    # i is the searchsorted insertion point, so on 1 <= i <= K-1 the query lies in
-    # (s0, s1] (left) or [s0, s1) (right) and ds > 0; the guard keeps the division clean
-    # on the rows that are replaced below anyway.
-    frac = np.divide(q - s0, ds, out=np.zeros(np.broadcast(q, ds).shape), where=ds > 0)
-    out = t0 + frac * (t1 - t0)
-    out = np.where(i <= 0, before, out)
-    out = np.where(i >= K, after, out)
-    return np.asarray(out, dtype=np.float64)
-
-
-def project_onto_path(
-    path: Any, xy: ArrayLike, *, max_jump: float | None = None, monotone: bool = True
-) -> FloatArray:
-    """Project recorded positions onto a closed path as unwrapped arc length (m).
-
-    Each pose goes to the nearest point of the polyline among those within ``max_jump``
-    metres of arc length (either way) from the previous pose's position, so a pose near a
-    self-crossing stays on the branch the robot was on; the first pose takes the globally
-    nearest point. Arc length is unwrapped across laps.
-
-    Parameters
-    ----------
-    path : ClosedPath
-        Needs ``vertices (M, 2)``, ``cumulative (M + 1,)`` and ``length``.
-    xy : array_like, shape (K, 2)
-        Recorded positions in metres, in time order.
-    max_jump : float, optional
-        Largest arc-length change between consecutive poses (default ``length / 4``).
-    monotone : bool
-        Replace small backward steps (noise) by the running maximum so the result is a
-        valid :class:`Trajectory` ``s``.
-
-    Returns
-    -------
-    ndarray, shape (K,)
-        Unwrapped arc length in metres; the first value lies in ``[0, length)``.
-    """
-    P = np.asarray(xy, dtype=np.float64)
-    if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 1:
-        msg = f"poses must be an (K, 2) array of x, y in metres (got shape {P.shape})"
+def _limit(value: float | None, name: str) -> float:
+    if value is None:
+        return float(np.inf)
+    x = float(value)
+    if not x > 0:
+        msg = f"{name} must be an acceleration > 0 m/s^2 (got {value})"
         raise InputError(msg)
-    V = np.asarray(path.vertices, dtype=np.float64)
-    cum = np.asarray(path.cumulative, dtype=np.float64)
-    L = float(path.length)
-    A = V
-    B = np.roll(V, -1, axis=0)
-    AB = B - A
-    seg_len2 = np.einsum("ij,ij->i", AB, AB)
-    jump = L / 4 if max_jump is None else float(max_jump)
-    out = np.empty(P.shape[0])
-    prev_w: float | None = None
-    prev_u = 0.0
-    for k in range(P.shape[0]):
-        AP = P[k] - A
-        dot = np.einsum("ij,ij->i", AP, AB)
-        u = np.clip(
-            np.divide(dot, seg_len2, out=np.zeros_like(seg_len2), where=seg_len2 > 0), 0.0, 1.0
+    return x
+
+
+def _check_knots(t: FloatArray, s: FloatArray, L: float) -> None:
+    if t.ndim != 1 or t.size < 2 or s.shape != t.shape:
+        msg = (
+            "a trajectory needs t and s of equal shape (K,) with K >= 2 knots "
+            f"(got t {t.shape}, s {s.shape})"
         )
-        foot = A + u[:, None] * AB
-        d2 = np.sum((P[k] - foot) ** 2, axis=1)
-        sw = np.mod(cum[:-1] + u * np.sqrt(seg_len2), L)
-        if prev_w is None:
-            j = int(np.argmin(d2))
-            out[k] = sw[j]
-            prev_w, prev_u = float(sw[j]), float(sw[j])
-            continue
-        delta = np.mod(sw - prev_w + L / 2, L) - L / 2
-        ok = np.abs(delta) <= jump
-        cand = np.where(ok, d2, np.inf) if np.any(ok) else d2
-        j = int(np.argmin(cand))
-        prev_u = prev_u + float(delta[j])
-        prev_w = float(sw[j])
-        out[k] = prev_u
-    if monotone:
-        out = np.maximum.accumulate(out)
-    return out
+        raise InputError(msg)
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(s))):
+        msg = "trajectory t and s must be finite (got NaN or infinity)"
+        raise InputError(msg)
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        k = int(np.flatnonzero(dt <= 0)[0])
+        msg = (
+            f"trajectory times must increase strictly (t[{k}] = {t[k]} s, "
+            f"t[{k + 1}] = {t[k + 1]} s); drop repeated samples"
+        )
+        raise InputError(msg)
+    ds = np.diff(s)
+    if np.any(ds < 0):
+        k = int(np.flatnonzero(ds < 0)[0])
+        msg = (
+            f"trajectory arc length must not decrease (s[{k}] = {s[k]} m, "
+            f"s[{k + 1}] = {s[k + 1]} m); robots only move forward, unwrap s across laps"
+        )
+        raise InputError(msg)
+    if not (np.isfinite(L) and L > 0):
+        msg = f"trajectory length must be a path length > 0 m (got {L})"
+        raise InputError(msg)
+
+
+def _check_motion(t: FloatArray, s: FloatArray, v: FloatArray, a: FloatArray) -> None:
+    if v.shape != t.shape or a.shape != t.shape:
+        msg = f"trajectory v and a need one value per knot ({t.size}) (got {v.shape}, {a.shape})"
+        raise InputError(msg)
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(a))):
+        msg = "trajectory v and a must be finite (got NaN or infinity)"
+        raise InputError(msg)
+    dt = np.diff(t)
+    scale = max(1.0, float(np.max(np.abs(s))))
+    vscale = max(1.0, float(np.max(np.abs(v))))
+    end = v[:-1] + a[:-1] * dt
+    if np.any(v < -KNOT_RTOL * vscale) or np.any(end < -KNOT_RTOL * vscale):
+        k = int(np.flatnonzero((v[:-1] < -KNOT_RTOL * vscale) | (end < -KNOT_RTOL * vscale))[0])
+        msg = (
+            f"trajectory speed must stay >= 0 m/s on every piece (piece {k}: v = {v[k]} m/s, "
+            f"a = {a[k]} m/s^2 for {dt[k]} s ends at {end[k]} m/s)"
+        )
+        raise InputError(msg)
+    err = s[:-1] + dt * (v[:-1] + 0.5 * a[:-1] * dt) - s[1:]
+    if np.any(np.abs(err) > KNOT_RTOL * scale):
+        k = int(np.argmax(np.abs(err)))
+        msg = (
+            f"trajectory knots must satisfy s[k+1] = s[k] + v[k] dt + a[k] dt^2 / 2 "
+            f"(off by {err[k]:.3g} m at k = {k}, tolerance {KNOT_RTOL * scale:.3g} m)"
+        )
+        raise InputError(msg)
