@@ -21,23 +21,38 @@ __all__ = ["dump_scenario", "scenario_to_dict"]
 def _speed_dict(robot: Robot) -> dict[str, Any]:
     lim = robot.speed
     widths = np.diff(lim.breakpoints)
-    # The base limits are the (min, max) pair holding on the greatest length; every other
-    # piece becomes an override, so reading the file back gives the same pieces.
-    pairs: dict[tuple[float, float], float] = {}
-    for lo, hi, w in zip(lim.v_min.tolist(), lim.v_max.tolist(), widths.tolist(), strict=True):
-        pairs[(lo, hi)] = pairs.get((lo, hi), 0.0) + w
-    base_min, base_max = max(pairs, key=lambda k: pairs[k])
-    out: dict[str, Any] = {"min": base_min, "max": base_max}
+    # The base limits are the (min, max, max_accel, max_decel) set holding on the greatest
+    # length; every other piece becomes an override, so reading the file back gives the same
+    # pieces. An infinite acceleration limit is "no limit" and is not written.
+    keys = ("min", "max", "max_accel", "max_decel")
+    rows = list(
+        zip(
+            lim.v_min.tolist(),
+            lim.v_max.tolist(),
+            lim.max_accel.tolist(),
+            lim.max_decel.tolist(),
+            strict=True,
+        )
+    )
+    pairs: dict[tuple[float, ...], float] = {}
+    for row, w in zip(rows, widths.tolist(), strict=True):
+        pairs[row] = pairs.get(row, 0.0) + w
+    base = max(pairs, key=lambda k: pairs[k])
+    out: dict[str, Any] = {k: v for k, v in zip(keys, base, strict=True) if np.isfinite(v)}
     overrides = []
-    for k in range(lim.v_min.size):
-        lo, hi = float(lim.v_min[k]), float(lim.v_max[k])
-        if (lo, hi) == (base_min, base_max):
+    for k, row in enumerate(rows):
+        if row == base:
             continue
         o: dict[str, Any] = {"from": float(lim.breakpoints[k]), "to": float(lim.breakpoints[k + 1])}
-        if lo != base_min:
-            o["min"] = lo
-        if hi != base_max:
-            o["max"] = hi
+        for key, value, ref in zip(keys, row, base, strict=True):
+            if value != ref:
+                if not np.isfinite(value):
+                    msg = (
+                        f"robot {robot.name!r}: a stretch without the acceleration limit "
+                        f"{key} = {ref:g} m/s² of the rest of the path cannot be written"
+                    )
+                    raise ScenarioError(msg)
+                o[key] = value
         overrides.append(o)
     if overrides:
         out["overrides"] = overrides

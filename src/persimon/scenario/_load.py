@@ -403,10 +403,12 @@ def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:
         length=length,
         v_min=sp.min,
         v_max=sp.max,
-        overrides=[(o.from_, o.to, o.min, o.max) for o in sp.overrides],
+        overrides=[(o.from_, o.to, o.min, o.max, o.max_accel, o.max_decel) for o in sp.overrides],
         lateral_acceleration=sp.lateral_acceleration,
         vertex_s=None if curvature is None else np.asarray(path.cumulative),
         vertex_curvature=None if curvature is None else np.asarray(curvature),
+        max_accel=sp.max_accel,
+        max_decel=sp.max_decel,
     )
     if rs.start >= length:
         msg = f"{where}.start: must be in [0, {length:g}) m, the path length (got {rs.start:g})"

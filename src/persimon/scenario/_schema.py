@@ -58,6 +58,8 @@ Speed = Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("m/s"))]
 # A zero minimum speed is a valid limit (minmax accepts it); the margin objective refuses it
 # at solve time with the reason (the period would grow without bound).
 MinSpeed = Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("m/s"))]
+#: A tangential acceleration or braking limit along the path.
+Accel = Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("m/s²"))]
 Rate = Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("field units/s"))]
 XY = tuple[Real, Real]
 
@@ -238,11 +240,13 @@ class OverrideSchema(_Model):
     to: NonNegMetres
     min: MinSpeed | None = None
     max: Speed | None = None
+    max_accel: Accel | None = None
+    max_decel: Accel | None = None
 
     @model_validator(mode="after")
     def _something(self) -> OverrideSchema:
-        if self.min is None and self.max is None:
-            msg = "an override needs 'min', 'max' or both (got neither)"
+        if all(x is None for x in (self.min, self.max, self.max_accel, self.max_decel)):
+            msg = "an override needs 'min', 'max', 'max_accel' or 'max_decel' (got none)"
             raise ValueError(msg)
         if self.from_ == self.to:
             msg = f"'from' and 'to' must differ (got both {self.to:g} m)"
@@ -257,6 +261,8 @@ class SpeedSchema(_Model):
     lateral_acceleration: (
         Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("m/s²"))] | None
     ) = None
+    max_accel: Accel | None = None
+    max_decel: Accel | None = None
 
 
 class BasisSchema(_Model):

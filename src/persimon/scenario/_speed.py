@@ -1,8 +1,10 @@
-"""Position-dependent speed limits: piecewise-constant ``v_min(s)`` and ``v_max(s)``."""
+"""Position-dependent speed limits: piecewise-constant ``v_min(s)``, ``v_max(s)`` and the
+acceleration and braking limits ``a_max(s)``, ``d_max(s)``."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -26,6 +28,9 @@ class SpeedLimits:
     v_min, v_max : array_like, shape (K,)
         Minimum and maximum speed on each piece, m/s, with ``0 <= v_min <= v_max``, ``v_max > 0``
         (``v_max`` may be ``inf`` only where no limit applies; scenario files always give one).
+    max_accel, max_decel : array_like, shape (K,), optional
+        Largest acceleration and braking deceleration on each piece, m/s², ``> 0``; ``inf``
+        (the default) where there is no limit.
 
     Adjacent pieces with equal limits are merged, so two descriptions of the same limits give
     the same breakpoints.
@@ -41,11 +46,15 @@ class SpeedLimits:
     breakpoints: FloatArray
     v_min: FloatArray
     v_max: FloatArray
+    max_accel: FloatArray = field(default_factory=lambda: np.empty(0))
+    max_decel: FloatArray = field(default_factory=lambda: np.empty(0))
 
     def __post_init__(self) -> None:
         b = np.asarray(self.breakpoints, dtype=np.float64)
         lo = np.asarray(self.v_min, dtype=np.float64)
         hi = np.asarray(self.v_max, dtype=np.float64)
+        acc = _accel_array(self.max_accel, lo.size, "max_accel")
+        dec = _accel_array(self.max_decel, lo.size, "max_decel")
         if b.ndim != 1 or b.size < 2 or b[0] != 0.0 or np.any(np.diff(b) <= 0):
             msg = (
                 f"speed limit breakpoints must start at 0 and increase strictly (got {b.tolist()})"
@@ -67,11 +76,18 @@ class SpeedLimits:
             raise ScenarioError(msg)
         # Merge equal neighbours so the representation is canonical.
         keep = np.ones(lo.size, dtype=bool)
-        keep[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
+        keep[1:] = (
+            (lo[1:] != lo[:-1])
+            | (hi[1:] != hi[:-1])
+            | (acc[1:] != acc[:-1])
+            | (dec[1:] != dec[:-1])
+        )
         starts = np.flatnonzero(keep)
         object.__setattr__(self, "breakpoints", frozen(np.append(b[starts], b[-1])))
         object.__setattr__(self, "v_min", frozen(lo[starts]))
         object.__setattr__(self, "v_max", frozen(hi[starts]))
+        object.__setattr__(self, "max_accel", frozen(acc[starts]))
+        object.__setattr__(self, "max_decel", frozen(dec[starts]))
 
     @classmethod
     def constant(cls, length: float, v_min: float, v_max: float) -> SpeedLimits:
@@ -87,6 +103,37 @@ class SpeedLimits:
     def is_constant(self) -> bool:
         """True if the limits are the same along the whole path."""
         return self.v_min.size == 1
+
+    @property
+    def accel_limited(self) -> bool:
+        """True if an acceleration or braking limit applies somewhere."""
+        return bool(np.any(np.isfinite(self.max_accel)) or np.any(np.isfinite(self.max_decel)))
+
+    def cell_accel_bounds(
+        self, breakpoints: ArrayLike, *, atol: float = 1e-9
+    ) -> tuple[FloatArray, FloatArray]:
+        """Per cell: the smallest ``max_accel`` and ``max_decel`` of the pieces it meets (m/s²).
+
+        A cell that straddles two stretches takes the stricter limit, so a motion within
+        the cell limits respects the limits of every stretch. ``atol`` as in
+        :meth:`cell_bounds`.
+        """
+        b = np.asarray(breakpoints, dtype=np.float64)
+        fine = np.union1d(np.clip(b, 0.0, self.length), self.breakpoints)
+        fine = fine[(fine >= b[0]) & (fine <= b[-1])]
+        lo, hi = fine[:-1], fine[1:]
+        mid = 0.5 * (lo + hi)
+        piece = np.clip(
+            np.searchsorted(self.breakpoints, mid, side="right") - 1, 0, self.v_min.size - 1
+        )
+        cell = np.clip(np.searchsorted(b, mid, side="right") - 1, 0, b.size - 2)
+        ok = (hi - lo) >= atol
+        J = b.size - 1
+        acc = np.full(J, np.inf)
+        dec = np.full(J, np.inf)
+        np.minimum.at(acc, cell[ok], self.max_accel[piece[ok]])
+        np.minimum.at(dec, cell[ok], self.max_decel[piece[ok]])
+        return acc, dec
 
     def at(self, s: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Limits ``(v_min(s), v_max(s))`` at arc lengths ``s`` (taken modulo ``L``), m/s."""
@@ -150,6 +197,19 @@ class SpeedLimits:
         return vmin_cell, vmax_cell
 
 
+def _accel_array(value: ArrayLike, pieces: int, name: str) -> FloatArray:
+    a = np.asarray(value, dtype=np.float64)
+    if a.size == 0:
+        return np.full(pieces, np.inf)
+    if a.shape != (pieces,) or np.any(np.isnan(a)) or np.any(a <= 0):
+        msg = (
+            f"speed limit {name} needs one value > 0 m/s^2 (or inf) per piece, {pieces} "
+            f"(got {a.tolist()})"
+        )
+        raise ScenarioError(msg)
+    return a
+
+
 def _stretch_mask(lo: FloatArray, hi: FloatArray, start: float, stop: float) -> NDArray[np.bool_]:
     """Cells ``[lo, hi)`` lying in ``[start, stop)``, wrapping across 0 when start > stop."""
     mid = 0.5 * (lo + hi)
@@ -164,10 +224,12 @@ def build_speed_limits(
     length: float,
     v_min: float,
     v_max: float,
-    overrides: list[tuple[float, float, float | None, float | None]],
+    overrides: Sequence[Sequence[float | None]],
     lateral_acceleration: float | None,
     vertex_s: FloatArray | None,
     vertex_curvature: FloatArray | None,
+    max_accel: float | None = None,
+    max_decel: float | None = None,
 ) -> SpeedLimits:
     """Assemble the limits of one robot and check ``v_min <= v_max`` everywhere.
 
@@ -175,13 +237,17 @@ def build_speed_limits(
     apply in order; a later one replaces earlier values on its stretch. The lateral limit
     caps ``v_max`` on each polyline segment at ``sqrt(a_max / κ)`` with ``κ`` the larger
     curvature of the segment's two vertices (``vertex_s`` has the ``M + 1`` cumulative arc
-    lengths, ``vertex_curvature`` the ``M`` vertex curvatures).
+    lengths, ``vertex_curvature`` the ``M`` vertex curvatures). Each override is
+    ``(from, to, min, max)`` or ``(from, to, min, max, max_accel, max_decel)`` (``None``:
+    keep); ``max_accel``/``max_decel`` are the base acceleration limits (``None``: none).
     """
     if v_min > v_max:
         msg = f"{where}.min: must be <= {where}.max = {v_max:g} m/s (got {v_min:g})"
         raise ScenarioError(msg)
+    ov = [(*o, None, None)[:6] for o in overrides]
     cuts = [0.0, length]
-    for k, (start, stop, _, _) in enumerate(overrides):
+    for k, (start, stop, *_) in enumerate(ov):
+        assert start is not None and stop is not None  # noqa: S101 (schema guarantees both)
         for key, value in (("from", start), ("to", stop)):
             if value > length:
                 msg = (
@@ -194,12 +260,19 @@ def build_speed_limits(
     lo_s, hi_s = b[:-1], b[1:]
     vmin = np.full(lo_s.size, v_min)
     vmax = np.full(lo_s.size, v_max)
-    for k, (start, stop, omin, omax) in enumerate(overrides):
+    acc = np.full(lo_s.size, np.inf if max_accel is None else float(max_accel))
+    dec = np.full(lo_s.size, np.inf if max_decel is None else float(max_decel))
+    for k, (start, stop, omin, omax, oacc, odec) in enumerate(ov):
+        assert start is not None and stop is not None  # noqa: S101 (schema guarantees both)
         mask = _stretch_mask(lo_s, hi_s, start, stop)
         if omin is not None:
             vmin[mask] = omin
         if omax is not None:
             vmax[mask] = omax
+        if oacc is not None:
+            acc[mask] = oacc
+        if odec is not None:
+            dec[mask] = odec
         bad = mask & (vmin > vmax)
         if np.any(bad):
             j = int(np.flatnonzero(bad)[0])
@@ -227,6 +300,7 @@ def build_speed_limits(
         piece = np.clip(np.searchsorted(b, mid, side="right") - 1, 0, vmin.size - 1)
         seg = np.clip(np.searchsorted(seg_s, mid, side="right") - 1, 0, seg_vmax.size - 1)
         vmin = vmin[piece]
+        acc, dec = acc[piece], dec[piece]
         vmax = np.minimum(vmax[piece], seg_vmax[seg])
         b = fine
         bad = vmin > vmax
@@ -240,4 +314,4 @@ def build_speed_limits(
                 "use a gentler path"
             )
             raise ScenarioError(msg)
-    return SpeedLimits(b, vmin, vmax)
+    return SpeedLimits(b, vmin, vmax, acc, dec)
