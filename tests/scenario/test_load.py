@@ -271,7 +271,8 @@ BAD_VALUES = [
     (
         "robots.0.speed",
         {"min": 0.1, "max": 1.0, "overrides": [{"from": 1, "to": 2}]},
-        "robots[0].speed.overrides[0]: an override needs 'min', 'max', 'max_accel' or 'max_decel' (got none)",
+        "robots[0].speed.overrides[0]: an override needs 'min', 'max', 'max_accel' or "
+        "'max_decel' (got none)",
     ),
     (
         "robots.0.speed",

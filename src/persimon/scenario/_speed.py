@@ -210,6 +210,15 @@ def _accel_array(value: ArrayLike, pieces: int, name: str) -> FloatArray:
     return a
 
 
+Override = tuple[float, float, float | None, float | None, float | None, float | None]
+
+
+def _override(o: Sequence[float | None]) -> Override:
+    """``(from, to, min, max[, max_accel, max_decel])`` padded with ``None`` to six fields."""
+    rest = [*o[2:], None, None, None, None][:4]
+    return (float(o[0] or 0.0), float(o[1] or 0.0), rest[0], rest[1], rest[2], rest[3])
+
+
 def _stretch_mask(lo: FloatArray, hi: FloatArray, start: float, stop: float) -> NDArray[np.bool_]:
     """Cells ``[lo, hi)`` lying in ``[start, stop)``, wrapping across 0 when start > stop."""
     mid = 0.5 * (lo + hi)
@@ -244,10 +253,10 @@ def build_speed_limits(
     if v_min > v_max:
         msg = f"{where}.min: must be <= {where}.max = {v_max:g} m/s (got {v_min:g})"
         raise ScenarioError(msg)
-    ov = [(*o, None, None)[:6] for o in overrides]
+    # "from"/"to" are always given (the schema requires them); min/max/accel may be None.
+    ov = [_override(o) for o in overrides]
     cuts = [0.0, length]
     for k, (start, stop, *_) in enumerate(ov):
-        assert start is not None and stop is not None  # noqa: S101 (schema guarantees both)
         for key, value in (("from", start), ("to", stop)):
             if value > length:
                 msg = (
@@ -263,7 +272,6 @@ def build_speed_limits(
     acc = np.full(lo_s.size, np.inf if max_accel is None else float(max_accel))
     dec = np.full(lo_s.size, np.inf if max_decel is None else float(max_decel))
     for k, (start, stop, omin, omax, oacc, odec) in enumerate(ov):
-        assert start is not None and stop is not None  # noqa: S101 (schema guarantees both)
         mask = _stretch_mask(lo_s, hi_s, start, stop)
         if omin is not None:
             vmin[mask] = omin
