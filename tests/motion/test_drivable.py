@@ -150,3 +150,58 @@ def test_split_and_concatenate_keep_the_motion() -> None:
     q = np.linspace(0.0, 13.0, 101)
     np.testing.assert_allclose(joined.position(q), tr.position(q), atol=1e-12)
     np.testing.assert_allclose(joined.speed_at(q), tr.speed_at(q), atol=1e-12)
+
+
+def _brute_envelope(p: SpeedProfile, aa: np.ndarray, ad: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """v_d(s)² by definition: min over cells i of the cap of i pushed along by the limits.
+
+    For s after cell i (forward, up to one lap): c_i + 2 ∫_{end_i}^{s} a_max; before it:
+    c_i + 2 ∫_{s}^{start_i} d_max. Integrals from cumulative sums over three laps; O(J N).
+    """
+    b, L = p.breakpoints, p.length
+    c = p.speed**2
+    J = c.size
+    ell = np.diff(b)
+    B3 = np.concatenate([b[:-1] + k * L for k in range(3)] + [[3 * L]])
+    A_cum = np.concatenate(([0.0], np.cumsum(np.tile(2 * aa * ell, 3))))
+    D_cum = np.concatenate(([0.0], np.cumsum(np.tile(2 * ad * ell, 3))))
+
+    def integral(cum: np.ndarray, x: np.ndarray) -> np.ndarray:
+        k = np.clip(np.searchsorted(B3, x, side="right") - 1, 0, 3 * J - 1)
+        rate = np.diff(cum)[k] / np.diff(B3)[k]
+        return cum[k] + rate * (x - B3[k])
+
+    x = s + L  # in the middle lap
+    out = np.full(s.shape, np.inf)
+    for i in range(J):
+        for lap in (0, 1, 2):
+            lo, hi = b[i] + lap * L, b[i + 1] + lap * L
+            inside = (x >= lo) & (x < hi)
+            out = np.where(inside, np.minimum(out, c[i]), out)
+            fwd = (x >= hi) & (x - hi <= L)
+            out = np.where(
+                fwd, np.minimum(out, c[i] + integral(A_cum, x) - integral(A_cum, hi)), out
+            )
+            bwd = (x < lo) & (lo - x <= L)
+            out = np.where(
+                bwd, np.minimum(out, c[i] + integral(D_cum, lo) - integral(D_cum, x)), out
+            )
+    return out
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_envelope_matches_the_definition(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    J = int(rng.integers(1, 9))
+    b = np.concatenate(([0.0], np.cumsum(rng.uniform(0.05, 3.0, J))))
+    p = SpeedProfile(b, rng.uniform(0.1, 2.0, J))
+    aa = rng.uniform(0.05, 2.0, J)
+    ad = rng.uniform(0.05, 2.0, J)
+    d = DrivableProfile(p, aa, ad)
+    s = np.linspace(0.0, p.length, 2001, endpoint=False)
+    np.testing.assert_allclose(
+        d.speed_at(s) ** 2, _brute_envelope(p, aa, ad, s), rtol=1e-9, atol=1e-12
+    )
+    # the acceleration on every piece is within the limits of its cell
+    assert np.all(d.accel <= aa[d.cell] * (1 + 1e-9))
+    assert np.all(-d.accel <= ad[d.cell] * (1 + 1e-9))

@@ -59,6 +59,9 @@ class RobotProblem:
         Start position along the path (metres), for trajectories.
     index : int
         Position of the robot in the scenario (for field paths such as ``robots[1]``).
+    max_accel, max_decel : array_like, shape (K,), optional
+        Acceleration and braking limits on each limit piece, m/s² (``inf``: none); with a
+        finite one the plan is drivable (``controllers/_accel.py``).
     """
 
     name: str
@@ -74,6 +77,8 @@ class RobotProblem:
     path: Any = None
     start: float = 0.0
     index: int = 0
+    max_accel: FloatArray | None = None
+    max_decel: FloatArray | None = None
 
     def __post_init__(self) -> None:
         where = f"robots[{self.index}]"
@@ -126,6 +131,13 @@ class RobotProblem:
         object.__setattr__(self, "degree", int(self.degree))
         object.__setattr__(self, "merge_tolerance", float(self.merge_tolerance))
         object.__setattr__(self, "start", float(self.start))
+        for name in ("max_accel", "max_decel"):
+            value = getattr(self, name)
+            arr = np.full(lo.size, np.inf) if value is None else _frozen(value)
+            if arr.shape != lo.shape or np.any(np.isnan(arr)) or np.any(arr <= 0):
+                msg = f"{where}.speed.{name} needs one value > 0 m/s² per piece ({lo.size})"
+                raise InputError(msg)
+            object.__setattr__(self, name, frozen(arr))
 
     @property
     def length(self) -> float:
@@ -267,6 +279,8 @@ class ControlProblem:
                     path=robot.path,
                     start=float(getattr(robot, "start", 0.0)),
                     index=i,
+                    max_accel=np.asarray(robot.speed.max_accel, dtype=np.float64),
+                    max_decel=np.asarray(robot.speed.max_decel, dtype=np.float64),
                 )
             )
         return cls(

@@ -17,7 +17,7 @@ from persimon._arrays import frozen_or_none
 from persimon._io import atomic_write, write_json
 from persimon.controllers._highs import Status
 from persimon.errors import InputError, SolutionFileError
-from persimon.motion import SpeedProfile
+from persimon.motion import DrivableProfile, SpeedProfile
 
 __all__ = [
     "ConstantSpeedComparison",
@@ -53,6 +53,10 @@ class RobotSolution:
         Slowness coefficients ``α_j`` (s/m) of a smooth basis (None for cells).
     knots : ndarray or None
         The uniform knots of a smooth basis (m).
+    max_accel, max_decel : ndarray, shape (J,), or None
+        Acceleration and braking limits per cell of ``profile`` (m/s², ``inf``: none); with
+        them the robot drives :attr:`motion`, the drivable version of ``profile``. A
+        :class:`DrivableProfile` given as ``profile`` sets both (and ``period`` is its own).
     """
 
     name: str
@@ -62,11 +66,34 @@ class RobotSolution:
     basis: dict[str, Any] = field(default_factory=dict)
     coefficients: FloatArray | None = None
     knots: FloatArray | None = None
+    max_accel: FloatArray | None = None
+    max_decel: FloatArray | None = None
 
     def __post_init__(self) -> None:
+        prof: Any = self.profile
+        if isinstance(prof, DrivableProfile):
+            object.__setattr__(self, "profile", prof.profile)
+            object.__setattr__(self, "max_accel", prof.max_accel)
+            object.__setattr__(self, "max_decel", prof.max_decel)
         object.__setattr__(self, "coefficients", frozen_or_none(self.coefficients))
         object.__setattr__(self, "knots", frozen_or_none(self.knots))
         object.__setattr__(self, "basis", dict(self.basis))
+        object.__setattr__(self, "max_accel", frozen_or_none(self.max_accel))
+        object.__setattr__(self, "max_decel", frozen_or_none(self.max_decel))
+        if isinstance(prof, DrivableProfile):
+            object.__setattr__(self, "period", prof.period)
+
+    @property
+    def motion(self) -> DrivableProfile:
+        """The motion the robot drives: ``profile`` with its acceleration ramps (if limited)."""
+        return DrivableProfile(self.profile, self.max_accel, self.max_decel)
+
+    @property
+    def limited(self) -> bool:
+        """True if an acceleration or braking limit applies (the speed is continuous)."""
+        return any(
+            a is not None and bool(np.any(np.isfinite(a))) for a in (self.max_accel, self.max_decel)
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,8 +163,13 @@ class Solution:
 
     @property
     def profiles(self) -> tuple[SpeedProfile, ...]:
-        """The executed profile of every robot, in order."""
+        """The cell profile of every robot, in order (see :attr:`motions` for the driven one)."""
         return tuple(r.profile for r in self.robots)
+
+    @property
+    def motions(self) -> tuple[DrivableProfile, ...]:
+        """The motion every robot drives (cell speeds with their acceleration ramps)."""
+        return tuple(r.motion for r in self.robots)
 
     def plot(self, ax: Any = None, *, scenario: Any = None, robot: int | str = 0) -> Any:
         """Speed against arc length; returns the artists.
@@ -192,6 +224,7 @@ class Solution:
                     "speed": r.profile.speed,
                     "coefficients": r.coefficients,
                     "knots": r.knots,
+                    **_accel_fields(r),
                 }
                 for r in self.robots
             ],
@@ -207,6 +240,40 @@ class Solution:
             },
             "stats": self.stats,
         }
+
+
+def _accel_fields(r: RobotSolution) -> dict[str, Any]:
+    """``max_accel``/``max_decel`` per cell (``null`` where unlimited) and the peaks used."""
+    if not r.limited:
+        return {}
+    m = r.motion
+
+    def cells(a: FloatArray) -> list[float | None]:
+        return [float(x) if np.isfinite(x) else None for x in a]
+
+    return {
+        "max_accel": cells(m.max_accel),
+        "max_decel": cells(m.max_decel),
+        "peak_accel": m.peak_accel,
+        "peak_decel": m.peak_decel,
+    }
+
+
+def _read_accel(path: Any, i: int, rd: dict[str, Any], key: str, cells: int) -> FloatArray | None:
+    v = rd.get(key)
+    if v is None:
+        return None
+    if not isinstance(v, list) or len(v) != cells:
+        raise _fail(path, f"robots[{i}].{key}", f"a list of {cells} accelerations (m/s²)", v)
+    out = np.full(cells, np.inf)
+    for j, x in enumerate(v):
+        if x is None:
+            continue
+        number = isinstance(x, int | float) and not isinstance(x, bool)
+        if not (number and x > 0 and math.isfinite(x)):
+            raise _fail(path, f"robots[{i}].{key}[{j}]", "an acceleration > 0 m/s² or null", x)
+        out[j] = float(x)
+    return out
 
 
 def write_solution(solution: Solution, path: str | os.PathLike[str]) -> Path:
@@ -270,9 +337,20 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
             raise SolutionFileError(msg) from e
         coef = rd.get("coefficients")
         knots = rd.get("knots")
+        acc = _read_accel(path, i, rd, "max_accel", prof.speed.size)
+        dec = _read_accel(path, i, rd, "max_decel", prof.speed.size)
+        motion = DrivableProfile(prof, acc, dec)
         robots.append(
             RobotSolution(
-                name, prof.length, prof, prof.period, dict(rd.get("basis") or {}), coef, knots
+                name,
+                prof.length,
+                prof,
+                motion.period,
+                dict(rd.get("basis") or {}),
+                coef,
+                knots,
+                acc,
+                dec,
             )
         )
     n_pts = len(doc.get("slack") or [])
@@ -317,16 +395,25 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
             b = np.array(rs.profile.breakpoints)
             b[-1] = rp.length
             prof = SpeedProfile(b, rs.profile.speed)
+            motion = DrivableProfile(prof, rs.max_accel, rs.max_decel)
             fixed.append(
                 RobotSolution(
-                    rs.name, rp.length, prof, prof.period, rs.basis, rs.coefficients, rs.knots
+                    rs.name,
+                    rp.length,
+                    prof,
+                    motion.period,
+                    rs.basis,
+                    rs.coefficients,
+                    rs.knots,
+                    rs.max_accel,
+                    rs.max_decel,
                 )
             )
         robots = fixed
         if waiting is not None and set(waiting) - set(names):
             raise _fail(path, "waiting_per_lap", f"keys among {names}", sorted(waiting))
-        slack = point_slack(problem, [r.profile for r in robots], waiting)
-        margin = stability_margin(problem, [r.profile for r in robots], waiting)
+        slack = point_slack(problem, [r.motion for r in robots], waiting)
+        margin = stability_margin(problem, [r.motion for r in robots], waiting)
         n_pts = slack.size
     try:
         status = Status(doc.get("status", "optimal"))
@@ -385,12 +472,13 @@ def write_trajectory_csv(
         if path is None:
             msg = f"robot {r.name}: no path available to export a trajectory"
             raise InputError(msg)
-        T = r.period
+        motion = r.motion  # the drivable motion: speeds ramp where acceleration is limited
+        T = motion.period
         t = np.arange(0.0, T, 1.0 / rate_hz)
-        s = r.profile.position_after(t, start)
+        s = motion.position_after(t, start)
         xy = np.asarray(path.point_at(s))
         head = np.asarray(path.heading_at(s))
-        v = r.profile.speed_at(s)
+        v = motion.speed_at(s)
         rows = np.column_stack((t, xy[:, 0], xy[:, 1], head, v))
         text = (
             "t,x,y,heading,speed\n"

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from persimon.controllers import _objective_margin, _objective_minmax
+from persimon.controllers._accel import accel_limited, refine
 from persimon.controllers._basis import Basis, build_basis, quadrature_cell_times
 from persimon.controllers._diagnose import diagnose_alone
 from persimon.controllers._highs import Status
@@ -170,6 +171,13 @@ def solve(
         )
 
     profiles = [b.render(a) for b, a in zip(bases, optimum.coefficients, strict=True)]
+    if accel_limited(problem):
+        # Acceleration limits: the LP optimum is the start of the sequential LP on the
+        # drivable motion (controllers/_accel.py); its exact figure is what gets verified.
+        acc = refine(problem, bases, optimum.coefficients, mask, objective, min_margin=min_margin)
+        optimum = dataclasses.replace(optimum, coefficients=acc.coefficients, value=acc.value)
+        profiles = list(acc.motions)  # type: ignore[arg-type]  # duck-typed (time_to, period)
+        stats["acceleration"] = acc.stats
     stats["seconds"] = time.perf_counter() - t0
     return _verify_and_wrap(problem, objective, profiles, bases, optimum, options, constant, stats)
 
@@ -205,7 +213,8 @@ def _verify_and_wrap(
             continue
         # The rendering must keep the smooth traversal time of every fine cell.
         quad = quadrature_cell_times(b, a)
-        err = float(np.max(np.abs(prof.cell_times - quad) / quad))
+        cells = getattr(prof, "profile", prof)  # a drivable motion: check its cell profile
+        err = float(np.max(np.abs(cells.cell_times - quad) / quad))
         if err > REL_TOL * 1e-3:
             msg = (
                 f"verification failed: robots[{r.index}] ({r.name}) rendering of the smooth "

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -199,6 +198,31 @@ class DrivableProfile:
         return np.asarray(laps * self.length + self.knots[i] + x)
 
 
+def _push(cap: FloatArray, gain: FloatArray) -> FloatArray:
+    """``f_j = min(cap_{j-1}, f_{j-1} + gain_{j-1})`` around the loop, for every ``j``.
+
+    Each step is the min-plus affine map ``x -> min(A, x + B)``; such maps compose as
+    ``(A2, B2) ∘ (A1, B1) = (min(A2, A1 + B2), B1 + B2)``, so a doubling (Hillis–Steele)
+    prefix scan over two laps gives every ``f`` in ``log2(2J)`` vector steps with only
+    additions of non-negative numbers and minima (no cancellation; ``inf`` gains stay ``inf``).
+    Two laps suffice: a constraint from more than a lap upstream is dominated by the same cell
+    one lap later.
+    """
+    J = cap.size
+    A = np.tile(cap, 2)
+    B = np.tile(gain, 2)
+    d = 1
+    while d < 2 * J:
+        A_new = A.copy()
+        A_new[d:] = np.minimum(A[d:], A[:-d] + B[d:])
+        B_new = B.copy()
+        B_new[d:] = B[:-d] + B[d:]
+        A, B = A_new, B_new
+        d *= 2
+    # A[i] is f at boundary (i + 1) mod J; take the second lap, i = J - 1 .. 2J - 2.
+    return np.asarray(A[J - 1 : 2 * J - 1], dtype=np.float64)
+
+
 def _envelope(
     profile: SpeedProfile, aa: FloatArray, ad: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.intp]]:
@@ -207,76 +231,58 @@ def _envelope(
     With ``E = v²``: ``E <= v_j²`` on cell ``j``, ``E' <= 2 a_max``, ``-E' <= 2 d_max``.
     The largest such ``E`` is ``min`` over cells of the cap pushed along by the limits; in
     cell ``j`` that is ``min(c_j, f_j + 2 a_j x, g_j + 2 d_j (ℓ_j - x))`` where ``f_j``
-    (``g_j``) is the best value entering (leaving) the cell from upstream (downstream),
-    computed by one recursion run twice around the loop (so the periodic wrap is exact).
+    (``g_j``) is the best value entering (leaving) the cell from upstream (downstream).
+    The three lines give at most three pieces per cell: the acceleration ramp up to
+    ``x_1``, the cruise, the braking ramp from ``x_2``; or, when the cell is too short for
+    both ramps to reach ``c_j``, the two ramps meeting at ``x_c``.
     """
     b = profile.breakpoints
     c = profile.speed**2
     ell = np.diff(b)
     J = c.size
-    f = np.full(J, np.inf)
-    g = np.full(J, np.inf)
     with np.errstate(invalid="ignore", over="ignore"):
         up = 2.0 * aa * ell
         down = 2.0 * ad * ell
-    # f[j]: E just before cell j from cells upstream; g[j]: E just after cell j.
-    for step in range(1, 2 * J + 1):
-        j, p = step % J, (step - 1) % J
-        f[j] = min(c[p], f[p] + up[p])
-    for step in range(2 * J - 2, -1, -1):
-        j, n = step % J, (step + 1) % J
-        g[j] = min(c[n], g[n] + down[n])
-    knots: list[float] = []
-    e0: list[float] = []
-    e1: list[float] = []
-    cells: list[int] = []
-    for j in range(J):
-        lines = [(c[j], 0.0)]
-        if np.isfinite(aa[j]) and f[j] < c[j]:
-            lines.append((f[j], 2.0 * aa[j]))
-        if np.isfinite(ad[j]) and g[j] < c[j]:
-            lines.append((g[j] + down[j], -2.0 * ad[j]))
-        for x0, x1, (e_at0, slope) in _lower_envelope(lines, float(ell[j])):
-            knots.append(b[j] + x0)
-            e0.append(e_at0 + slope * x0)
-            e1.append(e_at0 + slope * x1)
-            cells.append(j)
-    knots.append(float(b[-1]))
-    kn = np.asarray(knots)
-    E0 = np.maximum(np.asarray(e0), 0.0)
-    E1 = np.maximum(np.asarray(e1), 0.0)
+    f = _push(c, up)
+    g = _push(c[::-1], down[::-1])[::-1]
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        inc = np.isfinite(aa) & (f < c)
+        dec = np.isfinite(ad) & (g < c)
+        x1 = np.where(inc, np.clip((c - f) / (2.0 * aa), 0.0, ell), 0.0)
+        x2 = np.where(dec, np.clip(ell - (c - g) / (2.0 * ad), 0.0, ell), ell)
+        meet = x1 > x2  # both finite here: inc and dec
+        xc = np.where(meet, np.clip((g + down - f) / (2.0 * (aa + ad)), 0.0, ell), 0.0)
+        x1 = np.where(meet, xc, x1)
+        x2 = np.where(meet, xc, x2)
+
+        def value(x: FloatArray) -> FloatArray:
+            # The envelope at x: the lowest of the cap and the two ramp lines.
+            ramp_up = np.where(inc, f + 2.0 * aa * x, np.inf)
+            ramp_down = np.where(dec, g + 2.0 * ad * (ell - x), np.inf)
+            return np.asarray(np.minimum(c, np.minimum(ramp_up, ramp_down)))
+
+        ea, eb, ec, ed = value(np.zeros(J)), value(x1), value(x2), value(ell)
+    # Three candidate pieces per cell, in order: [0, x1], [x1, x2], [x2, ell].
+    starts = np.column_stack((b[:-1], b[:-1] + x1, b[:-1] + x2)).ravel()
+    ends = np.column_stack((b[:-1] + x1, b[:-1] + x2, b[1:])).ravel()
+    e0 = np.column_stack((ea, eb, ec)).ravel()
+    e1 = np.column_stack((eb, ec, ed)).ravel()
+    cells = np.repeat(np.arange(J), 3)
+    # Keep pieces longer than rounding at the scale of the path (shorter ones are absorbed by
+    # the next piece, which then starts where the dropped one did).
+    keep = (ends - starts) > 1e-12 * max(float(b[-1]), 1.0)
+    # A cell keeps at least its longest piece.
+    none = ~keep.reshape(J, 3).any(axis=1)
+    longest = np.argmax((ends - starts).reshape(J, 3), axis=1)
+    keep[(np.arange(J) * 3 + longest)[none]] = True
+    kn = np.append(starts[keep], b[-1])
+    kn[0] = 0.0
+    E0 = np.maximum(e0[keep], 0.0)
+    E1 = np.maximum(e1[keep], 0.0)
     # Where the limits make v_d continuous, the two sides of a knot are the same min of the
     # same numbers (see the recursion), equal up to the rounding of the line evaluations;
     # make them equal so continuity holds exactly (periodically across s = 0 too).
     nxt = np.roll(E0, -1)
     join = np.abs(E1 - nxt) <= 1e-12 * np.maximum(E1, nxt)
     E0 = np.where(np.roll(join, 1), np.roll(E1, 1), E0)
-    return kn, E0, E1, np.asarray(cells, dtype=np.intp)
-
-
-def _lower_envelope(
-    lines: list[tuple[float, float]], ell: float
-) -> list[tuple[float, float, tuple[float, float]]]:
-    """Pieces ``(x0, x1, line)`` of ``min_i (e_i + slope_i x)`` on ``[0, ell]``."""
-    cuts = {0.0, ell}
-    for i in range(len(lines)):
-        for k in range(i + 1, len(lines)):
-            (ei, si), (ek, sk) = lines[i], lines[k]
-            if si != sk:
-                x = (ek - ei) / (si - sk)
-                if 0.0 < x < ell:
-                    cuts.add(float(x))
-    xs = sorted(cuts)
-    out: list[tuple[float, float, tuple[float, float]]] = []
-    min_len = 1e-12 * max(ell, 1.0)
-    for x0, x1 in itertools.pairwise(xs):
-        if x1 - x0 <= min_len and out:
-            out[-1] = (out[-1][0], x1, out[-1][2])
-            continue
-        xm = 0.5 * (x0 + x1)
-        best = min(lines, key=lambda ln: ln[0] + ln[1] * xm)
-        if out and out[-1][2] == best:
-            out[-1] = (out[-1][0], x1, best)
-        else:
-            out.append((x0, x1, best))
-    return out
+    return kn, E0, E1, cells[keep]

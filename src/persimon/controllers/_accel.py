@@ -1,0 +1,335 @@
+r"""Acceleration limits: a sequential LP on the drivable motion (docs/controllers.md).
+
+With ``max_accel``/``max_decel`` a robot drives the :class:`~persimon.motion.DrivableProfile`
+of its cell speeds: constant-acceleration ramps inside the faster of two neighbouring cells.
+The time the footprint spends over a point is then
+
+.. math::
+
+    τ_r(q; x) = \int_{F_r(q)} \frac{ds}{v_d(s; x)}, \qquad T_r(x) = \int_0^{L_r} \frac{ds}{v_d},
+
+in closed form on every constant-acceleration piece (``2 Δs / (v_0 + v_1)``), but no longer
+linear in the slowness coefficients ``x``: each ramp adds a time correction that depends on
+the speeds of the two cells it joins. Each iteration linearises the exact figures at the
+current iterate ``x_k`` (forward differences of the exact functions) inside a trust region,
+
+.. math::
+
+    \max_{d, B} B \quad \text{s.t.} \quad g_q(x_k) + ∇g_q(x_k)\, d \ge B \;\; ∀ q, \quad
+    \max(\underline{x} - x_k, -ρ x_k) \le d \le \min(\overline{x} - x_k, ρ x_k),
+
+with ``g_q = Σ_r c_r τ_r(q)/(T_r + Δ_r) − p(q)`` (margin); ``minmax`` minimises ``P`` with
+``h_q + ∇h_q d <= P`` on the exact steady-state peaks ``h_q`` and keeps
+``g_q + ∇g_q d >= δ``. A step is accepted only if the figure recomputed EXACTLY on the
+drivable motion of ``x_k + d`` improves (and, for minmax, its exact margin stays ``>= δ``);
+otherwise the region shrinks. So every accepted iterate is a verified drivable plan, and
+the figure never gets worse than at the start (the LP optimum made drivable).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+from persimon.controllers._basis import Basis
+from persimon.controllers._highs import LinearProgram, Status, new_highs, pass_lp, status_of
+from persimon.controllers._overlap import arc_point_index
+from persimon.controllers._problem import ControlProblem, RobotProblem
+from persimon.controllers._verify import steady_state_peak
+from persimon.motion import DrivableProfile, SpeedProfile
+
+__all__ = ["AccelResult", "accel_limited", "cell_limits", "drivable", "refine"]
+
+FloatArray = NDArray[np.float64]
+
+#: Relative forward-difference step on a slowness coefficient: the figures are smooth in
+#: ``x`` between kinks of the envelope with second derivatives of order ``1/x²``, so the
+#: truncation error is ~1e-7 relative, far below any accepted improvement.
+FD_STEP = 1e-7
+#: Stop when the model predicts less than this relative improvement of the figure.
+PRED_RTOL = 1e-9
+MAX_ITERATIONS = 60
+
+
+@dataclass(frozen=True, eq=False)
+class AccelResult:
+    """Outcome of :func:`refine`: coefficients, drivable motions and exact figure."""
+
+    coefficients: tuple[FloatArray, ...]
+    motions: tuple[DrivableProfile, ...]
+    value: float
+    start_value: float
+    stats: dict[str, Any] = field(default_factory=dict)
+    feasible: bool = True
+
+
+def accel_limited(problem: ControlProblem) -> bool:
+    """True if any robot has a finite acceleration or braking limit."""
+    return any(
+        np.any(np.isfinite(np.asarray(r.max_accel))) or np.any(np.isfinite(np.asarray(r.max_decel)))
+        for r in problem.robots
+        if r.max_accel is not None and r.max_decel is not None
+    )
+
+
+def cell_limits(r: RobotProblem, breakpoints: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The strictest ``max_accel`` and ``max_decel`` of the limit pieces each cell meets."""
+    pieces = np.asarray(r.limit_breakpoints, dtype=np.float64)
+    acc_p = np.asarray(r.max_accel if r.max_accel is not None else np.inf, dtype=np.float64)
+    dec_p = np.asarray(r.max_decel if r.max_decel is not None else np.inf, dtype=np.float64)
+    acc_p = np.broadcast_to(acc_p, (pieces.size - 1,))
+    dec_p = np.broadcast_to(dec_p, (pieces.size - 1,))
+    b = np.asarray(breakpoints, dtype=np.float64)
+    fine = np.union1d(b, pieces)
+    mid = 0.5 * (fine[:-1] + fine[1:])
+    ok = np.diff(fine) >= 1e-9 * max(float(b[-1]), 1.0)
+    piece = np.clip(np.searchsorted(pieces, mid, side="right") - 1, 0, pieces.size - 2)
+    cell = np.clip(np.searchsorted(b, mid, side="right") - 1, 0, b.size - 2)
+    acc = np.full(b.size - 1, np.inf)
+    dec = np.full(b.size - 1, np.inf)
+    np.minimum.at(acc, cell[ok], acc_p[piece[ok]])
+    np.minimum.at(dec, cell[ok], dec_p[piece[ok]])
+    return acc, dec
+
+
+def drivable(r: RobotProblem, profile: SpeedProfile) -> DrivableProfile:
+    """The motion robot ``r`` drives for the cell profile ``profile`` (within its limits)."""
+    acc, dec = cell_limits(r, profile.breakpoints)
+    return DrivableProfile(profile, acc, dec)
+
+
+def motion_tau(r: RobotProblem, motion: DrivableProfile) -> FloatArray:
+    """``τ_r(q)`` (s per lap) on the drivable motion, exact, shape (N,)."""
+    start = np.asarray(r.arcs.start, dtype=np.float64)
+    end = np.asarray(r.arcs.end, dtype=np.float64)
+    per_arc = motion.time_to(end) - motion.time_to(start)
+    out = np.bincount(arc_point_index(r.arcs), weights=per_arc, minlength=int(r.arcs.n_points))
+    return np.asarray(out, dtype=np.float64)
+
+
+class _Evaluator:
+    """Exact figures of the drivable motion of coefficients ``x`` (one robot at a time)."""
+
+    def __init__(self, problem: ControlProblem, bases: list[Basis]) -> None:
+        self.problem = problem
+        self.bases = bases
+        self.evaluations = 0
+        # Per robot: cell limits on the rendering cells and the point of every arc (fixed).
+        self.limits = [
+            cell_limits(r, b.render_breakpoints) for r, b in zip(problem.robots, bases, strict=True)
+        ]
+        self.owner = [arc_point_index(r.arcs) for r in problem.robots]
+
+    def motion(self, k: int, x: FloatArray) -> DrivableProfile:
+        self.evaluations += 1
+        acc, dec = self.limits[k]
+        return DrivableProfile(self.bases[k].render(x), acc, dec)
+
+    def share(self, k: int, x: FloatArray) -> tuple[FloatArray, DrivableProfile]:
+        """Robot ``k``'s ``c τ / (T + Δ)`` per point and its motion."""
+        r = self.problem.robots[k]
+        m = self.motion(k, x)
+        per_arc = m.time_to(np.asarray(r.arcs.end)) - m.time_to(np.asarray(r.arcs.start))
+        tau = np.bincount(self.owner[k], weights=per_arc, minlength=int(r.arcs.n_points))
+        wait = float(np.asarray(self.problem.waiting)[k])
+        return r.consumption * tau / (m.period + wait), m
+
+    def peak(self, x: FloatArray) -> FloatArray:
+        r = self.problem.robots[0]
+        m = self.motion(0, x)
+        return steady_state_peak(r.arcs, r.consumption, self.problem.production, m)  # type: ignore[arg-type]
+
+
+def _steps(x: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """Forward steps inside the box (backward where the upper bound is too close)."""
+    h = FD_STEP * np.maximum(np.abs(x), 1e-12)
+    return np.where(x + h <= hi, h, -h)
+
+
+def _jacobian(
+    f: Callable[[FloatArray], FloatArray], x: FloatArray, f0: FloatArray, h: FloatArray
+) -> FloatArray:
+    cols = []
+    for j in range(x.size):
+        xj = x.copy()
+        xj[j] += h[j]
+        cols.append((f(xj) - f0) / h[j])
+    return np.column_stack(cols)
+
+
+def _solve_step(
+    A: FloatArray,
+    rhs: FloatArray,
+    d_lo: FloatArray,
+    d_hi: FloatArray,
+    extra: tuple[FloatArray, FloatArray] | None,
+    maximise: bool,
+) -> tuple[Status, FloatArray, float]:
+    """``max B`` s.t. ``A d - B >= rhs`` (maximise) or ``min P`` s.t. ``A d - P <= rhs``.
+
+    ``extra = (E, e)`` adds rows ``E d >= e`` (the margin floor of minmax).
+    """
+    m, n = A.shape
+    sign = 1.0 if maximise else -1.0
+    rows = [sps.csr_array(np.column_stack((sign * A, -sign * np.ones(m))))]
+    lo = [sign * rhs]
+    hi = [np.full(m, np.inf)]
+    if extra is not None:
+        E, e = extra
+        rows.append(sps.csr_array(np.column_stack((E, np.zeros(E.shape[0])))))
+        lo.append(e)
+        hi.append(np.full(E.shape[0], np.inf))
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0 if maximise else 1.0
+    lp = LinearProgram(
+        cost,
+        np.append(d_lo, -np.inf),
+        np.append(d_hi, np.inf),
+        sps.csr_array(sps.vstack(rows, format="csr")),
+        np.concatenate(lo),
+        np.concatenate(hi),
+    )
+    h = new_highs()
+    pass_lp(h, lp)
+    h.run()
+    status, _ = status_of(h)
+    if status is not Status.OPTIMAL:
+        return status, np.zeros(n), float("nan")
+    sol = np.asarray(h.getSolution().col_value, dtype=np.float64)
+    return status, sol[:n], float(sol[-1])
+
+
+def refine(
+    problem: ControlProblem,
+    bases: list[Basis],
+    coefficients: tuple[FloatArray, ...],
+    counted: NDArray[np.bool_],
+    objective: str = "margin",
+    *,
+    min_margin: float = 0.0,
+    max_iterations: int = MAX_ITERATIONS,
+) -> AccelResult:
+    """Improve the LP optimum ``coefficients`` as a drivable plan (see the module docstring).
+
+    Returns the best verified iterate. ``value`` is its exact margin (``margin``) or peak
+    (``minmax``) on the drivable motion; ``start_value`` that of the starting point.
+    """
+    t0 = time.perf_counter()
+    ev = _Evaluator(problem, bases)
+    idx = np.flatnonzero(counted)
+    p = problem.production[idx]
+    n = len(problem.robots)
+    xs = [
+        np.clip(np.asarray(a, dtype=np.float64), b.lower, b.upper)
+        for a, b in zip(coefficients, bases, strict=True)
+    ]
+    sizes = [x.size for x in xs]
+    cuts = np.cumsum([0, *sizes])
+    lo_all = np.concatenate([b.lower for b in bases])
+    hi_all = np.concatenate([b.upper for b in bases])
+
+    def shares(x_list: list[FloatArray]) -> tuple[list[FloatArray], list[DrivableProfile]]:
+        out = [ev.share(k, x_list[k]) for k in range(n)]
+        return [o[0][idx] for o in out], [o[1] for o in out]
+
+    sh, motions = shares(xs)
+    g = np.sum(sh, axis=0) - p
+    margin = float(np.min(g)) if g.size else float("inf")
+    peak_pts = ev.peak(xs[0])[idx] if objective == "minmax" else np.zeros(0)
+    value = margin if objective == "margin" else float(np.max(peak_pts, initial=0.0))
+    start_value = value
+    scale = max(
+        float(np.max(problem.production, initial=0.0)),
+        max(float(np.max(r.consumption)) for r in problem.robots),
+    )
+    rho = 0.05
+    iterations = accepted = lps = 0
+    feasible = objective == "margin" or (margin >= min_margin and np.isfinite(value))
+    phase = "margin" if objective == "margin" or not feasible else "minmax"
+    while iterations < max_iterations and rho > 1e-7:
+        iterations += 1
+        x = np.concatenate(xs)
+        h = _steps(x, lo_all, hi_all)
+        # The margin rows' Jacobian, robot by robot (a coefficient moves only its robot's share).
+        blocks = []
+        for k in range(n):
+
+            def share_k(xk: FloatArray, k: int = k) -> FloatArray:
+                return ev.share(k, xk)[0][idx]
+
+            blocks.append(_jacobian(share_k, xs[k], sh[k], h[cuts[k] : cuts[k + 1]]))
+        G = np.hstack(blocks)
+        d_lo = np.maximum(lo_all - x, -rho * x)
+        d_hi = np.minimum(hi_all - x, rho * x)
+        lps += 1
+        if phase == "margin":
+            status, d, model = _solve_step(G, -g, d_lo, d_hi, None, maximise=True)
+            current = margin
+            pred = model - current
+        else:
+            finite = np.isfinite(peak_pts)
+
+            def peak_rows(xk: FloatArray, keep: NDArray[np.bool_] = finite) -> FloatArray:
+                return ev.peak(xk)[idx][keep]
+
+            H = _jacobian(peak_rows, xs[0], peak_pts[finite], h)
+            status, d, model = _solve_step(
+                H, -peak_pts[finite], d_lo, d_hi, (G, min_margin - g), maximise=False
+            )
+            current = value
+            pred = current - model
+        if status is not Status.OPTIMAL or not np.isfinite(pred):
+            rho *= 0.25
+            continue
+        if pred <= PRED_RTOL * max(abs(current), 1e-3 * scale):
+            if phase == "margin" and objective == "minmax" and margin >= min_margin:
+                phase = "minmax"
+                continue
+            break
+        x_new = x + d
+        xs_new = [x_new[cuts[k] : cuts[k + 1]] for k in range(n)]
+        sh_new, motions_new = shares(xs_new)
+        g_new = np.sum(sh_new, axis=0) - p
+        margin_new = float(np.min(g_new)) if g_new.size else float("inf")
+        if phase == "margin":
+            gain = margin_new - margin
+            ok = gain > 0
+        else:
+            peak_new = ev.peak(xs_new[0])[idx]
+            value_new = float(np.max(peak_new, initial=0.0))
+            gain = value - value_new
+            ok = gain > 0 and margin_new >= min_margin and np.isfinite(value_new)
+        if ok:
+            accepted += 1
+            xs, sh, motions, g, margin = xs_new, sh_new, motions_new, g_new, margin_new
+            if phase == "margin":
+                value = margin if objective == "margin" else value
+                if objective == "minmax" and margin >= min_margin:
+                    peak_pts = ev.peak(xs[0])[idx]
+                    value = float(np.max(peak_pts, initial=0.0))
+                    feasible = bool(np.isfinite(value))
+                    phase = "minmax" if feasible else "margin"
+            else:
+                peak_pts, value = peak_new, value_new
+            if gain >= 0.5 * pred:
+                rho = min(2.0 * rho, 1.0)
+        else:
+            rho *= 0.25
+    stats = {
+        "iterations": iterations,
+        "accepted": accepted,
+        "lps": lps,
+        "evaluations": ev.evaluations,
+        "seconds": time.perf_counter() - t0,
+        "start_value": start_value,
+        "value": value,
+        "peak_accel": max(m.peak_accel for m in motions),
+        "peak_decel": max(m.peak_decel for m in motions),
+    }
+    return AccelResult(tuple(xs), tuple(motions), value, start_value, stats, feasible)
