@@ -178,6 +178,21 @@ def solve(
         optimum = dataclasses.replace(optimum, coefficients=acc.coefficients, value=acc.value)
         profiles = list(acc.motions)  # type: ignore[arg-type]  # duck-typed (time_to, period)
         stats["acceleration"] = acc.stats
+        if not acc.feasible:
+            slack = point_slack(problem, profiles)
+            bad = np.flatnonzero(mask & (slack < min_margin))
+            bad = bad[np.argsort(slack[bad])]
+            best = float(np.min(slack[mask]))
+            msg = (
+                f"no drivable plan within the acceleration limits keeps the stability margin "
+                f">= {min_margin:g} field units/s: the best found is {best:.6g} at "
+                f"{_name_points(problem, bad)}; raise speed.max_accel / max_decel, or use "
+                "--objective margin to see the best margin"
+            )
+            return _result(
+                problem, objective, Status.INFEASIBLE, profiles, None, msg, bad, lp_value,
+                min_margin, constant, stats, (bases, coefs),
+            )
     stats["seconds"] = time.perf_counter() - t0
     return _verify_and_wrap(problem, objective, profiles, bases, optimum, options, constant, stats)
 
