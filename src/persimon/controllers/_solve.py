@@ -182,10 +182,10 @@ def solve(
             slack = point_slack(problem, profiles)
             bad = np.flatnonzero(mask & (slack < min_margin))
             bad = bad[np.argsort(slack[bad])]
-            best = float(np.min(slack[mask]))
+            lowest = float(np.min(slack[mask]))
             msg = (
                 f"no drivable plan within the acceleration limits keeps the stability margin "
-                f">= {min_margin:g} field units/s: the best found is {best:.6g} at "
+                f">= {min_margin:g} field units/s: the best found is {lowest:.6g} at "
                 f"{_name_points(problem, bad)}; raise speed.max_accel / max_decel, or use "
                 "--objective margin to see the best margin"
             )
