@@ -117,6 +117,9 @@ def simulate_command(
     policy: Annotated[str | None, typer.Option(
         "--policy", help="Supervisor policy with --avoid-collisions: fcfs (default) or "
         "tightest-margin.")] = None,
+    from_rest: Annotated[bool, typer.Option(
+        "--from-rest", help="Start every robot at rest and ramp up within its acceleration "
+                            "limits (default: already in its periodic motion at t = 0).")] = False,
     progress: Annotated[bool | None, typer.Option(
         "--progress/--no-progress", help="Progress bar (default: on for long runs).")] = None,
 ) -> None:
@@ -148,14 +151,20 @@ def simulate_command(
     check_suffix(output, (".json", ".npz"))
     if npz is not None:
         check_suffix(npz, (".npz",), "--npz")
+    if from_rest and avoid_collisions:
+        msg = (
+            "--from-rest cannot be combined with --avoid-collisions yet (the supervisor plans "
+            "from the periodic motion); drop one of them"
+        )
+        raise InputError(msg)
     sc = load_scenario(scenario)
-    profiles = _load_profiles(solution, sc)
+    profiles, motions = _load_profiles(solution, sc)
     n = int(np.asarray(sc.points.production).size)
     z0 = parse_per_point(initial_field, n, "initial-field")
     p_true = None
     if true_production is not None:
         p_true = parse_true_production(true_production, np.asarray(sc.points.production))
-    motion: dict[str, Any] = dict(profiles)
+    motion: dict[str, Any] = dict(motions)
     extra: dict[str, dict[str, Any]] = {}
     if avoid_collisions:
         from persimon.avoidance import supervise
@@ -169,7 +178,7 @@ def simulate_command(
                 for s in run.stops.get(name, ())
             ]
             extra[name] = {"stops": stops, "min_distance": run.min_distance.get(name, {})}
-    laps = max(duration / p.period for p in profiles.values())
+    laps = max(duration / p.period for p in motions.values())
     snap_times = np.linspace(0.0, duration, snapshots) if snapshots else None
     show = progress if progress is not None else laps > _PROGRESS_LAPS
     started = time.perf_counter()
@@ -182,12 +191,13 @@ def simulate_command(
                 sc, motion, duration, initial_field=z0, true_production=p_true,
                 random_production=random_production, seed=seed, samples=samples,
                 snapshot_times=snap_times, progress=lambda f: bar.update(task, completed=f),
+                from_rest=from_rest,
             )
     else:
         result = simulate(
             sc, motion, duration, initial_field=z0, true_production=p_true,
             random_production=random_production, seed=seed, samples=samples,
-            snapshot_times=snap_times,
+            snapshot_times=snap_times, from_rest=from_rest,
         )
     elapsed = time.perf_counter() - started
     # Both outputs' folders are checked first: a bad --npz must not leave the JSON behind.
@@ -204,9 +214,12 @@ def simulate_command(
     )
 
 
-def _load_profiles(path: Path, scenario: Any) -> dict[str, Any]:
-    """Speed profiles by robot name from any file in the solution format."""
+def _load_profiles(path: Path, scenario: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Cell profiles and driven motions (with acceleration ramps) by robot name."""
     from persimon.controllers import load_solution
 
     sol = load_solution(path, scenario)
-    return {str(r.name): r.profile for r in sol.robots}
+    return (
+        {str(r.name): r.profile for r in sol.robots},
+        {str(r.name): r.motion for r in sol.robots},
+    )

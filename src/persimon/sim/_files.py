@@ -78,8 +78,8 @@ def write_simulation(
     robots_meta = []
     for r, entry in enumerate(doc["robots"]):
         tr = entry["trajectory"]
-        arrays[f"robot{r}_t"] = np.asarray(tr["t"])
-        arrays[f"robot{r}_s"] = np.asarray(tr["s"])
+        for key in ("t", "s", "v", "a"):
+            arrays[f"robot{r}_{key}"] = np.asarray(tr[key])
         meta = {k: v for k, v in entry.items() if k != "trajectory"}
         meta["length"] = tr["length"]
         robots_meta.append(meta)
@@ -117,8 +117,9 @@ def load_simulation(path: str | os.PathLike[str]) -> SimulationResult:
                         doc[k] = z[k]
                 robots = []
                 for r, meta in enumerate(doc.get("robots", [])):
-                    robots.append({**meta, "trajectory": {
-                        "t": z[f"robot{r}_t"], "s": z[f"robot{r}_s"], "length": meta["length"]}})
+                    traj = {k: z[f"robot{r}_{k}"] for k in ("t", "s", "v", "a")
+                            if f"robot{r}_{k}" in z.files}
+                    robots.append({**meta, "trajectory": {**traj, "length": meta["length"]}})
                 doc["robots"] = robots
         else:
             doc = json.loads(p.read_text(encoding="utf-8"))
@@ -135,7 +136,18 @@ def load_simulation(path: str | os.PathLike[str]) -> SimulationResult:
     for r, entry in enumerate(doc["robots"]):
         try:
             tr = entry["trajectory"]
-            trs.append(Trajectory(np.asarray(tr["t"]), np.asarray(tr["s"]), float(tr["length"])))
+            # v and a (speed after each knot, acceleration on each piece) since the
+            # drivable motion; older files have t and s only (piecewise-linear s(t)).
+            has_va = tr.get("v") is not None and tr.get("a") is not None
+            trs.append(
+                Trajectory(
+                    np.asarray(tr["t"]),
+                    np.asarray(tr["s"]),
+                    float(tr["length"]),
+                    np.asarray(tr["v"]) if has_va else None,
+                    np.asarray(tr["a"]) if has_va else None,
+                )
+            )
             names.append(str(entry["name"]))
         except (KeyError, TypeError, InputError) as e:
             msg = f"{where}: robots[{r}].trajectory is invalid: {e}"

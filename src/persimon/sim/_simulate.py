@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from persimon.errors import InputError
-from persimon.motion import SpeedProfile, Trajectory
+from persimon.motion import DrivableProfile, SpeedProfile, Trajectory
 from persimon.sim._events import ArcsLike, DepositSource, integrate
 from persimon.sim._result import SimulationResult
 
@@ -203,36 +203,35 @@ def simulate_arrays(
 
 def _clip(tr: Trajectory, t0: float, t1: float) -> Trajectory:
     if tr.t_end < t1 or tr.t0 > t0:
-        # Within the rounding tolerance checked by the caller: stretch the end knots so
-        # the trajectory spans the run exactly.
+        # Within the rounding tolerance checked by the caller: stretch the end knots so the
+        # trajectory spans the run exactly (the knot relations still hold to rounding).
         t = tr.t.copy()
         t[-1] = max(t[-1], t1)
         t[0] = min(t[0], t0)
-        tr = Trajectory(t, tr.s, tr.length)
-    if tr.t0 >= t0 and tr.t_end <= t1:
-        return tr
-    t0 = max(t0, tr.t0)
-    t1 = min(t1, tr.t_end)
-    inner = (tr.t > t0) & (tr.t < t1)
-    t = np.concatenate(([t0], tr.t[inner], [t1]))
-    s = np.interp(t, tr.t, tr.s)
-    return Trajectory(t, np.maximum.accumulate(s), tr.length)
+        tr = Trajectory(t, tr.s, tr.length, tr.v, tr.a)
+    if tr.t0 < t0:
+        tr = tr.split_at(t0)[1]
+    if tr.t_end > t1:
+        tr = tr.split_at(t1)[0]
+    return tr
 
 
 def as_trajectories(
-    scenario: Any, motion: Any, duration: float
+    scenario: Any, motion: Any, duration: float, *, from_rest: bool = False
 ) -> tuple[tuple[str, ...], tuple[Trajectory, ...]]:
     """Names and trajectories of the scenario's robots from profiles or trajectories.
 
-    ``motion`` is a Solution (``.robots[r].profile``), a mapping name -> SpeedProfile or
-    Trajectory, or a sequence of them in scenario order. Profiles start at each robot's
-    ``start`` at t = 0 and last ``duration`` seconds.
+    ``motion`` is a Solution (each robot drives ``.robots[r].motion``, its drivable
+    profile), a mapping name -> SpeedProfile, DrivableProfile or Trajectory, or a sequence of
+    them in scenario order. Profiles start at each robot's ``start`` at t = 0 and last
+    ``duration`` seconds, already in their periodic motion (``from_rest=True``: at rest,
+    ramping up at ``max_accel``).
     """
     robots = scenario.robots
     names = tuple(str(r.name) for r in robots)
     items: list[Any]
     if hasattr(motion, "robots") and not isinstance(motion, Mapping):
-        by_name = {str(rs.name): rs.profile for rs in motion.robots}
+        by_name = {str(rs.name): rs.motion for rs in motion.robots}
         motion = by_name
     if isinstance(motion, Mapping):
         missing = [n for n in names if n not in motion]
@@ -251,19 +250,30 @@ def as_trajectories(
     trs = []
     for r, (robot, item) in enumerate(zip(robots, items, strict=True)):
         L = float(robot.path.length)
-        if isinstance(item, SpeedProfile):
+        if isinstance(item, SpeedProfile | DrivableProfile):
             if abs(item.length - L) > 1e-6 * max(1.0, L):
                 msg = (
                     f"robots[{r}] ({robot.name!r}) speed profile ends at {item.length} m but "
                     f"the path is {L} m long; solve again for this scenario"
                 )
                 raise InputError(msg)
-            prof = SpeedProfile(np.append(item.breakpoints[:-1], L), item.speed)
-            trs.append(Trajectory.from_profile(prof, float(robot.start), duration))
+            cells = item.profile if isinstance(item, DrivableProfile) else item
+            prof = SpeedProfile(np.append(cells.breakpoints[:-1], L), cells.speed)
+            drv = (
+                DrivableProfile(prof, item.max_accel, item.max_decel)
+                if isinstance(item, DrivableProfile)
+                else DrivableProfile(prof)
+            )
+            trs.append(
+                Trajectory.from_profile(drv, float(robot.start), duration, from_rest=from_rest)
+            )
         elif isinstance(item, Trajectory):
             trs.append(item)
         else:
-            msg = f"robots[{r}] motion must be a SpeedProfile or a Trajectory (got {type(item)})"
+            msg = (
+                f"robots[{r}] motion must be a SpeedProfile, DrivableProfile or Trajectory "
+                f"(got {type(item)})"
+            )
             raise InputError(msg)
     return names, tuple(trs)
 
@@ -280,6 +290,7 @@ def simulate(
     samples: int = 500,
     snapshot_times: ArrayLike | None = None,
     progress: Callable[[float], None] | None = None,
+    from_rest: bool = False,
 ) -> SimulationResult:
     """Simulate the field of a scenario exactly, from event to event.
 
@@ -294,12 +305,15 @@ def simulate(
         Seconds to simulate from t = 0 (trajectories: from their first knot).
     initial_field, true_production, random_production, seed, samples, snapshot_times, progress
         As in :func:`simulate_arrays`.
+    from_rest : bool
+        Robots driving profiles start at rest and ramp up within their acceleration limits
+        (default: already in their periodic motion at t = 0).
 
     Returns
     -------
     SimulationResult
     """
-    names, trs = as_trajectories(scenario, motion, float(duration))
+    names, trs = as_trajectories(scenario, motion, float(duration), from_rest=from_rest)
     arcs = scenario.coverage()
     c = np.stack([np.asarray(r.consumption, dtype=np.float64) for r in scenario.robots])
     return simulate_arrays(
