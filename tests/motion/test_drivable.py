@@ -205,3 +205,36 @@ def test_envelope_matches_the_definition(seed: int) -> None:
     # the acceleration on every piece is within the limits of its cell
     assert np.all(d.accel <= aa[d.cell] * (1 + 1e-9))
     assert np.all(-d.accel <= ad[d.cell] * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("limited", [False, True])
+def test_start_just_below_a_lap_boundary(limited: bool) -> None:
+    # s / L rounds up to 9 for the float just below 9 L: every lookup must agree on the lap.
+    b = np.array([0.0, 1.3, 4.7, 9.1, 12.564303631251292])
+    p = SpeedProfile(b, [0.4, 1.1, 0.7, 0.9])
+    d = DrivableProfile(p, 0.5 if limited else None, 0.5 if limited else None)
+    starts = [np.nextafter(k * p.length, 0.0) for k in range(1, 40)]
+    assert any(s / p.length == round(s / p.length) for s in starts)  # the case occurs
+    for start in starts:
+        tr = Trajectory.from_profile(d, start, 30.0)
+        assert tr.s[0] == start
+        np.testing.assert_allclose(tr.time_at(tr.s[-1]), 30.0, atol=1e-9)
+        # on the last piece, or (start = k L to rounding) already leaving on the first one
+        v0 = float(tr.speed_at(0.0))
+        assert min(abs(v0 - float(d.speed_at(x))) for x in (p.length - 1e-9, 0.0)) < 1e-6
+
+
+@pytest.mark.parametrize("limited", [False, True])
+def test_end_on_a_piece_boundary_after_a_large_t0(limited: bool) -> None:
+    # Durations that end exactly where a piece ends, started at a large t0: the knot and the
+    # end coincide to rounding only after the shift by t0.
+    p = SpeedProfile([0.0, 1.3, 4.7, 9.1, 12.5], [0.4, 1.1, 0.7, 0.9])
+    d = DrivableProfile(p, 0.5 if limited else None, 0.5 if limited else None)
+    rng = np.random.default_rng(1)
+    for t0 in rng.uniform(10.0, 1e4, 30):
+        for j in range(1, d.e0.size + 1):
+            dur = d.period + float(d.cumulative_times[j])
+            tr = Trajectory.from_profile(d, 0.0, dur, float(t0))
+            assert tr.t[0] == t0
+            assert tr.t_end == t0 + dur
+            assert np.all(np.diff(tr.t) > 0)

@@ -157,17 +157,36 @@ class DrivableProfile:
         return float(max(0.0, -np.min(self.accel)))
 
     # ------------------------------------------------------------------ queries
+    def reduce(self, s: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``(laps, rest)`` with ``s = laps L + rest`` and ``0 <= rest < L`` for every ``s``.
+
+        The one reduction every lookup uses: ``s / L`` can round up to an integer for ``s``
+        just below ``k L``, which would give ``rest < 0``; such values move to the lap below,
+        and a ``rest`` that rounds to ``L`` starts the next lap.
+        """
+        L = self.length
+        sa = np.asarray(s, dtype=np.float64)
+        laps = np.floor(sa / L)
+        rest = sa - laps * L
+        low = rest < 0.0
+        laps = np.where(low, laps - 1.0, laps)
+        rest = np.where(low, rest + L, rest)
+        high = rest >= L
+        laps = np.where(high, laps + 1.0, laps)
+        rest = np.where(high, 0.0, rest)
+        return np.asarray(laps), np.asarray(rest)
+
     def piece_index(self, s: ArrayLike) -> NDArray[np.intp]:
         """Index of the piece containing arc length ``s`` (taken modulo ``L``)."""
-        sw = np.mod(np.asarray(s, dtype=np.float64), self.length)
+        _, sw = self.reduce(s)
         idx = np.searchsorted(self.knots, sw, side="right") - 1
         return np.asarray(np.clip(idx, 0, self.e0.size - 1), dtype=np.intp)
 
     def speed_at(self, s: ArrayLike) -> FloatArray:
         """``v_d(s)`` in m/s (right limit at a knot); periodic in ``s``."""
-        sw = np.mod(np.asarray(s, dtype=np.float64), self.length)
+        _, sw = self.reduce(s)
         i = self.piece_index(sw)
-        x = sw - self.knots[i]
+        x = np.maximum(sw - self.knots[i], 0.0)
         return np.asarray(np.sqrt(np.maximum(self.e0[i] + 2.0 * self.accel[i] * x, 0.0)))
 
     def time_to(self, s: ArrayLike) -> FloatArray:
@@ -175,11 +194,9 @@ class DrivableProfile:
 
         Exact: on a piece, ``t = 2 x / (v0 + v(x))`` with ``v(x) = sqrt(v0² + 2 a x)``.
         """
-        s = np.asarray(s, dtype=np.float64)
-        laps = np.floor(s / self.length)
-        sw = s - laps * self.length
+        laps, sw = self.reduce(s)
         i = self.piece_index(sw)
-        x = sw - self.knots[i]
+        x = np.maximum(sw - self.knots[i], 0.0)
         v0 = np.sqrt(self.e0[i])
         vx = np.sqrt(np.maximum(self.e0[i] + 2.0 * self.accel[i] * x, 0.0))
         return np.asarray(laps * self.period + self.cumulative_times[i] + 2.0 * x / (v0 + vx))

@@ -66,38 +66,50 @@ def insert_knots(
     )
 
 
-def periodic_knots(d: DrivableProfile, start: float, duration: float) -> Knots:
-    """Knots of the periodic motion from ``start`` for ``duration`` s (time from 0).
+def periodic_knots(d: DrivableProfile, start: float, duration: float, t0: float = 0.0) -> Knots:
+    """Knots of the periodic motion from ``start`` at time ``t0`` for ``duration`` s.
 
     Knot times are taken from the profile's own cumulative times (lap ``k`` reaches knot ``j``
-    at ``k T + cum_j``), not accumulated sums, so they stay exact over many laps.
+    at ``k T + cum_j``), not accumulated sums, so they stay exact over many laps. Knots that
+    coincide with an end (or each other) after the shift by ``t0`` are merged.
     """
     L, T = d.length, d.period
     knots = d.knots
     cum = d.cumulative_times
     N = d.e0.size
-    tau0 = float(d.time_to(start))
+    lap0, rest0 = d.reduce(start)
+    p0 = int(d.piece_index(rest0))
+    tau0 = float(lap0 * T + d.time_to(rest0))
     tau1 = tau0 + duration
-    k_lo = int(np.floor(tau0 / T))
-    k_hi = int(np.floor(tau1 / T))
+    k_lo = int(np.floor(tau0 / T)) - 1
+    k_hi = int(np.floor(tau1 / T)) + 1
     laps = np.arange(k_lo, k_hi + 1, dtype=np.float64)
     times = (laps[:, None] * T + cum[None, :N]).ravel()
     arcs = (laps[:, None] * L + knots[None, :N]).ravel()
     pieces = np.tile(np.arange(N), laps.size)
-    inside = (times > tau0) & (times < tau1)
-    times, arcs, pieces = times[inside], arcs[inside], pieces[inside]
     s_end = float(d.position_after(duration, start))
-    t_all = np.concatenate(([0.0], times - tau0, [duration]))
+    # Boundaries strictly between the two ends, chosen by arc length (exact); their times
+    # may round to or past an end, which the merging below absorbs.
+    inside = (arcs > start) & (arcs < s_end)
+    times, arcs, pieces = times[inside], arcs[inside], pieces[inside]
+    t_end = float(t0) + duration
+    t_in = np.clip(float(t0) + (times - tau0), float(t0), t_end)
+    v_start = float(d.speed_at(rest0))
+    a_start = float(d.accel[p0])
+    at_start = t_in <= float(t0)
+    if np.any(at_start):
+        # A boundary at the start (to rounding): the motion leaves it on the later piece.
+        last = int(np.flatnonzero(at_start)[-1])
+        v_start, a_start = float(np.sqrt(d.e0[pieces[last]])), float(d.accel[pieces[last]])
+    keep_b = ~at_start & (t_in < t_end)
+    t_in, arcs, pieces = t_in[keep_b], arcs[keep_b], pieces[keep_b]
+    # Equal interior times: the later knot carries the motion on.
+    later = np.concatenate((np.diff(t_in) > 0, [True]))[: t_in.size]
+    t_in, arcs, pieces = t_in[later], arcs[later], pieces[later]
+    t_all = np.concatenate(([float(t0)], t_in, [t_end]))
     s_all = np.concatenate(([start], arcs, [s_end]))
-    p0 = int(d.piece_index(start))
-    v_all = np.concatenate((d.speed_at(start).reshape(1), np.sqrt(d.e0[pieces]), [0.0]))
-    a_all = np.concatenate(([d.accel[p0]], d.accel[pieces], [0.0]))
-    # Rounding can make a knot coincide with an end; drop such knots so t increases.
-    keep = np.concatenate(([True], np.diff(t_all) > 0))
-    keep[-1] = True
-    if keep.size > 2 and not (t_all[-1] > t_all[keep][-2]):
-        keep[np.flatnonzero(keep)[-2]] = False
-    t_all, s_all, v_all, a_all = t_all[keep], s_all[keep], v_all[keep], a_all[keep]
+    v_all = np.concatenate(([v_start], np.sqrt(d.e0[pieces]), [0.0]))
+    a_all = np.concatenate(([a_start], d.accel[pieces], [0.0]))
     s_all = np.maximum.accumulate(s_all)
     dt = t_all[-1] - t_all[-2]
     v_all[-1] = max(v_all[-2] + a_all[-2] * dt, 0.0)

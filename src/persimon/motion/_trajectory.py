@@ -154,8 +154,8 @@ class Trajectory:
                 head = cls(rt, rs, drv.length, rv, ra)
                 tail = cls.from_profile(drv, rs[-1], float(t0) + duration - rt[-1], rt[-1])
                 return cls.concatenate([head, tail])
-        t, s, v, a = _pieces.periodic_knots(drv, start, duration)
-        return cls(t + float(t0), s, drv.length, v, a)
+        t, s, v, a = _pieces.periodic_knots(drv, start, duration, float(t0))
+        return cls(t, s, drv.length, v, a)
 
     @classmethod
     def from_samples(
