@@ -91,3 +91,25 @@ def test_step_xy_hand_example() -> None:
     x, y = step_xy([0.0, 2.0, 5.0, 6.0], [1.0, 0.2, 0.7])
     assert x.tolist() == [0.0, 2.0, 2.0, 5.0, 5.0, 6.0]
     assert y.tolist() == [1.0, 1.0, 0.2, 0.2, 0.7, 0.7]
+
+
+def test_drawn_speed_shows_the_ramps(scenario: Any, solution: Any) -> None:
+    # The same cells with acceleration limits: the line is v_d(s), continuous, below the cell
+    # speeds, with slopes d(v²)/ds / 2 = a within the limits (hand-set 0.2 m/s² here).
+    import dataclasses
+
+    from persimon.motion import DrivableProfile
+
+    rs = solution.robots[0]
+    n = rs.profile.speed.size
+    limited = dataclasses.replace(rs, max_accel=np.full(n, 0.2), max_decel=np.full(n, 0.2))
+    sol = dataclasses.replace(solution, robots=(limited, *solution.robots[1:]))
+    art = plot_speed_profile(scenario, sol, 0)
+    render(art.speed_ax.figure)
+    x, y = art.speed.get_data()
+    motion = DrivableProfile(rs.profile, 0.2, 0.2)
+    np.testing.assert_allclose(
+        y, motion.speed_at(np.minimum(x, rs.path_length * (1 - 1e-15))), atol=1e-9
+    )
+    assert np.max(np.abs(np.diff(y))) < 0.1  # no jumps
+    assert np.all(y <= rs.profile.speed_at(np.minimum(x, rs.path_length * (1 - 1e-15))) + 1e-12)

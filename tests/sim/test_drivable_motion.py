@@ -126,3 +126,32 @@ def test_event_times_on_ramps_match_fixed_step() -> None:
     fixed = simulate_fixed_step(sc.coverage(), c, sc.points.production, [tr], 120.0, dt=1e-3)
     np.testing.assert_allclose(exact.final_field, fixed.final_field, atol=2 * 2.1e-3)
     np.testing.assert_allclose(exact.peak_per_point, fixed.peak_per_point, atol=2 * 2.1e-3)
+
+
+def test_solve_then_simulate_end_to_end(files: Path) -> None:
+    # solve honours the scenario's max_accel 0.5 / max_decel 0.25, prints the largest
+    # acceleration used, writes a trajectory CSV of the same motion, and simulate drives it.
+    sol_path = files / "solved.json"
+    res = CliRunner().invoke(app, ["solve", str(files / "sc.yaml"), "-o", str(sol_path),
+                                   "--trajectory-rate", "20"])
+    assert res.exit_code == 0, res.output
+    assert "largest acceleration used" in res.output
+    doc = json.loads(sol_path.read_text())
+    r = doc["robots"][0]
+    assert r["max_accel"] == [0.5] * 4
+    assert r["peak_accel"] <= 0.5 + 1e-12
+    assert r["peak_decel"] <= 0.25 + 1e-12
+    rows = np.loadtxt(files / "r1_trajectory.csv", delimiter=",", skiprows=1)
+    t, v = rows[:, 0], rows[:, 4]
+    # speed changes between 0.05 s samples within the limits (no jumps)
+    dv = np.diff(v) / np.diff(t)
+    assert dv.max() <= 0.5 + 1e-6
+    assert dv.min() >= -0.25 - 1e-6
+    out = files / "sim_solved.json"
+    res = _run(str(files / "sc.yaml"), "--solution", str(sol_path), "--duration", "60",
+               "-o", str(out))
+    assert res.exit_code == 0, res.output
+    t_sim, _, v_sim, a_sim = _arrays(out)
+    assert a_sim.max() <= 0.5 + 1e-12
+    # continuous speeds, no cell steps
+    np.testing.assert_allclose(v_sim[1:], v_sim[:-1] + a_sim[:-1] * np.diff(t_sim), atol=1e-9)

@@ -175,4 +175,15 @@ def solve_command(
             f"predicted max field: {_fmt(sol.predicted_max_field)} "
             f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)})"
         )
+    accel = sol.stats.get("acceleration")
+    if accel:
+        # The plan is drivable: report the largest acceleration and braking it really uses.
+        console.print(
+            f"drivable: largest acceleration used {_fmt(accel['peak_accel'])} m/s², braking "
+            f"{_fmt(accel['peak_decel'])} m/s² ({accel['iterations']} sequential-LP iterations; "
+            f"margin {_fmt(accel['start_value'])} with ramps added to the LP optimum)"
+            if sol.objective == "margin"
+            else f"drivable: largest acceleration used {_fmt(accel['peak_accel'])} m/s², braking "
+            f"{_fmt(accel['peak_decel'])} m/s² ({accel['iterations']} sequential-LP iterations)"
+        )
     console.print(f"binding points: {len(sol.binding)}; status {sol.status.value} (verified)")

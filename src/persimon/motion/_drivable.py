@@ -299,7 +299,10 @@ def _envelope(
     # Where the limits make v_d continuous, the two sides of a knot are the same min of the
     # same numbers (see the recursion), equal up to the rounding of the line evaluations;
     # make them equal so continuity holds exactly (periodically across s = 0 too).
+    # Without any limit on either side the speed may jump: those knots are left alone.
+    cell_k = cells[keep]
+    lim = np.isfinite(aa[cell_k]) | np.isfinite(ad[cell_k])
     nxt = np.roll(E0, -1)
-    join = np.abs(E1 - nxt) <= 1e-12 * np.maximum(E1, nxt)
+    join = (np.abs(E1 - nxt) <= 1e-12 * np.maximum(E1, nxt)) & (lim | np.roll(lim, -1))
     E0 = np.where(np.roll(join, 1), np.roll(E1, 1), E0)
-    return kn, E0, E1, cells[keep]
+    return kn, E0, E1, cell_k

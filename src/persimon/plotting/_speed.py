@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from persimon.errors import InputError
+from persimon.motion import DrivableProfile
 from persimon.plotting._common import SPEED_CMAP, robot_color, set_equal_limits
 
 if TYPE_CHECKING:
@@ -18,7 +19,7 @@ if TYPE_CHECKING:
     from matplotlib.colorbar import Colorbar
     from matplotlib.lines import Line2D
 
-__all__ = ["SpeedArtists", "plot_speed_profile", "speed_segments", "step_xy"]
+__all__ = ["SpeedArtists", "drivable_xy", "plot_speed_profile", "speed_segments", "step_xy"]
 
 FloatArray = NDArray[np.float64]
 
@@ -80,6 +81,24 @@ def step_xy(breakpoints: ArrayLike, values: ArrayLike) -> tuple[FloatArray, Floa
     return x, y
 
 
+def drivable_xy(motion: DrivableProfile, per_ramp: int = 24) -> tuple[FloatArray, FloatArray]:
+    """Points of ``v_d(s)`` for a line plot: two per cruise piece, ``per_ramp`` per ramp.
+
+    ``v_d = sqrt(v0² + 2 a x)`` is curved on a ramp, so it is sampled there; a cruise piece
+    is drawn by its ends, and a jump (no limit) is the vertical step between one piece's last
+    point and the next one's first (without limits: exactly the cell steps).
+    """
+    xs: list[FloatArray] = []
+    ys: list[FloatArray] = []
+    k = motion.knots
+    for i in range(motion.e0.size):
+        u = np.linspace(0.0, 1.0, 2 if motion.accel[i] == 0.0 else per_ramp)
+        xs.append(k[i] + (k[i + 1] - k[i]) * u)
+        e = motion.e0[i] + (motion.e1[i] - motion.e0[i]) * u
+        ys.append(np.sqrt(np.maximum(e, 0.0)))
+    return np.concatenate(xs), np.concatenate(ys)
+
+
 def speed_segments(
     path: Any, profile: Any, *, max_step: float | None = None
 ) -> tuple[FloatArray, FloatArray]:
@@ -109,7 +128,10 @@ def speed_segments(
         np.concatenate(
             [
                 cum,
-                np.asarray(profile.breakpoints, dtype=np.float64),
+                np.asarray(
+                    profile.knots if hasattr(profile, "knots") else profile.breakpoints,
+                    dtype=np.float64,
+                ),
                 np.arange(0.0, L, step),
                 [L],
             ]
@@ -169,7 +191,10 @@ def plot_speed_profile(
 
     r = _robot_index(scenario, robot)
     rob = scenario.robots[r]
-    profile = solution if hasattr(solution, "speed_at") else solution.robots[r].profile
+    # The motion the robot drives: its cell speeds with the acceleration ramps (if limited).
+    profile = solution if hasattr(solution, "speed_at") else solution.robots[r].motion
+    if not isinstance(profile, DrivableProfile):
+        profile = DrivableProfile(profile)
     if abs(float(profile.length) - float(rob.path.length)) > 1e-6 * max(1.0, rob.path.length):
         msg = (
             f"the speed profile of robot {rob.name!r} is {profile.length:g} m long but its path "
@@ -230,17 +255,18 @@ def plot_speed_profile(
             cbar = path_ax.figure.colorbar(lc, ax=path_ax, label="speed (m/s)")
 
     color = robot_color(r)
-    x, y = step_xy(profile.breakpoints, profile.speed)
-    (speed_line,) = speed_ax.plot(
-        x, y, color=color, lw=2, label=f"v(s), period {profile.period:.4g} s"
-    )
+    x, y = drivable_xy(profile)
+    label = f"v(s), period {profile.period:.4g} s"
+    if profile.limited:
+        label += f", |a| <= {max(profile.peak_accel, profile.peak_decel):.3g} m/s²"
+    (speed_line,) = speed_ax.plot(x, y, color=color, lw=2, label=label)
     lb = np.asarray(limits.breakpoints, dtype=np.float64)
     xl, yl = step_xy(lb, limits.v_min)
     (vmin_line,) = speed_ax.plot(xl, yl, color="0.35", ls="--", lw=1.2, label="v_min")
     xu, yu = step_xy(lb, limits.v_max)
     (vmax_line,) = speed_ax.plot(xu, yu, color="0.35", ls=":", lw=1.5, label="v_max")
     speed_ax.set_xlim(0.0, float(rob.path.length))
-    top = max(vmax_all, float(np.max(profile.speed)))
+    top = max(vmax_all, float(np.max(profile.profile.speed)))
     speed_ax.set_ylim(0.0, 1.12 * top)
     speed_ax.set_xlabel("arc length s (m)")
     speed_ax.set_ylabel("speed (m/s)")
