@@ -212,7 +212,7 @@ def robot_states(
     waiting = np.zeros((t.size, len(trajs)), dtype=bool)
     for r, (robot, tr) in enumerate(zip(scenario.robots, trajs, strict=True)):
         tt = np.clip(t, tr.t[0], tr.t[-1])
-        s = np.interp(tt, tr.t, tr.s)
+        s = tr.position(tt)  # the exact (piecewise-quadratic) motion, not chords
         pos[:, r] = np.asarray(robot.path.point_at(s), dtype=np.float64).reshape(t.size, 2)
         # A stop is a knot interval with no progress; the time is inside one if the knot
         # interval containing it has equal end arc lengths.
