@@ -201,13 +201,120 @@ def run_alone(n_points: int, n_robots: int, count: int) -> dict:
     }
 
 
+# --------------------------------------------------------------------------- acceleration
+
+
+def _with_accel(pb: ControlProblem, accel: float) -> ControlProblem:
+    import dataclasses
+
+    robots = tuple(
+        dataclasses.replace(r, max_accel=np.array([accel]), max_decel=np.array([accel]))
+        for r in pb.robots
+    )
+    return dataclasses.replace(pb, robots=robots)
+
+
+def run_accel(n_points: int, n_robots: int, count: int, accels: list[float]) -> list[dict]:
+    """The acceleration iterations (controllers/_accel.py) against the first stage.
+
+    The first stage is the unconstrained solve of the same problem, measured in the same run
+    (its LP seconds and its whole ``solve``); the acceleration stage's own seconds come from
+    ``stats["acceleration"]`` of the limited solve, so the ratio is iterations / first stage.
+    """
+    paths, xy, p = make_instance(n_points, n_robots)
+    pb = persimon_problem(paths, xy, p, count)
+    t0 = time.perf_counter()
+    free = solve(pb)
+    t_free = time.perf_counter() - t0
+    rows = []
+    for a in accels:
+        t0 = time.perf_counter()
+        sol = solve(_with_accel(pb, a))
+        t_all = time.perf_counter() - t0
+        st = sol.stats["acceleration"]
+        rows.append(
+            {
+                "accel": a,
+                "status": sol.status.value,
+                "margin": sol.stability_margin,
+                "free_margin": free.stability_margin,
+                "start": st["start_value"],
+                "iterations": st["iterations"],
+                "accepted": st["accepted"],
+                "evaluations": st["evaluations"],
+                "accel_s": st["seconds"],
+                "first_stage_s": t_free,
+                "first_lp_s": free.stats.get("lp_seconds", float("nan")),
+                "total_s": t_all,
+                "ratio": st["seconds"] / t_free,
+            }
+        )
+    return rows
+
+
+def run_demo_sweep(accels: list[float]) -> list[tuple[float, float, float, int, float]]:
+    """Margin of the demo scenario against max_accel = max_decel (m/s²)."""
+    import yaml
+
+    from persimon.demo import demo_scenario_text
+    from persimon.scenario import scenario_from_dict
+
+    out = []
+    for a in accels:
+        doc = yaml.safe_load(demo_scenario_text())
+        for r in doc["robots"]:
+            r["speed"].pop("max_accel", None)
+            r["speed"].pop("max_decel", None)
+            if np.isfinite(a):
+                r["speed"]["max_accel"] = a
+                r["speed"]["max_decel"] = a
+        t0 = time.perf_counter()
+        sol = solve(scenario_from_dict(doc), "margin")
+        st = sol.stats.get("acceleration", {})
+        out.append(
+            (a, sol.stability_margin, st.get("start_value", sol.stability_margin),
+             int(st.get("iterations", 0)), time.perf_counter() - t0)
+        )
+    return out
+
+
+def print_accel(args: argparse.Namespace) -> None:
+    size = (2000, 4, 50) if args.quick else (10_000, 4, 100)
+    accels = [0.5, 5.0] if args.quick else [0.2, 0.5, 2.0]
+    n, nr, J = size
+    print(f"\n== acceleration limits: {n:,} points x {nr} robots x {J} cells ==")
+    for r in run_accel(n, nr, J, accels):
+        print(
+            f"max_accel = max_decel = {r['accel']:g} m/s²: margin {r['margin']:.6g} (LP optimum "
+            f"made drivable {r['start']:.6g}, unconstrained {r['free_margin']:.6g}); "
+            f"{r['iterations']} iterations ({r['accepted']} accepted, {r['evaluations']} "
+            f"evaluations) {r['accel_s']:.2f} s = {r['ratio']:.1f}x the first stage "
+            f"({r['first_stage_s']:.2f} s solve, LP {r['first_lp_s']:.2f} s)"
+        )
+    if args.demo_sweep:
+        print("\n== demo scenario: margin against max_accel = max_decel ==")
+        print("max_accel (m/s²) | margin | LP optimum made drivable | iterations | seconds")
+        sweep = [0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 100.0, 1e4, 1e6, float("inf")]
+        for a, m, m0, it, sec in run_demo_sweep(sweep):
+            print(f"{a:g} | {m:.9g} | {m0:.9g} | {it} | {sec:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes (about a minute)")
     ap.add_argument("--samples", type=int, default=2000, help="baseline samples per robot")
     ap.add_argument("--repeat", type=int, default=2, help="best of this many timed runs")
     ap.add_argument("--skip-million", action="store_true", help="skip the 1,000,000-point run")
+    ap.add_argument(
+        "--accel-only", action="store_true", help="only the acceleration-limit section"
+    )
+    ap.add_argument(
+        "--demo-sweep", action="store_true", help="also the demo's margin against max_accel"
+    )
     args = ap.parse_args()
+    if args.accel_only:
+        print_accel(args)
+        return
     if args.quick:
         cmp_size, big = (2000, 4, 50), [(20_000, 4, 100)]
     else:
@@ -247,6 +354,7 @@ def main() -> None:
             f"{r['stats'].get('rows_used')} of {r['stats'].get('rows_distinct')}, "
             f"{r['stats'].get('rounds')} rounds"
         )
+    print_accel(args)
 
 
 if __name__ == "__main__":
