@@ -238,3 +238,14 @@ def test_end_on_a_piece_boundary_after_a_large_t0(limited: bool) -> None:
             assert tr.t[0] == t0
             assert tr.t_end == t0 + dur
             assert np.all(np.diff(tr.t) > 0)
+
+
+def test_equal_neighbouring_cells_make_no_zero_length_piece() -> None:
+    # Two cells of equal speed between slower ones (the runtime's triangle solution): the
+    # ramps meet the boundary with zero length on one side; no knot may repeat.
+    p = SpeedProfile([0.0, 1.4, 2.8, 4.2, 5.6, 7.0], [0.2, 1.0, 1.0, 0.2, 1.0])
+    d = DrivableProfile(p, 2.0, 2.0)
+    assert np.all(np.diff(d.knots) > 0)
+    assert np.all(np.isfinite(d.accel))
+    tr = Trajectory.from_profile(d, 0.3, 50.0)
+    assert max(_knot_errors(tr)) < 1e-9
