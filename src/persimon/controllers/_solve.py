@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from persimon.controllers import _objective_margin, _objective_minmax
 from persimon.controllers._accel import accel_limited, refine
 from persimon.controllers._basis import Basis, build_basis, quadrature_cell_times
-from persimon.controllers._diagnose import diagnose_alone
+from persimon.controllers._diagnose import diagnose_alone, name_points
 from persimon.controllers._highs import Status
 from persimon.controllers._objective import Objective, Optimum, Options
 from persimon.controllers._problem import ControlProblem, RobotProblem
@@ -186,7 +186,7 @@ def solve(
             msg = (
                 f"no drivable plan within the acceleration limits keeps the stability margin "
                 f">= {min_margin:g} field units/s: the best found is {lowest:.6g} at "
-                f"{_name_points(problem, bad)}; raise speed.max_accel / max_decel, or use "
+                f"{name_points(problem, bad)}; raise speed.max_accel / max_decel, or use "
                 "--objective margin to see the best margin"
             )
             return _result(
