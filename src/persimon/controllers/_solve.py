@@ -190,8 +190,8 @@ def solve(
                 "--objective margin to see the best margin"
             )
             return _result(
-                problem, objective, Status.INFEASIBLE, profiles, None, msg, bad, lp_value,
-                min_margin, constant, stats, (bases, coefs),
+                problem, objective, Status.INFEASIBLE, profiles, None, msg, bad, optimum.value,
+                min_margin, constant, stats, (bases, optimum.coefficients),
             )
     stats["seconds"] = time.perf_counter() - t0
     return _verify_and_wrap(problem, objective, profiles, bases, optimum, options, constant, stats)
