@@ -3,6 +3,7 @@
 from persimon.sim._events import covered_intervals
 from persimon.sim._files import load_simulation, write_simulation
 from persimon.sim._fixed_step import simulate_fixed_step
+from persimon.sim._kalman import kalman_lap_peaks, riccati_step, simulate_kalman_arrays
 from persimon.sim._result import SimulationResult
 from persimon.sim._simulate import simulate, simulate_arrays
 from persimon.sim._steady import SteadyState, multi_robot_peak_bound, steady_state_peak
@@ -11,11 +12,14 @@ __all__ = [
     "SimulationResult",
     "SteadyState",
     "covered_intervals",
+    "kalman_lap_peaks",
     "load_simulation",
     "multi_robot_peak_bound",
+    "riccati_step",
     "simulate",
     "simulate_arrays",
     "simulate_fixed_step",
+    "simulate_kalman_arrays",
     "steady_state_peak",
     "write_simulation",
 ]
