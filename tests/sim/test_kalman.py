@@ -34,8 +34,9 @@ _P_HI = _P_LO + 8.0
 
 
 def test_hand_derived_constants() -> None:
-    assert _P_LO == pytest.approx(1.0297631918, abs=1e-10)
-    assert _P_HI == pytest.approx(9.0297631918, abs=1e-10)
+    lo, hi = _P_LO, _P_HI
+    assert lo == pytest.approx(1.0297631918, abs=1e-10)
+    assert hi == pytest.approx(9.0297631918, abs=1e-10)
 
 
 def test_lap_peaks_hand_derived() -> None:
@@ -75,11 +76,14 @@ def _ivp(P0: float, W: float, pieces: list[tuple[float, float]]) -> float:
         (1e-3, 5.0, [(0.01, 100.0), (10.0, 0.0), (0.3, 100.0)]),
     ],
 )
-def test_riccati_step_against_solve_ivp(P0: float, W: float, pieces: list[tuple[float, float]]) -> None:
+def test_riccati_step_against_solve_ivp(
+    P0: float, W: float, pieces: list[tuple[float, float]]
+) -> None:
     P = P0
     for dur, info in pieces:
         P = float(riccati_step(P, W, info, dur))
-    assert P == pytest.approx(_ivp(P0, W, pieces), rel=1e-9)
+    got = P
+    assert got == pytest.approx(_ivp(P0, W, pieces), rel=1e-9)
 
 
 def test_two_robots_information_adds_against_solve_ivp() -> None:

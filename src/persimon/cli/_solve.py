@@ -25,9 +25,13 @@ def solve_command(
     scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Solution file to write (JSON).")],
     objective: Annotated[
-        str,
-        typer.Option("--objective", help="margin (any number of robots) or minmax (one robot)."),
-    ] = "margin",
+        str | None,
+        typer.Option(
+            "--objective",
+            help="margin (any number of robots) or minmax (one robot); variance (one robot, "
+            "the default for field.model: kalman). Default: margin.",
+        ),
+    ] = None,
     min_margin: Annotated[
         float,
         typer.Option(
@@ -79,6 +83,8 @@ def solve_command(
     production rates the robots tolerate), any number of robots; each robot
     runs its own controller with its own period, no communication needed.
     minmax: minimise the steady-state peak field of one robot.
+    variance: for a scenario with field.model: kalman, minimise the certified
+    steady-state peak of the variance (theory §8), one robot.
 
     Exit status 2 for invalid input, 3 if no controller within the speed
     limits keeps every point bounded (the message names the points and the
@@ -107,8 +113,26 @@ def solve_command(
         raise InputError(msg)
     check_suffix(output, (".json",))
     sc = load_scenario(scenario)
-    check_coverable(sc)
-    if avoid_collisions:
+    kalman = sc.field_model.is_kalman
+    objective = objective or ("variance" if kalman else "margin")
+    if kalman != (objective == "variance"):
+        msg = (
+            f"--objective {objective} does not apply to this scenario's field "
+            f"(field.model: {sc.field_model.model}); use "
+            + ("--objective variance" if kalman else "margin or minmax (variance needs "
+               "field.model: kalman)")
+        )
+        raise InputError(msg)
+    if not kalman:
+        check_coverable(sc)
+    if kalman:
+        if avoid_collisions or min_margin != 0.0:
+            msg = "--avoid-collisions and --min-margin apply to the linear field, not variance"
+            raise InputError(msg)
+        from persimon.controllers import solve_kalman
+
+        sol = solve_kalman(sc, basis=basis, count=count, degree=degree)
+    elif avoid_collisions:
         if objective != "margin" or basis is not None or degree is not None:
             msg = (
                 "--avoid-collisions plans the margin objective on each robot's own basis "
@@ -166,6 +190,15 @@ def solve_command(
             + ", ".join(f"{n} {w:.3g} s" for n, w in waiting.items())
             + f"; nominal margin without waiting {_fmt(sol.stats.get('nominal_margin'))}"
         )
+    if kalman:
+        st = sol.stats
+        console.print(
+            f"certified steady-state variance peak: {_fmt(sol.predicted_max_field)} "
+            f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)}; the linear "
+            f"field's margin controller: {_fmt(st['start_peaks'].get('linear_margin_controller'))})"
+            f"; {st['accepted_steps']} accepted SLP steps"
+        )
+        return
     console.print(
         f"{'guaranteed ' if waiting else ''}stability margin: {_fmt(sol.stability_margin)} "
         f"field units/s (constant max speed: {_fmt(cs.stability_margin if cs else None)})"

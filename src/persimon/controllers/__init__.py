@@ -10,6 +10,7 @@
 
 from persimon.controllers._basis import Basis, build_basis
 from persimon.controllers._highs import Status
+from persimon.controllers._kalman import solve_kalman
 from persimon.controllers._problem import ControlProblem, RobotProblem
 from persimon.controllers._solution import (
     ConstantSpeedComparison,
@@ -41,6 +42,7 @@ __all__ = [
     "load_solution",
     "point_slack",
     "solve",
+    "solve_kalman",
     "stability_margin",
     "steady_state_peak",
     "write_solution",

@@ -10,12 +10,20 @@ speed limits and controller bases. :func:`load_scenario` validates it (one-line
 from persimon.scenario._check import check_coverable
 from persimon.scenario._dump import dump_scenario, scenario_to_dict
 from persimon.scenario._load import load_scenario, scenario_from_dict
-from persimon.scenario._model import AvoidanceSettings, BasisSpec, Points, Robot, Scenario
+from persimon.scenario._model import (
+    AvoidanceSettings,
+    BasisSpec,
+    FieldModel,
+    Points,
+    Robot,
+    Scenario,
+)
 from persimon.scenario._speed import SpeedLimits
 
 __all__ = [
     "AvoidanceSettings",
     "BasisSpec",
+    "FieldModel",
     "Points",
     "Robot",
     "Scenario",

@@ -104,7 +104,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     """
     pts = scenario.points
     a = scenario.avoidance
-    return {
+    out: dict[str, Any] = {
         "points": {"xy": pts.xy.tolist(), "production": pts.production.tolist()},
         "robots": [_robot_dict(r) for r in scenario.robots],
         "avoidance": {
@@ -113,6 +113,16 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             "reaction_latency": a.reaction_latency,
         },
     }
+    fm = scenario.field_model
+    if fm.is_kalman:
+        assert fm.process_noise is not None
+        assert fm.measurement_noise is not None
+        out["field"] = {
+            "model": "kalman",
+            "process_noise": fm.process_noise.tolist(),
+            "measurement_noise": fm.measurement_noise.tolist(),
+        }
+    return out
 
 
 def dump_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:

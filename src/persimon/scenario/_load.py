@@ -12,11 +12,19 @@ from typing import Any
 
 import numpy as np
 import yaml
+from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from persimon.errors import InputError, ScenarioError
 from persimon.scenario._messages import show, validation_message
-from persimon.scenario._model import AvoidanceSettings, BasisSpec, Points, Robot, Scenario
+from persimon.scenario._model import (
+    AvoidanceSettings,
+    BasisSpec,
+    FieldModel,
+    Points,
+    Robot,
+    Scenario,
+)
 from persimon.scenario._schema import (
     PathSchema,
     PointsSchema,
@@ -81,6 +89,9 @@ _Loader.add_implicit_resolver(
     ),
     list("-+0123456789."),
 )
+
+
+FloatArray = NDArray[np.float64]
 
 
 def _json_object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
@@ -234,7 +245,31 @@ def _build(schema: ScenarioSchema, base: Path, source: str | None) -> Scenario:
         braking_deceleration=a.braking_deceleration,
         reaction_latency=a.reaction_latency,
     )
-    return Scenario(points=points, robots=tuple(robots), avoidance=avoidance, source=source)
+    f = schema.field
+    if f.model == "linear" and (f.process_noise is not None or f.measurement_noise is not None):
+        msg = (
+            "field.process_noise and field.measurement_noise apply to field.model: kalman "
+            "only (got model: linear)"
+        )
+        raise ScenarioError(msg)
+
+    def per_point(v: float | list[float] | None, name: str) -> FloatArray | None:
+        if v is None:
+            return None
+        a = np.asarray(v, dtype=np.float64)
+        if a.ndim == 0:
+            return np.full(n, float(a))
+        if a.shape != (n,):
+            msg = f"field.{name}: expected a number or one value per point, {n} (got {a.size})"
+            raise ScenarioError(msg)
+        return a
+
+    field_model = FieldModel(
+        f.model, per_point(f.process_noise, "process_noise"),
+        per_point(f.measurement_noise, "measurement_noise"),
+    )
+    return Scenario(points=points, robots=tuple(robots), avoidance=avoidance, source=source,
+                    field_model=field_model)
 
 
 def _resolve_file(base: Path, name: str) -> Path:

@@ -177,6 +177,48 @@ class Robot:
 
 
 @dataclass(frozen=True, eq=False)
+class FieldModel:
+    """The field the points carry (theory §1 linear, §8 Kalman variance).
+
+    Parameters
+    ----------
+    model : {"linear", "kalman"}
+        ``linear``: production and consumption (dust). ``kalman``: the variance of a random
+        walk at each point, ``dP/dt = W − Σ_r P² / V_r`` while covered.
+    process_noise : ndarray (N,), optional
+        ``W`` (variance / s, >= 0), kalman only.
+    measurement_noise : ndarray (N,), optional
+        ``V`` (variance · s, > 0), the same for every robot, kalman only.
+    """
+
+    model: str = "linear"
+    process_noise: FloatArray | None = None
+    measurement_noise: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        if self.model not in ("linear", "kalman"):
+            msg = f"field.model must be 'linear' or 'kalman' (got {self.model!r})"
+            raise ScenarioError(msg)
+        if self.model == "kalman":
+            for name in ("process_noise", "measurement_noise"):
+                if getattr(self, name) is None:
+                    msg = (
+                        f"field.{name} is required with field.model: kalman (a number or one "
+                        "value per point)"
+                    )
+                    raise ScenarioError(msg)
+        for name in ("process_noise", "measurement_noise"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, frozen(np.asarray(v, dtype=np.float64)))
+
+    @property
+    def is_kalman(self) -> bool:
+        """True for the Kalman variance field."""
+        return self.model == "kalman"
+
+
+@dataclass(frozen=True, eq=False)
 class Scenario:
     """A complete, validated scenario: points, robots, avoidance settings.
 
@@ -191,12 +233,15 @@ class Scenario:
     avoidance : AvoidanceSettings
     source : str or None
         The file the scenario came from (for messages and reports), if any.
+    field_model : FieldModel
+        The linear field (default) or the Kalman variance field (theory §8).
     """
 
     points: Points
     robots: tuple[Robot, ...]
     avoidance: AvoidanceSettings = field(default_factory=AvoidanceSettings)
     source: str | None = None
+    field_model: FieldModel = field(default_factory=FieldModel)
     _coverage: tuple[CoverageArcs, ...] | None = field(
         default=None, init=False, repr=False, compare=False
     )
@@ -223,6 +268,12 @@ class Scenario:
                 )
                 raise ScenarioError(msg)
         object.__setattr__(self, "robots", robots)
+        fm = self.field_model
+        for name in ("process_noise", "measurement_noise"):
+            v = getattr(fm, name)
+            if v is not None and v.shape != (n,):
+                msg = f"field.{name}: expected one value per point, {n} (got {v.size})"
+                raise ScenarioError(msg)
 
     @property
     def n_points(self) -> int:

@@ -323,7 +323,20 @@ class AvoidanceSchema(_Model):
     reaction_latency: Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("s"))] = 0.1
 
 
+NoiseRate = Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("variance/s"))]
+NoiseIntensity = Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("variance·s"))]
+
+
+class FieldSchema(_Model):
+    """Which field the points carry: the linear (dust) field or the Kalman variance field."""
+
+    model: Literal["linear", "kalman"] = "linear"
+    process_noise: NoiseRate | list[NoiseRate] | None = None
+    measurement_noise: NoiseIntensity | list[NoiseIntensity] | None = None
+
+
 class ScenarioSchema(_Model):
     points: PointsSchema
     robots: Annotated[list[RobotSchema], Field(min_length=1)]
     avoidance: AvoidanceSchema = AvoidanceSchema()
+    field: FieldSchema = FieldSchema()

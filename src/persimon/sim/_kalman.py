@@ -78,7 +78,8 @@ def _per_point(value: ArrayLike, n: int, what: str, positive: bool = False) -> F
     ok = np.isfinite(a) & ((a > 0) if positive else (a >= 0))
     if not np.all(ok):
         i = int(np.flatnonzero(~ok)[0])
-        msg = f"{what} at points[{i}] must be finite and {'> 0' if positive else '>= 0'} (got {a[i]})"
+        bound = "> 0" if positive else ">= 0"
+        msg = f"{what} at points[{i}] must be finite and {bound} (got {a[i]})"
         raise InputError(msg)
     return a
 
@@ -314,7 +315,7 @@ def _integrate_block(
         dt = np.maximum(T[:, j] - t_now, 0.0)
         P = riccati_step(P, Wb, I_now, dt)
         t_now = np.maximum(t_now, T[:, j])
-        better = P > pk
+        better = pk < P
         pk[better] = P[better]
         pkt[better] = t_now[better]
         lev = Ilev[:, j]
@@ -332,7 +333,7 @@ def _integrate_block(
                     snaps[which, lo + rows] = P[rows]
     P = riccati_step(P, Wb, I_now, np.maximum(t1 - t_now, 0.0))
     final[lo:hi] = P
-    better = P > pk
+    better = pk < P
     pk[better] = P[better]
     pkt[better] = t1
 
@@ -370,7 +371,7 @@ def kalman_lap_peaks(
     """
     N = len(arc_times)
     W = np.broadcast_to(np.asarray(process_noise, dtype=np.float64), (N,))
-    I = np.broadcast_to(np.asarray(info, dtype=np.float64), (N,))
+    inf_ = np.broadcast_to(np.asarray(info, dtype=np.float64), (N,))
     peak = np.empty(N)
     trough = np.empty(N)
     for i, (en, ex) in enumerate(arc_times):
@@ -386,7 +387,7 @@ def kalman_lap_peaks(
         M = np.eye(2)
         for g_, c_ in zip(np.roll(gaps, 1), covs, strict=True):
             M = _mat(W[i], 0.0, g_) @ M
-            M = _mat(W[i], I[i], c_) @ M
+            M = _mat(W[i], inf_[i], c_) @ M
             M /= np.abs(M).max()
         # Fixed point of P ↦ (a P + b)/(c P + d): c P² + (d − a) P − b = 0, the root >= 0.
         a, b, c, d = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
@@ -401,7 +402,7 @@ def kalman_lap_peaks(
         for g_, c_ in zip(np.roll(gaps, 1), covs, strict=True):
             P = float(riccati_step(P, W[i], 0.0, g_))
             hi = max(hi, P)
-            P = float(riccati_step(P, W[i], I[i], c_))
+            P = float(riccati_step(P, W[i], inf_[i], c_))
             lo = min(lo, P)
         peak[i], trough[i] = hi, lo
     return peak, trough

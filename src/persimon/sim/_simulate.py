@@ -315,6 +315,23 @@ def simulate(
     """
     names, trs = as_trajectories(scenario, motion, float(duration), from_rest=from_rest)
     arcs = scenario.coverage()
+    fm = getattr(scenario, "field_model", None)
+    if fm is not None and fm.is_kalman:
+        # The variance field (theory §8): no production, no deposits; the initial field is
+        # the initial variance.
+        if true_production is not None or random_production is not None:
+            msg = (
+                "--true-production and --random-production apply to the linear field; this "
+                "scenario has field.model: kalman (set field.process_noise instead)"
+            )
+            raise InputError(msg)
+        from persimon.sim._kalman import simulate_kalman_arrays
+
+        return simulate_kalman_arrays(
+            arcs, trs, duration, process_noise=fm.process_noise,
+            measurement_noise=fm.measurement_noise, initial_variance=initial_field,
+            samples=samples, snapshot_times=snapshot_times, names=names,
+        )
     c = np.stack([np.asarray(r.consumption, dtype=np.float64) for r in scenario.robots])
     return simulate_arrays(
         arcs, c, scenario.points.production, trs, duration, initial_field=initial_field,

@@ -1,0 +1,60 @@
+"""``persimon solve/simulate`` on a Kalman scenario, end to end through the CLI."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+DOC = {
+    "points": {"xy": [[2.0, 0.0], [0.5, 0.2]], "production": 0.0},
+    "robots": [{"name": "r", "path": {"waypoints": [[0, 0], [4, 0], [4, 4], [0, 4]]},
+                "footprint": {"radius": 1.0}, "consumption": 1.0,
+                "speed": {"min": 0.1, "max": 1.0}, "basis": {"kind": "rectangular", "count": 16}}],
+    "field": {"model": "kalman", "process_noise": [1.0, 0.2], "measurement_noise": 100.0},
+}
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "persimon", *args], capture_output=True,
+                          text=True, timeout=120, check=False)
+
+
+def test_solve_and_simulate(tmp_path: Path) -> None:
+    scen = tmp_path / "k.yaml"
+    scen.write_text(yaml.safe_dump(DOC))
+    sol = tmp_path / "sol.json"
+    p = _run("solve", str(scen), "-o", str(sol))
+    assert p.returncode == 0, p.stderr
+    assert "certified steady-state variance peak" in p.stdout
+    doc = json.loads(sol.read_text())
+    assert doc["objective"] == "variance"
+    peak = doc["predicted_max_field"]
+    sim = tmp_path / "sim.json"
+    p = _run("simulate", str(scen), "--solution", str(sol), "--duration", "2000", "-o", str(sim))
+    assert p.returncode == 0, p.stderr
+    out = json.loads(sim.read_text())
+    assert out["peak_field"] <= peak * (1 + 1e-12)
+    assert abs(out["peak_field"] - peak) <= 1e-7 * peak
+
+
+def test_wrong_objective_and_options(tmp_path: Path) -> None:
+    scen = tmp_path / "k.yaml"
+    scen.write_text(yaml.safe_dump(DOC))
+    for extra, text in ((["--objective", "margin"], "does not apply"),
+                        (["--avoid-collisions"], "apply to the linear field")):
+        p = _run("solve", str(scen), "-o", str(tmp_path / "s.json"), *extra)
+        assert p.returncode == 2
+        assert p.stderr.startswith("persimon: error:")
+        assert text in p.stderr
+        assert not (tmp_path / "s.json").exists()
+    lin = dict(DOC)
+    del lin["field"]
+    (tmp_path / "l.yaml").write_text(yaml.safe_dump(lin))
+    p = _run("solve", str(tmp_path / "l.yaml"), "-o", str(tmp_path / "s.json"),
+             "--objective", "variance")
+    assert p.returncode == 2
+    assert "variance needs field.model: kalman" in p.stderr
