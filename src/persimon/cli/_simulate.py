@@ -89,12 +89,13 @@ def parse_true_production(text: str, design: np.ndarray) -> np.ndarray:
 @command("simulate")
 def simulate_command(
     scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
-    solution: Annotated[Path, typer.Option(
-        "--solution", help="Solution file (JSON); only robots[].name/breakpoints/speed are "
-                           "required, so hand-written speed profiles work.")],
     duration: Annotated[float, typer.Option("--duration", help="Simulated time in seconds.")],
     output: Annotated[Path, typer.Option(
         "--output", "-o", help="Simulation file to write (.json, or .npz for large runs).")],
+    solution: Annotated[Path | None, typer.Option(
+        "--solution", help="Solution file (JSON); only robots[].name/breakpoints/speed are "
+                           "required, so hand-written speed profiles work. Required unless "
+                           "--adaptive.")] = None,
     initial_field: Annotated[str, typer.Option(
         "--initial-field", help="Field at t = 0: a constant or a file with one value per "
                                 "point (CSV, JSON list, .npy).")] = "0",
@@ -122,6 +123,22 @@ def simulate_command(
                             "limits (default: already in its periodic motion at t = 0).")] = False,
     progress: Annotated[bool | None, typer.Option(
         "--progress/--no-progress", help="Progress bar (default: on for long runs).")] = None,
+    adaptive: Annotated[bool, typer.Option(
+        "--adaptive", help="Learn the production rate on line from what the robots observe "
+        "and re-solve the margin LP every --replan-every laps, starting from --prior "
+        "(theory §9).")] = False,
+    prior: Annotated[str | None, typer.Option(
+        "--prior", help="--adaptive: the robots' initial production estimate, scale:K (K "
+        "times the scenario's) or a per-point file.")] = None,
+    replan_every: Annotated[float, typer.Option(
+        "--replan-every", help="--adaptive: laps (of the slowest robot) between re-plans.")
+    ] = 1.0,
+    observation_noise: Annotated[float, typer.Option(
+        "--observation-noise", help="--adaptive: standard deviation of each observed "
+        "field increment (field units).")] = 0.0,
+    forgetting: Annotated[float, typer.Option(
+        "--forgetting", help="--adaptive: forgetting factor in (0, 1] per re-plan interval.")
+    ] = 1.0,
 ) -> None:
     """Simulate the field exactly, event to event, under the given speed profiles.
 
@@ -141,7 +158,7 @@ def simulate_command(
     if snapshots < 0 or snapshots == 1:
         msg = f"--snapshots must be 0 (none) or >= 2 (got {snapshots})"
         raise InputError(msg)
-    if seed is not None and random_production is None:
+    if seed is not None and random_production is None and not adaptive:
         # Deterministic production has nothing to seed: the seed would be silently ignored.
         msg = f"--seed {seed} needs --random-production K (the production is deterministic)"
         raise InputError(msg)
@@ -156,6 +173,21 @@ def simulate_command(
             "--from-rest cannot be combined with --avoid-collisions yet (the supervisor plans "
             "from the periodic motion); drop one of them"
         )
+        raise InputError(msg)
+    if adaptive or prior is not None:
+        from persimon.cli._adaptive import run_adaptive
+
+        run_adaptive(
+            scenario, solution, duration, output, adaptive=adaptive, prior=prior,
+            replan_every=replan_every, noise=observation_noise, forgetting=forgetting,
+            seed=seed, true_production=true_production, initial_field=initial_field,
+            conflicting={"--random-production": random_production is not None,
+                         "--avoid-collisions": avoid_collisions, "--snapshots": snapshots > 0,
+                         "--npz": npz is not None},
+        )
+        return
+    if solution is None:
+        msg = "--solution is required (a solution file from persimon solve) unless --adaptive"
         raise InputError(msg)
     sc = load_scenario(scenario)
     profiles, motions = _load_profiles(solution, sc)

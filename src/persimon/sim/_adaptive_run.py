@@ -1,0 +1,179 @@
+"""``simulate_adaptive``: robots that learn the production rate and re-plan (theory §9)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from persimon.errors import InputError, SolverError
+from persimon.motion import Trajectory
+from persimon.sim._adaptive import ProductionEstimator, observe_linear
+from persimon.sim._result import SimulationResult
+from persimon.sim._simulate import field_inputs, simulate_arrays
+
+__all__ = ["simulate_adaptive"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _continue(profile: Any, s: float, duration: float, t0: float) -> Trajectory:
+    """The profile's motion from unwrapped arc length ``s`` at ``t0`` (laps kept in ``s``)."""
+    L = float(profile.length)
+    laps = np.floor(s / L)
+    rest = s - laps * L
+    if rest >= L * (1 - 1e-12):  # a lap boundary reached up to rounding
+        laps, rest = laps + 1, 0.0
+    tr = Trajectory.from_profile(profile, start=rest, duration=duration, t0=t0)
+    return Trajectory(tr.t, tr.s + laps * L, L, tr.v, tr.a)
+
+
+def simulate_adaptive(
+    scenario: Any,
+    prior: ArrayLike,
+    duration: float,
+    *,
+    replan_every: float = 1.0,
+    true_production: ArrayLike | None = None,
+    noise: float = 0.0,
+    forgetting: float = 1.0,
+    basis: ArrayLike | None = None,
+    seed: int | None = None,
+    initial_field: ArrayLike = 0.0,
+    samples_per_segment: int = 50,
+    max_segments: int | None = None,
+) -> SimulationResult:
+    """Exact simulation of robots that estimate ``p`` on line and re-solve the margin LP.
+
+    The robots start with the controllers the margin LP gives for ``prior``. After every
+    ``replan_every`` laps (of the slowest robot) they update the estimate from what they
+    observed (:class:`ProductionEstimator`; observations ``z = p · gap + noise·N(0, 1)``)
+    and re-solve the LP with it; a re-plan that finds no stabilising controller for the
+    estimate keeps the previous one (recorded). The field itself is the true one
+    (``true_production``, default the scenario's), integrated exactly.
+
+    Returns
+    -------
+    SimulationResult
+        The whole run; ``metadata["adaptive"]`` records every re-plan (time, status, the
+        margin the LP expected under ``p̂`` and the true margin of the controller under the
+        true ``p``) and ``p̂`` after every update (``estimate_times``, ``estimates``).
+    """
+    from persimon.controllers import ControlProblem, Status, point_slack, solve
+    from persimon.controllers._verify import counted_points
+
+    if getattr(scenario, "field_model", None) is not None and scenario.field_model.is_kalman:
+        msg = "--adaptive estimates the production of the linear field (got field.model: kalman)"
+        raise InputError(msg)
+    duration = float(duration)
+    if not (np.isfinite(duration) and duration > 0):
+        msg = f"--duration must be a time > 0 s (got {duration})"
+        raise InputError(msg)
+    if not (np.isfinite(replan_every) and replan_every > 0):
+        msg = f"--replan-every must be a number of laps > 0 (got {replan_every})"
+        raise InputError(msg)
+    if not (np.isfinite(noise) and noise >= 0):
+        msg = f"--observation-noise must be >= 0 field units (got {noise})"
+        raise InputError(msg)
+    arcs = scenario.coverage()
+    N = scenario.n_points
+    c = np.stack([np.asarray(r.consumption, dtype=np.float64) for r in scenario.robots])
+    z0, p_true = field_inputs(N, scenario.points.production, initial_field, true_production)
+    p_prior = np.asarray(prior, dtype=np.float64)
+    est = ProductionEstimator(p_prior, None if basis is None else np.asarray(basis), forgetting)
+    rng = np.random.default_rng(seed)
+    base = ControlProblem.from_scenario(scenario)
+    mask = counted_points(base)
+
+    def plan(p_hat: FloatArray) -> tuple[Any, float, float]:
+        sol = solve(dataclasses.replace(base, production=p_hat), "margin")
+        if sol.status is not Status.OPTIMAL:
+            return None, float("nan"), float("nan")
+        true = point_slack(dataclasses.replace(base, production=p_true), list(sol.profiles))
+        return sol.profiles, sol.stability_margin, float(np.min(true[mask]))
+
+    profiles, m_hat, m_true = plan(p_prior)
+    if profiles is None:
+        msg = (
+            "no stabilising controller exists for the prior production (--prior); start from "
+            "a prior the robots can keep bounded"
+        )
+        raise SolverError(msg)
+    replans: list[dict[str, Any]] = [
+        {"t": 0.0, "status": "optimal", "margin_estimated": m_hat, "margin_true": m_true,
+         "periods": [p.period for p in profiles]}
+    ]
+    est_times: list[float] = [0.0]
+    estimates: list[list[float]] = [p_prior.tolist()]
+    names = tuple(r.name for r in scenario.robots)
+    s_now = [float(r.start) for r in scenario.robots]
+    t = 0.0
+    Z = z0
+    parts: list[list[Trajectory]] = [[] for _ in names]
+    times, maxf = [], []
+    peak = z0.copy()
+    n_events = 0
+    left: tuple[FloatArray, FloatArray] | None = None
+    segments = 0
+    while t < duration * (1 - 1e-12) and (max_segments is None or segments < max_segments):
+        segments += 1
+        seg = min(replan_every * max(p.period for p in profiles), duration - t)
+        trs = [_continue(p, s, seg, t) for p, s in zip(profiles, s_now, strict=True)]
+        res = simulate_arrays(arcs, c, p_true, trs, seg, t_start=t, initial_field=Z,
+                              samples=samples_per_segment, names=names)
+        Z_obs, _, obs, left = observe_linear(arcs, c, p_true, trs, t, t + seg, Z, left)
+        scale = max(1.0, float(np.max(res.final_field, initial=0.0)))
+        if np.max(np.abs(Z_obs - res.final_field), initial=0.0) > 1e-9 * scale:
+            msg = "internal check failed: the observing integrator disagrees with simulate"
+            raise SolverError(msg)
+        if noise > 0 and obs.z.size:
+            obs = dataclasses.replace(obs, z=obs.z + noise * rng.standard_normal(obs.z.size))
+        est.update(obs)
+        times.append(res.times)
+        maxf.append(res.max_field)
+        peak = np.maximum(peak, res.peak_per_point)
+        n_events += res.n_coverage_events
+        for k, tr in enumerate(res.trajectories):
+            parts[k].append(tr)
+        Z = res.final_field
+        s_now = [float(tr.s[-1]) for tr in res.trajectories]
+        t += seg
+        p_hat = est.estimate()
+        est_times.append(t)
+        estimates.append(p_hat.tolist())
+        if t >= duration * (1 - 1e-12) or (max_segments is not None and segments >= max_segments):
+            break
+        new, m_hat, m_true = plan(p_hat)
+        replans.append({"t": t, "status": "optimal" if new is not None else "kept previous",
+                        "margin_estimated": m_hat, "margin_true": m_true,
+                        "periods": [p.period for p in (new or profiles)]})
+        if new is not None:
+            profiles = new
+    all_t = np.concatenate(times)
+    all_m = np.concatenate(maxf)
+    keep = np.concatenate([[True], np.diff(all_t) > 0])
+    return SimulationResult(
+        duration=t,
+        peak_field=float(peak.max(initial=0.0)),
+        final_field=Z,
+        peak_per_point=peak,
+        times=all_t[keep],
+        max_field=all_m[keep],
+        robot_names=names,
+        trajectories=tuple(Trajectory.concatenate(p) for p in parts),
+        n_coverage_events=n_events,
+        metadata={
+            "production": "deterministic",
+            "adaptive": {
+                "replan_every_laps": replan_every,
+                "observation_noise": noise,
+                "forgetting": forgetting,
+                "seed": seed,
+                "replans": replans,
+                "estimate_times": est_times,
+                "estimates": estimates,
+            },
+        },
+    )
