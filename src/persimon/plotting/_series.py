@@ -61,12 +61,14 @@ def plot_max_field(
             t, m, color=color, ls=ls, lw=1.6, label=f"{label} (peak {float(np.max(m)):.4g})"
         )
         lines.append(line)
+    # The Kalman model's field is a variance (theory §8): say so on the same figure.
+    what = "variance" if getattr(sim_optimal, "metadata", {}).get("field") == "kalman" else "field"
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("max field over points")
+    ax.set_ylabel(f"max {what} over points")
     ax.set_ylim(bottom=0.0)
     ax.set_xlim(left=0.0)
     ax.grid(alpha=0.3)
-    ax.set_title("Largest field value over time")
+    ax.set_title(f"Largest {what} value over time")
     ax.legend(loc="best", fontsize="small")
     return MaxFieldArtists(ax, tuple(lines))
 
