@@ -61,3 +61,10 @@ def test_round_trip(tmp_path, suffix: str) -> None:
     back = load_scenario(dump_scenario(sc, tmp_path / f"s{suffix}"))
     np.testing.assert_array_equal(back.field_model.process_noise, [0.5, 1.0])
     np.testing.assert_array_equal(back.field_model.measurement_noise, [2.0, 3.0])
+
+
+def test_process_noise_as_bumps() -> None:
+    sc = scenario_from_dict(_with({"model": "kalman", "measurement_noise": 1.0, "process_noise": {
+        "base": 0.1, "bumps": [{"center": [0.0, 0.0], "sigma": 1.0, "amplitude": 2.0}]}}))
+    # base + 2 exp(-d²/2): d = 0 → 2.1, d = 1 → 0.1 + 2 e^{-1/2}
+    np.testing.assert_allclose(sc.field_model.process_noise, [2.1, 0.1 + 2 * np.exp(-0.5)])

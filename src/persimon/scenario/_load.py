@@ -253,9 +253,18 @@ def _build(schema: ScenarioSchema, base: Path, source: str | None) -> Scenario:
         )
         raise ScenarioError(msg)
 
-    def per_point(v: float | list[float] | None, name: str) -> FloatArray | None:
+    def per_point(v: float | list[float] | ProductionFieldSchema | None,
+                  name: str) -> FloatArray | None:
         if v is None:
             return None
+        if isinstance(v, ProductionFieldSchema):  # base + Gaussian bumps, as for production
+            a = bump_production(points.xy, v.base, [(b.center, b.sigma, b.amplitude)
+                                                    for b in v.bumps])
+            if np.any(a < 0):
+                i = int(np.argmin(a))
+                msg = f"field.{name}.bumps: negative at points[{i}] (got {a[i]:.4g}); must be >= 0"
+                raise ScenarioError(msg)
+            return a
         a = np.asarray(v, dtype=np.float64)
         if a.ndim == 0:
             return np.full(n, float(a))

@@ -331,7 +331,7 @@ class FieldSchema(_Model):
     """Which field the points carry: the linear (dust) field or the Kalman variance field."""
 
     model: Literal["linear", "kalman"] = "linear"
-    process_noise: NoiseRate | list[NoiseRate] | None = None
+    process_noise: NoiseRate | list[NoiseRate] | ProductionFieldSchema | None = None
     measurement_noise: NoiseIntensity | list[NoiseIntensity] | None = None
 
 
