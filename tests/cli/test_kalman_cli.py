@@ -58,3 +58,39 @@ def test_wrong_objective_and_options(tmp_path: Path) -> None:
              "--objective", "variance")
     assert p.returncode == 2
     assert "variance needs field.model: kalman" in p.stderr
+
+
+LINEAR = {
+    "points": {"xy": [[2.0, 0.0], [0.5, 0.2], [3.6, 2.0]], "production": [0.05, 0.02, 0.03]},
+    "robots": [{"name": "r", "path": {"waypoints": [[0, 0], [4, 0], [4, 4], [0, 4]]},
+                "footprint": {"radius": 1.0}, "consumption": 1.0,
+                "speed": {"min": 0.1, "max": 1.0}, "basis": {"kind": "rectangular", "count": 16}}],
+}
+
+
+def test_simulate_adaptive_cli(tmp_path: Path) -> None:
+    scen = tmp_path / "s.yaml"
+    scen.write_text(yaml.safe_dump(LINEAR))
+    out = tmp_path / "a.json"
+    p = _run("simulate", str(scen), "--adaptive", "--prior", "scale:0.8", "--duration", "400",
+             "--true-production", "scale:1.1", "-o", str(out))
+    assert p.returncode == 0, p.stderr
+    md = json.loads(out.read_text())["metadata"]["adaptive"]
+    est = md["estimates"][-1]
+    # every point has an uncovered gap: learnt exactly (noise-free)
+    assert max(abs(e - 1.1 * q) for e, q in zip(est, LINEAR["points"]["production"],
+                                                strict=True)) < 1e-9
+    assert "re-plans" in p.stdout
+    for extra, text in ((["--prior", "scale:1"], "needs --adaptive"),
+                        (["--adaptive"], "needs --prior"),
+                        (["--adaptive", "--prior", "scale:1", "--random-production", "2"],
+                         "cannot be combined"),
+                        (["--adaptive", "--prior", "scale:x"], "scale:K needs a number"),
+                        (["--adaptive", "--prior", "scale:1", "--forgetting", "0"],
+                         "--forgetting must be in (0, 1]")):
+        bad = tmp_path / "b.json"
+        p = _run("simulate", str(scen), "--duration", "100", "-o", str(bad), *extra)
+        assert p.returncode == 2, (extra, p.stderr)
+        assert p.stderr.startswith("persimon: error:")
+        assert text in p.stderr, p.stderr
+        assert not bad.exists()

@@ -133,5 +133,62 @@ def test_estimator_basis_nnls_recovers_weights() -> None:
     p = Phi @ theta
     est = ProductionEstimator(np.zeros(60), Phi, forgetting=0.9)
     gaps = rng.uniform(1, 5, 60)
-    est.update(Observations(np.arange(60), np.zeros(60), gaps, p * gaps, np.zeros(60, np.intp)))
+    zero = np.zeros(60, np.intp)
+    est.update(Observations(np.arange(60), np.zeros(60), gaps, p * gaps, zero, zero))
     np.testing.assert_allclose(est.estimate(), p, rtol=1e-7)
+
+
+def _two_robot_doc() -> dict:
+    # Two circles of radius 2 whose footprints overlap around x = 1.5; grid points kept where
+    # some footprint reaches them. A hot spot sits where only robot a serves.
+    xs = np.arange(-3.0, 6.01, 0.5)
+    ys = np.arange(-3.0, 3.01, 0.5)
+    pts = []
+    for y in ys:
+        for x in xs:
+            da = abs(np.hypot(x, y) - 2.0)
+            db = abs(np.hypot(x - 3.0, y) - 2.0)
+            if min(da, db) <= 1.0:
+                pts.append([float(x), float(y)])
+    robot = {"footprint": {"radius": 1.2}, "consumption": 1.0,
+             "speed": {"min": 0.05, "max": 1.0}, "basis": {"kind": "rectangular", "count": 24}}
+    return {
+        "points": {"xy": pts, "production": {"base": 0.01, "bumps": [
+            {"center": [-2.0, 0.0], "sigma": 0.5, "amplitude": 0.6}]}},
+        "robots": [
+            {"name": "a", "path": {"circle": {"center": [0, 0], "radius": 2.0}}, **robot},
+            {"name": "b", "path": {"circle": {"center": [3, 0], "radius": 2.0}}, **robot},
+        ],
+    }
+
+
+def test_distributed_estimates_only_from_own_observations_and_stays_stable() -> None:
+    sc = scenario_from_dict(_two_robot_doc())
+    p = sc.points.production
+    truth = 1.25 * p
+    res = simulate_adaptive(sc, p, 1e9, true_production=truth, replan_every=1.0,
+                            distributed=True, max_segments=12)
+    md = res.metadata["adaptive"]
+    assert md["distributed"]
+    est = np.asarray(md["estimates"][-1])  # (R, N): each robot's own estimate
+    assert est.shape == (2, sc.n_points)
+    ip = [np.diff(np.asarray(a.indptr)) > 0 for a in sc.coverage()]
+    only = [ip[0] & ~ip[1], ip[1] & ~ip[0]]
+    for r in (0, 1):
+        # A point only robot r serves (and that has a gap) is learnt exactly by r alone ...
+        gap = np.intersect1d(np.flatnonzero(only[r]), _gap_points_robot(sc, r))
+        assert gap.size > 10
+        np.testing.assert_allclose(est[r][gap], truth[gap], rtol=1e-9)
+        # ... while the other robot, which never sees it, keeps its prior there.
+        np.testing.assert_array_equal(est[1 - r][gap], p[gap])
+    # The shared initial plan is unstable under the truth; robot a's own re-plan fixes it.
+    assert md["replans"][0]["margin_true"] < 0
+    assert md["replans"][-1]["margin_true"] > 0
+
+
+def _gap_points_robot(sc, r: int) -> np.ndarray:
+    a = sc.coverage()[r]
+    ip = np.asarray(a.indptr)
+    covered = np.bincount(np.repeat(np.arange(sc.n_points), np.diff(ip)),
+                          weights=np.asarray(a.end) - np.asarray(a.start), minlength=sc.n_points)
+    return np.flatnonzero((covered > 0) & (covered < a.length - 1e-9))

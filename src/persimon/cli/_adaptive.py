@@ -28,6 +28,7 @@ def run_adaptive(
     seed: int | None,
     true_production: str | None,
     initial_field: str,
+    distributed: bool,
     conflicting: dict[str, bool],
 ) -> None:
     """Validate the adaptive options, run :func:`persimon.sim.simulate_adaptive`, write."""
@@ -37,7 +38,8 @@ def run_adaptive(
     from persimon.sim._adaptive import parse_prior
 
     if not adaptive:
-        msg = f"--prior {prior} needs --adaptive (only adaptive robots start from a prior)"
+        what = f"--prior {prior}" if prior is not None else "--distributed"
+        msg = f"{what} needs --adaptive (only adaptive robots estimate and re-plan)"
         raise InputError(msg)
     if prior is None:
         msg = "--adaptive needs --prior scale:K or a file with one production rate per point"
@@ -68,14 +70,14 @@ def run_adaptive(
     p_true = None if true_production is None else parse_true_production(true_production, design)
     res = simulate_adaptive(
         sc, p0, duration, replan_every=replan_every, true_production=p_true, noise=noise,
-        forgetting=forgetting, seed=seed, initial_field=z0,
+        forgetting=forgetting, seed=seed, initial_field=z0, distributed=distributed,
     )
     check_writable(output.parent, "output folder")
     write_simulation(output, res)
     md: dict[str, Any] = res.metadata["adaptive"]
     last = md["replans"][-1]
     truth = design if p_true is None else p_true
-    err = np.abs(np.asarray(md["estimates"][-1]) - truth)
+    err = np.abs(np.asarray(md["estimates"][-1]) - truth)  # (N,) or (R, N) distributed
     typer.echo(
         f"adaptive: {len(md['replans']) - 1} re-plans over {duration:g} s; peak field "
         f"{res.peak_field:.6g}; last controller's true margin {last['margin_true']:.6g} "

@@ -139,6 +139,9 @@ def simulate_command(
     forgetting: Annotated[float, typer.Option(
         "--forgetting", help="--adaptive: forgetting factor in (0, 1] per re-plan interval.")
     ] = 1.0,
+    distributed: Annotated[bool, typer.Option(
+        "--distributed", help="--adaptive: every robot estimates from its own observations "
+        "and re-plans only its own controller.")] = False,
 ) -> None:
     """Simulate the field exactly, event to event, under the given speed profiles.
 
@@ -174,16 +177,17 @@ def simulate_command(
             "from the periodic motion); drop one of them"
         )
         raise InputError(msg)
-    if adaptive or prior is not None:
+    if adaptive or prior is not None or distributed:
         from persimon.cli._adaptive import run_adaptive
 
         run_adaptive(
             scenario, solution, duration, output, adaptive=adaptive, prior=prior,
             replan_every=replan_every, noise=observation_noise, forgetting=forgetting,
             seed=seed, true_production=true_production, initial_field=initial_field,
+            distributed=distributed,
             conflicting={"--random-production": random_production is not None,
                          "--avoid-collisions": avoid_collisions, "--snapshots": snapshots > 0,
-                         "--npz": npz is not None},
+                         "--npz": npz is not None, "--from-rest": from_rest},
         )
         return
     if solution is None:

@@ -33,7 +33,9 @@ IntArray = NDArray[np.intp]
 class Observations:
     """Arrivals after an uncovered gap: ``z = p[point] · gap`` (noise-free) at ``time``.
 
-    ``z`` is the field at arrival minus the field the last departure left.
+    ``z`` is the field at arrival minus the field the last departure left; ``robot``
+    arrived, ``left_by`` was the last to leave (the same robot for an observation a robot
+    can make on its own, theory §9).
     """
 
     point: IntArray
@@ -41,6 +43,12 @@ class Observations:
     gap: FloatArray
     z: FloatArray
     robot: IntArray
+    left_by: IntArray
+
+    def subset(self, keep: NDArray[np.bool_]) -> Observations:
+        """The observations where ``keep``."""
+        return Observations(self.point[keep], self.time[keep], self.gap[keep], self.z[keep],
+                            self.robot[keep], self.left_by[keep])
 
 
 def observe_linear(
@@ -51,18 +59,18 @@ def observe_linear(
     t0: float,
     t1: float,
     z0: FloatArray,
-    left: tuple[FloatArray, FloatArray] | None = None,
-) -> tuple[FloatArray, FloatArray, Observations, tuple[FloatArray, FloatArray]]:
+    left: tuple[FloatArray, FloatArray, IntArray] | None = None,
+) -> tuple[FloatArray, FloatArray, Observations, tuple[FloatArray, FloatArray, IntArray]]:
     """Exact clamped linear field over ``[t0, t1]`` with the observations it yields.
 
     An independent event loop (per point, in time order, vectorised over points): on each
     stretch of constant net rate ``ρ`` the field becomes ``max(0, Z + ρ Δ)`` (exact: it is
     monotone on the stretch). Returns ``(final field (N,), peak (N,), observations, left)``;
     an observation is recorded at every arrival of a footprint at an uncovered point, a
-    positive time after the previous footprint left it. ``left`` = (time, field) of each
-    point's last departure (NaN: none known); pass it to the next call to continue a run in
-    segments (the clipped exit at ``t1`` and entry at ``t0`` meet at the same instant, which
-    is no observation).
+    positive time after the previous footprint left it. ``left`` = (time, field, robot) of
+    each point's last departure (NaN time: none known); pass it to the next call to continue
+    a run in segments (the clipped exit at ``t1`` and entry at ``t0`` meet at the same
+    instant, which is no observation).
     """
     N = int(arcs[0].n_points)
     pts, times, drate, dn, rob, kind = [], [], [], [], [], []
@@ -110,9 +118,12 @@ def observe_linear(
     if left is None:
         left_at = np.full(N, np.nan)
         left_z = np.zeros(N)
+        left_r = np.full(N, -1, np.intp)
     else:
-        left_at, left_z = (np.asarray(x, dtype=np.float64).copy() for x in left)
-    o_pt, o_t, o_gap, o_z, o_r = [], [], [], [], []
+        left_at = np.asarray(left[0], dtype=np.float64).copy()
+        left_z = np.asarray(left[1], dtype=np.float64).copy()
+        left_r = np.asarray(left[2], dtype=np.intp).copy()
+    o_pt, o_t, o_gap, o_z, o_r, o_l = [], [], [], [], [], []
     for j in range(C):
         dt = np.maximum(T[:, j] - t_now, 0.0)
         Z = np.maximum(0.0, Z + rate * dt)
@@ -131,12 +142,14 @@ def observe_linear(
             o_gap.append(t_now[i] - left_at[i])
             o_z.append(Z[i] - left_z[i])
             o_r.append(R[i, j])
+            o_l.append(left_r[i])
         covering = covering + np.where(live, Nn[:, j], 0)
         rate = np.where(live, rate + D[:, j], rate)
         rate = np.where(covering == 0, p, rate)  # exact reset: no float drift when uncovered
         leave = live & (K[:, j] < 0) & (covering == 0)
         left_at = np.where(leave, t_now, np.where(live & (K[:, j] > 0), np.nan, left_at))
         left_z = np.where(leave, Z, left_z)
+        left_r = np.where(leave, R[:, j], left_r)
     Z = np.maximum(0.0, Z + rate * np.maximum(t1 - t_now, 0.0))
     peak = np.maximum(peak, Z)
 
@@ -144,8 +157,8 @@ def observe_linear(
         return np.concatenate(x).astype(dtype) if x else np.zeros(0, dtype)
 
     obs = Observations(cat(o_pt, np.intp), cat(o_t, float), cat(o_gap, float),
-                       cat(o_z, float), cat(o_r, np.intp))
-    return Z, peak, obs, (left_at, left_z)
+                       cat(o_z, float), cat(o_r, np.intp), cat(o_l, np.intp))
+    return Z, peak, obs, (left_at, left_z, left_r)
 
 
 @dataclass
@@ -196,9 +209,7 @@ class ProductionEstimator:
         self._Atb *= self.forgetting
         if obs.point.size == 0:
             return
-        good = obs.gap > 0
-        obs = Observations(obs.point[good], obs.time[good], obs.gap[good], obs.z[good],
-                           obs.robot[good])
+        obs = obs.subset(obs.gap > 0)
         np.add.at(self._n_obs, obs.point, 1)
         if self.basis is None:
             np.add.at(self._AtA, obs.point, obs.gap**2)

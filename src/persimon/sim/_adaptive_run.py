@@ -19,6 +19,18 @@ __all__ = ["simulate_adaptive"]
 FloatArray = NDArray[np.float64]
 
 
+def _contributions(base: Any, profiles: list[Any]) -> FloatArray:
+    """``c_r τ_r(q) / T_r`` of every robot at every point (R, N) under ``profiles``."""
+    from persimon.controllers import point_slack
+
+    out = []
+    for r, prof in enumerate(profiles):
+        one = dataclasses.replace(base, robots=(base.robots[r],),
+                                  production=np.zeros(base.n_points), waiting=None)
+        out.append(point_slack(one, [prof]))
+    return np.asarray(out)
+
+
 def _continue(profile: Any, s: float, duration: float, t0: float) -> Trajectory:
     """The profile's motion from unwrapped arc length ``s`` at ``t0`` (laps kept in ``s``)."""
     L = float(profile.length)
@@ -44,6 +56,7 @@ def simulate_adaptive(
     initial_field: ArrayLike = 0.0,
     samples_per_segment: int = 50,
     max_segments: int | None = None,
+    distributed: bool = False,
 ) -> SimulationResult:
     """Exact simulation of robots that estimate ``p`` on line and re-solve the margin LP.
 
@@ -51,8 +64,14 @@ def simulate_adaptive(
     ``replan_every`` laps (of the slowest robot) they update the estimate from what they
     observed (:class:`ProductionEstimator`; observations ``z = p · gap + noise·N(0, 1)``)
     and re-solve the LP with it; a re-plan that finds no stabilising controller for the
-    estimate keeps the previous one (recorded). The field itself is the true one
-    (``true_production``, default the scenario's), integrated exactly.
+    estimate keeps the previous one (recorded). With ``distributed`` every robot keeps its
+    own estimator, fed only by the observations it can make alone (it arrived after its own
+    departure), and re-plans only its own controller: the one-robot margin LP whose rows ask
+    it for ``p̂_r − (the others' contributions in the shared initial plan)`` (theory §9; no
+    guarantee at shared points when several robots re-plan, so the true margin of the joint
+    controllers is recomputed and recorded at every re-plan). A robot whose own LP finds no
+    stabilising controller keeps its previous one (``kept`` lists them). The field itself is
+    the true one (``true_production``, default the scenario's), integrated exactly.
 
     Returns
     -------
@@ -82,7 +101,9 @@ def simulate_adaptive(
     c = np.stack([np.asarray(r.consumption, dtype=np.float64) for r in scenario.robots])
     z0, p_true = field_inputs(N, scenario.points.production, initial_field, true_production)
     p_prior = np.asarray(prior, dtype=np.float64)
-    est = ProductionEstimator(p_prior, None if basis is None else np.asarray(basis), forgetting)
+    R = len(scenario.robots)
+    bas = None if basis is None else np.asarray(basis)
+    ests = [ProductionEstimator(p_prior, bas, forgetting) for _ in range(R if distributed else 1)]
     rng = np.random.default_rng(seed)
     base = ControlProblem.from_scenario(scenario)
     mask = counted_points(base)
@@ -94,7 +115,42 @@ def simulate_adaptive(
         true = point_slack(dataclasses.replace(base, production=p_true), list(sol.profiles))
         return sol.profiles, sol.stability_margin, float(np.min(true[mask]))
 
+    def true_margin(profs: list[Any]) -> float:
+        true = point_slack(dataclasses.replace(base, production=p_true), profs)
+        return float(np.min(true[mask]))
+
     profiles, m_hat, m_true = plan(p_prior)
+    kept: list[str] = []
+    contrib = None
+    if profiles is not None and distributed:
+        contrib = _contributions(base, list(profiles))
+
+    def plan_own(p_hats: list[FloatArray], current: list[Any]) -> tuple[Any, float, float]:
+        assert contrib is not None
+        out = list(current)
+        kept.clear()
+        margins = []
+        for r in range(R):
+            rob = base.robots[r]
+            ip = np.asarray(rob.arcs.indptr)
+            mine = (np.diff(ip) > 0) & (np.asarray(rob.consumption) > 0)
+            # Each robot assumes the others keep their initial contributions (it cannot hear
+            # of their re-plans); a floor at its own initial contribution at shared points
+            # would make every re-plan infeasible (B <= 0 rows), so there is none: see §9.
+            others = contrib.sum(axis=0) - contrib[r]
+            need = np.maximum(p_hats[r] - others, 0.0)
+            own = dataclasses.replace(base, robots=(rob,), production=np.where(mine, need, 0.0),
+                                      waiting=None)
+            sol = solve(own, "margin")
+            if sol.status is Status.OPTIMAL:
+                out[r] = sol.profiles[0]
+                margins.append(sol.stability_margin)
+            else:
+                kept.append(rob.name)
+        if not margins:
+            return None, float("nan"), float("nan")
+        return out, float(min(margins)), true_margin(out)
+
     if profiles is None:
         msg = (
             "no stabilising controller exists for the prior production (--prior); start from "
@@ -115,7 +171,7 @@ def simulate_adaptive(
     times, maxf = [], []
     peak = z0.copy()
     n_events = 0
-    left: tuple[FloatArray, FloatArray] | None = None
+    left: tuple[FloatArray, FloatArray, Any] | None = None
     segments = 0
     while t < duration * (1 - 1e-12) and (max_segments is None or segments < max_segments):
         segments += 1
@@ -130,7 +186,11 @@ def simulate_adaptive(
             raise SolverError(msg)
         if noise > 0 and obs.z.size:
             obs = dataclasses.replace(obs, z=obs.z + noise * rng.standard_normal(obs.z.size))
-        est.update(obs)
+        if distributed:
+            for r, e in enumerate(ests):
+                e.update(obs.subset((obs.robot == r) & (obs.left_by == r)))
+        else:
+            ests[0].update(obs)
         times.append(res.times)
         maxf.append(res.max_field)
         peak = np.maximum(peak, res.peak_per_point)
@@ -140,14 +200,18 @@ def simulate_adaptive(
         Z = res.final_field
         s_now = [float(tr.s[-1]) for tr in res.trajectories]
         t += seg
-        p_hat = est.estimate()
+        p_hats = [e.estimate() for e in ests]
         est_times.append(t)
-        estimates.append(p_hat.tolist())
+        estimates.append(p_hats[0].tolist() if not distributed else
+                         [p.tolist() for p in p_hats])
         if t >= duration * (1 - 1e-12) or (max_segments is not None and segments >= max_segments):
             break
-        new, m_hat, m_true = plan(p_hat)
+        if distributed:
+            new, m_hat, m_true = plan_own(p_hats, list(profiles))
+        else:
+            new, m_hat, m_true = plan(p_hats[0])
         replans.append({"t": t, "status": "optimal" if new is not None else "kept previous",
-                        "margin_estimated": m_hat, "margin_true": m_true,
+                        "kept": list(kept), "margin_estimated": m_hat, "margin_true": m_true,
                         "periods": [p.period for p in (new or profiles)]})
         if new is not None:
             profiles = new
@@ -170,6 +234,7 @@ def simulate_adaptive(
                 "replan_every_laps": replan_every,
                 "observation_noise": noise,
                 "forgetting": forgetting,
+                "distributed": distributed,
                 "seed": seed,
                 "replans": replans,
                 "estimate_times": est_times,
