@@ -1,6 +1,6 @@
 """The variance-optimised controller against the linear field's controller and constant speed.
 
-For the Kalman variance field (theory §8), on the hot-spot circle of
+For the Kalman variance field (theory §9), on the hot-spot circle of
 ``examples/kalman_hotspot.yaml`` with production for the linear LP, prints the certified
 steady-state variance peak of three controllers for several sensor qualities ``V``:
 

@@ -1,4 +1,4 @@
-"""Speed control for the Kalman variance field (theory §8) against hand-derived optima and
+"""Speed control for the Kalman variance field (theory §9) against hand-derived optima and
 the exact simulator."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Online estimation of the production rate with re-planning (theory §9)."""
+"""Online estimation of the production rate with re-planning (theory §10)."""
 
 from __future__ import annotations
 

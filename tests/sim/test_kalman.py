@@ -1,8 +1,8 @@
-"""The Kalman variance field (theory §8) against independent oracles.
+"""The Kalman variance field (theory §9) against independent oracles.
 
 Oracles: scipy's ``solve_ivp`` (a general ODE integrator at tight tolerance, knowing nothing
 of the Möbius closed form) on the same piecewise-constant information, and the hand-derived
-periodic steady state of theory §8.
+periodic steady state of theory §9.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ class _Arcs:
         self.end = np.array([b for arcs in per_point for _, b in arcs], dtype=float)
 
 
-# Hand derivation (theory §8): W = V = 1, T = 10, τ = 2 → P_lo² + 8 P_lo − (8 + h)/h = 0,
+# Hand derivation (theory §9): W = V = 1, T = 10, τ = 2 → P_lo² + 8 P_lo − (8 + h)/h = 0,
 # h = tanh 2; P_lo = −4 + sqrt(16 + 8/h + 1).
 _H = np.tanh(2.0)
 _P_LO = -4.0 + np.sqrt(16.0 + 8.0 / _H + 1.0)
@@ -48,7 +48,7 @@ def test_lap_peaks_hand_derived() -> None:
 def test_long_run_converges_to_hand_derived_orbit_from_any_start() -> None:
     arcs = _Arcs(10.0, [[(3.0, 5.0)], [(3.0, 5.0)]])
     tr = Trajectory.from_profile(SpeedProfile.constant(10.0, 1.0), start=0.0, duration=300.0)
-    # Two very different initial variances; the orbit is attracting (theory §8).
+    # Two very different initial variances; the orbit is attracting (theory §9).
     res = simulate_kalman_arrays([arcs], [tr], 300.0, process_noise=1.0, measurement_noise=1.0,
                                  initial_variance=np.array([0.0, 500.0]), samples=3001)
     last = res.times >= 200.0

@@ -126,7 +126,7 @@ def simulate_command(
     adaptive: Annotated[bool, typer.Option(
         "--adaptive", help="Learn the production rate on line from what the robots observe "
         "and re-solve the margin LP every --replan-every laps, starting from --prior "
-        "(theory §9).")] = False,
+        "(theory §10).")] = False,
     prior: Annotated[str | None, typer.Option(
         "--prior", help="--adaptive: the robots' initial production estimate, scale:K (K "
         "times the scenario's) or a per-point file.")] = None,

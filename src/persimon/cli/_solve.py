@@ -84,7 +84,7 @@ def solve_command(
     runs its own controller with its own period, no communication needed.
     minmax: minimise the steady-state peak field of one robot.
     variance: for a scenario with field.model: kalman, minimise the certified
-    steady-state peak of the variance (theory §8), one robot.
+    steady-state peak of the variance (theory §9), one robot.
 
     Exit status 2 for invalid input, 3 if no controller within the speed
     limits keeps every point bounded (the message names the points and the

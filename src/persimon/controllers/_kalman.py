@@ -1,4 +1,4 @@
-"""Speed control for the Kalman variance field (theory §8): a certified sequential LP.
+"""Speed control for the Kalman variance field (theory §9): a certified sequential LP.
 
 The steady-state variance peak of one robot is a smooth function of the time it spends on
 each arc and gap, and those times are linear in the slowness coefficients ``α`` of any basis
@@ -201,7 +201,7 @@ def solve_kalman(
     max_iterations: int = 80,
     start: SpeedProfile | None = None,
 ) -> Solution:
-    """Speeds that minimise the steady-state peak of the Kalman variance field (theory §8).
+    """Speeds that minimise the steady-state peak of the Kalman variance field (theory §9).
 
     One robot. Starts from the better (certified) of constant maximum speed, the linear
     field's margin-optimal controller, and ``start`` if given; then the certified sequential LP

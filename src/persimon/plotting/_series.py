@@ -61,7 +61,7 @@ def plot_max_field(
             t, m, color=color, ls=ls, lw=1.6, label=f"{label} (peak {float(np.max(m)):.4g})"
         )
         lines.append(line)
-    # The Kalman model's field is a variance (theory §8): say so on the same figure.
+    # The Kalman model's field is a variance (theory §9): say so on the same figure.
     what = "variance" if getattr(sim_optimal, "metadata", {}).get("field") == "kalman" else "field"
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"max {what} over points")

@@ -178,7 +178,7 @@ class Robot:
 
 @dataclass(frozen=True, eq=False)
 class FieldModel:
-    """The field the points carry (theory §1 linear, §8 Kalman variance).
+    """The field the points carry (theory §1 linear, §9 Kalman variance).
 
     Parameters
     ----------
@@ -234,7 +234,7 @@ class Scenario:
     source : str or None
         The file the scenario came from (for messages and reports), if any.
     field_model : FieldModel
-        The linear field (default) or the Kalman variance field (theory §8).
+        The linear field (default) or the Kalman variance field (theory §9).
     """
 
     points: Points

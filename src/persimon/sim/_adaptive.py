@@ -1,4 +1,4 @@
-"""Online estimation of the production rate with re-planning (theory §9).
+"""Online estimation of the production rate with re-planning (theory §10).
 
 A robot observes the field at a point when its footprint arrives (the material it picks
 up) and when the last footprint leaves (what it left behind). Between a departure at ``t0``
@@ -35,7 +35,7 @@ class Observations:
 
     ``z`` is the field at arrival minus the field the last departure left; ``robot``
     arrived, ``left_by`` was the last to leave (the same robot for an observation a robot
-    can make on its own, theory §9).
+    can make on its own, theory §10).
     """
 
     point: IntArray

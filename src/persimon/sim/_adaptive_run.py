@@ -1,4 +1,4 @@
-"""``simulate_adaptive``: robots that learn the production rate and re-plan (theory §9)."""
+"""``simulate_adaptive``: robots that learn the production rate and re-plan (theory §10)."""
 
 from __future__ import annotations
 
@@ -67,7 +67,7 @@ def simulate_adaptive(
     estimate keeps the previous one (recorded). With ``distributed`` every robot keeps its
     own estimator, fed only by the observations it can make alone (it arrived after its own
     departure), and re-plans only its own controller: the one-robot margin LP whose rows ask
-    it for ``p̂_r − (the others' contributions in the shared initial plan)`` (theory §9; no
+    it for ``p̂_r − (the others' contributions in the shared initial plan)`` (theory §10; no
     guarantee at shared points when several robots re-plan, so the true margin of the joint
     controllers is recomputed and recorded at every re-plan). A robot whose own LP finds no
     stabilising controller keeps its previous one (``kept`` lists them). The field itself is
@@ -136,7 +136,7 @@ def simulate_adaptive(
             mine = (np.diff(ip) > 0) & (np.asarray(rob.consumption) > 0)
             # Each robot assumes the others keep their initial contributions (it cannot hear
             # of their re-plans); a floor at its own initial contribution at shared points
-            # would make every re-plan infeasible (B <= 0 rows), so there is none: see §9.
+            # would make every re-plan infeasible (B <= 0 rows), so there is none: see §10.
             others = contrib.sum(axis=0) - contrib[r]
             need = np.maximum(p_hats[r] - others, 0.0)
             own = dataclasses.replace(base, robots=(rob,), production=np.where(mine, need, 0.0),

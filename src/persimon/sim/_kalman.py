@@ -1,4 +1,4 @@
-"""The Kalman variance field (theory §8): exact event-to-event integration, no time step.
+"""The Kalman variance field (theory §9): exact event-to-event integration, no time step.
 
 Each point's variance obeys ``dP/dt = W − I(t) P²`` with ``I(t) = Σ 1/V_r`` over the robots
 covering it. On a stretch of constant ``I`` the flow is the linear-fractional map
@@ -124,7 +124,7 @@ def simulate_kalman_arrays(
     snapshot_times: ArrayLike | None = None,
     names: Sequence[str] | None = None,
 ) -> SimulationResult:
-    """Exact simulation of the Kalman variance field (theory §8) on arrays.
+    """Exact simulation of the Kalman variance field (theory §9) on arrays.
 
     Parameters
     ----------
@@ -155,7 +155,7 @@ def simulate_kalman_arrays(
     --------
     One arc of 2 s per 10 s lap (a robot at 1 m/s on a 10 m loop, the arc ``[3, 5]`` m),
     ``W = V = 1``, started on the periodic orbit (5 s after the trough 1.0297631918 of
-    theory §8): every lap peaks at the hand-derived 9.0297631918.
+    theory §9): every lap peaks at the hand-derived 9.0297631918.
 
     >>> from persimon.motion import SpeedProfile, Trajectory
     >>> class Arcs:
@@ -344,7 +344,7 @@ def kalman_lap_peaks(
     process_noise: ArrayLike,
     info: ArrayLike,
 ) -> tuple[FloatArray, FloatArray]:
-    """Exact periodic steady state of one robot's variance field (theory §8).
+    """Exact periodic steady state of one robot's variance field (theory §9).
 
     Parameters
     ----------

@@ -317,7 +317,7 @@ def simulate(
     arcs = scenario.coverage()
     fm = getattr(scenario, "field_model", None)
     if fm is not None and fm.is_kalman:
-        # The variance field (theory §8): no production, no deposits; the initial field is
+        # The variance field (theory §9): no production, no deposits; the initial field is
         # the initial variance.
         if true_production is not None or random_production is not None:
             msg = (
