@@ -20,6 +20,7 @@ PACKAGES = [
     "persimon.runtime",
     "persimon.plotting",
     "persimon.report",
+    "persimon.env",
 ]
 
 
