@@ -21,6 +21,7 @@ PACKAGES = [
     "persimon.plotting",
     "persimon.report",
     "persimon.env",
+    "persimon.sweep",
 ]
 
 

@@ -17,6 +17,7 @@ _COMMAND_MODULES = (
     "_visual",
     "_demo",
     "_runtime",
+    "_sweep",
 )
 for _name in _COMMAND_MODULES:
     importlib.import_module(f"persimon.cli.{_name}")

@@ -12,14 +12,13 @@ except ImportError as _e:  # pragma: no cover - only without the extra
     _msg = "persimon.env needs the rl extra: pip install 'persimon[rl]'"
     raise ImportError(_msg) from _e
 
-from persimon.env._parallel import REWARDS, PersistentMonitoringEnv, RewardFn
+from persimon.env._parallel import PersistentMonitoringEnv, RewardFn
 from persimon.env._policies import LPPolicy, lp_policy
 from persimon.env._single import SingleRobotEnv
 
 __all__ = [
     "LPPolicy",
     "PersistentMonitoringEnv",
-    "REWARDS",
     "RewardFn",
     "SingleRobotEnv",
     "lp_policy",

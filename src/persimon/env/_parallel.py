@@ -49,7 +49,7 @@ class PersistentMonitoringEnv(ParallelEnv):  # type: ignore[misc]
     horizon : float
         Episode length in seconds (> 0); the episode is truncated there.
     reward : {"max", "mean"} or callable
-        Shared by all agents (see :data:`REWARDS` and :data:`RewardFn`).
+        Shared by all agents (``"max"``, ``"mean"`` or a :data:`RewardFn`).
     seed : int, optional
         Default seed of the random production deposits (``reset(seed=...)`` overrides it).
     avoid_collisions : bool
