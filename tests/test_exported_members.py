@@ -22,6 +22,7 @@ PACKAGES = [
     "persimon.report",
     "persimon.env",
     "persimon.sweep",
+    "persimon.ros2",
 ]
 
 

@@ -64,6 +64,14 @@ def agent_command(
         "--delay", help="Fault injection: uniform random delay up to this (wall s).")] = 0.0,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the fault injection.")] = 0,
     verbose: Annotated[bool, typer.Option("--verbose", help="Log warnings to stderr.")] = False,
+    ros2: Annotated[bool, typer.Option(
+        "--ros2", help="Also drive a ROS 2 robot over rmw_zenoh: Twist on <ns>/cmd_vel, the "
+                       "reference on <ns>/persimon/reference, Odometry from <ns>/odom "
+                       "(docs/ros2.md; needs persimon[ros2]).")] = False,
+    ros_domain: Annotated[int, typer.Option("--ros-domain", help="ROS domain id (--ros2).")
+                          ] = 0,
+    ros_namespace: Annotated[str | None, typer.Option(
+        "--ros-namespace", help="ROS namespace (--ros2), default /<robot>.")] = None,
 ) -> None:
     """Run one robot as its own process: its speed controller, its path and the zone table.
 
@@ -83,6 +91,11 @@ def agent_command(
     a = make_agent(str(scenario), str(solution), robot, config,
                    zones_path=None if zones is None else str(zones), start=start,
                    tracking_margin=tracking_margin, base_port=base_port)
+    if ros2:
+        from persimon.ros2 import Ros2Bridge, Ros2Settings
+
+        a.io = Ros2Bridge(Ros2Settings(domain=ros_domain, namespace=ros_namespace or f"/{robot}",
+                                       node=f"persimon_{robot}"))
     print(summary_line(a.run()), flush=True)
 
 

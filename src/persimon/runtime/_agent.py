@@ -182,6 +182,9 @@ class Agent:
         self._outbox: list[Any] = []
         self._epoch: float | None = None
         self._target = -math.inf
+        #: Optional robot I/O hook (e.g. persimon.ros2.Ros2Bridge): ``open(session)`` when the
+        #: transport is up, ``on_step(agent, ref, dt)`` before each tracker step, ``close()``.
+        self.io: Any = None
 
     # ------------------------------------------------------------------ zone geometry
 
@@ -271,6 +274,8 @@ class Agent:
         if self.ref.mode == "halt":
             self.wait_time += dt
         r = self.path.reference(self.ref.s, self.ref.sdot, self.ref.sddot)
+        if self.io is not None:
+            self.io.on_step(self, r, dt)
         self.tracker.step(r, dt)
         err = self.tracker.error(r)
         if err > self.max_error:
@@ -335,6 +340,8 @@ class Agent:
                                    config_file=c.zenoh_config)
         tr = self.transport
         parent = os.getppid()
+        if self.io is not None:
+            self.io.open(tr.session)
         try:
             tr.declare("alive", f"alive/{self.name}/{self.inc}")
             self._epoch = None if c.wait_start else (time.time() if c.epoch is None else c.epoch)
@@ -378,6 +385,8 @@ class Agent:
             self._publish_pose()
             return self.summary()
         finally:
+            if self.io is not None:
+                self.io.close()
             tr.close()
             self.transport = None
 
