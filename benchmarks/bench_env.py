@@ -36,7 +36,10 @@ def main() -> None:
         speeds = {r.name: float(0.5 * (r.speed.v_min.max() + r.speed.v_max.min()))
                   for r in sc.robots}
         acts = {n: np.array([v]) for n, v in speeds.items()}
-        env = PersistentMonitoringEnv(sc, decision_interval=args.interval, horizon=args.horizon)
+        # Without the supervisor: the baseline is plain simulate (with it, the paths of
+        # minimal.yaml cross and the run has stops).
+        env = PersistentMonitoringEnv(sc, decision_interval=args.interval, horizon=args.horizon,
+                                      avoid_collisions=False)
         best_env, best_sim, steps = np.inf, np.inf, 0
         for _ in range(3):
             t0 = time.perf_counter()

@@ -2,8 +2,9 @@
 
 Run: ``python examples/rl_random_vs_lp.py [SCENARIO.yaml] [--horizon S] [--seed N]``.
 Both policies drive the same scenario for the same horizon in
-:class:`persimon.env.PersistentMonitoringEnv`; the score is the exact peak field (lower is
-better) and the summed reward (minus the per-step peak). Trains nothing.
+:class:`persimon.env.PersistentMonitoringEnv` (with the stop-and-go supervisor); the score
+is the exact peak field (lower is better) and the summed reward (minus the per-step peak).
+Trains nothing.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from persimon.avoidance import supervise
 from persimon.controllers import solve
 from persimon.env import PersistentMonitoringEnv, lp_policy
 from persimon.scenario import load_scenario
@@ -56,8 +58,12 @@ def main() -> None:
         peak, total, steps, rate = run(env, pol)
         print(f"{name:>6}: peak field {peak:.6f}  summed reward {total:.3f}  "
               f"({steps} steps, {rate:.0f} steps/s)")
-    ref = simulate(sc, sol, args.horizon)
-    print(f"simulate of the LP solution: peak field {ref.peak_field:.6f}")
+    # The environment runs the stop-and-go supervisor online; the same run offline:
+    sup = supervise(sc, {r.name: r.profile for r in sol.robots}, args.horizon)
+    ref = simulate(sc, sup.trajectories, args.horizon)
+    waits = sum(sup.stop_time(n) for n in sc.names)
+    print(f"simulate of the LP solution under the supervisor: peak field "
+          f"{ref.peak_field:.6f} ({waits:.1f} s of waiting)")
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ the exact simulator."""
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -178,8 +179,6 @@ def test_reward_choices_and_errors() -> None:
         PersistentMonitoringEnv(sc, reward="peak")
     with pytest.raises(InputError, match="decision_interval must be a time > 0"):
         PersistentMonitoringEnv(sc, decision_interval=0.0)
-    with pytest.raises(InputError, match="avoid_collisions=True is not available"):
-        PersistentMonitoringEnv(sc, avoid_collisions=True)
     with pytest.raises(InputError, match="decision_points names robot 'x'"):
         PersistentMonitoringEnv(sc, decision_points={"x": [0.0]})
 
@@ -195,5 +194,53 @@ def test_example_prints_both_scores() -> None:
     lines = out.stdout.splitlines()
     assert lines[0].strip().startswith("random: peak field")
     assert lines[1].strip().startswith("lp: peak field")
-    # The LP policy's peak is simulate's (printed to 6 decimals on both lines).
-    assert lines[1].split()[3] == lines[2].split()[-1]
+    # The LP policy's peak is that of simulate under the supervisor (6 decimals).
+    assert lines[1].split()[3] == lines[2].split("peak field ")[1].split()[0]
+
+
+TWO_LOOPS = Path(__file__).parents[2] / "examples" / "sweeps" / "scenarios" / "two_loops.yaml"
+
+
+@pytest.mark.parametrize("interval", [0.7, 6.0])
+def test_online_supervisor_reproduces_supervise_at_fixed_speeds(interval: float) -> None:
+    # Two circles crossing twice: the env's online stop-and-go must wait exactly where and
+    # as long as the whole-run supervisor (persimon.avoidance.supervise) does.
+    from persimon.avoidance import supervise
+    from persimon.scenario import load_scenario
+
+    sc = load_scenario(TWO_LOOPS)
+    speeds = {"a": 0.9, "b": 0.7}
+    env = PersistentMonitoringEnv(sc, decision_interval=interval, horizon=400.0)
+    env.reset()
+    waited = 0.0
+    while env.agents:
+        *_, infos = env.step({n: np.array([v]) for n, v in speeds.items()})
+        waited = max(waited, *(i["wait_time"] for i in infos.values()))
+    run = supervise(sc, {r.name: SpeedProfile.constant(r.length, speeds[r.name])
+                         for r in sc.robots}, 400.0)
+    ref = simulate(sc, run.trajectories, 400.0)
+    assert sum(run.stop_time(n) for n in speeds) > 1.0  # the robots really wait
+    for name, tr in zip(sc.names, env.trajectories(), strict=True):
+        t = np.linspace(0.0, 400.0, 4001)
+        np.testing.assert_allclose(tr.position(t), run.trajectories[name].position(t),
+                                   rtol=0, atol=1e-9)
+    assert abs(env.peak_field - ref.peak_field) <= 1e-9
+    np.testing.assert_allclose(env.field, ref.final_field, rtol=0, atol=1e-9)
+
+
+def test_lp_policy_under_the_supervisor_reproduces_supervised_simulate() -> None:
+    from persimon.avoidance import supervise
+    from persimon.scenario import load_scenario
+
+    sc = load_scenario(TWO_LOOPS)
+    sol = solve(sc)
+    pol = lp_policy(sol)
+    env = PersistentMonitoringEnv(sc, decision_interval=3.0, horizon=300.0,
+                                  decision_points=pol.decision_points)
+    obs, _ = env.reset()
+    while env.agents:
+        obs, *_ = env.step(pol(obs))
+    run = supervise(sc, {r.name: r.profile for r in sol.robots}, 300.0)
+    ref = simulate(sc, run.trajectories, 300.0)
+    assert sum(run.stop_time(n) for n in sc.names) > 0
+    assert abs(env.peak_field - ref.peak_field) <= 1e-9

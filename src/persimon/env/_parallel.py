@@ -53,9 +53,10 @@ class PersistentMonitoringEnv(ParallelEnv):  # type: ignore[misc]
     seed : int, optional
         Default seed of the random production deposits (``reset(seed=...)`` overrides it).
     avoid_collisions : bool
-        Must be False: the online stop-and-go supervisor is not wired into the environment
-        yet, so robots drive through each other's zones (as ``simulate`` without
-        ``--avoid-collisions``).
+        Run the stop-and-go supervisor online (default): a robot reaching the stop point of a
+        busy collision zone stops there, whatever its action, until the zone is released
+        (first come, first served; zones of :func:`persimon.avoidance.find_zones`). False:
+        robots drive through each other, as ``simulate`` without ``--avoid-collisions``.
     decision_points : mapping robot name -> array_like, optional
         In-lap arc lengths (m) where that robot's step ends (e.g. the cell boundaries of a
         speed profile, see :func:`lp_policy`).
@@ -103,7 +104,7 @@ class PersistentMonitoringEnv(ParallelEnv):  # type: ignore[misc]
         horizon: float = 100.0,
         reward: str | RewardFn = "max",
         seed: int | None = None,
-        avoid_collisions: bool = False,
+        avoid_collisions: bool = True,
         decision_points: Mapping[str, ArrayLike] | None = None,
         map_shape: tuple[int, int] = (8, 8),
         action: str = "speed",
@@ -118,11 +119,6 @@ class PersistentMonitoringEnv(ParallelEnv):  # type: ignore[misc]
             raise InputError(msg)
         if not (np.isfinite(H) and H > 0):
             msg = f"horizon must be a time > 0 s (got {horizon})"
-            raise InputError(msg)
-        if avoid_collisions:
-            msg = ("avoid_collisions=True is not available in the environment yet (the "
-                   "stop-and-go supervisor runs on whole profiles only); pass "
-                   "avoid_collisions=False")
             raise InputError(msg)
         if action not in ("speed", "unit"):
             msg = f"action must be 'speed' or 'unit' (got {action!r})"
@@ -145,9 +141,14 @@ class PersistentMonitoringEnv(ParallelEnv):  # type: ignore[misc]
         self.decision_interval = dt
         self.horizon = H
         self._seed = seed
+        zones = None
+        if avoid_collisions:
+            from persimon.avoidance import find_zones
+
+            zones = find_zones(scenario)
         self.world = World(scenario, decision_points=decision_points,
                            initial_field=initial_field, true_production=true_production,
-                           random_production=random_production)
+                           random_production=random_production, zones=zones)
         self.possible_agents: list[str] = list(self.world.names)
         self.agents: list[str] = []
         self._index = {a: r for r, a in enumerate(self.possible_agents)}
@@ -217,8 +218,11 @@ class PersistentMonitoringEnv(ParallelEnv):  # type: ignore[misc]
 
     def _infos(self) -> dict[str, dict[str, Any]]:
         w = self.world
+        sup = w.supervisor
         return {a: {"unwrapped_position": w.unwrapped(r), "limits": w.limits_at(r),
-                    "lap": int(w.lap[r])}
+                    "lap": int(w.lap[r]),
+                    "waiting_for": None if sup is None else sup.waiting[r],
+                    "wait_time": 0.0 if sup is None else sup.wait_time[r]}
                 for a, r in self._index.items() if a in self.agents}
 
     # ------------------------------------------------------------------ API

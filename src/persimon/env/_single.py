@@ -30,8 +30,8 @@ class SingleRobotEnv(gymnasium.Env[Any, Any]):
         speed.
     action : {"unit", "speed"}
         Default ``unit`` (Gymnasium's checker asks for a normalised action space).
-    decision_interval, horizon, reward, seed, decision_points, map_shape, initial_field,
-    true_production, random_production
+    decision_interval, horizon, reward, seed, avoid_collisions, decision_points, map_shape,
+    initial_field, true_production, random_production
         As in :class:`PersistentMonitoringEnv`.
 
     Spaces, reward and exactness are those of :class:`PersistentMonitoringEnv`; ``step``
@@ -50,6 +50,7 @@ class SingleRobotEnv(gymnasium.Env[Any, Any]):
         horizon: float = 100.0,
         reward: str | RewardFn = "max",
         seed: int | None = None,
+        avoid_collisions: bool = True,
         decision_points: Mapping[str, ArrayLike] | None = None,
         map_shape: tuple[int, int] = (8, 8),
         action: str = "unit",
@@ -60,7 +61,8 @@ class SingleRobotEnv(gymnasium.Env[Any, Any]):
         super().__init__()
         self.multi = PersistentMonitoringEnv(
             scenario, decision_interval=decision_interval, horizon=horizon, reward=reward,
-            seed=seed, decision_points=decision_points, map_shape=map_shape, action=action,
+            seed=seed, avoid_collisions=avoid_collisions, decision_points=decision_points,
+            map_shape=map_shape, action=action,
             initial_field=initial_field, true_production=true_production,
             random_production=random_production,
         )

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon.env._supervise import RELEASE, REQUEST, OnlineSupervisor
 from persimon.errors import InputError
 from persimon.motion import Trajectory
 from persimon.sim._events import DepositSource, integrate
@@ -60,6 +62,7 @@ class World:
         initial_field: ArrayLike = 0.0,
         true_production: ArrayLike | None = None,
         random_production: float | None = None,
+        zones: Sequence[Any] | None = None,
     ) -> None:
         robots = scenario.robots  # type: ignore[attr-defined]
         self.scenario = scenario
@@ -88,9 +91,13 @@ class World:
             msg = (f"decision_points names robot {unknown[0]!r}, which is not in the scenario "
                    f"(robots: {', '.join(self.names)})")
             raise InputError(msg)
-        # Per robot: sorted in-lap break positions in [0, L), and which of them are decisions.
+        self.supervisor = (None if zones is None else
+                           OnlineSupervisor(zones, self.names, self.lengths.tolist()))
+        # Per robot: sorted in-lap break positions in [0, L), which of them are decisions,
+        # and the zone events (kind, zone) at each.
         self._breaks: list[FloatArray] = []
         self._decide: list[NDArray[np.bool_]] = []
+        self._zone_events: list[dict[int, list[tuple[int, int]]]] = []
         for r, name in enumerate(self.names):
             L = self.lengths[r]
             lim = np.asarray(self.limits[r].breakpoints[:-1], dtype=np.float64)
@@ -100,9 +107,14 @@ class World:
                        f"(got {d.min()} .. {d.max()})")
                 raise InputError(msg)
             d = np.where(d == L, 0.0, d)
-            b = np.union1d(lim, d)
+            ev = [] if self.supervisor is None else self.supervisor.events[r]
+            b = np.union1d(np.union1d(lim, d), np.array([e[0] for e in ev], dtype=np.float64))
             self._breaks.append(b)
             self._decide.append(np.isin(b, d))
+            at: dict[int, list[tuple[int, int]]] = {}
+            for pos, kind, zid in ev:
+                at.setdefault(int(np.searchsorted(b, pos)), []).append((kind, zid))
+            self._zone_events.append(at)
         self.reset(None)
 
     # ------------------------------------------------------------------ state
@@ -120,6 +132,8 @@ class World:
         self.deposits = None
         if self.random_production is not None:
             self.deposits = DepositSource(self.p_true, float(self.random_production), seed)
+        if self.supervisor is not None:
+            self.supervisor.start(self.starts.tolist(), [self.limits_at(r)[1] for r in range(R)])
 
     def unwrapped(self, r: int) -> float:
         """Unwrapped arc length of robot ``r`` (m), ``lap · L + position``."""
@@ -147,6 +161,28 @@ class World:
         # The next break is b[0] on the next lap (b[0] = 0 always: limits start at 0).
         return L - float(self.pos[r]), bool(self._decide[r][0]), b.size
 
+    def _zone_step(self, hit: NDArray[np.bool_], nxt: NDArray[np.intp], v: FloatArray,
+                   t: float, t_next: float) -> None:
+        """Waiting time of the stretch, then the zone events of the robots that landed on
+        one: releases first, then requests in key order."""
+        sup = self.supervisor
+        assert sup is not None
+        for r in range(len(self.names)):
+            if sup.waiting[r] is not None:
+                sup.wait_time[r] += t_next - t
+        todo = []
+        for ri in np.flatnonzero(hit).tolist():
+            j = int(nxt[ri]) % self._breaks[ri].size  # the wrap lands on b[0] = 0
+            todo += [(kind, ri, zid) for kind, zid in self._zone_events[ri].get(j, [])]
+        for kind, r, zid in sorted(todo, key=lambda e: (e[0], e[1])):
+            if kind == RELEASE:
+                sup.release(r, zid)
+        reqs = [(r, zid) for kind, r, zid in todo if kind == REQUEST]
+        reqs.sort(key=lambda rz: sup._key(rz[0], rz[1], t_next, float(self.pos[rz[0]]),
+                                          float(v[rz[0]])))
+        for r, zid in reqs:
+            sup.request(r, zid, t_next, float(self.pos[r]), float(v[r]))
+
     # ------------------------------------------------------------------ motion
     def advance(self, speeds: Sequence[float], t_end: float, *, unit: bool = False) -> Interval:
         """Drive every robot at ``speeds[r]`` (clipped to its limits) until ``t_end`` or a
@@ -172,7 +208,9 @@ class World:
             nxt = np.zeros(R, dtype=np.intp)
             for r in range(R):
                 lo, hi = self.limits_at(r)
-                if unit:
+                if self.supervisor is not None and self.supervisor.waiting[r] is not None:
+                    v[r] = 0.0  # stopped at a stop point until the zone is granted
+                elif unit:
                     v[r] = lo + min(max(wish[r], 0.0), 1.0) * (hi - lo)
                 else:
                     v[r] = min(max(wish[r], lo), hi)
@@ -197,6 +235,8 @@ class World:
                     self._knots_s[r].append(self.unwrapped(r))
                 else:  # a stretch shorter than the rounding of t: no new knot
                     self._knots_s[r][-1] = self.unwrapped(r)
+            if self.supervisor is not None:
+                self._zone_step(hit, nxt, v, t, t_next)
             t = t_next
             if np.any(hit & decide):
                 break
