@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -196,3 +197,19 @@ def test_avoidance_point_waits_and_matches_the_supervisor(tmp_path: Path) -> Non
     assert float(row["waits"]) == sum(run.stop_time(n) for n in run.trajectories) > 0
     assert float(row["peak"]) == sim.peak_field
     assert float(row["margin"]) == sol.stability_margin
+
+
+@pytest.mark.slow
+def test_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path: Path) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # closed again: nothing listens there
+    out = tmp_path / "r.csv"
+    res = subprocess.run([sys.executable, "-m", "persimon", "sweep",
+                          str(ROOT / "examples" / "sweeps" / "minimal_grid.yaml"), "-o", str(out),
+                          "--dask", f"tcp://127.0.0.1:{port}", "--no-progress"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    (line,) = res.stderr.strip().splitlines()
+    assert line.startswith(f"persimon: error: --dask tcp://127.0.0.1:{port}: cannot reach")
+    assert not out.exists()

@@ -103,6 +103,9 @@ def run_sweep(
     if out.suffix.lower() != ".csv":
         msg = f"--output {out}: the file name must end in .csv (got {out.suffix or 'none'!r})"
         raise InputError(msg)
+    from persimon._io import check_writable
+
+    check_writable(out.parent if str(out.parent) else ".", "output folder")
     scenario = load_scenario(spec.scenario_path)
     cols = columns(spec)
     old = read_rows(out)
@@ -115,30 +118,32 @@ def run_sweep(
             if r["index"].isdigit() and keys.get(int(r["index"])) == r["key"]}
     todo = [p for p in spec.points if p.index not in done]
     total = len(spec.points)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    # Rewrite what is kept (drops stale or torn rows), then append as rows arrive.
-    with out.open("w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, cols)
-        w.writeheader()
-        w.writerows(done[i] for i in sorted(done))
-    if progress is not None:
-        progress(len(done), total)
     settings = dict(spec.settings)
-    if todo:
-        with _backend(dask), out.open("a", newline="", encoding="utf-8") as f:
+    # Connect first: an unreachable scheduler must leave the output untouched.
+    with _backend(dask if todo else None):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        # Rewrite what is kept (drops stale or torn rows), then append as rows arrive.
+        with out.open("w", newline="", encoding="utf-8") as f:
             w = csv.DictWriter(f, cols)
-            n_jobs = -1 if dask else jobs
-            tasks = (joblib.delayed(run_point)(scenario, p.index, p.key, p.values, settings)
-                     for p in todo)
-            runner = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")
-            n = len(done)
-            for row in runner(tasks):
-                done[int(row["index"])] = row
-                w.writerow(row)
-                f.flush()
-                n += 1
-                if progress is not None:
-                    progress(n, total)
+            w.writeheader()
+            w.writerows(done[i] for i in sorted(done))
+        if progress is not None:
+            progress(len(done), total)
+        if todo:
+            with out.open("a", newline="", encoding="utf-8") as f:
+                w = csv.DictWriter(f, cols)
+                n_jobs = -1 if dask else jobs
+                tasks = (joblib.delayed(run_point)(scenario, p.index, p.key, p.values,
+                                                   settings) for p in todo)
+                runner = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+                n = len(done)
+                for row in runner(tasks):
+                    done[int(row["index"])] = row
+                    w.writerow(row)
+                    f.flush()
+                    n += 1
+                    if progress is not None:
+                        progress(n, total)
     tmp = out.with_name(out.name + ".tmp")
     with tmp.open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, cols)
