@@ -125,3 +125,23 @@ def test_odometry_decodes_pose_yaw_and_speed() -> None:
     assert od.stamp == 3.5
     assert (od.x, od.y, od.speed) == (0.5, 1.5, 0.8)
     assert od.theta == pytest.approx(yaw, abs=1e-12)
+
+
+def test_agent_cli_refuses_a_relative_namespace(tmp_path: object) -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    d = Path(str(tmp_path))
+    sol = d / "sol.json"
+    subprocess.run([sys.executable, "-m", "persimon", "solve", str(root / "examples" /
+                    "minimal.yaml"), "-o", str(sol)], check=True, capture_output=True)
+    res = subprocess.run([sys.executable, "-m", "persimon", "agent", str(root / "examples" /
+                          "minimal.yaml"), "--solution", str(sol), "--robot", "r1", "--ros2",
+                          "--ros-namespace", "r1", "--duration", "1"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [
+        "persimon: error: --ros-namespace must be an absolute ROS namespace such as /r1 "
+        "(got 'r1')"]
