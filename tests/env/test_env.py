@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("pettingzoo")
 from gymnasium.utils.env_checker import check_env
-from pettingzoo.test import parallel_api_test
+from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from persimon.controllers import solve
 from persimon.env import PersistentMonitoringEnv, SingleRobotEnv, lp_policy
@@ -121,6 +121,14 @@ def test_parallel_api_test_passes() -> None:
     env = PersistentMonitoringEnv(scenario_from_dict(DOC), decision_interval=1.0,
                                   horizon=30.0, random_production=2.0, seed=3)
     parallel_api_test(env, num_cycles=100)
+
+
+def test_parallel_seed_test_passes() -> None:
+    # PettingZoo's own determinism check: two envs reset with the same seed and driven by
+    # the same seeded action samples give identical observations, rewards and infos.
+    sc = scenario_from_dict(DOC)
+    parallel_seed_test(lambda: PersistentMonitoringEnv(
+        sc, decision_interval=1.0, horizon=20.0, random_production=2.0), num_cycles=30)
 
 
 def test_gymnasium_check_env_passes() -> None:
