@@ -83,6 +83,13 @@ class Ros2Bridge:
     """
 
     def __init__(self, settings: Ros2Settings) -> None:
+        try:
+            import rosbags  # noqa: F401
+            import xxhash  # noqa: F401
+        except ImportError as e:
+            msg = (f"--ros2 needs the ros2 extra (rosbags, xxhash): pip install "
+                   f"'persimon[ros2]' ({e})")
+            raise InputError(msg) from e
         self.settings = settings
         ns = settings.namespace
         self.topics = {"cmd_vel": qualified_topic(ns, "cmd_vel"),
