@@ -213,3 +213,27 @@ def test_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path: Path) ->
     (line,) = res.stderr.strip().splitlines()
     assert line.startswith(f"persimon: error: --dask tcp://127.0.0.1:{port}: cannot reach")
     assert not out.exists()
+
+
+def test_plot_sweep_draws_the_table(tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    from persimon.sweep._plot import plot_sweep
+
+    rows = [{"a": "2", "b": "0.5", "g": "x"}, {"a": "1", "b": "0.25", "g": "x"},
+            {"a": "1", "b": "", "g": "y"}, {"a": "3", "b": "9", "g": "y"}]
+    ax = Figure().add_subplot()
+    lines = plot_sweep(rows, "a", "b", group="g", ax=ax)
+    # Sorted by x within each group; a row without y is left out.
+    assert [ln.get_label() for ln in lines] == ["g = x", "g = y"]
+    assert lines[0].get_xdata().tolist() == [1.0, 2.0]
+    assert lines[0].get_ydata().tolist() == [0.25, 0.5]
+    assert lines[1].get_xdata().tolist() == [3.0]
+    spec = sweep_from_dict({"scenario": MINIMAL, "duration": 50,
+                            "grid": {"production_scale": [1.0, 2.0]}})
+    run_sweep(spec, tmp_path / "r.csv")
+    out = subprocess.run([sys.executable, "-m", "persimon", "plot-sweep", str(tmp_path / "r.csv"),
+                          "--x", "production_scale", "--y", "margin", "-o",
+                          str(tmp_path / "f.png")], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == f"wrote {tmp_path / 'f.png'}"
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
