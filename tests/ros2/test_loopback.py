@@ -174,3 +174,36 @@ def test_ros2_topic_list_sees_the_bridge() -> None:  # pragma: no cover - needs 
     finally:
         bridge.close()
         session.close()
+
+
+@pytest.mark.slow
+def test_run_with_ros2_gives_every_agent_a_bridge(tmp_path: Any) -> None:
+    # `persimon run --ros2`: each agent process (real subprocesses of the runner) publishes
+    # its own /<robot>/cmd_vel; a peer on robot r1's loopback port receives r1's Twists.
+    import zenoh
+
+    from persimon.controllers import solve, write_solution
+    from persimon.runtime import run
+    from persimon.runtime._setup import free_base_port
+    from persimon.scenario import load_scenario
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[2]
+    scen = root / "examples" / "minimal.yaml"
+    sol = tmp_path / "sol.json"
+    write_solution(solve(load_scenario(scen)), sol)
+    base = free_base_port(4)
+    peer = zenoh.open(zenoh_config([], [f"tcp/127.0.0.1:{base}"]))
+    got: list[bytes] = []
+    sub = peer.declare_subscriber(
+        f"0/r1/cmd_vel/geometry_msgs::msg::dds_::Twist_/{TWIST_HASH}",
+        lambda s: got.append(s.payload.to_bytes()))
+    try:
+        res = run(scen, sol, 3.0, log=tmp_path / "run.jsonl", base_port=base,
+                  agent_args=["--ros2"])
+    finally:
+        sub.undeclare()
+        peer.close()
+    assert set(res.exit_codes.values()) == {0}
+    assert len(got) > 10
+    ts = typestore()
+    assert all(ts.deserialize_cdr(b, "geometry_msgs/msg/Twist").linear.x >= 0 for b in got)

@@ -115,6 +115,11 @@ def run_command(
                     ] = 0.0,
     delay: Annotated[float, typer.Option("--delay", help="Fault injection (wall s).")] = 0.0,
     duplicate: Annotated[float, typer.Option("--duplicate", help="Fault injection.")] = 0.0,
+    ros2: Annotated[bool, typer.Option(
+        "--ros2", help="Every agent also drives a ROS 2 robot in namespace /<robot> "
+                       "(persimon agent --ros2, docs/ros2.md).")] = False,
+    ros_domain: Annotated[int, typer.Option("--ros-domain", help="ROS domain id (--ros2).")
+                          ] = 0,
 ) -> None:
     """Run one agent process per robot plus the monitor; log poses, field and separations.
 
@@ -131,7 +136,8 @@ def run_command(
         check_suffix(replay_out, (".json", ".npz"), "--replay-out")
         check_writable(replay_out.parent, "--replay-out folder")
     res = run(scenario, solution, duration, speedup=speedup, log=log, base_port=base_port,
-              faults=faults, live=live and sys.stdout.isatty())
+              faults=faults, live=live and sys.stdout.isatty(),
+              agent_args=["--ros2", "--ros-domain", str(ros_domain)] if ros2 else ())
     s = res.summary
     for pair, v in s["min_separation"].items():
         d = "-" if v["distance"] is None else f"{v['distance']:.3f}"
