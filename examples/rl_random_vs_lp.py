@@ -16,9 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from persimon.avoidance import supervise
 from persimon.controllers import solve
-from persimon.env import PersistentMonitoringEnv, lp_policy
+from persimon.env import PersistentMonitoringEnv, lp_policy, supervise_instant
 from persimon.scenario import load_scenario
 from persimon.sim import simulate
 
@@ -58,8 +57,9 @@ def main() -> None:
         peak, total, steps, rate = run(env, pol)
         print(f"{name:>6}: peak field {peak:.6f}  summed reward {total:.3f}  "
               f"({steps} steps, {rate:.0f} steps/s)")
-    # The environment runs the stop-and-go supervisor online; the same run offline:
-    sup = supervise(sc, {r.name: r.profile for r in sol.robots}, args.horizon)
+    # The environment runs the stop-and-go supervisor online (instantaneous stops); the
+    # same run offline:
+    sup = supervise_instant(sc, {r.name: r.profile for r in sol.robots}, args.horizon)
     ref = simulate(sc, sup.trajectories, args.horizon)
     waits = sum(sup.stop_time(n) for n in sc.names)
     print(f"simulate of the LP solution under the supervisor: peak field "

@@ -213,7 +213,7 @@ TWO_LOOPS = Path(__file__).parents[2] / "examples" / "sweeps" / "scenarios" / "t
 def test_online_supervisor_reproduces_supervise_at_fixed_speeds(interval: float) -> None:
     # Two circles crossing twice: the env's online stop-and-go must wait exactly where and
     # as long as the whole-run supervisor (persimon.avoidance.supervise) does.
-    from persimon.avoidance import supervise
+    from persimon.env import supervise_instant as supervise
     from persimon.scenario import load_scenario
 
     sc = load_scenario(TWO_LOOPS)
@@ -237,7 +237,7 @@ def test_online_supervisor_reproduces_supervise_at_fixed_speeds(interval: float)
 
 
 def test_lp_policy_under_the_supervisor_reproduces_supervised_simulate() -> None:
-    from persimon.avoidance import supervise
+    from persimon.env import supervise_instant as supervise
     from persimon.scenario import load_scenario
 
     sc = load_scenario(TWO_LOOPS)

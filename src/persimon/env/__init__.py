@@ -15,6 +15,7 @@ except ImportError as _e:  # pragma: no cover - only without the extra
 from persimon.env._parallel import PersistentMonitoringEnv, RewardFn
 from persimon.env._policies import LPPolicy, lp_policy
 from persimon.env._single import SingleRobotEnv
+from persimon.env._supervise import supervise_instant
 
 __all__ = [
     "LPPolicy",
@@ -22,4 +23,5 @@ __all__ = [
     "RewardFn",
     "SingleRobotEnv",
     "lp_policy",
+    "supervise_instant",
 ]

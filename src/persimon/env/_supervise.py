@@ -17,7 +17,7 @@ from typing import Any
 
 from persimon.errors import ScenarioError
 
-__all__ = ["RELEASE", "REQUEST", "OnlineSupervisor"]
+__all__ = ["RELEASE", "REQUEST", "OnlineSupervisor", "supervise_instant"]
 
 RELEASE, REQUEST = 0, 1
 
@@ -116,3 +116,16 @@ class OnlineSupervisor:
             _, w = st.queue.pop(0)
             st.holder = w
             self.waiting[w] = None
+
+
+def supervise_instant(scenario: Any, profiles: Any, duration: float, **kw: Any) -> Any:
+    """:func:`persimon.avoidance.supervise` with instantaneous stops, the model this
+    environment runs online: the robot stops exactly at the stop point and restarts at
+    once (``braking=None`` where ``supervise`` also models braking and restart ramps)."""
+    import inspect
+
+    from persimon.avoidance import supervise
+
+    if "braking" in inspect.signature(supervise).parameters:
+        kw.setdefault("braking", None)
+    return supervise(scenario, profiles, duration, **kw)
