@@ -66,7 +66,7 @@ def test_agent_publishes_twist_declares_tokens_and_follows_odometry(
     endpoint = f"tcp/127.0.0.1:{port}"
     # A robot on a circle of radius 1.5 m at 0.5 m/s, starting at (1.5, 0) heading +y.
     path = ClosedPath.circle([0.0, 0.0], 1.5, tolerance=0.002)
-    cfg = AgentConfig(duration=3.0, listen=(endpoint,), session="ros2test")
+    cfg = AgentConfig(duration=5.0, listen=(endpoint,), session="ros2test")
     agent = Agent("r1", path, SpeedProfile.constant(path.length, 0.5), [], cfg, start=0.0)
     bridge = Ros2Bridge(Ros2Settings(namespace="/r1", node="persimon_r1", odom_timeout=0.3))
     agent.io = bridge
@@ -92,11 +92,15 @@ def test_agent_publishes_twist_declares_tokens_and_follows_odometry(
     runner.start()
     try:
         # The "real robot" stands still at P = (1.8, 0.0), 0.3 m outside the start, and
-        # reports it at 50 Hz from 0.5 s to 1.5 s (wall), then its odometry stops.
+        # reports it at 50 Hz for 1 s (wall) once the agent is up, then its odometry stops.
         pub = peer.declare_publisher(odom_key)
-        time.sleep(0.5)
-        tokens = [str(r.ok.key_expr) for r in peer.liveliness().get("@ros2_lv/0/**",
-                                                                     timeout=2.0) if r.ok]
+        deadline = time.monotonic() + 30
+        while not twists and time.monotonic() < deadline:  # the bridge is open and stepping
+            time.sleep(0.01)
+        tokens: list[str] = []
+        while len(tokens) < 4 and time.monotonic() < deadline:
+            tokens = [str(r.ok.key_expr) for r in peer.liveliness().get("@ros2_lv/0/**",
+                                                                         timeout=2.0) if r.ok]
         t_end = time.monotonic() + 1.0
         while time.monotonic() < t_end:
             pub.put(_odometry(1.8, 0.0, math.pi / 2))
