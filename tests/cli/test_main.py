@@ -14,7 +14,10 @@ EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "minimal.yaml"
 @pytest.mark.parametrize(
     ("args", "expected"),
     [
-        (["simulate", str(EXAMPLE)], "Missing option '--solution'"),
+        (["simulate", str(EXAMPLE)], "Missing option '--duration'"),
+        # --solution is optional only for --adaptive (the controllers come from --prior)
+        (["simulate", str(EXAMPLE), "--duration", "10", "-o", "x.json"],
+         "--solution is required"),
         (["solve", str(EXAMPLE), "-o", "x.json", "--count", "abc"], "'--count'"),
         (["solve", str(EXAMPLE), "-o", "x.json", "--bogus"], "No such option: --bogus"),
     ],
