@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import enum
 import os
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import highspy
@@ -17,8 +19,10 @@ from numpy.typing import NDArray
 __all__ = [
     "LinearProgram",
     "RowGenerationResult",
+    "SolverTolerances",
     "Status",
     "add_rows",
+    "highs_options",
     "new_highs",
     "pass_lp",
     "solve_with_rows",
@@ -37,6 +41,63 @@ class Status(enum.Enum):
     UNBOUNDED = "unbounded"
     LIMIT = "limit"
     ERROR = "error"
+
+
+#: HiGHS options set on every new instance (after persimon's own); see :func:`highs_options`.
+_Option = tuple[str, bool | float | str]
+_overrides: contextvars.ContextVar[tuple[_Option, ...]] = contextvars.ContextVar(
+    "persimon_highs_options", default=()
+)
+
+
+@contextlib.contextmanager
+def highs_options(**options: bool | float | str) -> Iterator[None]:
+    """Set HiGHS options (e.g. ``threads=2, presolve="off"``) for the solves in this block.
+
+    Used by the reproducibility tests: the answer must not depend on them.
+    """
+    token = _overrides.set((*_overrides.get(), *options.items()))
+    try:
+        yield
+    finally:
+        _overrides.reset(token)
+
+
+@dataclass(frozen=True)
+class SolverTolerances:
+    """The feasibility tolerances a HiGHS answer holds to (unscaled model, absolute).
+
+    ``primal`` bounds the violation of every row and column bound, ``dual`` every reduced
+    cost's wrong-sign part. Each is the option value HiGHS ran with, or the infeasibility it
+    reported if that was larger (HiGHS may stop "optimal" slightly above its tolerance after
+    unscaling). ``columns`` is the number of structural columns (the most non-basic
+    variables a vertex has).
+    """
+
+    primal: float
+    dual: float
+    columns: int
+
+    @staticmethod
+    def of(h: highspy.Highs, columns: int) -> SolverTolerances:
+        info = h.getInfo()
+        eps_p = float(h.getOptionValue("primal_feasibility_tolerance")[1])
+        eps_d = float(h.getOptionValue("dual_feasibility_tolerance")[1])
+        got_p = float(info.max_primal_infeasibility)
+        got_d = float(info.max_dual_infeasibility)
+        return SolverTolerances(
+            max(eps_p, got_p if np.isfinite(got_p) else 0.0),
+            max(eps_d, got_d if np.isfinite(got_d) else 0.0),
+            columns,
+        )
+
+    def worst(self, other: SolverTolerances) -> SolverTolerances:
+        """The looser of two (an answer that went through several solves)."""
+        return SolverTolerances(
+            max(self.primal, other.primal),
+            max(self.dual, other.dual),
+            max(self.columns, other.columns),
+        )
 
 
 _banner_lock = threading.Lock()
@@ -70,6 +131,8 @@ def new_highs() -> highspy.Highs:
     h.setOptionValue("solver", "simplex")
     h.setOptionValue("simplex_strategy", 1)  # dual simplex: warm-starts after added rows
     h.setOptionValue("threads", 1)
+    for key, value in _overrides.get():
+        h.setOptionValue(key, value)
     return h
 
 
@@ -149,6 +212,9 @@ class RowGenerationResult:
     rows_used: int
     rounds: int
     iterations: int
+    tolerances: SolverTolerances
+    #: Candidate rows outside the active set are violated by at most this (0: all rows in).
+    row_tolerance: float
 
 
 RowBlock = tuple[sps.csr_array, FloatArray, FloatArray]
@@ -214,4 +280,13 @@ def solve_with_rows(
             new = new[np.argpartition(-v[new], k)[:k]]
         in_active[new] = True
         add_rows(h, *rows(new))
-    return RowGenerationResult(status, text, x, int(in_active.sum()), rounds, iterations)
+    return RowGenerationResult(
+        status,
+        text,
+        x,
+        int(in_active.sum()),
+        rounds,
+        iterations,
+        SolverTolerances.of(h, int(fixed.cost.size)),
+        0.0 if initial is None else tolerance,
+    )

@@ -27,7 +27,7 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
+from persimon.controllers._highs import LinearProgram, SolverTolerances, Status, solve_with_rows
 
 __all__ = ["MarginResult", "dedupe_rows", "solve_margin_lp"]
 
@@ -52,6 +52,8 @@ class MarginResult:
     rounds: int
     iterations: int
     seconds: float
+    tolerances: SolverTolerances | None = None
+    row_tolerance: float = 0.0
 
 
 def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatArray, IntArray]:
@@ -248,4 +250,6 @@ def solve_margin_lp(
         rounds,
         iterations,
         seconds,
+        rg.tolerances,
+        rg.row_tolerance,
     )

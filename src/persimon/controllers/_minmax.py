@@ -37,7 +37,7 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
+from persimon.controllers._highs import LinearProgram, SolverTolerances, Status, solve_with_rows
 from persimon.controllers._problem import RobotProblem
 
 __all__ = ["MinmaxResult", "solve_minmax_lp", "window_rows"]
@@ -63,6 +63,8 @@ class MinmaxResult:
     seconds: float
     rounds: int = 1
     rows_total: int = 0
+    tolerances: SolverTolerances | None = None
+    row_tolerance: float = 0.0
 
 
 def window_rows(
@@ -209,6 +211,8 @@ def solve_minmax_lp(
         seconds,
         rg.rounds,
         n_cand,
+        rg.tolerances,
+        rg.row_tolerance,
     )
 
 

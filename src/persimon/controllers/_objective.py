@@ -24,7 +24,7 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import Status
+from persimon.controllers._highs import SolverTolerances, Status
 from persimon.controllers._problem import ControlProblem
 from persimon.motion import SpeedProfile
 
@@ -51,6 +51,12 @@ class Optimum:
     value: float
     stats: dict[str, Any] = field(default_factory=dict)
     infeasible: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    #: HiGHS's tolerances over every solve behind ``coefficients`` (None: not from HiGHS).
+    tolerances: SolverTolerances | None = None
+    #: Candidate rows left out of the final LP are violated by at most this.
+    row_tolerance: float = 0.0
+    #: How far below (margin) or above (peak) ``value`` later stages may move it (absolute).
+    gap: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,11 +12,11 @@ from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
 from persimon.controllers._diagnose import name_points
-from persimon.controllers._highs import Status
+from persimon.controllers._highs import SolverTolerances, Status
 from persimon.controllers._margin import solve_margin_lp
 from persimon.controllers._objective import Optimum, Options, Verdict
 from persimon.controllers._problem import ControlProblem
-from persimon.controllers._tolerance import verify_tolerance
+from persimon.controllers._tolerance import margin_allowance, rounding_floor
 from persimon.controllers._verify import counted_points
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile
@@ -86,7 +86,15 @@ def optimise(
         "iterations": res.iterations,
         "lp_seconds": res.seconds,
     }
-    return Optimum(res.status, res.message, res.coefficients, res.margin, stats)
+    return Optimum(
+        res.status,
+        res.message,
+        res.coefficients,
+        res.margin,
+        stats,
+        tolerances=res.tolerances,
+        row_tolerance=res.row_tolerance,
+    )
 
 
 def verify(
@@ -97,20 +105,30 @@ def verify(
     optimum: Optimum,
     options: Options,
 ) -> Verdict:
-    """The recomputed margin must match the LP's; a best margin ``<= 0`` is INFEASIBLE."""
+    """The recomputed margin must be within HiGHS's tolerances of the LP's; ``<= 0`` is INFEASIBLE.
+
+    With later stages the LP's ``B`` may have moved down by up to ``optimum.gap`` from the
+    first-stage optimum ``optimum.value``.
+    """
     mask = counted_points(problem)
     margin = float(np.min(slack[mask]))
     lp_value = optimum.value
-    tol = verify_tolerance(problem, lp_value)
+    tols = optimum.tolerances or SolverTolerances(0.0, 0.0, 0)
+    below, above = margin_allowance(problem, tols, optimum.row_tolerance)
+    below += optimum.gap
     none = np.zeros(0, dtype=np.intp)
-    if abs(margin - lp_value) > tol:
+    if margin < lp_value - below or margin > lp_value + above:
+        off = lp_value - below - margin if margin < lp_value - below else margin - lp_value - above
         msg = (
             f"verification failed: the margin recomputed from the returned speeds is "
-            f"{margin:.9g} but the LP reported {lp_value:.9g} (tolerance {tol:.3g})"
+            f"{margin:.9g} but the LP reported {lp_value:.9g}; HiGHS's tolerances (primal "
+            f"{tols.primal:.3g}, dual {tols.dual:.3g}) allow [{lp_value - below:.9g}, "
+            f"{lp_value + above:.9g}], exceeded by {off:.3g}"
         )
         return Verdict(Status.ERROR, msg, None, none)
-    if margin <= tol:
-        bad = np.flatnonzero(mask & (slack <= tol))
+    floor = rounding_floor(problem, sum(b.size for b in bases))
+    if margin <= floor:
+        bad = np.flatnonzero(mask & (slack <= floor))
         bad = bad[np.argsort(slack[bad])]
         msg = (
             f"no controller within the speed limits stabilises every point at once: the "
@@ -120,7 +138,7 @@ def verify(
             f"minimum speeds, raise the consumption or add coverage"
         )
         return Verdict(Status.INFEASIBLE, msg, None, bad)
-    binding = np.flatnonzero(mask & (slack <= margin + verify_tolerance(problem, margin)))
+    binding = np.flatnonzero(mask & (slack <= margin + below - optimum.gap + floor))
     return Verdict(Status.OPTIMAL, "verified", None, binding)
 
 

@@ -12,11 +12,15 @@ from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
 from persimon.controllers._diagnose import best_alone, name_points
-from persimon.controllers._highs import Status
+from persimon.controllers._highs import SolverTolerances, Status
 from persimon.controllers._minmax import solve_minmax_lp
 from persimon.controllers._objective import Optimum, Options, Verdict
 from persimon.controllers._problem import ControlProblem
-from persimon.controllers._tolerance import REL_TOL, verify_tolerance
+from persimon.controllers._tolerance import (
+    minmax_margin_allowance,
+    peak_allowance,
+    rounding_floor,
+)
 from persimon.controllers._verify import counted_points, steady_state_peak
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile
@@ -87,7 +91,16 @@ def optimise(
             f"or use --objective margin to see the largest margin possible"
         )
         infeasible = bad
-    return Optimum(res.status, text, res.coefficients, res.peak, stats, infeasible)
+    return Optimum(
+        res.status,
+        text,
+        res.coefficients,
+        res.peak,
+        stats,
+        infeasible,
+        tolerances=res.tolerances,
+        row_tolerance=res.row_tolerance,
+    )
 
 
 def verify(
@@ -98,21 +111,31 @@ def verify(
     optimum: Optimum,
     options: Options,
 ) -> Verdict:
-    """The exact steady-state peak must match the LP's; the margin must reach ``δ``."""
+    """The exact steady-state peak must be within HiGHS's tolerances of the LP's ``Z̄``.
+
+    With later stages ``Z̄`` may have moved up by up to ``optimum.gap`` from the first-stage
+    optimum ``optimum.value``; the recomputed margin must reach ``δ``.
+    """
     mask = counted_points(problem)
     margin = float(np.min(slack[mask]))
     r = problem.robots[0]
     per_point = steady_state_peak(r.arcs, r.consumption, problem.production, profiles[0])
     peak = float(np.max(per_point))
     lp_value = optimum.value
-    tol = verify_tolerance(problem, lp_value) + REL_TOL * abs(lp_value)
-    mtol = verify_tolerance(problem, options.min_margin)
-    if not np.isfinite(peak) or abs(peak - lp_value) > tol or margin < options.min_margin - mtol:
+    tols = optimum.tolerances or SolverTolerances(0.0, 0.0, 0)
+    above, below = peak_allowance(problem, tols, optimum.row_tolerance)
+    above += optimum.gap
+    floor = rounding_floor(problem, bases[0].size)
+    mtol = minmax_margin_allowance(problem, tols, options.min_margin, optimum.row_tolerance)
+    bad_peak = not np.isfinite(peak) or not (lp_value - below <= peak <= lp_value + above)
+    if bad_peak or margin < options.min_margin - mtol - floor:
         msg = (
             f"verification failed: the exact steady-state peak of the returned speeds is "
-            f"{peak:.9g} (LP {lp_value:.9g}, tolerance {tol:.3g}) and the recomputed "
-            f"margin is {margin:.9g} (required {options.min_margin:.9g})"
+            f"{peak:.9g} (LP {lp_value:.9g}; HiGHS's tolerances, primal {tols.primal:.3g} and "
+            f"dual {tols.dual:.3g}, allow [{lp_value - below:.9g}, {lp_value + above:.9g}]) "
+            f"and the recomputed margin is {margin:.9g} (required {options.min_margin:.9g} "
+            f"less {mtol:.3g})"
         )
         return Verdict(Status.ERROR, msg, peak, np.zeros(0, dtype=np.intp))
-    binding = np.flatnonzero(mask & (slack <= margin + verify_tolerance(problem, margin)))
+    binding = np.flatnonzero(mask & (slack <= margin + mtol + floor))
     return Verdict(Status.OPTIMAL, "verified", peak, binding)

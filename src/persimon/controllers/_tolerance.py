@@ -1,21 +1,117 @@
-"""How far a recomputed figure may differ from the LP's (see docs/controllers.md)."""
+r"""How far a recomputed figure may differ from the LP's: HiGHS's tolerances × the row scale.
+
+The derivation is in docs/controllers.md ("Verification tolerance"). In short, HiGHS's
+"optimal" means every row and bound of the unscaled model holds to ``ε_p`` (primal
+feasibility tolerance) and every reduced cost to ``ε_d``; pushing those residuals through the
+recovery ``α = clip(y/t)`` and the exact ratio ``cτ/T`` gives, for the margin LP,
+
+.. math::
+
+    B_\text{true} \ge B_\text{LP} - ε_p\,(1 + κ) - ε_\text{rg}, \qquad
+    κ = \max_q \sum_{r \text{ covering } q} c_r(q)\,\bigl(\ell_r(q) + 1 + L_r\bigr),
+
+(``ℓ_r(q)`` the covered length, the 1-norm of the row ``c_r Φ_r(q)`` for every basis, since the
+basis functions are a non-negative partition of unity; ``1 + L_r`` from the normalisation row
+``Λ y = 1`` and the clipped box rows), and ``B_true ≤ B_LP + ε_d · n_col · R`` above, with ``R``
+the largest range of a variable or row activity.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
-from persimon.controllers._problem import ControlProblem
+from persimon.controllers._highs import SolverTolerances
+from persimon.controllers._overlap import ArcsLike
+from persimon.controllers._problem import ControlProblem, RobotProblem
 
-__all__ = ["ABS_TOL", "REL_TOL", "verify_tolerance"]
+__all__ = [
+    "REL_TOL",
+    "margin_allowance",
+    "minmax_margin_allowance",
+    "peak_allowance",
+    "rounding_floor",
+]
 
-#: Verification tolerance: relative to the figure, plus this times the scale of p and c.
+FloatArray = NDArray[np.float64]
+
+#: Relative accuracy the piecewise-constant rendering of a smooth basis must keep (per cell).
 REL_TOL = 1e-6
-ABS_TOL = 1e-9
 
 
-def verify_tolerance(problem: ControlProblem, value: float) -> float:
-    scale = max(
-        float(np.max(problem.production, initial=0.0)),
-        max(float(np.max(r.consumption)) for r in problem.robots),
+def covered_length(arcs: ArcsLike) -> FloatArray:
+    """``ℓ(q)`` (m): total length of every point's coverage arcs."""
+    indptr = np.asarray(arcs.indptr, dtype=np.intp)
+    lengths = np.asarray(arcs.end, dtype=np.float64) - np.asarray(arcs.start, dtype=np.float64)
+    owner = np.repeat(np.arange(int(arcs.n_points)), np.diff(indptr))
+    out = np.bincount(owner, weights=lengths, minlength=int(arcs.n_points))
+    return np.asarray(out, dtype=np.float64)
+
+
+def _fastest_period(r: RobotProblem) -> float:
+    """``T_min = ∫ ds / v_max`` (s), the shortest lap the limits allow."""
+    return float(np.diff(r.limit_breakpoints) @ (1.0 / r.v_max))
+
+
+def _scale(problem: ControlProblem) -> float:
+    """``Σ_r max c_r + max p`` (field units/s): bounds every point row's activity."""
+    return float(np.max(problem.production, initial=0.0)) + sum(
+        float(np.max(r.consumption, initial=0.0)) for r in problem.robots
     )
-    return REL_TOL * abs(value) + ABS_TOL * scale + REL_TOL * 1e-3 * scale
+
+
+def margin_allowance(
+    problem: ControlProblem, tol: SolverTolerances, row_tolerance: float
+) -> tuple[float, float]:
+    """``(below, above)``: how far the true margin may lie below / above the LP's ``B``."""
+    kappa = np.zeros(problem.n_points)
+    for r in problem.robots:
+        ell = covered_length(r.arcs)
+        kappa += np.where(ell > 0, r.consumption * (ell + 1.0 + r.length), 0.0)
+    below = tol.primal * (1.0 + float(np.max(kappa, initial=0.0))) + row_tolerance
+    # Ranges in the Charnes–Cooper variables: t_r <= 1/T_min, y_rj <= t_r / v_min, |B| and
+    # every point row's activity <= Σ c + p.
+    ranges = [_scale(problem)]
+    for r in problem.robots:
+        t_max = 1.0 / _fastest_period(r)
+        ranges += [t_max, t_max / float(np.min(r.v_min))]
+    return below, below + tol.dual * tol.columns * max(ranges)
+
+
+def peak_allowance(
+    problem: ControlProblem, tol: SolverTolerances, row_tolerance: float
+) -> tuple[float, float]:
+    """``(above, below)``: how far the exact peak may lie above / below the LP's ``Z̄`` (minmax).
+
+    A window row ``W α + t_w T − Z̄ <= 0`` has 1-norm at most ``(p + c) L`` in ``α`` and
+    ``t_w <= p``; ``α`` is clipped by at most ``ε_p`` and ``T = Λα`` holds to ``ε_p``, so the
+    exact window value exceeds ``Z̄`` by at most ``ε_p (1 + (p + c) L + p (1 + L))``.
+    """
+    r = problem.robots[0]
+    p = float(np.max(problem.production, initial=0.0))
+    c = float(np.max(r.consumption, initial=0.0))
+    above = tol.primal * (1.0 + (p + c) * r.length + p * (1.0 + r.length)) + row_tolerance
+    # Ranges: α_j <= 1/v_min (or, with v_min = 0, the slowest lap any window row allows is
+    # not bounded a priori: use the LP's own period scale), T and Z̄ in field-unit rows.
+    finite = r.v_min > 0
+    slow = float(np.max(1.0 / r.v_min[finite])) if finite.all() else 1.0 / float(np.min(r.v_max))
+    t_scale = slow * r.length
+    ranges = [slow, t_scale, (p + c) * t_scale]
+    return above, above + tol.dual * tol.columns * max(ranges)
+
+
+def minmax_margin_allowance(
+    problem: ControlProblem, tol: SolverTolerances, min_margin: float, row_tolerance: float
+) -> float:
+    """How far the recomputed margin may fall below ``δ`` when the LP kept ``cΦα ≥ (p + δ)T``."""
+    r = problem.robots[0]
+    p = float(np.max(problem.production, initial=0.0))
+    c = float(np.max(r.consumption, initial=0.0))
+    ell = float(np.max(covered_length(r.arcs), initial=0.0))
+    resid = tol.primal * (1.0 + c * ell + (p + min_margin) * (1.0 + r.length)) + row_tolerance
+    return resid / _fastest_period(r)
+
+
+def rounding_floor(problem: ControlProblem, cells: int) -> float:
+    """Rounding error of the recomputed slack (``cells`` summed times, float64)."""
+    return float(64 * np.finfo(np.float64).eps * max(cells, 1) * _scale(problem))
