@@ -24,7 +24,7 @@ def test_single_arc_hand_derived_optimum() -> None:
     # and decreasing in α_out, so α_in = 1/v_min = 2, α_out = 1/v_max = 0.5:
     # τ = 6, T = 6 + 7·0.5 = 9.5, B* = 2·6/9.5 − 0.3 = 0.963157894736842...
     pb = problem(0.3, [robot("a", arcs(10.0, [[(2.0, 5.0)]]), 2.0, 0.5, 2.0, count=10)])
-    sol = solve(pb)
+    sol = solve(pb, then="none")  # the LP vertex itself; stages: test_stages.py
     assert sol.status is Status.OPTIMAL
     assert sol.stability_margin == pytest.approx(2 * 6 / 9.5 - 0.3, rel=1e-9)
     prof = sol.robots[0].profile
@@ -42,7 +42,7 @@ def test_misaligned_cells_fall_short_and_aligned_cells_recover_the_optimum() -> 
     a = arcs(10.0, [[(2.5, 5.0)]])
     best = 2 * 5 / (5 + 3.75) - 0.3
     rect = solve(problem(0.3, [robot("a", a, 2.0, 0.5, 2.0, count=10)]))
-    aligned = solve(problem(0.3, [robot("a", a, 2.0, 0.5, 2.0, basis="aligned")]))
+    aligned = solve(problem(0.3, [robot("a", a, 2.0, 0.5, 2.0, basis="aligned")]), then="none")
     assert aligned.stability_margin == pytest.approx(best, rel=1e-9)
     assert rect.stability_margin < best - 1e-3
     assert aligned.robots[0].profile.breakpoints.tolist() == [0.0, 2.5, 5.0, 10.0]
@@ -91,7 +91,7 @@ def test_two_robots_match_brute_force_grid() -> None:
         [0.3, 0.5, 0.2],
         [robot("a", a1, 1.0, 0.3, 1.0, count=2), robot("b", a2, 1.5, 0.5, 1.2, count=2, index=1)],
     )
-    sol = solve(pb)
+    sol = solve(pb, then="none")
     brute = _brute_force_margin(pb, grid=41)
     assert sol.status is Status.OPTIMAL
     assert sol.stability_margin >= brute - 1e-9
@@ -116,7 +116,7 @@ def test_team_is_stable_although_no_robot_is_stable_alone() -> None:
         sol = solve(problem(0.55, [alone]))
         assert sol.status is Status.INFEASIBLE
         assert "cannot be stabilised" in sol.message
-    team = solve(problem(0.55, [ra, rb]))
+    team = solve(problem(0.55, [ra, rb]), then="none")
     assert team.status is Status.OPTIMAL
     # Hand derivation: the problem is symmetric (swap A and B and the points) and the LP is
     # convex in (y, t), so a symmetric optimum exists. With equal profiles each point gets
@@ -195,7 +195,7 @@ def test_waiting_per_lap_hand_derived() -> None:
     # (theory §5): τ/(T + Δ) is still increasing in α_in and decreasing in α_out, so the
     # optimum keeps v_min on the arc and v_max elsewhere: B* = 2·6/(9.5 + 0.5) − 0.3 = 0.9.
     pb = problem(0.3, [robot("a", arcs(10.0, [[(2.0, 5.0)]]), 2.0, 0.5, 2.0, count=10)])
-    sol = solve(pb, waiting_per_lap={"a": 0.5})
+    sol = solve(pb, waiting_per_lap={"a": 0.5}, then="none")
     assert sol.status is Status.OPTIMAL
     assert sol.stability_margin == pytest.approx(0.9, rel=1e-9)
     assert sol.stats["nominal_margin"] == pytest.approx(2 * 6 / 9.5 - 0.3, rel=1e-9)

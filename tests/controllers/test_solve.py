@@ -56,7 +56,7 @@ def test_points_stable_alone_but_not_together_are_reported_from_the_lp() -> None
     pb = problem(
         0.5, [robot("a", arcs(10.0, [[(0.0, 1.0)], [(5.0, 6.0)]]), 1.0, 0.1, 1.0, basis="aligned")]
     )
-    sol = solve(pb)
+    sol = solve(pb, then="none")
     assert sol.status is Status.INFEASIBLE
     assert sol.stability_margin == pytest.approx(10 / 28 - 0.5, rel=1e-9)
     assert set(sol.infeasible_points) == {0, 1}

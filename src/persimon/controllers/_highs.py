@@ -215,6 +215,8 @@ class RowGenerationResult:
     tolerances: SolverTolerances
     #: Candidate rows outside the active set are violated by at most this (0: all rows in).
     row_tolerance: float
+    #: The candidate rows in the final LP.
+    active: NDArray[np.intp]
 
 
 RowBlock = tuple[sps.csr_array, FloatArray, FloatArray]
@@ -230,6 +232,7 @@ def solve_with_rows(
     tolerance: float,
     batch: int,
     max_rounds: int = 200,
+    hessian: sps.csc_array | None = None,
 ) -> RowGenerationResult:
     """Solve ``fixed`` plus candidate rows, all at once or by row generation.
 
@@ -239,6 +242,8 @@ def solve_with_rows(
     then repeatedly add the most violated rows (``batch`` or half the active set, whichever is
     larger) and re-solve — HiGHS keeps the basis across ``addRows``, so the dual simplex
     warm-starts — until no row is violated by more than ``tolerance``.
+
+    ``hessian`` (lower triangle, column-wise) makes it the QP ``min ½ xᵀ H x + cost·x``.
     """
     active = np.arange(n_candidates) if initial is None else np.unique(initial)
     in_active = np.zeros(n_candidates, dtype=bool)
@@ -256,12 +261,24 @@ def solve_with_rows(
             np.concatenate((fixed.row_upper, hi0)),
         ),
     )
+    if hessian is not None:
+        h.setOptionValue("solver", "choose")  # "simplex" refuses a QP
+        H = sps.csc_array(sps.tril(hessian, format="csc"))
+        h.passHessian(
+            int(H.shape[0]),
+            int(H.nnz),
+            int(highspy.HessianFormat.kTriangular),
+            H.indptr.astype(np.int32),
+            H.indices.astype(np.int32),
+            H.data.astype(np.float64),
+        )
     rounds = iterations = 0
     x = np.zeros(fixed.cost.size)
     while True:
         h.run()
         rounds += 1
-        iterations += int(h.getInfo().simplex_iteration_count)
+        info = h.getInfo()
+        iterations += int(info.simplex_iteration_count) + int(info.qp_iteration_count)
         status, text = status_of(h)
         if status is not Status.OPTIMAL:
             break
@@ -289,4 +306,5 @@ def solve_with_rows(
         iterations,
         SolverTolerances.of(h, int(fixed.cost.size)),
         0.0 if initial is None else tolerance,
+        np.flatnonzero(in_active),
     )

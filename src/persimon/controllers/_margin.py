@@ -27,9 +27,10 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, SolverTolerances, Status, solve_with_rows
+from persimon.controllers._highs import LinearProgram, SolverTolerances, Status
+from persimon.controllers._stages import Layout, Program, solve_stage
 
-__all__ = ["MarginResult", "dedupe_rows", "solve_margin_lp"]
+__all__ = ["MarginProgram", "MarginResult", "dedupe_rows", "margin_program", "solve_margin_lp"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -149,7 +150,33 @@ def _point_rows(G: sps.csr_array, n_extra: int) -> sps.csr_array:
     return sps.csr_array(sps.hstack([G, zeros_t, minus_b], format="csr"))
 
 
-def solve_margin_lp(
+@dataclass(frozen=True, eq=False)
+class MarginProgram:
+    """The margin LP as a stage :class:`Program`, its :class:`Layout` and column offsets."""
+
+    program: Program
+    layout: Layout
+    offsets: IntArray
+    n_distinct: int
+
+    def recover(
+        self, x: FloatArray, bases: list[Basis]
+    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
+        """``α_r = clip(y_r / t_r)`` and ``T_r = Λ_r α_r`` from a solution ``x``."""
+        n_y = int(self.offsets[-1])
+        coefs = []
+        periods = np.empty(len(bases))
+        for r, b in enumerate(bases):
+            t_r = float(x[n_y + r])
+            y_r = x[self.offsets[r] : self.offsets[r + 1]]
+            # Tiny solver noise can put α a hair outside its box; the box is the speed limit.
+            alpha = np.clip(y_r / t_r, b.lower, b.upper)
+            coefs.append(alpha)
+            periods[r] = float(b.Lambda @ alpha)
+        return tuple(coefs), periods
+
+
+def margin_program(
     G: sps.csr_array,
     p: FloatArray,
     bases: list[Basis],
@@ -157,23 +184,14 @@ def solve_margin_lp(
     row_generation: bool | None = None,
     tolerance: float = 1e-9,
     initial_rows: int = 250,
-    max_rounds: int = 200,
     waiting: FloatArray | None = None,
-) -> MarginResult:
-    """Solve §4.1 for point rows ``G = [c_1 Φ_1, ..., c_n Φ_n]`` (N, Σ J_r) and productions ``p``.
+) -> MarginProgram:
+    """Build §4.1 for point rows ``G`` and productions ``p`` (see :func:`solve_margin_lp`).
 
-    ``row_generation`` (default: automatic above :data:`ROW_GENERATION_THRESHOLD` distinct
-    rows) solves on a subset of points, computes every point's slack with one sparse mat-vec,
-    adds the most violated rows and warm-starts the dual simplex, until no point is violated
-    by more than ``tolerance`` times the scale of ``p`` and ``c``.
-
-    ``waiting`` (n,) is a worst-case stop time per lap ``Δ_r`` (s) for each robot (collision
-    avoidance, theory §5): the normalisation row becomes ``Σ_j Λ_rj y_rj + Δ_r t_r = 1``, so
-    ``B*`` is the margin guaranteed when every lap lasts up to ``T_r + Δ_r``.
+    Columns ``[y_1 .. y_n, t_1 .. t_n, B]``; the cost minimises ``−B``.
     """
-    t0 = time.perf_counter()
     n = len(bases)
-    offsets = np.concatenate(([0], np.cumsum([b.size for b in bases]))).astype(int)
+    offsets = np.concatenate(([0], np.cumsum([b.size for b in bases]))).astype(np.intp)
     n_y = int(offsets[-1])
     n_col = n_y + n + 1
     Gd, pd, _ = dedupe_rows(G, np.asarray(p, dtype=np.float64))
@@ -200,56 +218,93 @@ def solve_margin_lp(
         ref_slack = Gd @ y_ref - pd
         worst = np.argpartition(ref_slack, initial_rows // 2)[: initial_rows // 2]
         stride = np.linspace(0, N - 1, initial_rows // 2).astype(np.intp)
-        initial = np.concatenate((worst, stride))
+        initial = np.unique(np.concatenate((worst, stride)))
 
     def rows(idx: IntArray) -> tuple[sps.csr_array, FloatArray, FloatArray]:
         return _point_rows(Gd[idx], n + 1), pd[idx], np.full(idx.size, np.inf)
 
     def violation(x: FloatArray) -> FloatArray:
-        return np.asarray(pd + x[-1] - Gd @ x[:n_y], dtype=np.float64)
+        return np.asarray(pd + x[n_col - 1] - Gd @ x[:n_y], dtype=np.float64)
 
     fixed = LinearProgram(cost, col_lo, col_hi, A_fix, lo_fix, hi_fix)
-    rg = solve_with_rows(
-        fixed, N, rows, violation, initial, tolerance=tol, batch=initial_rows, max_rounds=max_rounds
+    program = Program(fixed, N, rows, violation, n_col, initial, tol, initial_rows)
+    rate = np.zeros(n_col)
+    rate[n_y : n_y + n] = -1.0  # maximise Σ t_r = Σ 1/(T_r + Δ_r)
+    # A-priori scales for the tie-break: Λ y = 1 makes y ~ 1/L, and t ~ 1/T_min.
+    shape = np.arange(n_y + n)
+    shape_scale = np.concatenate(
+        [np.full(b.size, 1.0 / b.length) for b in bases]
+        + [np.array([1.0 / float(b.Lambda @ b.lower) for b in bases])]
     )
-    status, text, x = rg.status, rg.message, rg.x
-    rounds, iterations, used = rg.rounds, rg.iterations, rg.rows_used
+    layout = Layout(
+        tuple(np.arange(offsets[r], offsets[r + 1]) for r in range(n)), rate, shape, shape_scale
+    )
+    return MarginProgram(program, layout, offsets, N)
 
+
+def solve_margin_lp(
+    G: sps.csr_array,
+    p: FloatArray,
+    bases: list[Basis],
+    *,
+    row_generation: bool | None = None,
+    tolerance: float = 1e-9,
+    initial_rows: int = 250,
+    max_rounds: int = 200,
+    waiting: FloatArray | None = None,
+) -> MarginResult:
+    """Solve §4.1 for point rows ``G = [c_1 Φ_1, ..., c_n Φ_n]`` (N, Σ J_r) and productions ``p``.
+
+    ``row_generation`` (default: automatic above :data:`ROW_GENERATION_THRESHOLD` distinct
+    rows) solves on a subset of points, computes every point's slack with one sparse mat-vec,
+    adds the most violated rows and warm-starts the dual simplex, until no point is violated
+    by more than ``tolerance`` times the scale of ``p`` and ``c``.
+
+    ``waiting`` (n,) is a worst-case stop time per lap ``Δ_r`` (s) for each robot (collision
+    avoidance, theory §5): the normalisation row becomes ``Σ_j Λ_rj y_rj + Δ_r t_r = 1``, so
+    ``B*`` is the margin guaranteed when every lap lasts up to ``T_r + Δ_r``.
+    """
+    t0 = time.perf_counter()
+    mp = margin_program(
+        G,
+        p,
+        bases,
+        row_generation=row_generation,
+        tolerance=tolerance,
+        initial_rows=initial_rows,
+        waiting=waiting,
+    )
+    o = solve_stage("margin", mp.program, sense=-1.0)
+    n = len(bases)
     seconds = time.perf_counter() - t0
-    if status is not Status.OPTIMAL:
+    if o.status is not Status.OPTIMAL:
         empty = tuple(np.zeros(0) for _ in bases)
         return MarginResult(
-            status,
-            text,
+            o.status,
+            o.message,
             empty,
             np.full(n, np.nan),
             float("nan"),
-            used,
-            N,
-            rounds,
-            iterations,
+            o.active.size,
+            mp.n_distinct,
+            o.rounds,
+            o.iterations,
             seconds,
+            o.tolerances,
+            o.row_tolerance,
         )
-    coefs = []
-    periods = np.empty(n)
-    for r, b in enumerate(bases):
-        t_r = float(x[n_y + r])
-        y_r = x[offsets[r] : offsets[r + 1]]
-        # Tiny solver noise can put α a hair outside its box; the box is the speed limit.
-        alpha = np.clip(y_r / t_r, b.lower, b.upper)
-        coefs.append(alpha)
-        periods[r] = float(b.Lambda @ alpha)
+    coefs, periods = mp.recover(o.x, bases)
     return MarginResult(
         Status.OPTIMAL,
-        text,
-        tuple(coefs),
+        o.message,
+        coefs,
         periods,
-        float(x[-1]),
-        used,
-        N,
-        rounds,
-        iterations,
+        o.value,
+        o.active.size,
+        mp.n_distinct,
+        o.rounds,
+        o.iterations,
         seconds,
-        rg.tolerances,
-        rg.row_tolerance,
+        o.tolerances,
+        o.row_tolerance,
     )

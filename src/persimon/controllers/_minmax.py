@@ -37,10 +37,17 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, SolverTolerances, Status, solve_with_rows
+from persimon.controllers._highs import LinearProgram, SolverTolerances, Status
 from persimon.controllers._problem import RobotProblem
+from persimon.controllers._stages import Layout, Program, solve_stage
 
-__all__ = ["MinmaxResult", "solve_minmax_lp", "window_rows"]
+__all__ = [
+    "MinmaxProgram",
+    "MinmaxResult",
+    "minmax_program",
+    "solve_minmax_lp",
+    "window_rows",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -118,7 +125,16 @@ def window_rows(
     return W, t_coef, q
 
 
-def solve_minmax_lp(
+@dataclass(frozen=True, eq=False)
+class MinmaxProgram:
+    """The §4.2 LP as a stage :class:`Program` (columns ``[α (J), T, Z̄]``) and its layout."""
+
+    program: Program
+    layout: Layout
+    n_candidates: int
+
+
+def minmax_program(
     robot: RobotProblem,
     basis: Basis,
     phi: sps.csr_array,
@@ -129,13 +145,8 @@ def solve_minmax_lp(
     row_generation: bool | None = None,
     tolerance: float = 1e-9,
     initial_rows: int = 250,
-) -> MinmaxResult:
-    """Build and solve the §4.2 LP (variables ``α (J)``, ``T``, ``Z̄``).
-
-    Window and stability rows are candidates for row generation (automatic above
-    :data:`ROW_GENERATION_THRESHOLD` rows), as for the margin LP.
-    """
-    t0 = time.perf_counter()
+) -> MinmaxProgram:
+    """Build §4.2 (see :func:`solve_minmax_lp`); the cost minimises ``Z̄``."""
     J = basis.size
     iZ = J + 1
     n_col = J + 2
@@ -171,48 +182,85 @@ def solve_minmax_lp(
         v_ref = _violation(C, lo, hi, x_ref)
         worst = np.argpartition(-v_ref, initial_rows // 2)[: initial_rows // 2]
         stride = np.linspace(0, n_cand - 1, initial_rows // 2).astype(np.intp)
-        initial = np.concatenate((worst, stride))
+        initial = np.unique(np.concatenate((worst, stride)))
     scale = max(float(np.max(production, initial=0.0)), float(np.max(robot.consumption)))
-    rg = solve_with_rows(
+    program = Program(
         fixed,
         n_cand,
         lambda idx: (sps.csr_array(C[idx]), lo[idx], hi[idx]),
         lambda x: _violation(C, lo, hi, x),
+        n_col,
         initial,
         # Rows are in field units (rates × seconds): scale by the shortest possible period.
-        tolerance=tolerance * scale * max(1.0, float(basis.Lambda @ basis.lower)),
-        batch=initial_rows,
+        tolerance * scale * max(1.0, float(basis.Lambda @ basis.lower)),
+        initial_rows,
     )
-    status, text, iters = rg.status, rg.message, rg.iterations
+    rate = np.zeros(n_col)
+    rate[J] = 1.0  # the shortest period: the most laps per hour
+    layout = Layout((np.arange(J),), rate, np.arange(J), np.asarray(basis.lower, dtype=float))
+    return MinmaxProgram(program, layout, n_cand)
+
+
+def solve_minmax_lp(
+    robot: RobotProblem,
+    basis: Basis,
+    phi: sps.csr_array,
+    production: FloatArray,
+    counted: NDArray[np.bool_],
+    min_margin: float,
+    *,
+    row_generation: bool | None = None,
+    tolerance: float = 1e-9,
+    initial_rows: int = 250,
+) -> MinmaxResult:
+    """Build and solve the §4.2 LP (variables ``α (J)``, ``T``, ``Z̄``).
+
+    Window and stability rows are candidates for row generation (automatic above
+    :data:`ROW_GENERATION_THRESHOLD` rows), as for the margin LP.
+    """
+    t0 = time.perf_counter()
+    mp = minmax_program(
+        robot,
+        basis,
+        phi,
+        production,
+        counted,
+        min_margin,
+        row_generation=row_generation,
+        tolerance=tolerance,
+        initial_rows=initial_rows,
+    )
+    o = solve_stage("minmax", mp.program)
     seconds = time.perf_counter() - t0
-    if status is not Status.OPTIMAL:
+    if o.status is not Status.OPTIMAL:
         return MinmaxResult(
-            status,
-            text,
+            o.status,
+            o.message,
             (np.zeros(0),),
             float("nan"),
             float("nan"),
-            rg.rows_used,
-            iters,
+            o.active.size,
+            o.iterations,
             seconds,
-            rg.rounds,
-            n_cand,
+            o.rounds,
+            mp.n_candidates,
+            o.tolerances,
+            o.row_tolerance,
         )
-    x = rg.x
-    alpha = np.clip(x[:J], basis.lower, basis.upper)
+    alpha = np.clip(o.x[: basis.size], basis.lower, basis.upper)
     return MinmaxResult(
         Status.OPTIMAL,
-        text,
+        o.message,
         (alpha,),
         float(basis.Lambda @ alpha),
-        float(x[iZ]),
-        rg.rows_used,
-        iters,
+        o.value,
+        o.active.size,
+        o.iterations,
         seconds,
-        rg.rounds,
-        n_cand,
-        rg.tolerances,
-        rg.row_tolerance,
+        o.rounds,
+        mp.n_candidates,
+        o.tolerances,
+        o.row_tolerance,
     )
 
 

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import SolverTolerances, Status
 from persimon.controllers._problem import ControlProblem
+from persimon.controllers._stages import Then
 from persimon.motion import SpeedProfile
 
 __all__ = ["Objective", "Optimum", "Options", "Verdict"]
@@ -39,6 +40,11 @@ class Options:
 
     min_margin: float = 0.0
     row_generation: bool | None = None
+    #: The ``--then`` stage module (None: no stage after the first) and its name.
+    then: Then | None = None
+    then_name: str = "none"
+    #: ``--optimality-gap``: relative room left to each kept objective.
+    optimality_gap: float = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,6 +63,8 @@ class Optimum:
     row_tolerance: float = 0.0
     #: How far below (margin) or above (peak) ``value`` later stages may move it (absolute).
     gap: float = 0.0
+    #: The factor the LP's field-unit rows were divided by (``p``, ``c`` scaled to ~1).
+    scale: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)

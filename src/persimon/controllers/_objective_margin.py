@@ -6,6 +6,8 @@ in ``_margin``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
@@ -13,15 +15,16 @@ from numpy.typing import NDArray
 from persimon.controllers._basis import Basis
 from persimon.controllers._diagnose import name_points
 from persimon.controllers._highs import SolverTolerances, Status
-from persimon.controllers._margin import solve_margin_lp
+from persimon.controllers._margin import MarginProgram, margin_program
 from persimon.controllers._objective import Optimum, Options, Verdict
 from persimon.controllers._problem import ControlProblem
+from persimon.controllers._stages import StageOutcome, keep_first, refine, solve_stage
 from persimon.controllers._tolerance import margin_allowance, rounding_floor
 from persimon.controllers._verify import counted_points
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile
 
-__all__ = ["check", "optimise", "point_rows", "verify"]
+__all__ = ["check", "optimise", "point_rows", "staged_optimum", "verify"]
 
 FloatArray = NDArray[np.float64]
 
@@ -69,31 +72,92 @@ def optimise(
     counted: NDArray[np.bool_],
     options: Options,
 ) -> Optimum:
-    """Solve the margin LP on the counted points."""
+    """Solve the margin LP on the counted points, then ``options.then`` and the tie-break.
+
+    Point rows are divided by ``s = max(p, c)`` so that they are of order one whatever the
+    units of the field (HiGHS's tolerances are absolute).
+    """
     idx = np.flatnonzero(counted)
     G = point_rows(problem, phis, idx)
-    res = solve_margin_lp(
-        G,
-        problem.production[idx],
+    p = problem.production[idx]
+    scale = max(float(np.max(p, initial=0.0)), float(np.max(np.abs(G.data), initial=0.0)))
+    scale = scale if scale > 0 else 1.0
+    mp = margin_program(
+        sps.csr_array(G / scale),
+        p / scale,
         bases,
         row_generation=options.row_generation,
         waiting=np.asarray(problem.waiting),
     )
-    stats = {
-        "rows_used": res.rows_used,
-        "rows_distinct": res.rows_total,
-        "rounds": res.rounds,
-        "iterations": res.iterations,
-        "lp_seconds": res.seconds,
+    first = solve_stage("margin", mp.program, sense=-1.0)
+    outcomes = [first]
+    gap = 0.0
+    if first.status is Status.OPTIMAL and options.then is not None:
+        kept, gap = keep_first(mp.program, first, options.optimality_gap)
+        outcomes += refine(
+            kept, mp.layout, first, options.then, options.then_name, options.optimality_gap
+        )
+    return staged_optimum(outcomes, first.value * scale, gap * scale, scale, mp, bases, None)
+
+
+def staged_optimum(
+    outcomes: list[StageOutcome],
+    value: float,
+    gap: float,
+    scale: float,
+    mp: MarginProgram | None,
+    bases: list[Basis],
+    recover: Callable[[FloatArray], tuple[FloatArray, ...]] | None,
+    units: list[float] | None = None,
+) -> Optimum:
+    """The last optimal stage's coefficients, with every stage recorded in ``stats``.
+
+    ``units[k]`` turns stage ``k``'s value back into field units (the LPs' field-unit rows
+    were divided by ``scale``); default: the first stage ``× scale``, the others as they are.
+    """
+    units = units or [scale] + [1.0] * (len(outcomes) - 1)
+    first = outcomes[0]
+    ok = [o for o in outcomes if o.status is Status.OPTIMAL]
+    tols = first.tolerances
+    for o in ok[1:]:
+        tols = tols.worst(o.tolerances)
+    stats: dict[str, object] = {
+        "rows_used": int(ok[-1].active.size) if ok else int(first.active.size),
+        "rows_distinct": mp.n_distinct if mp is not None else first.active.size,
+        "rounds": sum(o.rounds for o in outcomes),
+        "iterations": sum(o.iterations for o in outcomes),
+        "lp_seconds": sum(o.seconds for o in outcomes),
+        "stages": [
+            {
+                "stage": o.name,
+                "status": o.status.value,
+                "message": o.message,
+                "objective": o.value * units[k],
+                "seconds": o.seconds,
+            }
+            for k, o in enumerate(outcomes)
+        ],
     }
+    if first.status is not Status.OPTIMAL:
+        return Optimum(first.status, first.message, (), float("nan"), stats)
+    last = ok[-1]
+    if mp is not None:
+        coefs, _ = mp.recover(last.x, bases)
+    else:
+        assert recover is not None
+        coefs = recover(last.x)
+    # Stages after the first keep it within ``gap`` only if the last one is one of them.
+    row_tol = max(o.row_tolerance for o in ok) * scale
     return Optimum(
-        res.status,
-        res.message,
-        res.coefficients,
-        res.margin,
+        Status.OPTIMAL,
+        first.message,
+        coefs,
+        value,
         stats,
-        tolerances=res.tolerances,
-        row_tolerance=res.row_tolerance,
+        tolerances=tols,
+        row_tolerance=row_tol,
+        gap=gap if len(ok) > 1 else 0.0,
+        scale=scale,
     )
 
 
@@ -114,7 +178,7 @@ def verify(
     margin = float(np.min(slack[mask]))
     lp_value = optimum.value
     tols = optimum.tolerances or SolverTolerances(0.0, 0.0, 0)
-    below, above = margin_allowance(problem, tols, optimum.row_tolerance)
+    below, above = margin_allowance(problem, tols, optimum.row_tolerance, optimum.scale)
     below += optimum.gap
     none = np.zeros(0, dtype=np.intp)
     if margin < lp_value - below or margin > lp_value + above:

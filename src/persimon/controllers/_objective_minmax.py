@@ -6,6 +6,8 @@ in ``_minmax``.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
@@ -13,9 +15,12 @@ from numpy.typing import NDArray
 from persimon.controllers._basis import Basis
 from persimon.controllers._diagnose import best_alone, name_points
 from persimon.controllers._highs import SolverTolerances, Status
-from persimon.controllers._minmax import solve_minmax_lp
+from persimon.controllers._margin import margin_program
+from persimon.controllers._minmax import minmax_program, window_rows
 from persimon.controllers._objective import Optimum, Options, Verdict
-from persimon.controllers._problem import ControlProblem
+from persimon.controllers._objective_margin import staged_optimum
+from persimon.controllers._problem import ControlProblem, RobotProblem
+from persimon.controllers._stages import StageOutcome, keep_first, refine, solve_stage
 from persimon.controllers._tolerance import (
     minmax_margin_allowance,
     peak_allowance,
@@ -54,27 +59,43 @@ def optimise(
     counted: NDArray[np.bool_],
     options: Options,
 ) -> Optimum:
-    """Solve the window-row LP; an infeasible ``--min-margin`` names the points that miss it."""
-    r = problem.robots[0]
-    res = solve_minmax_lp(
-        r,
-        bases[0],
-        phis[0],
-        problem.production,
-        counted,
-        options.min_margin,
-        row_generation=options.row_generation,
-    )
-    stats = {
-        "rows_used": res.rows,
-        "rows_distinct": res.rows_total,
-        "rounds": res.rounds,
-        "iterations": res.iterations,
-        "lp_seconds": res.seconds,
-    }
-    text = res.message
+    """Solve the window-row LP; then the margin at the optimal peak, ``options.then``, tie-break.
+
+    Field-unit rows are divided by ``s = max(p, c)`` (HiGHS's tolerances are absolute). An
+    infeasible ``--min-margin`` names the points that miss it.
+    """
+    r0 = problem.robots[0]
+    basis = bases[0]
+    scale = max(float(np.max(problem.production, initial=0.0)), float(np.max(r0.consumption)))
+    scale = scale if scale > 0 else 1.0
+    r = dataclasses.replace(r0, consumption=np.asarray(r0.consumption) / scale)
+    p = problem.production / scale
+    delta = options.min_margin / scale
+    mp = minmax_program(r, basis, phis[0], p, counted, delta, row_generation=options.row_generation)
+    first = solve_stage("minmax", mp.program)
+    outcomes = [first]
+    gap = 0.0
+    if first.status is Status.OPTIMAL and options.then is not None:
+        kept, gap = keep_first(mp.program, first, options.optimality_gap)
+        margin_stage = _margin_at_peak(r, basis, phis[0], p, counted, delta, first, options)
+        outcomes.append(margin_stage)
+        if margin_stage.status is Status.OPTIMAL:
+            b2 = margin_stage.value
+            floor = max(b2 - options.optimality_gap * abs(b2), delta)
+            cphi = sps.csr_array(sps.diags_array(r.consumption[counted]) @ phis[0][counted])
+            k = cphi.shape[0]
+            extra = kept.n_col - basis.size - 1
+            rows = sps.hstack(
+                [cphi, sps.csr_array(-(p[counted] + floor)[:, None]), sps.csr_array((k, extra))],
+                format="csr",
+            )
+            kept = kept.with_rows(sps.csr_array(rows), np.zeros(k), np.full(k, np.inf))
+            outcomes += refine(
+                kept, mp.layout, first, options.then, options.then_name, options.optimality_gap
+            )
+    text = first.message
     infeasible = np.zeros(0, dtype=np.intp)
-    if res.status is Status.INFEASIBLE:
+    if first.status is Status.INFEASIBLE:
         best, _ = best_alone(problem)
         short = best.sum(axis=0) - problem.production
         bad = np.flatnonzero(counted & (short < options.min_margin))
@@ -91,16 +112,51 @@ def optimise(
             f"or use --objective margin to see the largest margin possible"
         )
         infeasible = bad
-    return Optimum(
-        res.status,
-        text,
-        res.coefficients,
-        res.peak,
-        stats,
-        infeasible,
-        tolerances=res.tolerances,
-        row_tolerance=res.row_tolerance,
+    opt = staged_optimum(
+        outcomes,
+        first.value * scale,
+        gap * scale,
+        scale,
+        None,
+        bases,
+        lambda x: (np.clip(x[: basis.size], basis.lower, basis.upper),),
+        [scale, scale] + [1.0] * max(len(outcomes) - 2, 0),
     )
+    if first.status is not Status.OPTIMAL:
+        return dataclasses.replace(opt, message=text, infeasible=infeasible)
+    return opt
+
+
+def _margin_at_peak(
+    r: RobotProblem,
+    basis: Basis,
+    phi: sps.csr_array,
+    p: FloatArray,
+    counted: NDArray[np.bool_],
+    delta: float,
+    first: StageOutcome,
+    options: Options,
+) -> StageOutcome:
+    r"""Maximise the margin with the peak kept: the margin LP in ``(u, t, B)`` plus windows.
+
+    With ``u = α/T`` and ``t = 1/T`` (``Λu = 1``), a window row ``Wα + t_w T ≤ Z̄`` divided by
+    ``T`` reads ``W u + t_w − Z̄ t ≤ 0``, linear once ``Z̄`` is the kept optimum
+    ``Z̄* (1 + gap)``. Window rows are all added at once (one robot: ``Σ m²`` of them).
+    """
+    z_max = first.value + options.optimality_gap * abs(first.value)
+    idx = np.flatnonzero(counted)
+    G = sps.csr_array(sps.diags_array(r.consumption[idx]) @ phi[idx])
+    marg = margin_program(G, p[idx], [basis], row_generation=options.row_generation)
+    prog = marg.program
+    pts = np.flatnonzero(counted & (p > 0))
+    W, t_coef, _ = window_rows(r, basis, p, pts)
+    n = W.shape[0]
+    A = sps.hstack([W, sps.csr_array(np.full((n, 1), -z_max)), sps.csr_array((n, 1))], format="csr")
+    prog = prog.with_rows(sps.csr_array(A), np.full(n, -np.inf), -t_coef)
+    col_lo = prog.lp.col_lower.copy()
+    col_lo[-1] = delta  # B >= δ
+    prog = dataclasses.replace(prog, lp=dataclasses.replace(prog.lp, col_lower=col_lo))
+    return solve_stage("margin", prog, sense=-1.0)
 
 
 def verify(
@@ -123,10 +179,12 @@ def verify(
     peak = float(np.max(per_point))
     lp_value = optimum.value
     tols = optimum.tolerances or SolverTolerances(0.0, 0.0, 0)
-    above, below = peak_allowance(problem, tols, optimum.row_tolerance)
+    above, below = peak_allowance(problem, tols, optimum.row_tolerance, optimum.scale)
     above += optimum.gap
     floor = rounding_floor(problem, bases[0].size)
-    mtol = minmax_margin_allowance(problem, tols, options.min_margin, optimum.row_tolerance)
+    mtol = minmax_margin_allowance(
+        problem, tols, options.min_margin, optimum.row_tolerance, optimum.scale
+    )
     bad_peak = not np.isfinite(peak) or not (lp_value - below <= peak <= lp_value + above)
     if bad_peak or margin < options.min_margin - mtol - floor:
         msg = (

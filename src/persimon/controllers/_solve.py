@@ -9,7 +9,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from persimon.controllers import _objective_margin, _objective_minmax
+from persimon.controllers import (
+    _objective_margin,
+    _objective_minmax,
+    _stage_fastest,
+    _stage_none,
+    _stage_smooth,
+)
 from persimon.controllers._accel import accel_limited, refine
 from persimon.controllers._basis import Basis, build_basis, quadrature_cell_times
 from persimon.controllers._diagnose import diagnose_alone, name_points
@@ -17,6 +23,7 @@ from persimon.controllers._highs import Status
 from persimon.controllers._objective import Objective, Optimum, Options
 from persimon.controllers._problem import ControlProblem, RobotProblem
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
+from persimon.controllers._stages import Then
 from persimon.controllers._tolerance import REL_TOL
 from persimon.controllers._verify import (
     counted_points,
@@ -27,7 +34,7 @@ from persimon.controllers._verify import (
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile
 
-__all__ = ["OBJECTIVES", "solve"]
+__all__ = ["OBJECTIVES", "THEN", "solve"]
 
 FloatArray = NDArray[np.float64]
 
@@ -36,6 +43,16 @@ OBJECTIVES: dict[str, Objective] = {
     "margin": _objective_margin,
     "minmax": _objective_minmax,
 }
+
+#: The stages after the first, by the name ``solve(then=...)`` and ``--then`` take.
+THEN: dict[str, Then] = {
+    "smooth": _stage_smooth,
+    "fastest": _stage_fastest,
+    "none": _stage_none,
+}
+
+#: Default ``--optimality-gap``: relative room left to each kept objective.
+OPTIMALITY_GAP = 1e-6
 
 
 def _with_basis(
@@ -69,6 +86,8 @@ def solve(
     degree: int | None = None,
     row_generation: bool | None = None,
     waiting_per_lap: Any = None,
+    then: str = "smooth",
+    optimality_gap: float = OPTIMALITY_GAP,
 ) -> Solution:
     """Optimal speed controllers for a :class:`ControlProblem` or a Scenario (theory §4).
 
@@ -91,6 +110,16 @@ def solve(
         (``Σ_j Λ_rj y_rj + Δ_r t_r = 1``), and ``stability_margin`` and ``slack`` are that
         guaranteed figure (``stats["nominal_margin"]`` holds the margin without waiting).
 
+    then : {"smooth", "fastest", "none"}
+        What to optimise once the objective is kept within ``optimality_gap`` of its optimum
+        (for minmax: after the margin is first maximised at the optimal peak), followed by a
+        strictly convex tie-break that makes the profile unique. ``smooth``: least total
+        variation of the slowness along each path; ``fastest``: most laps per hour
+        (``Σ 1/T_r``); ``none``: the first LP's vertex as HiGHS returns it.
+    optimality_gap : float
+        Relative room (>= 0) left to each kept objective; at least what HiGHS's primal
+        tolerance can move it by.
+
     Returns
     -------
     Solution
@@ -112,7 +141,19 @@ def solve(
     if not (np.isfinite(min_margin) and min_margin >= 0):
         msg = f"--min-margin must be a number >= 0 field units/s (got {min_margin})"
         raise InputError(msg)
-    options = Options(min_margin=min_margin, row_generation=row_generation)
+    if then not in THEN:
+        msg = f"--then must be one of {', '.join(THEN)} (got {then!r})"
+        raise InputError(msg)
+    if not (np.isfinite(optimality_gap) and 0 <= optimality_gap < 1):
+        msg = f"--optimality-gap must be a relative gap in [0, 1) (got {optimality_gap})"
+        raise InputError(msg)
+    options = Options(
+        min_margin=min_margin,
+        row_generation=row_generation,
+        then=None if then == "none" else THEN[then],
+        then_name=then,
+        optimality_gap=optimality_gap,
+    )
     strategy = OBJECTIVES[objective]
     if not isinstance(problem, ControlProblem):
         problem = ControlProblem.from_scenario(problem, basis=basis, count=count, degree=degree)

@@ -61,54 +61,66 @@ def _scale(problem: ControlProblem) -> float:
 
 
 def margin_allowance(
-    problem: ControlProblem, tol: SolverTolerances, row_tolerance: float
+    problem: ControlProblem, tol: SolverTolerances, row_tolerance: float, scale: float = 1.0
 ) -> tuple[float, float]:
-    """``(below, above)``: how far the true margin may lie below / above the LP's ``B``."""
+    """``(below, above)``: how far the true margin may lie below / above the LP's ``B``.
+
+    ``scale``: the point rows (and ``B``) were divided by it before HiGHS saw them, so their
+    own residual ``ε_p`` is ``ε_p · scale`` here; ``row_tolerance`` is already in field units/s.
+    """
     kappa = np.zeros(problem.n_points)
     for r in problem.robots:
         ell = covered_length(r.arcs)
         kappa += np.where(ell > 0, r.consumption * (ell + 1.0 + r.length), 0.0)
-    below = tol.primal * (1.0 + float(np.max(kappa, initial=0.0))) + row_tolerance
+    below = tol.primal * (scale + float(np.max(kappa, initial=0.0))) + row_tolerance
     # Ranges in the Charnes–Cooper variables: t_r <= 1/T_min, y_rj <= t_r / v_min, |B| and
     # every point row's activity <= Σ c + p.
-    ranges = [_scale(problem)]
+    # (in the LP's scaled units, hence the final factor ``scale``).
+    ranges = [_scale(problem) / scale]
     for r in problem.robots:
         t_max = 1.0 / _fastest_period(r)
         ranges += [t_max, t_max / float(np.min(r.v_min))]
-    return below, below + tol.dual * tol.columns * max(ranges)
+    return below, below + tol.dual * tol.columns * max(ranges) * scale
 
 
 def peak_allowance(
-    problem: ControlProblem, tol: SolverTolerances, row_tolerance: float
+    problem: ControlProblem, tol: SolverTolerances, row_tolerance: float, scale: float = 1.0
 ) -> tuple[float, float]:
     """``(above, below)``: how far the exact peak may lie above / below the LP's ``Z̄`` (minmax).
 
     A window row ``W α + t_w T − Z̄ <= 0`` has 1-norm at most ``(p + c) L`` in ``α`` and
     ``t_w <= p``; ``α`` is clipped by at most ``ε_p`` and ``T = Λα`` holds to ``ε_p``, so the
-    exact window value exceeds ``Z̄`` by at most ``ε_p (1 + (p + c) L + p (1 + L))``.
+    exact window value exceeds ``Z̄`` by at most ``ε_p (1 + (p + c) L + p (1 + L))``, in the
+    LP's units (``p``, ``c`` divided by ``scale``), so times ``scale`` here.
     """
     r = problem.robots[0]
-    p = float(np.max(problem.production, initial=0.0))
-    c = float(np.max(r.consumption, initial=0.0))
-    above = tol.primal * (1.0 + (p + c) * r.length + p * (1.0 + r.length)) + row_tolerance
+    p = float(np.max(problem.production, initial=0.0)) / scale
+    c = float(np.max(r.consumption, initial=0.0)) / scale
+    above = tol.primal * (1.0 + (p + c) * r.length + p * (1.0 + r.length)) * scale
+    above += row_tolerance
     # Ranges: α_j <= 1/v_min (or, with v_min = 0, the slowest lap any window row allows is
     # not bounded a priori: use the LP's own period scale), T and Z̄ in field-unit rows.
     finite = r.v_min > 0
     slow = float(np.max(1.0 / r.v_min[finite])) if finite.all() else 1.0 / float(np.min(r.v_max))
     t_scale = slow * r.length
     ranges = [slow, t_scale, (p + c) * t_scale]
-    return above, above + tol.dual * tol.columns * max(ranges)
+    return above, above + tol.dual * tol.columns * max(ranges) * scale
 
 
 def minmax_margin_allowance(
-    problem: ControlProblem, tol: SolverTolerances, min_margin: float, row_tolerance: float
+    problem: ControlProblem,
+    tol: SolverTolerances,
+    min_margin: float,
+    row_tolerance: float,
+    scale: float = 1.0,
 ) -> float:
     """How far the recomputed margin may fall below ``δ`` when the LP kept ``cΦα ≥ (p + δ)T``."""
     r = problem.robots[0]
-    p = float(np.max(problem.production, initial=0.0))
-    c = float(np.max(r.consumption, initial=0.0))
+    p = float(np.max(problem.production, initial=0.0)) / scale
+    c = float(np.max(r.consumption, initial=0.0)) / scale
+    d = min_margin / scale
     ell = float(np.max(covered_length(r.arcs), initial=0.0))
-    resid = tol.primal * (1.0 + c * ell + (p + min_margin) * (1.0 + r.length)) + row_tolerance
+    resid = tol.primal * (1.0 + c * ell + (p + d) * (1.0 + r.length)) * scale + row_tolerance
     return resid / _fastest_period(r)
 
 

@@ -1,0 +1,18 @@
+r"""``--then fastest``: the most laps per hour at the kept optimum.
+
+Minimises ``Layout.rate``: ``−Σ_r t_r = −Σ_r 1/T_r`` in the Charnes–Cooper variables of the
+margin LP (``t_r = 1/(T_r + Δ_r)`` with waiting), ``T`` itself for the one-robot minmax LP.
+"""
+
+from __future__ import annotations
+
+from persimon.controllers._stages import Layout, Program
+
+__all__ = ["SENSE", "extend"]
+
+SENSE = -1.0
+
+
+def extend(program: Program, layout: Layout) -> Program | None:
+    """Replace the objective by the rate cost."""
+    return program.with_objective(layout.rate)

@@ -1,0 +1,14 @@
+"""``--then none``: stop after the first stage (an arbitrary optimal vertex, as HiGHS returns)."""
+
+from __future__ import annotations
+
+from persimon.controllers._stages import Layout, Program
+
+__all__ = ["SENSE", "extend"]
+
+SENSE = 1.0
+
+
+def extend(program: Program, layout: Layout) -> Program | None:
+    """No further stage."""
+    return None

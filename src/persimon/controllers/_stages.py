@@ -1,0 +1,276 @@
+r"""Lexicographic stages: keep each optimum within a gap, then optimise the next objective.
+
+The first-stage LPs are massively degenerate (every cell whose points do not bind can take any
+speed), so HiGHS returns an arbitrary vertex. After the first stage, ``--then`` names a
+second objective (a module behind :class:`Then`, looked up in ``_solve.THEN``) optimised while
+the first stays within its gap. A last tie-break, for instance the strictly convex QP
+
+.. math::  \min \sum_{j \in \text{shape}} (x_j / \bar x_j)^2
+           \quad \text{s.t. every earlier objective within its gap}
+
+would make the optimum unique (a strictly convex function has at most one minimiser on a
+convex set, and the profile is a function of the shape columns alone), so the answer would
+not depend on HiGHS's pivoting, threads or presolve.
+
+HiGHS's active-set QP solver (the obvious strictly convex choice, ``min Σ (x_j/x̄_j)²``) stops
+with "Solve error" (primal infeasibilities of 1e-5) on the thin feasible set the kept total
+variation leaves, so the tie-break is an LP with a fixed generic cost instead (:func:`tie_cost`):
+its minimiser is unique with probability one over the choice of cost, and the cost is fixed.
+
+An objective builds a :class:`Program` (its LP with candidate rows for row generation) and a
+:class:`Layout` (which columns are each robot's slowness, which cost is "fastest", which
+columns fix the profile), then calls :func:`solve_stage` and :func:`refine`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+from persimon.controllers._highs import (
+    LinearProgram,
+    RowBlock,
+    SolverTolerances,
+    Status,
+    solve_with_rows,
+)
+
+__all__ = [
+    "Layout",
+    "Program",
+    "StageOutcome",
+    "Then",
+    "gap_of",
+    "keep_first",
+    "refine",
+    "solve_stage",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+@dataclass(frozen=True, eq=False)
+class Program:
+    """An LP (or QP) with optional candidate rows, as :func:`solve_with_rows` takes it.
+
+    ``rows(idx)`` and ``violation(x)`` see only the first ``n_base`` columns; columns added by
+    later stages are padded with zeros in the candidate rows.
+    """
+
+    lp: LinearProgram
+    n_candidates: int
+    rows: Callable[[IntArray], RowBlock]
+    violation: Callable[[FloatArray], FloatArray]
+    n_base: int
+    initial: IntArray | None
+    tolerance: float
+    batch: int
+    hessian: sps.csc_array | None = None
+
+    @property
+    def n_col(self) -> int:
+        return int(self.lp.cost.size)
+
+    def with_columns(self, lower: FloatArray, upper: FloatArray) -> Program:
+        """Append columns (zero cost, zero in every existing row)."""
+        k = int(np.size(lower))
+        lp = self.lp
+        return dataclasses.replace(
+            self,
+            lp=LinearProgram(
+                np.concatenate((lp.cost, np.zeros(k))),
+                np.concatenate((lp.col_lower, lower)),
+                np.concatenate((lp.col_upper, upper)),
+                sps.csr_array(sps.hstack([lp.A, sps.csr_array((lp.A.shape[0], k))], format="csr")),
+                lp.row_lower,
+                lp.row_upper,
+            ),
+            hessian=None,
+        )
+
+    def with_rows(self, A: sps.csr_array, lower: FloatArray, upper: FloatArray) -> Program:
+        """Append fixed rows (``A`` over every current column)."""
+        lp = self.lp
+        return dataclasses.replace(
+            self,
+            lp=dataclasses.replace(
+                lp,
+                A=sps.csr_array(sps.vstack([lp.A, sps.csr_array(A)], format="csr")),
+                row_lower=np.concatenate((lp.row_lower, lower)),
+                row_upper=np.concatenate((lp.row_upper, upper)),
+            ),
+        )
+
+    def with_objective(self, cost: FloatArray, hessian: sps.csc_array | None = None) -> Program:
+        """Replace the objective (``min ½ xᵀHx + cost·x``)."""
+        return dataclasses.replace(
+            self, lp=dataclasses.replace(self.lp, cost=np.asarray(cost)), hessian=hessian
+        )
+
+    def keep(self, value: float, gap: float) -> Program:
+        """Add the row ``cost·x <= value + gap`` for the current (linear) objective."""
+        row = sps.csr_array(self.lp.cost[None, :])
+        return self.with_rows(row, np.array([-np.inf]), np.array([value + gap]))
+
+    def from_stage(self, previous: StageOutcome) -> Program:
+        """Start row generation from the rows the previous stage ended with."""
+        if self.initial is None:
+            return self
+        return dataclasses.replace(self, initial=previous.active)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where an objective's LP keeps what the stages need.
+
+    ``slowness``: per robot, the columns of its slowness coefficients in order along the path
+    (cyclic). ``rate``: a cost over every column whose minimum is the most laps per hour.
+    ``shape`` and ``shape_scale``: the columns that fix the profile, with an a-priori scale
+    each (the tie-break minimises ``Σ (x_j / scale_j)²``).
+    """
+
+    slowness: tuple[IntArray, ...]
+    rate: FloatArray
+    shape: IntArray
+    shape_scale: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class StageOutcome:
+    """One stage's answer."""
+
+    name: str
+    status: Status
+    message: str
+    x: FloatArray
+    value: float
+    seconds: float
+    tolerances: SolverTolerances
+    row_tolerance: float
+    active: IntArray
+    rounds: int
+    iterations: int
+
+
+def solve_stage(name: str, program: Program, sense: float = 1.0) -> StageOutcome:
+    """Solve ``program``; ``value`` is ``sense × cost·x`` (the objective in its own sign)."""
+    t0 = time.perf_counter()
+    n_base, n_col = program.n_base, program.n_col
+
+    def rows(idx: IntArray) -> RowBlock:
+        A, lo, hi = program.rows(idx)
+        if n_col > n_base:
+            A = sps.csr_array(sps.hstack([A, sps.csr_array((A.shape[0], n_col - n_base))]))
+        return sps.csr_array(A), lo, hi
+
+    rg = solve_with_rows(
+        program.lp,
+        program.n_candidates,
+        rows,
+        lambda x: program.violation(x[:n_base]),
+        program.initial,
+        tolerance=program.tolerance,
+        batch=program.batch,
+        hessian=program.hessian,
+    )
+    value = sense * float(program.lp.cost @ rg.x)
+    return StageOutcome(
+        name,
+        rg.status,
+        rg.message,
+        rg.x,
+        value,
+        time.perf_counter() - t0,
+        rg.tolerances,
+        rg.row_tolerance,
+        rg.active,
+        rg.rounds,
+        rg.iterations,
+    )
+
+
+def gap_of(value: float, relative: float, outcome: StageOutcome, cost: FloatArray) -> float:
+    """Room a kept objective may lose: ``relative·|value| + ε_p ‖cost‖₁``.
+
+    The row ``cost·x <= value + relative·|value|`` itself holds only to HiGHS's primal
+    tolerance, so the objective can move by ``ε_p ‖cost‖₁`` more (the absolute floor: with
+    a zero relative gap, or an optimum of 0, the previous optimum stays feasible for the next
+    stage and nothing else is given away). Returns the total; :meth:`Program.keep` is given
+    only the relative part.
+    """
+    return relative * abs(value) + outcome.tolerances.primal * max(1.0, float(np.sum(np.abs(cost))))
+
+
+class Then(Protocol):
+    """A ``--then`` stage module: the objective to optimise once the first is kept.
+
+    ``SENSE``: the sign that turns the minimised ``cost·x`` into the figure recorded in
+    ``stats`` (``-1`` for a maximisation written as a minimisation).
+    """
+
+    SENSE: float
+
+    def extend(self, program: Program, layout: Layout) -> Program | None:
+        """``program`` with this stage's objective (and any columns/rows it needs); None: stop."""
+        ...
+
+
+def refine(
+    kept: Program,
+    layout: Layout,
+    previous: StageOutcome,
+    then: Then,
+    name: str,
+    relative_gap: float,
+) -> list[StageOutcome]:
+    """``then`` on ``kept`` (every earlier objective already kept), then the tie-break QP.
+
+    Returns the outcomes (empty for ``none``). A stage that does not reach OPTIMAL ends the
+    sequence; its outcome is returned for the record and the caller keeps the last optimal
+    ``x``.
+    """
+    out: list[StageOutcome] = []
+    second = then.extend(kept.from_stage(previous), layout)
+    if second is None:
+        return out
+    o2 = solve_stage(name, second, then.SENSE)
+    out.append(o2)
+    if o2.status is not Status.OPTIMAL:
+        return out
+    raw = float(second.lp.cost @ o2.x)
+    kept2 = second.keep(raw, relative_gap * abs(raw))
+    out.append(solve_stage("tie-break", kept2.with_objective(tie_cost(layout, kept2.n_col))))
+    return out
+
+
+#: Seed of the fixed generic tie-break cost (any fixed value; it must never change between runs).
+TIE_BREAK_SEED = 20_261_216
+
+
+def tie_cost(layout: Layout, n_col: int) -> FloatArray:
+    """A fixed generic cost on the shape columns, ``g_j = (1 + u_j) / scale_j``, ``u ~ U[0, 1)``.
+
+    The costs for which an LP over a polytope has more than one optimal vertex lie on finitely
+    many hyperplanes (normal to its edges), so a cost drawn from a continuous distribution has
+    a unique minimiser with probability one; a fixed seed makes it the same cost every run.
+    """
+    u = np.random.default_rng(TIE_BREAK_SEED).uniform(0.0, 1.0, layout.shape.size)
+    cost = np.zeros(n_col)
+    cost[layout.shape] = (1.0 + u) / layout.shape_scale / layout.shape.size
+    return cost
+
+
+def keep_first(program: Program, first: StageOutcome, relative_gap: float) -> tuple[Program, float]:
+    """``program`` with its own objective kept within its gap of ``first``; and the room the
+    objective may lose in all (:func:`gap_of`)."""
+    cost = program.lp.cost
+    raw = float(cost @ first.x)
+    return program.keep(raw, relative_gap * abs(raw)), gap_of(raw, relative_gap, first, cost)
