@@ -76,6 +76,23 @@ def solve_command(
         typer.Option("--policy", help="Supervisor policy with --avoid-collisions: fcfs "
                      "(default) or tightest-margin."),
     ] = None,
+    then: Annotated[
+        str,
+        typer.Option(
+            "--then",
+            help="Second stage, keeping the objective within --optimality-gap: smooth (least "
+            "total variation of the slowness along each path), fastest (most laps per hour) "
+            "or none (the first LP's vertex as the solver returns it). minmax first "
+            "maximises the margin at the optimal peak.",
+        ),
+    ] = "smooth",
+    optimality_gap: Annotated[
+        float,
+        typer.Option(
+            "--optimality-gap",
+            help="Relative room in [0, 1) the second stage may take from the objective.",
+        ),
+    ] = 1e-6,
 ) -> None:
     """Compute speed controllers that keep the field bounded, verify them, write JSON.
 
@@ -144,9 +161,26 @@ def solve_command(
             raise InputError(msg)
         from persimon.avoidance import plan_with_avoidance
 
+        if then != "smooth" or optimality_gap != 1e-6:
+            # plan_with_avoidance (persimon.avoidance) plans with solve's default stages.
+            msg = (
+                "--then and --optimality-gap are not yet available with --avoid-collisions "
+                f"(got --then {then}, --optimality-gap {optimality_gap:g}); drop them (the plan "
+                "uses --then smooth --optimality-gap 1e-6)"
+            )
+            raise InputError(msg)
         sol, _ = plan_with_avoidance(sc, policy=policy or "fcfs", count=count)
     else:
-        sol = solve(sc, objective, min_margin=min_margin, basis=basis, count=count, degree=degree)
+        sol = solve(
+            sc,
+            objective,
+            min_margin=min_margin,
+            basis=basis,
+            count=count,
+            degree=degree,
+            then=then,
+            optimality_gap=optimality_gap,
+        )
     if sol.status is Status.INFEASIBLE:
         raise InfeasibleError(sol.message, sol.infeasible_points)
     if sol.status is not Status.OPTIMAL:

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 __all__ = [
     "LinearProgram",
+    "RowGeneration",
     "RowGenerationResult",
     "SolverTolerances",
     "Status",
@@ -54,13 +55,19 @@ _overrides: contextvars.ContextVar[tuple[_Option, ...]] = contextvars.ContextVar
 def highs_options(**options: bool | float | str) -> Iterator[None]:
     """Set HiGHS options (e.g. ``threads=2, presolve="off"``) for the solves in this block.
 
-    Used by the reproducibility tests: the answer must not depend on them.
+    Used by the reproducibility tests: the answer must not depend on them. HiGHS fixes its
+    thread pool when it first runs, so a ``threads`` change resets the global scheduler on
+    entry and exit.
     """
     token = _overrides.set((*_overrides.get(), *options.items()))
+    if "threads" in options:
+        highspy.Highs.resetGlobalScheduler(True)
     try:
         yield
     finally:
         _overrides.reset(token)
+        if "threads" in options:
+            highspy.Highs.resetGlobalScheduler(True)
 
 
 @dataclass(frozen=True)
@@ -222,6 +229,131 @@ class RowGenerationResult:
 RowBlock = tuple[sps.csr_array, FloatArray, FloatArray]
 
 
+class RowGeneration:
+    """One HiGHS instance solving an LP plus candidate rows, re-solved after appends.
+
+    ``rows(idx)`` returns the candidate rows ``idx`` as ``(A, lower, upper)`` over the
+    columns the LP had when the session began (later columns are padded with zeros);
+    ``violation(x)`` returns how much every candidate row is violated at ``x`` (<= 0:
+    holds). With ``initial`` None every candidate is added up front. Otherwise start from
+    ``initial``, then repeatedly add the most violated rows (``batch`` or half the active
+    set, whichever is larger) and re-solve — HiGHS keeps the basis across ``addRows``, so
+    the dual simplex warm-starts — until no row is violated by more than ``tolerance``.
+    :meth:`append` adds columns, fixed rows and a new cost and keeps the basis, so a later
+    stage starts from the previous stage's optimal basis.
+    """
+
+    def __init__(
+        self,
+        fixed: LinearProgram,
+        n_candidates: int,
+        rows: Callable[[NDArray[np.intp]], RowBlock],
+        violation: Callable[[FloatArray], FloatArray],
+        initial: NDArray[np.intp] | None,
+        *,
+        tolerance: float,
+        batch: int,
+        max_rounds: int = 200,
+    ) -> None:
+        self.rows, self.violation = rows, violation
+        self.generate = initial is not None
+        self.tolerance, self.batch, self.max_rounds = tolerance, batch, max_rounds
+        active = np.arange(n_candidates) if initial is None else np.unique(initial)
+        self.in_active = np.zeros(n_candidates, dtype=bool)
+        self.in_active[active] = True
+        self.n_base = int(fixed.cost.size)
+        self.n_col = self.n_base
+        self.cost = np.asarray(fixed.cost, dtype=np.float64)
+        A0, lo0, hi0 = rows(active)
+        self.h = new_highs()
+        pass_lp(
+            self.h,
+            LinearProgram(
+                fixed.cost,
+                fixed.col_lower,
+                fixed.col_upper,
+                sps.csr_array(sps.vstack([fixed.A, A0], format="csr")),
+                np.concatenate((fixed.row_lower, lo0)),
+                np.concatenate((fixed.row_upper, hi0)),
+            ),
+        )
+
+    def _pad(self, A: sps.csr_array) -> sps.csr_array:
+        if self.n_col == self.n_base:
+            return sps.csr_array(A)
+        extra = sps.csr_array((A.shape[0], self.n_col - self.n_base))
+        return sps.csr_array(sps.hstack([A, extra], format="csr"))
+
+    def append(
+        self,
+        col_lower: FloatArray,
+        col_upper: FloatArray,
+        A: sps.csr_array | None,
+        row_lower: FloatArray,
+        row_upper: FloatArray,
+        cost: FloatArray,
+    ) -> None:
+        """Add columns (zero in every existing row), fixed rows over all columns, a new cost."""
+        k = int(np.size(col_lower))
+        if k:
+            self.h.addCols(
+                k,
+                np.zeros(k),
+                _inf(col_lower),
+                _inf(col_upper),
+                0,
+                np.zeros(k, dtype=np.int32),
+                np.zeros(0, dtype=np.int32),
+                np.zeros(0),
+            )
+            self.n_col += k
+        if A is not None and A.shape[0]:
+            add_rows(self.h, A, row_lower, row_upper)
+        self.cost = np.asarray(cost, dtype=np.float64)
+        self.h.changeColsCost(self.n_col, np.arange(self.n_col, dtype=np.int32), self.cost)
+
+    def run(self) -> RowGenerationResult:
+        """Solve (with row generation) from the current basis."""
+        h = self.h
+        rounds = iterations = 0
+        x = np.zeros(self.n_col)
+        while True:
+            h.run()
+            rounds += 1
+            info = h.getInfo()
+            iterations += int(info.simplex_iteration_count)
+            status, text = status_of(h)
+            if status is not Status.OPTIMAL:
+                break
+            x = np.asarray(h.getSolution().col_value, dtype=np.float64)
+            if not self.generate:
+                break
+            v = self.violation(x[: self.n_base])
+            new = np.flatnonzero((v > self.tolerance) & ~self.in_active)
+            if new.size == 0:
+                break
+            if rounds >= self.max_rounds:
+                status, text = Status.LIMIT, f"row generation stopped after {rounds} rounds"
+                break
+            k = max(self.batch, int(self.in_active.sum()) // 2)
+            if new.size > k:
+                new = new[np.argpartition(-v[new], k)[:k]]
+            self.in_active[new] = True
+            A, lo, hi = self.rows(new)
+            add_rows(h, self._pad(A), lo, hi)
+        return RowGenerationResult(
+            status,
+            text,
+            x,
+            int(self.in_active.sum()),
+            rounds,
+            iterations,
+            SolverTolerances.of(h, self.n_col),
+            self.tolerance if self.generate else 0.0,
+            np.flatnonzero(self.in_active),
+        )
+
+
 def solve_with_rows(
     fixed: LinearProgram,
     n_candidates: int,
@@ -232,79 +364,16 @@ def solve_with_rows(
     tolerance: float,
     batch: int,
     max_rounds: int = 200,
-    hessian: sps.csc_array | None = None,
 ) -> RowGenerationResult:
-    """Solve ``fixed`` plus candidate rows, all at once or by row generation.
-
-    ``rows(idx)`` returns the candidate rows ``idx`` as ``(A, lower, upper)``;
-    ``violation(x)`` returns how much every candidate row is violated at ``x`` (<= 0: holds).
-    With ``initial`` None every candidate is added up front. Otherwise start from ``initial``,
-    then repeatedly add the most violated rows (``batch`` or half the active set, whichever is
-    larger) and re-solve — HiGHS keeps the basis across ``addRows``, so the dual simplex
-    warm-starts — until no row is violated by more than ``tolerance``.
-
-    ``hessian`` (lower triangle, column-wise) makes it the QP ``min ½ xᵀ H x + cost·x``.
-    """
-    active = np.arange(n_candidates) if initial is None else np.unique(initial)
-    in_active = np.zeros(n_candidates, dtype=bool)
-    in_active[active] = True
-    A0, lo0, hi0 = rows(active)
-    h = new_highs()
-    pass_lp(
-        h,
-        LinearProgram(
-            fixed.cost,
-            fixed.col_lower,
-            fixed.col_upper,
-            sps.csr_array(sps.vstack([fixed.A, A0], format="csr")),
-            np.concatenate((fixed.row_lower, lo0)),
-            np.concatenate((fixed.row_upper, hi0)),
-        ),
-    )
-    if hessian is not None:
-        h.setOptionValue("solver", "choose")  # "simplex" refuses a QP
-        H = sps.csc_array(sps.tril(hessian, format="csc"))
-        h.passHessian(
-            int(H.shape[0]),
-            int(H.nnz),
-            int(highspy.HessianFormat.kTriangular),
-            H.indptr.astype(np.int32),
-            H.indices.astype(np.int32),
-            H.data.astype(np.float64),
-        )
-    rounds = iterations = 0
-    x = np.zeros(fixed.cost.size)
-    while True:
-        h.run()
-        rounds += 1
-        info = h.getInfo()
-        iterations += int(info.simplex_iteration_count) + int(info.qp_iteration_count)
-        status, text = status_of(h)
-        if status is not Status.OPTIMAL:
-            break
-        x = np.asarray(h.getSolution().col_value, dtype=np.float64)
-        if initial is None:
-            break
-        v = violation(x)
-        new = np.flatnonzero((v > tolerance) & ~in_active)
-        if new.size == 0:
-            break
-        if rounds >= max_rounds:
-            status, text = Status.LIMIT, f"row generation stopped after {rounds} rounds"
-            break
-        k = max(batch, int(in_active.sum()) // 2)
-        if new.size > k:
-            new = new[np.argpartition(-v[new], k)[:k]]
-        in_active[new] = True
-        add_rows(h, *rows(new))
-    return RowGenerationResult(
-        status,
-        text,
-        x,
-        int(in_active.sum()),
-        rounds,
-        iterations,
-        SolverTolerances.of(h, int(fixed.cost.size)),
-        0.0 if initial is None else tolerance,
-        np.flatnonzero(in_active),
-    )
+    """Solve ``fixed`` plus candidate rows, all at once or by row generation (one
+    :class:`RowGeneration` run)."""
+    return RowGeneration(
+        fixed,
+        n_candidates,
+        rows,
+        violation,
+        initial,
+        tolerance=tolerance,
+        batch=batch,
+        max_rounds=max_rounds,
+    ).run()

@@ -18,7 +18,7 @@ from persimon.controllers._highs import SolverTolerances, Status
 from persimon.controllers._margin import MarginProgram, margin_program
 from persimon.controllers._objective import Optimum, Options, Verdict
 from persimon.controllers._problem import ControlProblem
-from persimon.controllers._stages import StageOutcome, keep_first, refine, solve_stage
+from persimon.controllers._stages import Session, StageOutcome, keep_first, refine
 from persimon.controllers._tolerance import margin_allowance, rounding_floor
 from persimon.controllers._verify import counted_points
 from persimon.errors import InputError
@@ -89,13 +89,14 @@ def optimise(
         row_generation=options.row_generation,
         waiting=np.asarray(problem.waiting),
     )
-    first = solve_stage("margin", mp.program, sense=-1.0)
+    session = Session(mp.program)
+    first = session.solve("margin", mp.program, sense=-1.0)
     outcomes = [first]
     gap = 0.0
     if first.status is Status.OPTIMAL and options.then is not None:
         kept, gap = keep_first(mp.program, first, options.optimality_gap)
         outcomes += refine(
-            kept, mp.layout, first, options.then, options.then_name, options.optimality_gap
+            session, kept, mp.layout, options.then, options.then_name, options.optimality_gap
         )
     return staged_optimum(outcomes, first.value * scale, gap * scale, scale, mp, bases, None)
 

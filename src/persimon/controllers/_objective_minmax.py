@@ -20,7 +20,7 @@ from persimon.controllers._minmax import minmax_program, window_rows
 from persimon.controllers._objective import Optimum, Options, Verdict
 from persimon.controllers._objective_margin import staged_optimum
 from persimon.controllers._problem import ControlProblem, RobotProblem
-from persimon.controllers._stages import StageOutcome, keep_first, refine, solve_stage
+from persimon.controllers._stages import Session, StageOutcome, keep_first, refine, solve_stage
 from persimon.controllers._tolerance import (
     minmax_margin_allowance,
     peak_allowance,
@@ -72,7 +72,8 @@ def optimise(
     p = problem.production / scale
     delta = options.min_margin / scale
     mp = minmax_program(r, basis, phis[0], p, counted, delta, row_generation=options.row_generation)
-    first = solve_stage("minmax", mp.program)
+    session = Session(mp.program)
+    first = session.solve("minmax", mp.program)
     outcomes = [first]
     gap = 0.0
     if first.status is Status.OPTIMAL and options.then is not None:
@@ -91,7 +92,7 @@ def optimise(
             )
             kept = kept.with_rows(sps.csr_array(rows), np.zeros(k), np.full(k, np.inf))
             outcomes += refine(
-                kept, mp.layout, first, options.then, options.then_name, options.optimality_gap
+                session, kept, mp.layout, options.then, options.then_name, options.optimality_gap
             )
     text = first.message
     infeasible = np.zeros(0, dtype=np.intp)

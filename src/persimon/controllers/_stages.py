@@ -37,14 +37,15 @@ from numpy.typing import NDArray
 from persimon.controllers._highs import (
     LinearProgram,
     RowBlock,
+    RowGeneration,
     SolverTolerances,
     Status,
-    solve_with_rows,
 )
 
 __all__ = [
     "Layout",
     "Program",
+    "Session",
     "StageOutcome",
     "Then",
     "gap_of",
@@ -73,7 +74,6 @@ class Program:
     initial: IntArray | None
     tolerance: float
     batch: int
-    hessian: sps.csc_array | None = None
 
     @property
     def n_col(self) -> int:
@@ -93,7 +93,6 @@ class Program:
                 lp.row_lower,
                 lp.row_upper,
             ),
-            hessian=None,
         )
 
     def with_rows(self, A: sps.csr_array, lower: FloatArray, upper: FloatArray) -> Program:
@@ -109,22 +108,14 @@ class Program:
             ),
         )
 
-    def with_objective(self, cost: FloatArray, hessian: sps.csc_array | None = None) -> Program:
-        """Replace the objective (``min ½ xᵀHx + cost·x``)."""
-        return dataclasses.replace(
-            self, lp=dataclasses.replace(self.lp, cost=np.asarray(cost)), hessian=hessian
-        )
+    def with_objective(self, cost: FloatArray) -> Program:
+        """Replace the objective."""
+        return dataclasses.replace(self, lp=dataclasses.replace(self.lp, cost=np.asarray(cost)))
 
     def keep(self, value: float, gap: float) -> Program:
         """Add the row ``cost·x <= value + gap`` for the current (linear) objective."""
         row = sps.csr_array(self.lp.cost[None, :])
         return self.with_rows(row, np.array([-np.inf]), np.array([value + gap]))
-
-    def from_stage(self, previous: StageOutcome) -> Program:
-        """Start row generation from the rows the previous stage ended with."""
-        if self.initial is None:
-            return self
-        return dataclasses.replace(self, initial=previous.active)
 
 
 @dataclass(frozen=True)
@@ -160,41 +151,61 @@ class StageOutcome:
     iterations: int
 
 
+class Session:
+    """A :class:`Program` lineage on one HiGHS instance: each stage warm-starts from the last.
+
+    Programs passed to :meth:`solve` must extend the first one (columns and rows appended
+    by :meth:`Program.with_columns`, :meth:`Program.with_rows`, :meth:`Program.keep`); the
+    difference is appended to the running model, so the basis carries over.
+    """
+
+    def __init__(self, program: Program) -> None:
+        self.rg = RowGeneration(
+            program.lp,
+            program.n_candidates,
+            program.rows,
+            program.violation,
+            program.initial,
+            tolerance=program.tolerance,
+            batch=program.batch,
+        )
+        self.program = program
+
+    def solve(self, name: str, program: Program, sense: float = 1.0) -> StageOutcome:
+        """Bring the model up to ``program`` and solve; ``value`` is ``sense × cost·x``."""
+        t0 = time.perf_counter()
+        old = self.program
+        k0, r0 = old.n_col, old.lp.A.shape[0]
+        lp = program.lp
+        A_new = sps.csr_array(lp.A[r0:]) if lp.A.shape[0] > r0 else None
+        self.rg.append(
+            lp.col_lower[k0:],
+            lp.col_upper[k0:],
+            A_new,
+            lp.row_lower[r0:],
+            lp.row_upper[r0:],
+            lp.cost,
+        )
+        self.program = program
+        rg = self.rg.run()
+        return StageOutcome(
+            name,
+            rg.status,
+            rg.message,
+            rg.x,
+            sense * float(lp.cost @ rg.x),
+            time.perf_counter() - t0,
+            rg.tolerances,
+            rg.row_tolerance,
+            rg.active,
+            rg.rounds,
+            rg.iterations,
+        )
+
+
 def solve_stage(name: str, program: Program, sense: float = 1.0) -> StageOutcome:
-    """Solve ``program``; ``value`` is ``sense × cost·x`` (the objective in its own sign)."""
-    t0 = time.perf_counter()
-    n_base, n_col = program.n_base, program.n_col
-
-    def rows(idx: IntArray) -> RowBlock:
-        A, lo, hi = program.rows(idx)
-        if n_col > n_base:
-            A = sps.csr_array(sps.hstack([A, sps.csr_array((A.shape[0], n_col - n_base))]))
-        return sps.csr_array(A), lo, hi
-
-    rg = solve_with_rows(
-        program.lp,
-        program.n_candidates,
-        rows,
-        lambda x: program.violation(x[:n_base]),
-        program.initial,
-        tolerance=program.tolerance,
-        batch=program.batch,
-        hessian=program.hessian,
-    )
-    value = sense * float(program.lp.cost @ rg.x)
-    return StageOutcome(
-        name,
-        rg.status,
-        rg.message,
-        rg.x,
-        value,
-        time.perf_counter() - t0,
-        rg.tolerances,
-        rg.row_tolerance,
-        rg.active,
-        rg.rounds,
-        rg.iterations,
-    )
+    """Solve ``program`` on its own HiGHS instance."""
+    return Session(program).solve(name, program, sense)
 
 
 def gap_of(value: float, relative: float, outcome: StageOutcome, cost: FloatArray) -> float:
@@ -224,9 +235,9 @@ class Then(Protocol):
 
 
 def refine(
+    session: Session,
     kept: Program,
     layout: Layout,
-    previous: StageOutcome,
     then: Then,
     name: str,
     relative_gap: float,
@@ -238,16 +249,16 @@ def refine(
     ``x``.
     """
     out: list[StageOutcome] = []
-    second = then.extend(kept.from_stage(previous), layout)
+    second = then.extend(kept, layout)
     if second is None:
         return out
-    o2 = solve_stage(name, second, then.SENSE)
+    o2 = session.solve(name, second, then.SENSE)
     out.append(o2)
     if o2.status is not Status.OPTIMAL:
         return out
     raw = float(second.lp.cost @ o2.x)
     kept2 = second.keep(raw, relative_gap * abs(raw))
-    out.append(solve_stage("tie-break", kept2.with_objective(tie_cost(layout, kept2.n_col))))
+    out.append(session.solve("tie-break", kept2.with_objective(tie_cost(layout, kept2.n_col))))
     return out
 
 

@@ -1,0 +1,127 @@
+"""Second stages (``then``): kept optimum, smooth / fastest, minmax margin, reproducibility."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from persimon.cli import app
+from persimon.controllers import Status, solve
+from persimon.controllers._highs import highs_options
+from persimon.demo import demo_scenario
+from persimon.errors import InputError
+from persimon.scenario import scenario_from_dict
+
+from ._helpers import arcs, problem, robot
+from .test_aisle import aisle
+
+GAP = 1e-6
+
+
+def _free_robot_problem():  # type: ignore[no-untyped-def]
+    # Robot a covers point 0 on [2, 5) of L = 10 (c = 2, v in [0.5, 2]); robot b covers
+    # point 1 on its whole loop [0, 10] (c = 1), so τ_b/T_b = 1 whatever b's speeds: b's
+    # profile is free in the margin LP. Point 1 gets 1 − p_1 = 0.9 from b; point 0 gets
+    # B* = 2·6/9.5 − 0.3 = 0.963 from a alone (b does not cover it), so B* = 0.9 from point 1
+    # and a is free too within τ_a/T_a >= 0.6 (0.9 + 0.3 = 2 τ/T).
+    a = robot("a", arcs(10.0, [[(2.0, 5.0)], []]), 2.0, 0.5, 2.0, count=10)
+    b = robot("b", arcs(10.0, [[], [(0.0, 10.0)]]), 1.0, 0.25, 1.0, count=8, index=1)
+    return problem([0.3, 0.1], [a, b])
+
+
+def test_smooth_makes_a_free_robot_constant_and_keeps_the_margin() -> None:
+    sol = solve(_free_robot_problem())
+    assert sol.status is Status.OPTIMAL
+    assert sol.stability_margin == pytest.approx(0.9, rel=2 * GAP)
+    assert sol.stability_margin <= 0.9 + 1e-12
+    # Total variation 0 is possible for b (any constant speed): smooth must find it.
+    vb = sol.robots[1].profile.speed
+    assert np.ptp(vb) <= 1e-9 * vb.max()
+    stages = [s["stage"] for s in sol.stats["stages"]]
+    assert stages == ["margin", "smooth", "tie-break"]
+    assert all(s["seconds"] >= 0 for s in sol.stats["stages"])
+    assert sol.stats["stages"][0]["objective"] == pytest.approx(0.9, rel=1e-9)
+
+
+def test_fastest_drives_a_free_robot_at_v_max() -> None:
+    # Σ 1/T_r is largest with b at v_max = 1 everywhere: T_b = 10 s.
+    # The tie-break may give back GAP of Σ 1/T ≈ 0.214, i.e. 2.1e-7 of t_b = 0.1 (2.1e-6 rel).
+    sol = solve(_free_robot_problem(), then="fastest")
+    assert sol.status is Status.OPTIMAL
+    assert sol.robots[1].period == pytest.approx(10.0, rel=1e-5)
+    # ... and those 2.1e-6 s may sit in one 1.25 m cell: Δv/v up to 2.1e-6/1.25 = 1.7e-5.
+    np.testing.assert_allclose(sol.robots[1].profile.speed, 1.0, rtol=2e-5)
+    # a must keep τ_a/T_a >= 0.6 (see above) and is otherwise as fast as possible: slow arc
+    # cells would help nothing, so with α_in = x on 3 m and 0.5 on 7 m, 3x/(3x + 3.5) = 0.6
+    # gives x = 1.75 and T_a = 5.25 + 3.5 = 8.75 s (Σ 1/T: 0.1 + 1/8.75).
+    assert sol.robots[0].period == pytest.approx(8.75, rel=1e-5)
+    assert sol.stats["stages"][1]["objective"] == pytest.approx(0.1 + 1 / 8.75, rel=1e-5)
+
+
+def test_none_is_the_first_stage_only() -> None:
+    sol = solve(_free_robot_problem(), then="none")
+    assert [s["stage"] for s in sol.stats["stages"]] == ["margin"]
+    assert sol.stability_margin == pytest.approx(0.9, rel=1e-9)
+
+
+def test_minmax_second_stage_maximises_the_margin_at_the_optimal_peak() -> None:
+    # One arc [2, 5) of L = 10, c = 2, p = 0.3, v in [0.5, 2]: the peak p·7·α_out is least at
+    # α_out = 0.5 (Z̄* = 1.05) whatever α_in, so the first stage leaves α_in free. At that
+    # peak the margin 2·3α_in/(3α_in + 3.5) − 0.3 is largest at α_in = 2: 12/9.5 − 0.3.
+    pb = problem(0.3, [robot("a", arcs(10.0, [[(2.0, 5.0)]]), 2.0, 0.5, 2.0, count=10)])
+    sol = solve(pb, "minmax")
+    assert sol.status is Status.OPTIMAL
+    assert sol.predicted_max_field == pytest.approx(1.05, rel=2 * GAP)
+    assert sol.stability_margin == pytest.approx(12 / 9.5 - 0.3, rel=1e-5)
+    assert [s["stage"] for s in sol.stats["stages"]] == ["minmax", "margin", "smooth", "tie-break"]
+
+
+def test_bad_then_and_gap_are_input_errors(tmp_path: Path) -> None:
+    pb = _free_robot_problem()
+    with pytest.raises(InputError, match="--then must be one of smooth, fastest, none"):
+        solve(pb, then="slowest")
+    with pytest.raises(InputError, match=r"--optimality-gap must be a relative gap in \[0, 1\)"):
+        solve(pb, optimality_gap=-1e-3)
+    scen = tmp_path / "s.json"
+    scen.write_text(json.dumps(aisle()))
+    out = tmp_path / "o.json"
+    res = CliRunner().invoke(app, ["solve", str(scen), "-o", str(out), "--then", "x"])
+    assert res.exit_code == 2
+    assert "--then must be one of" in res.output
+    assert not out.exists()
+
+
+def test_cli_then_and_gap_reach_the_solution_file(tmp_path: Path) -> None:
+    scen = tmp_path / "s.json"
+    scen.write_text(json.dumps(aisle()))
+    out = tmp_path / "o.json"
+    res = CliRunner().invoke(
+        app, ["solve", str(scen), "-o", str(out), "--then", "fastest", "--optimality-gap", "1e-4"]
+    )
+    assert res.exit_code == 0, res.output
+    stages = json.loads(out.read_text())["stats"]["stages"]
+    assert [s["stage"] for s in stages] == ["margin", "fastest", "tie-break"]
+    first = stages[0]["objective"]
+    margin = json.loads(out.read_text())["stability_margin"]
+    assert first * (1 - 1e-4) - 1e-6 <= margin <= first + 1e-9
+
+
+def _profiles(sc: object, **opts: object) -> np.ndarray:
+    with highs_options(**opts):  # type: ignore[arg-type]
+        sol = solve(sc)
+    assert sol.status is Status.OPTIMAL, sol.message
+    return np.concatenate([r.profile.speed for r in sol.robots])
+
+
+@pytest.mark.parametrize("which", ["demo", "aisle"])
+def test_same_profile_with_threads_and_presolve(which: str) -> None:
+    sc = demo_scenario() if which == "demo" else scenario_from_dict(aisle())
+    ref = _profiles(sc)
+    for opts in ({"threads": 2}, {"presolve": "off"}, {"presolve": "on"}):
+        got = _profiles(sc, **opts)
+        assert got.shape == ref.shape
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9, err_msg=str(opts))
