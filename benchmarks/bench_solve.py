@@ -10,6 +10,11 @@ EXACT coverage arcs (``persimon.controllers.stability_margin``).
 
     .venv/bin/python benchmarks/bench_solve.py            # the sizes of the issue
     .venv/bin/python benchmarks/bench_solve.py --quick    # a smaller run
+    .venv/bin/python benchmarks/bench_solve.py --stages-only   # second-stage cost only
+
+Second stage: each instance is solved with ``then="none"`` (the first LP only), ``"smooth"``
+(the default) and ``"fastest"`` in one run; the cost of each later stage is printed as a
+ratio to the first stage's seconds, with the speed changes between cells per robot.
 """
 
 from __future__ import annotations
@@ -299,6 +304,34 @@ def print_accel(args: argparse.Namespace) -> None:
             print(f"{a:g} | {m:.9g} | {m0:.9g} | {it} | {sec:.1f}")
 
 
+def run_stages(label: str, problem) -> None:
+    """Second-stage cost: ``then="none"`` (first stage only) beside smooth and fastest, one run."""
+    print(f"\n== second stage: {label} (one run each, side by side) ==")
+    base = None
+    for then in ("none", "smooth", "fastest"):
+        t0 = time.perf_counter()
+        sol = solve(problem, then=then)
+        wall = time.perf_counter() - t0
+        assert sol.status is Status.OPTIMAL, sol.message
+        stages = sol.stats["stages"]
+        first = stages[0]["seconds"]
+        base = wall if base is None else base
+        later = ", ".join(
+            f"{st['stage']} {st['seconds']:.3f} s ({st['seconds'] / first:.2f}x first)"
+            for st in stages[1:]
+        )
+        changes = []
+        for r in sol.robots:
+            v = r.profile.speed
+            jump = np.abs(np.diff(np.r_[v, v[:1]])) > 1e-6 * v.max()
+            changes.append(f"{int(jump.sum())}/{v.size}")
+        print(
+            f"--then {then:8s} total {wall:6.2f} s ({wall / base:.2f}x none); first stage "
+            f"{first:.3f} s{'; ' + later if later else ''}; margin {sol.stability_margin:.9g}; "
+            f"speed changes per robot {' '.join(changes)}"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes (about a minute)")
@@ -311,9 +344,21 @@ def main() -> None:
     ap.add_argument(
         "--demo-sweep", action="store_true", help="also the demo's margin against max_accel"
     )
+    ap.add_argument(
+        "--stages-only", action="store_true", help="only the second-stage cost (demo + instance)"
+    )
     args = ap.parse_args()
     if args.accel_only:
         print_accel(args)
+        return
+    from persimon.demo import demo_scenario
+
+    run_stages("demo scenario", ControlProblem.from_scenario(demo_scenario()))
+    n0, nr0, J0 = (2000, 4, 50) if args.quick or args.stages_only else (10_000, 4, 100)
+    run_stages(
+        f"{n0:,} points x {nr0} robots x {J0} cells", persimon_problem(*make_instance(n0, nr0), J0)
+    )
+    if args.stages_only:
         return
     if args.quick:
         cmp_size, big = (2000, 4, 50), [(20_000, 4, 100)]

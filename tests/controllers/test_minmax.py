@@ -162,4 +162,7 @@ def test_minmax_backends_agree(backend: bool) -> None:
         assert res.rows < res.rows_total
     sol = solve(pb, "minmax", min_margin=0.001, row_generation=backend)
     assert sol.status is Status.OPTIMAL
-    assert sol.predicted_max_field == pytest.approx(ref.peak, rel=1e-6)
+    assert sol.stats["stages"][0]["objective"] == pytest.approx(ref.peak, rel=1e-7)
+    # Later stages may give back the optimality gap (1e-6 relative) plus HiGHS's primal
+    # tolerance on the kept row (1e-7 in rows scaled by max c ≈ 3: 3e-7 absolute here).
+    assert ref.peak * (1 - 1e-7) <= sol.predicted_max_field <= ref.peak * (1 + 1e-6) + 3.1e-7

@@ -237,7 +237,11 @@ def margin_program(
         + [np.array([1.0 / float(b.Lambda @ b.lower) for b in bases])]
     )
     layout = Layout(
-        tuple(np.arange(offsets[r], offsets[r + 1]) for r in range(n)), rate, shape, shape_scale
+        tuple(np.arange(offsets[r], offsets[r + 1]) for r in range(n)),
+        rate,
+        shape,
+        shape_scale,
+        float(sum(1.0 / float(b.Lambda @ b.lower) for b in bases)),
     )
     return MarginProgram(program, layout, offsets, N)
 

@@ -197,7 +197,13 @@ def minmax_program(
     )
     rate = np.zeros(n_col)
     rate[J] = 1.0  # the shortest period: the most laps per hour
-    layout = Layout((np.arange(J),), rate, np.arange(J), np.asarray(basis.lower, dtype=float))
+    layout = Layout(
+        (np.arange(J),),
+        rate,
+        np.arange(J),
+        np.asarray(basis.lower, dtype=float),
+        float(basis.Lambda @ basis.lower),
+    )
     return MinmaxProgram(program, layout, n_cand)
 
 

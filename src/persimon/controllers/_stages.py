@@ -132,6 +132,8 @@ class Layout:
     rate: FloatArray
     shape: IntArray
     shape_scale: FloatArray
+    #: An a-priori magnitude of ``rate·x`` (``Σ 1/T_min`` or ``T_min``).
+    rate_scale: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -267,15 +269,19 @@ TIE_BREAK_SEED = 20_261_216
 
 
 def tie_cost(layout: Layout, n_col: int) -> FloatArray:
-    """A fixed generic cost on the shape columns, ``g_j = (1 + u_j) / scale_j``, ``u ~ U[0, 1)``.
+    """The rate cost (faster laps first) plus a fixed generic part on the shape columns.
 
-    The costs for which an LP over a polytope has more than one optimal vertex lie on finitely
-    many hyperplanes (normal to its edges), so a cost drawn from a continuous distribution has
-    a unique minimiser with probability one; a fixed seed makes it the same cost every run.
+    ``rate / rate_scale + 0.1 Σ_j (1 + u_j) x_j / (scale_j n)``, ``u ~ U[0, 1)`` from a fixed
+    seed. The costs for which an LP over a polytope has more than one optimal vertex lie on
+    finitely many hyperplanes (normal to its edges); shifting a fixed vector by a continuously
+    distributed one avoids them with probability one, so the minimiser is unique, and the
+    fixed seed makes it the same cost every run. The rate part makes the choice sensible: of
+    the profiles left, the one with the most laps per hour.
     """
     u = np.random.default_rng(TIE_BREAK_SEED).uniform(0.0, 1.0, layout.shape.size)
     cost = np.zeros(n_col)
-    cost[layout.shape] = (1.0 + u) / layout.shape_scale / layout.shape.size
+    cost[: layout.rate.size] = layout.rate / layout.rate_scale
+    cost[layout.shape] += 0.1 * (1.0 + u) / layout.shape_scale / layout.shape.size
     return cost
 
 
