@@ -68,7 +68,7 @@ def test_controllers_margin_lp_with_waiting_matches_an_independent_oracle() -> N
         for delta in (0.0, 2.5):
             waiting = {r.name: delta * (k + 1) for k, r in enumerate(sc.robots)}
             m, profiles = oracle_margin_with_waiting(sc, waiting)
-            sol = solve(sc, waiting_per_lap=waiting)
+            sol = solve(sc, waiting_per_lap=waiting, then="none")  # the LP vertex itself
             assert m == pytest.approx(sol.stability_margin, rel=1e-7, abs=1e-9)
             got = margin_with_waiting(sc, {r.name: r.profile for r in sol.robots}, waiting)
             assert got == pytest.approx(m, rel=1e-7, abs=1e-9)
