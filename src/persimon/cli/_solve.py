@@ -102,11 +102,15 @@ def solve_command(
     minmax: minimise the steady-state peak field of one robot.
     variance: for a scenario with field.model: kalman, minimise the certified
     steady-state peak of the variance (theory §9), one robot.
+    Then, by default, the objective is kept within --optimality-gap and the
+    total variation of the slowness is minimised (--then smooth), so the
+    speeds do not jump where nothing binds and the answer is unique.
 
     Exit status 2 for invalid input, 3 if no controller within the speed
     limits keeps every point bounded (the message names the points and the
     limit that binds), 4 if the solver fails or its answer does not survive
-    recomputation. Nothing is written on error.
+    recomputation within what the solver's tolerances allow. Nothing is
+    written on error.
     """
 
     from rich.console import Console
