@@ -69,7 +69,7 @@ def test_margin_is_non_decreasing_in_max_accel() -> None:
 
 
 def test_large_max_accel_converges_to_the_unconstrained_optimum() -> None:
-    unconstrained = solve(BASE).stability_margin
+    unconstrained = solve(BASE, then="none").stability_margin  # the optimum itself
     gaps = [unconstrained - solve(_limited(BASE, a)).stability_margin for a in (1e2, 1e4, 1e6)]
     # ramps of length v²/(2a): the loss shrinks like 1/a
     assert gaps[0] > gaps[1] > gaps[2] >= -1e-9
