@@ -59,9 +59,14 @@ def _run(tmp_path: Path, doc: dict[str, object], *args: str) -> tuple[int, str, 
     return res.exit_code, res.output, out
 
 
+@pytest.mark.parametrize("then", ["none", "smooth"])
 @pytest.mark.parametrize("count", [20, 40, 60, 80])
-def test_issue_aisle_solves_for_every_rectangular_count(tmp_path: Path, count: int) -> None:
-    code, text, out = _run(tmp_path, aisle(), "--count", str(count))
+def test_issue_aisle_solves_for_every_rectangular_count(
+    tmp_path: Path, count: int, then: str
+) -> None:
+    # --then none is the first LP's vertex itself: its recomputed margin is 4e-8 below the LP's
+    # at count 40, which the old fixed tolerance (7e-9) refuted; later stages add their gap.
+    code, text, out = _run(tmp_path, aisle(), "--count", str(count), "--then", then)
     assert code == 0, text
     written = json.loads(out.read_text())
     assert written["stability_margin"] > 0
