@@ -24,8 +24,9 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import Status
+from persimon.controllers._highs import SolverTolerances, Status
 from persimon.controllers._problem import ControlProblem
+from persimon.controllers._stages import Then
 from persimon.motion import SpeedProfile
 
 __all__ = ["Objective", "Optimum", "Options", "Verdict"]
@@ -39,6 +40,11 @@ class Options:
 
     min_margin: float = 0.0
     row_generation: bool | None = None
+    #: The ``--then`` stage module (None: no stage after the first) and its name.
+    then: Then | None = None
+    then_name: str = "none"
+    #: ``--optimality-gap``: relative room left to each kept objective.
+    optimality_gap: float = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +57,14 @@ class Optimum:
     value: float
     stats: dict[str, Any] = field(default_factory=dict)
     infeasible: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    #: HiGHS's tolerances over every solve behind ``coefficients`` (None: not from HiGHS).
+    tolerances: SolverTolerances | None = None
+    #: Candidate rows left out of the final LP are violated by at most this.
+    row_tolerance: float = 0.0
+    #: How far below (margin) or above (peak) ``value`` later stages may move it (absolute).
+    gap: float = 0.0
+    #: The factor the LP's field-unit rows were divided by (``p``, ``c`` scaled to ~1).
+    scale: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
