@@ -22,7 +22,11 @@ def test_max_field_lines_are_the_simulated_max_field(simulations: Any) -> None:
         np.testing.assert_array_equal(x, sim.times)
         np.testing.assert_array_equal(y, sim.max_field)
     assert "optimal" in art.lines[0].get_label()
-    assert f"peak {np.max(opt.max_field):.4g}" in art.lines[0].get_label()
+    # The legend's peak is the run's exact peak_field (tracked at every event), not the
+    # maximum of the samples, which it names separately when lower.
+    assert f"(peak {opt.peak_field:.4g}" in art.lines[0].get_label()
+    assert f"(peak {np.max(opt.max_field):.4g}" not in art.lines[0].get_label()
+    assert f"samples reach {np.max(opt.max_field):.4g}" in art.lines[0].get_label()
 
 
 def test_max_field_alone(simulations: Any) -> None:
@@ -35,7 +39,9 @@ def test_slack_map_is_the_solution_slack_and_rings_the_binding_points(
 ) -> None:
     art = plot_slack(scenario, solution)
     render(art.ax.figure)
-    np.testing.assert_array_equal(art.points.get_array(), solution.slack)
+    # The colours are the slack, with differences from the margin below the solve's
+    # verification tolerance (1e-6 relative; here far above the 1e-15 rounding) snapped to it.
+    np.testing.assert_allclose(art.points.get_array(), solution.slack, rtol=0, atol=1e-6)
     assert art.binding is not None
     xy = np.asarray(scenario.points.xy)
     np.testing.assert_array_equal(art.binding.get_offsets(), xy[solution.binding])

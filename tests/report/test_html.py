@@ -102,12 +102,21 @@ def test_report_without_simulations_has_an_empty_player(built: Any) -> None:
     assert "No simulation was given" in text
 
 
-def test_solution_without_constant_speed_comparison(built: Any) -> None:
+def test_solution_without_constant_speed_comparison_recomputes_it(built: Any) -> None:
+    """A solution read from a file has no comparison; the report recomputes it, never n/a."""
     import dataclasses
 
     bare = dataclasses.replace(built.solution, constant_speed=None)
     text = render_report(built.scenario, bare)
-    assert _data(text)["margin"]["constant"] is None
+    want = built.solution.constant_speed  # written by solve, by its own code path
+    assert _data(text)["margin"]["constant"] == pytest.approx(want.stability_margin, rel=1e-12)
     table = re.search(r'<table id="periods-table">.*?</table>', text, re.S)
     assert table is not None
-    assert table.group(0).count("<td>n/a</td>") == len(bare.robots)
+    assert "n/a" not in table.group(0)
+    for r, rob in enumerate(bare.robots):
+        # Period at max speed of a circle of radius 0.6 m (polyline, tolerance 1 mm): about
+        # 2 pi 0.6 / v_max; the exact polyline length is the scenario's.
+        L = built.scenario.robots[r].path.length
+        v = float(built.scenario.robots[r].speed.v_max[0])
+        assert abs(L - 2 * np.pi * 0.6) < 0.01
+        assert f"<td>{rob.name}</td><td>{rob.period:.4g}</td><td>{L / v:.4g}</td>" in table.group(0)

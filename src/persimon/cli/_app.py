@@ -11,7 +11,7 @@ import typer
 
 from persimon.errors import PersimonError, exit_code_for
 
-__all__ = ["app", "check_suffix", "command"]
+__all__ = ["app", "check_suffix", "command", "flow_help"]
 
 app = typer.Typer(
     name="persimon",
@@ -47,6 +47,23 @@ def check_suffix(path: Any, suffixes: tuple[str, ...], option: str = "--output")
         raise InputError(msg)
 
 
+def flow_help(doc: str) -> str:
+    """A docstring as help text: each paragraph on one line, so the help reflows evenly.
+
+    typer (rich mode) rewraps only the first paragraph and keeps the docstring's own line
+    breaks in the others, which leaves them ragged at any terminal width.
+
+    Examples
+    --------
+    >>> flow_help("One\n    two.\n\n    Three\n    four.")
+    'One two.\n\nThree four.'
+    """
+    import inspect
+
+    paragraphs = inspect.cleandoc(doc).split("\n\n")
+    return "\n\n".join(" ".join(p.split()) for p in paragraphs if p.strip())
+
+
 def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
     """Register a CLI command whose persimon errors become one stderr line and an exit code.
 
@@ -56,6 +73,9 @@ def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
     """
 
     def decorate(fn: F) -> F:
+        if "help" not in kwargs and fn.__doc__:
+            kwargs["help"] = flow_help(fn.__doc__)
+
         @functools.wraps(fn)
         def wrapper(*a: Any, **kw: Any) -> Any:
             try:

@@ -93,9 +93,9 @@ def simulate_command(
     output: Annotated[Path, typer.Option(
         "--output", "-o", help="Simulation file to write (.json, or .npz for large runs).")],
     solution: Annotated[Path | None, typer.Option(
-        "--solution", help="Solution file (JSON); only robots[].name/breakpoints/speed are "
-                           "required, so hand-written speed profiles work. Required unless "
-                           "--adaptive.")] = None,
+        "--solution", help="Solution file (JSON), required unless --adaptive. Only each "
+                           "robot's name, breakpoints and speed are read, so a hand-written "
+                           "speed profile works.")] = None,
     initial_field: Annotated[str, typer.Option(
         "--initial-field", help="Field at t = 0: a constant or a file with one value per "
                                 "point (CSV, JSON list, .npy).")] = "0",
@@ -243,11 +243,39 @@ def simulate_command(
     write_simulation(output, result, robot_extra=extra)
     if npz is not None:
         write_simulation(npz.with_suffix(".npz"), result, robot_extra=extra)
+    if avoid_collisions:
+        from persimon.report import waiting_warning
+
+        warning = waiting_warning(sc, list(profiles.values()), result)
+        if warning:
+            typer.echo(f"persimon: warning: {warning}", err=True)
     typer.echo(
-        f"simulated {duration:g} s ({laps:.1f} laps) in {elapsed:.2f} s: peak field "
+        f"simulated {duration:g} s ({_laps_driven(result)}) in {elapsed:.2f} s: peak field "
         f"{result.peak_field:.6g}, final max {float(np.max(result.final_field)):.6g}, "
         f"{result.n_events} point-events; wrote {output}"
     )
+
+
+def _laps_driven(result: Any) -> str:
+    """Laps each robot really drove (waiting included), and its share of time spent waiting.
+
+    From the simulated trajectories themselves: ``(s_end - s_start) / L`` laps, and the time
+    inside stops (knot intervals with no progress) over the run. Without any waiting, one
+    figure: the most laps any robot drove.
+    """
+    laps, waits = [], []
+    for tr in result.trajectories:
+        t, s = np.asarray(tr.t, dtype=np.float64), np.asarray(tr.s, dtype=np.float64)
+        laps.append((float(s[-1]) - float(s[0])) / float(tr.length))
+        still = np.diff(s) == 0
+        waits.append(float(np.sum(np.diff(t)[still])) / max(float(t[-1] - t[0]), 1e-300))
+    if max(waits) == 0:
+        return f"{max(laps):.1f} laps"
+    parts = [
+        f"{n} {lp:.1f} laps, {w:.0%} waiting"
+        for n, lp, w in zip(result.robot_names, laps, waits, strict=True)
+    ]
+    return "; ".join(parts)
 
 
 def _load_profiles(path: Path, scenario: Any) -> tuple[dict[str, Any], dict[str, Any]]:

@@ -160,6 +160,25 @@ def _write_bytes(path: Path, data: bytes) -> Path:
     return atomic_write(path, write)
 
 
+def _robot_extra(
+    scenario: Any, sim: Any, stops: dict[str, tuple[Any, ...]]
+) -> dict[str, dict[str, Any]]:
+    """``stops`` and ``min_distance`` per robot, as ``persimon simulate`` writes them."""
+    import dataclasses
+
+    from persimon.report import run_facts
+
+    dist = run_facts(scenario, sim).min_distance
+    out: dict[str, dict[str, Any]] = {}
+    for name in sim.robot_names:
+        near = {b if a == name else a: d for (a, b), d in dist.items() if name in (a, b)}
+        out[name] = {
+            "stops": [dataclasses.asdict(w) for w in stops.get(name, ())],
+            "min_distance": near,
+        }
+    return out
+
+
 def constant_max_speed_profiles(scenario: Any) -> list[Any]:
     """Each robot at ``v = v_max(s)`` everywhere (its fastest allowed speed profile)."""
     from persimon.motion import SpeedProfile
@@ -287,8 +306,16 @@ def run_demo(
     snap_times = np.union1d(window, extra)
     sim_opt = simulate(scenario, motion_opt, duration, samples=600, snapshot_times=snap_times)
     sim_const = simulate(scenario, motion_const, duration, samples=600)
-    files["simulation (optimal)"] = write_simulation(out / "simulation_optimal.json", sim_opt)
-    files["simulation (constant)"] = write_simulation(out / "simulation_constant.json", sim_const)
+    files["simulation (optimal)"] = write_simulation(
+        out / "simulation_optimal.json",
+        sim_opt,
+        robot_extra=_robot_extra(scenario, sim_opt, stops_opt),
+    )
+    files["simulation (constant)"] = write_simulation(
+        out / "simulation_constant.json",
+        sim_const,
+        robot_extra=_robot_extra(scenario, sim_const, stops_const),
+    )
     lap("simulate")
 
     dpi = 70 if quick else 90

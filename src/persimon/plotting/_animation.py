@@ -70,18 +70,20 @@ class Frames:
     def paletted(self) -> list[Any]:
         """Every frame as a Pillow ``P`` image sharing one 128-colour palette.
 
-        The figures have few colours, so a shared adaptive palette (from the first frame)
-        loses nothing visible, keeps colours steady across frames and makes GIF and PNG
-        frames about four times smaller than RGB.
+        The figures have few colours, so a shared adaptive palette loses nothing visible,
+        keeps colours steady across frames and makes GIF and PNG frames about four times
+        smaller than RGB. The palette is taken from up to eight frames spread over the whole
+        animation, not from the first alone: a run that starts from a zero field has no
+        field circles in its first frame, and their green would map to grey.
         """
         from PIL import Image
 
-        first = Image.fromarray(self.images[0]).quantize(
-            colors=128, method=Image.Quantize.MEDIANCUT
-        )
-        return [first] + [
-            Image.fromarray(im).quantize(palette=first, dither=Image.Dither.NONE)
-            for im in self.images[1:]
+        picks = np.unique(np.round(np.linspace(0, len(self) - 1, min(len(self), 8))).astype(int))
+        montage = np.concatenate([self.images[k] for k in picks], axis=0)
+        palette = Image.fromarray(montage).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+        return [
+            Image.fromarray(im).quantize(palette=palette, dither=Image.Dither.NONE)
+            for im in self.images
         ]
 
     def pngs(self) -> list[bytes]:
@@ -256,6 +258,18 @@ def render_frames(
 
     simulation = ensure_snapshots(scenario, simulation, 60 if n_frames is None else n_frames)
     times = frame_times(simulation, n_frames)
+    steps = np.diff(times)
+    subset = n_frames is not None and times.size < np.size(simulation.snapshot_times)
+    if subset and steps.size > 1 and float(np.ptp(steps)) > 1e-6 * float(steps.max()):
+        # A subset of the kept snapshots is unevenly spaced (50 snapshots, 40 frames: steps
+        # of one and two snapshots); re-run exactly at evenly spaced times where the file
+        # allows it, else keep the snapshots.
+        even = np.linspace(float(times[0]), float(times[-1]), times.size)
+        try:
+            simulation = ensure_snapshots(scenario, simulation, times=even)
+            times = even
+        except InputError:
+            pass
     fields = _field_at(simulation, times)
     if fields.shape[1] != len(scenario.points.xy):
         msg = (

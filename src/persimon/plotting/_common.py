@@ -24,6 +24,7 @@ __all__ = [
     "PRODUCTION_CMAP",
     "SPEED_CMAP",
     "as_points",
+    "axes_colorbar",
     "figure_to_png",
     "grid_marker_area",
     "new_axes",
@@ -136,3 +137,14 @@ def grid_marker_area(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> flo
     # Equal aspect: the tighter of the two directions sets the scale (points per metre).
     ppm = min(box.width * fig_w * 72 / abs(x1 - x0), box.height * fig_h * 72 / abs(y1 - y0))
     return float(np.clip((fill * spacing * ppm) ** 2, 1.0, 400.0))
+
+
+def axes_colorbar(ax: Any, mappable: Any, label: str) -> Any:
+    """A colour bar exactly as tall as ``ax``'s drawn box, just right of it.
+
+    ``figure.colorbar(ax=...)`` steals a slot as tall as the axes' layout cell; an
+    equal-aspect map is shorter than its cell, so the bar would overhang it. An inset axes
+    follows the box the aspect leaves, and constrained layout makes room for its labels.
+    """
+    cax = ax.inset_axes((1.03, 0.0, 0.045, 1.0))
+    return ax.figure.colorbar(mappable, cax=cax, label=label)

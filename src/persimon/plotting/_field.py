@@ -90,6 +90,10 @@ class SurfaceArtists:
         One marker per robot at its position, on the surface.
     footprints : tuple of Line3D
         Each robot's footprint circle on the floor.
+    colorbar : Colorbar
+        The field colour bar.
+    triangulation : Triangulation
+        The triangles drawn (masked ones are not: slivers and those bridging empty regions).
     """
 
     ax: Any
@@ -97,6 +101,8 @@ class SurfaceArtists:
     paths: tuple[Any, ...]
     robots: tuple[Any, ...]
     footprints: tuple[Any, ...]
+    colorbar: Any = None
+    triangulation: Any = None
 
 
 def plot_field_surface(
@@ -152,7 +158,14 @@ def plot_field_surface(
     area = 0.5 * np.abs(
         (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
     )
-    tri.set_mask(area <= 1e-9 * float(np.max(area)))
+    # Triangles with an edge much longer than the point spacing bridge a region with no
+    # points (a hole, the inside of an L); drawing them would invent a field there.
+    edges = np.stack([np.hypot(*(a - b).T), np.hypot(*(b - c).T), np.hypot(*(c - a).T)])
+    from scipy.spatial import cKDTree
+
+    nn = float(np.median(cKDTree(xy).query(xy, k=2)[0][:, 1]))
+    long_edge = edges.max(axis=0) > 2.5 * nn
+    tri.set_mask((area <= 1e-9 * float(np.max(area))) | long_edge)
     top = float(zmax) if zmax is not None else max(float(z.max()), 1e-12)
     surface = ax.plot_trisurf(
         tri,
@@ -165,11 +178,16 @@ def plot_field_surface(
         vmax=max(float(z.max()), 1e-12),
         zorder=1,
     )
-    # The same piecewise-linear surface, evaluated off the points (0 outside their hull).
+    # The same piecewise-linear surface, evaluated off the points (0 outside their hull),
+    # for the robot markers only: paths and footprints lie on the floor (z = 0), where a
+    # line following a steep field would draw as spikes.
     interp = LinearNDInterpolator(xy, z, fill_value=0.0)
 
     def on_surface(p: FloatArray) -> FloatArray:
         return np.asarray(interp(p), dtype=np.float64).ravel() + 0.01 * top
+
+    def on_floor(p: FloatArray) -> FloatArray:
+        return np.zeros(p.shape[0])
 
     paths, robots, footprints = [], [], []
     theta = np.linspace(0.0, 2 * np.pi, 60)
@@ -178,12 +196,12 @@ def plot_field_surface(
         L = float(robot.path.length)
         v = np.asarray(robot.path.point_at(np.linspace(0.0, L, 400)), dtype=np.float64)
         (pl,) = ax.plot(
-            v[:, 0], v[:, 1], on_surface(v), color=color, lw=1.8, label=robot.name, zorder=3
+            v[:, 0], v[:, 1], on_floor(v), color=color, lw=1.8, label=robot.name, zorder=3
         )
         paths.append(pl)
         rho = float(robot.footprint_radius)
         ring = pos[r] + rho * np.column_stack([np.cos(theta), np.sin(theta)])
-        (fp,) = ax.plot(ring[:, 0], ring[:, 1], on_surface(ring), color=color, lw=2.2, zorder=4)
+        (fp,) = ax.plot(ring[:, 0], ring[:, 1], on_floor(ring), color=color, lw=2.2, zorder=4)
         footprints.append(fp)
         (rm,) = ax.plot(
             [pos[r, 0]],
@@ -197,13 +215,14 @@ def plot_field_surface(
             zorder=5,
         )
         robots.append(rm)
+    cbar = ax.figure.colorbar(surface, ax=ax, shrink=0.55, pad=0.08, label="field")
     ax.set_zlim(0.0, 1.05 * top)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("field")
     ax.set_title(title if title is not None else "Accumulation field")
     ax.legend(loc="upper left", fontsize="small")
-    return SurfaceArtists(ax, surface, tuple(paths), tuple(robots), tuple(footprints))
+    return SurfaceArtists(ax, surface, tuple(paths), tuple(robots), tuple(footprints), cbar, tri)
 
 
 @dataclass(frozen=True)
@@ -265,7 +284,15 @@ class SnapshotArtists:
                 disk.set_linewidth(1.5)
                 label.set_text(self.names[r])
             rho = disk.get_radius()
-            label.set_position((float(pos[r, 0]), float(pos[r, 1]) + 1.15 * rho))
+            x, y = float(pos[r, 0]), float(pos[r, 1])
+            # Above the disk, unless that leaves the axes (the label would sit on the title):
+            # then below it.
+            if y + 1.15 * rho + 0.04 * np.ptp(self.ax.get_ylim()) > max(self.ax.get_ylim()):
+                label.set_position((x, y - 1.15 * rho))
+                label.set_verticalalignment("top")
+            else:
+                label.set_position((x, y + 1.15 * rho))
+                label.set_verticalalignment("bottom")
         self.time.set_text("" if time is None else f"t = {time:.1f} s")
 
 

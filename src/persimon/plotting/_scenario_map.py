@@ -9,6 +9,7 @@ import numpy as np
 
 from persimon.plotting._common import (
     PRODUCTION_CMAP,
+    axes_colorbar,
     grid_marker_area,
     new_axes,
     robot_color,
@@ -113,7 +114,7 @@ def plot_scenario(
     )
     cbar = None
     if colorbar:
-        cbar = ax.figure.colorbar(points, ax=ax, label="production (field units/s)")
+        cbar = axes_colorbar(ax, points, "production (field units/s)")
 
     paths: list[Line2D] = []
     footprints: list[Circle] = []
@@ -146,10 +147,12 @@ def plot_scenario(
                     seg[:, 0],
                     seg[:, 1],
                     color="black",
-                    lw=6,
-                    alpha=0.35,
+                    lw=7,
+                    alpha=0.55,
                     solid_capstyle="butt",
-                    zorder=2,
+                    # Over the paths (zorder 3) and the footprints (4): a zone drawn below
+                    # its own path or a footprint disk is hidden by them.
+                    zorder=4.5,
                     label="collision zone" if z == 0 and not zone_lines else None,
                 )
                 zone_lines.append(zl)
@@ -162,5 +165,8 @@ def plot_scenario(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title("Scenario: production, paths and footprints")
-    ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
+    # Below the map, never over the points and paths it explains.
+    ax.legend(
+        loc="upper center", bbox_to_anchor=(0.5, -0.11), ncols=4, fontsize="small", frameon=False
+    )
     return ScenarioMapArtists(ax, points, tuple(paths), tuple(footprints), tuple(zone_lines), cbar)

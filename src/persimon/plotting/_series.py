@@ -57,10 +57,21 @@ def plot_max_field(
             continue
         t = np.asarray(sim.times, dtype=np.float64)
         m = np.asarray(sim.max_field, dtype=np.float64)
-        (line,) = ax.plot(
-            t, m, color=color, ls=ls, lw=1.6, label=f"{label} (peak {float(np.max(m)):.4g})"
-        )
+        # The line joins exact values at the sample times; the run's true peak (between
+        # samples, tracked by the simulator at every event) can be higher. Name both.
+        peak = float(sim.peak_field)
+        sampled = float(np.max(m))
+        text = f"peak {peak:.4g}"
+        if sampled < peak * (1 - 5e-4):
+            text += f"; samples reach {sampled:.4g}"
+        (line,) = ax.plot(t, m, color=color, ls=ls, lw=1.6, label=f"{label} ({text})")
         lines.append(line)
+        when = _peak_time(sim)
+        if when is not None:
+            ax.plot(
+                [when], [peak], marker="v", color=color, ms=7, ls="none", zorder=4,
+                clip_on=False,
+            )
     # The Kalman model's field is a variance (theory §9): say so on the same figure.
     what = "variance" if getattr(sim_optimal, "metadata", {}).get("field") == "kalman" else "field"
     ax.set_xlabel("time (s)")
@@ -68,9 +79,31 @@ def plot_max_field(
     ax.set_ylim(bottom=0.0)
     ax.set_xlim(left=0.0)
     ax.grid(alpha=0.3)
-    ax.set_title(f"Largest {what} value over time")
-    ax.legend(loc="best", fontsize="small")
+    ax.set_title(f"Largest {what} value over time (▼ the exact peak)")
+    ax.set_ylim(top=1.22 * max([float(s.peak_field) for s in (sim_optimal, sim_constant)
+                               if s is not None] + [1e-12]))
+    # Above the curves, in the headroom the limits leave, never over them.
+    ax.legend(loc="upper left", fontsize="small", ncols=2, framealpha=0.9)
     return MaxFieldArtists(ax, tuple(lines))
+
+
+def _peak_time(sim: Any) -> float | None:
+    """A time (s) at which the run reaches ``peak_field`` (from ``peak_time`` per point)."""
+    pt = getattr(sim, "peak_time", None)
+    ppp = getattr(sim, "peak_per_point", None)
+    if pt is None or ppp is None or np.size(ppp) == 0 or np.size(pt) != np.size(ppp):
+        return None
+    return float(np.asarray(pt)[int(np.argmax(np.asarray(ppp)))])
+
+
+def _slack_tolerance(scenario: Any, margin: float) -> float:
+    """The solve's verification tolerance at this scale (controllers' REL_TOL, ABS_TOL)."""
+    from persimon.controllers._solve import ABS_TOL, REL_TOL
+
+    p = np.asarray(scenario.points.production, dtype=np.float64)
+    c = max(float(np.max(r.consumption, initial=0.0)) for r in scenario.robots)
+    scale = max(float(np.max(p, initial=0.0)), c)
+    return float(REL_TOL * abs(margin) + ABS_TOL * scale + REL_TOL * 1e-3 * scale)
 
 
 @dataclass(frozen=True)
@@ -119,10 +152,25 @@ def plot_slack(
     ax = new_axes(ax, figsize=(6.4, 5.0))
     xy = np.asarray(scenario.points.xy, dtype=np.float64)
     slack = as_points(solution.slack, xy.shape[0], "solution.slack")
+    margin = float(solution.stability_margin)
+    # Differences below the solver's verification tolerance are rounding, not structure:
+    # snap them to the margin so that 1e-16 noise is not stretched over the whole colour map.
+    tol = _slack_tolerance(scenario, margin)
+    slack = np.where(np.abs(slack - margin) <= tol, margin, slack)
+    lo, hi = float(np.min(slack)), float(np.max(slack))
+    if hi - lo <= tol:
+        # One value everywhere: centre it on a readable scale instead of a zero-width one.
+        half = 0.5 * max(abs(margin), tol, 1e-12)
+        lo, hi = margin - half, margin + half
     pts = ax.scatter(
-        xy[:, 0], xy[:, 1], c=slack, s=36.0, cmap="cividis", marker="s", linewidths=0, zorder=1
+        xy[:, 0], xy[:, 1], c=slack, s=36.0, cmap="cividis", marker="s", linewidths=0, zorder=1,
+        vmin=lo, vmax=hi,
     )
-    cbar = ax.figure.colorbar(pts, ax=ax, label="slack (field units/s)") if colorbar else None
+    cbar = None
+    if colorbar:
+        from persimon.plotting._common import axes_colorbar
+
+        cbar = axes_colorbar(ax, pts, "slack (field units/s)")
     extent = [xy]
     for robot in scenario.robots:
         v = np.asarray(robot.path.vertices, dtype=np.float64)
@@ -146,7 +194,6 @@ def plot_slack(
             zorder=3,
             label=f"binding points ({binding_idx.size})",
         )
-    margin = float(solution.stability_margin)
     ax.set_title(f"Slack per point (margin B = {margin:.4g} field units/s)")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

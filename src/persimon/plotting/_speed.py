@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from persimon.errors import InputError
 from persimon.motion import DrivableProfile
-from persimon.plotting._common import SPEED_CMAP, robot_color, set_equal_limits
+from persimon.plotting._common import SPEED_CMAP, axes_colorbar, robot_color, set_equal_limits
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -252,7 +252,7 @@ def plot_speed_profile(
         path_ax.set_title(f"{rob.name}: path coloured by speed")
         path_ax.legend(loc="best", fontsize="small")
         if colorbar:
-            cbar = path_ax.figure.colorbar(lc, ax=path_ax, label="speed (m/s)")
+            cbar = axes_colorbar(path_ax, lc, "speed (m/s)")
 
     color = robot_color(r)
     x, y = drivable_xy(profile)
@@ -267,9 +267,10 @@ def plot_speed_profile(
     (vmax_line,) = speed_ax.plot(xu, yu, color="0.35", ls=":", lw=1.5, label="v_max")
     speed_ax.set_xlim(0.0, float(rob.path.length))
     top = max(vmax_all, float(np.max(profile.profile.speed)))
-    speed_ax.set_ylim(0.0, 1.12 * top)
+    speed_ax.set_ylim(0.0, 1.3 * top)
     speed_ax.set_xlabel("arc length s (m)")
     speed_ax.set_ylabel("speed (m/s)")
     speed_ax.set_title(f"{rob.name}: speed along the path")
-    speed_ax.legend(loc="lower right", fontsize="small")
+    # In the headroom above v_max, never over the curve near v_min.
+    speed_ax.legend(loc="upper center", ncols=3, fontsize="small", framealpha=0.9)
     return SpeedArtists(path_ax, speed_ax, lc, speed_line, vmin_line, vmax_line, cbar)

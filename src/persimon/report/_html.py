@@ -106,8 +106,7 @@ def _scenario_section(scenario: Any) -> str:
     return f'<section id="scenario"><h2>Scenario</h2>{facts}{robots}</section>'
 
 
-def _solution_section(solution: Any) -> str:
-    cs = getattr(solution, "constant_speed", None)
+def _solution_section(solution: Any, cs: Any) -> str:
     status = getattr(solution, "status", None)
     status_text = getattr(status, "value", status)
     summary_rows = [
@@ -169,12 +168,23 @@ def _solution_section(solution: Any) -> str:
     return f'<section id="solution"><h2>Solution</h2>{margin_fig}{summary}{robots}</section>'
 
 
-def _simulation_section(simulations: Mapping[str, Any]) -> str:
+def _simulation_section(
+    scenario: Any, simulations: Mapping[str, Any], profiles: Any = None
+) -> str:
     if not simulations:
         return ""
+    from persimon.report._runs import run_facts
+
     rows = []
+    facts = {}
     for name, sim in simulations.items():
         final = np.asarray(sim.final_field, dtype=np.float64)
+        f = facts[name] = run_facts(scenario, sim)
+        laps = ", ".join(f"{r} {v:.1f}" for r, v in f.laps.items())
+        stops = ", ".join(
+            f"{r} {f.stops[r]} ({f.waiting_share[r]:.0%})" for r in f.laps
+        )
+        dist = ", ".join(f"{a}–{b} {d:.3g}" for (a, b), d in f.min_distance.items()) or "n/a"
         rows.append(
             [
                 name,
@@ -182,14 +192,34 @@ def _simulation_section(simulations: Mapping[str, Any]) -> str:
                 _num(sim.peak_field),
                 _num(float(final.max())),
                 _num(float(final.mean())),
+                laps,
+                stops,
+                dist,
             ]
         )
     table = _table(
-        ["simulation", "duration (s)", "peak field", "final max field", "final mean field"],
+        [
+            "simulation",
+            "duration (s)",
+            "peak field",
+            "final max field",
+            "final mean field",
+            "laps driven",
+            "stops (share of time waiting)",
+            "min distance (m)",
+        ],
         rows,
         html_id="simulation-table",
     )
-    return f'<section id="simulations"><h2>Simulations</h2>{table}</section>'
+    warning = ""
+    if profiles is not None:
+        from persimon.report._runs import waiting_warning
+
+        name, first = next(iter(simulations.items()))
+        text = waiting_warning(scenario, profiles, first)
+        if text:
+            warning = f'<p class="warning" id="plan-warning">Warning ({_e(name)}): {_e(text)}.</p>'
+    return f'<section id="simulations"><h2>Simulations</h2>{warning}{table}</section>'
 
 
 def _figures_section(figures: Sequence[ReportFigure]) -> str:
@@ -259,6 +289,11 @@ def render_report(
     sims = dict(simulations or {})
     figs = _as_figures(figures)
     cs = getattr(solution, "constant_speed", None)
+    if cs is None:
+        # A solution read from a file carries only the speeds; recompute the comparison.
+        from persimon.report._runs import constant_speed_comparison
+
+        cs = constant_speed_comparison(scenario)
     data = {
         "margin": {
             "optimal": float(solution.stability_margin),
@@ -278,8 +313,8 @@ def render_report(
         s
         for s in (
             _scenario_section(scenario),
-            _solution_section(solution),
-            _simulation_section(sims),
+            _solution_section(solution, cs),
+            _simulation_section(scenario, sims, [r.profile for r in solution.robots]),
             _figures_section(figs),
             _animation_section(frames),
         )
