@@ -48,7 +48,7 @@ def check_suffix(path: Any, suffixes: tuple[str, ...], option: str = "--output")
 
 
 def flow_help(doc: str) -> str:
-    """A docstring as help text: each paragraph on one line, so the help reflows evenly.
+    r"""A docstring as help text: each paragraph on one line, so the help reflows evenly.
 
     typer (rich mode) rewraps only the first paragraph and keeps the docstring's own line
     breaks in the others, which leaves them ragged at any terminal width.
