@@ -98,7 +98,7 @@ def _peak_time(sim: Any) -> float | None:
 
 def _slack_tolerance(scenario: Any, margin: float) -> float:
     """The solve's verification tolerance at this scale (controllers' REL_TOL, ABS_TOL)."""
-    from persimon.controllers._solve import ABS_TOL, REL_TOL
+    from persimon.controllers._tolerance import ABS_TOL, REL_TOL
 
     p = np.asarray(scenario.points.production, dtype=np.float64)
     c = max(float(np.max(r.consumption, initial=0.0)) for r in scenario.robots)
