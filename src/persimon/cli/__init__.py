@@ -18,6 +18,7 @@ _COMMAND_MODULES = (
     "_demo",
     "_runtime",
     "_sweep",
+    "_check",
 )
 for _name in _COMMAND_MODULES:
     importlib.import_module(f"persimon.cli.{_name}")

@@ -113,7 +113,9 @@ def plot_command(
         Path, typer.Option("--output", "-o", help="Image to write (.png, .svg or .pdf).")
     ] = Path("figure.png"),
     solution: Annotated[
-        Path | None, typer.Option("--solution", help="Solution file (speed, slack).")
+        Path | None,
+        typer.Option("--solution", help="Solution file (speed, slack; map: ring its binding "
+                     "points)."),
     ] = None,
     simulation: Annotated[
         list[Path] | None,
@@ -164,8 +166,14 @@ def plot_command(
 
     if kind == "map":
         from persimon.avoidance import find_zones
+        from persimon.planning import uncovered_points
 
-        fig = plotting.plot_scenario(sc, zones=find_zones(sc) if zones else None).ax.figure
+        fig = plotting.plot_scenario(
+            sc,
+            zones=find_zones(sc) if zones else None,
+            uncovered=uncovered_points(sc),
+            binding=None if sol is None else sol.binding,
+        ).ax.figure
     elif kind == "speed":
         names = [r.name for r in sc.robots]
         chosen = names if robot is None else [robot]

@@ -45,6 +45,8 @@ class ScenarioMapArtists:
         stop points (markers), when zones are given.
     colorbar : Colorbar or None
         The production colour bar.
+    marks : tuple of Line2D
+        The uncovered (red ×) and binding (white ring) markers, in that order, when given.
     """
 
     ax: Axes
@@ -53,6 +55,7 @@ class ScenarioMapArtists:
     footprints: tuple[Circle, ...]
     zones: tuple[Line2D, ...]
     colorbar: Colorbar | None
+    marks: tuple[Line2D, ...] = ()
 
 
 def _closed(vertices: np.ndarray) -> np.ndarray:
@@ -74,6 +77,8 @@ def plot_scenario(
     zones: Any = None,
     colorbar: bool = True,
     point_size: float | None = None,
+    uncovered: Any = None,
+    binding: Any = None,
 ) -> ScenarioMapArtists:
     """Draw the scenario: points coloured by production, paths, footprints and zones.
 
@@ -92,6 +97,10 @@ def plot_scenario(
         Add a production colour bar.
     point_size : float, optional
         Marker area in pt²; by default the markers about tile the region.
+    uncovered : array_like of int, optional
+        Points no robot covers (``persimon.planning.check_design``): a red × on each.
+    binding : array_like of int, optional
+        Binding points of a solution: a white ring on each.
 
     Returns
     -------
@@ -160,6 +169,19 @@ def plot_scenario(
                 (sm,) = ax.plot(*sp, marker="X", color="black", ms=8, zorder=6, ls="none")
                 zone_lines.append(sm)
 
+    marks: list[Line2D] = []
+    styles: list[tuple[Any, dict[str, Any], str]] = [
+        (uncovered, {"marker": "x", "color": "#d62728", "ms": 9, "mew": 2.2}, "uncovered"),
+        (binding, {"marker": "o", "mfc": "none", "mec": "white", "ms": 8, "mew": 1.5},
+         "binding"),
+    ]
+    for idx, style, label in styles:
+        if idx is None or np.size(idx) == 0:
+            continue
+        k = np.asarray(idx, dtype=np.intp).ravel()
+        (mk,) = ax.plot(xy[k, 0], xy[k, 1], ls="none", zorder=7,
+                        label=f"{label} ({k.size})", **style)
+        marks.append(mk)
     set_equal_limits(ax, np.vstack(extent), pad=0.05 * float(np.ptp(np.vstack(extent))) + 1e-9)
     points.set_sizes([point_size if point_size is not None else grid_marker_area(ax, xy)])
     ax.set_xlabel("x (m)")
@@ -169,4 +191,6 @@ def plot_scenario(
     ax.legend(
         loc="upper center", bbox_to_anchor=(0.5, -0.11), ncols=4, fontsize="small", frameon=False
     )
-    return ScenarioMapArtists(ax, points, tuple(paths), tuple(footprints), tuple(zone_lines), cbar)
+    return ScenarioMapArtists(
+        ax, points, tuple(paths), tuple(footprints), tuple(zone_lines), cbar, tuple(marks)
+    )
