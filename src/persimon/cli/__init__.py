@@ -19,6 +19,7 @@ _COMMAND_MODULES = (
     "_runtime",
     "_sweep",
     "_check",
+    "_plan_paths",
 )
 for _name in _COMMAND_MODULES:
     importlib.import_module(f"persimon.cli.{_name}")

@@ -12,5 +12,23 @@ from persimon.planning._check import (
     uncovered_points,
     zone_share,
 )
+from persimon.planning._partition import balanced_partition, capacity
+from persimon.planning._plan import STYLES, PlannedPaths, plan_paths
+from persimon.planning._tours import cell_centres, lanes_tour, loop_tour, tsp_order
 
-__all__ = ["CheckItem", "DesignCheck", "check_design", "uncovered_points", "zone_share"]
+__all__ = [
+    "STYLES",
+    "CheckItem",
+    "DesignCheck",
+    "PlannedPaths",
+    "balanced_partition",
+    "capacity",
+    "cell_centres",
+    "check_design",
+    "lanes_tour",
+    "loop_tour",
+    "plan_paths",
+    "tsp_order",
+    "uncovered_points",
+    "zone_share",
+]
