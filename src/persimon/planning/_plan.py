@@ -35,6 +35,8 @@ STYLES = ("loop", "lanes")
 
 #: Coverage repair rounds before giving up.
 _REPAIR_ROUNDS = 8
+#: Partitions (seeds) tried when choosing the one with the fewest crossings.
+_ATTEMPTS = 3
 
 
 @dataclass(frozen=True)
@@ -183,41 +185,63 @@ def plan_paths(
     c = np.array([float(np.mean(r.consumption)) for r in probe.robots])
     # Production-weighted, with a floor so regions of low production still count as area.
     load = p + 0.1 * float(np.mean(p)) + 1e-12
-    part = (
-        balanced_partition(xy, load, capacity(c, rho), seed=seed)
-        if n_robots > 1
-        else np.zeros(xy.shape[0], dtype=np.intp)
-    )
-    tours = []
-    for k in range(n_robots):
-        mine = xy[part == k]
-        if style == "lanes":
-            tours.append(lanes_tour(mine, 1.5 * rho[k]))
-        else:
-            tours.append(loop_tour(mine, np.sqrt(2.0) * rho[k], p[part == k], seed=seed))
 
     def assemble(ws: list[FloatArray]) -> tuple[dict[str, Any], Any]:
         out = dict(doc)
         out["robots"] = [{**r, "path": _path_spec(r, w)} for r, w in zip(robots, ws, strict=True)]
         return out, _build(out, base_dir)
 
-    out_doc, sc = assemble(tours)
-    for _ in range(_REPAIR_ROUNDS):
-        miss = uncovered_points(sc)
-        if miss.size == 0:
-            break
-        for i in miss:
-            k = int(part[i])
-            tours[k] = _insert(tours[k], xy[i])
-        notes.append(f"inserted {miss.size} uncovered points as waypoints")
-        out_doc, sc = assemble(tours)
-    miss = uncovered_points(sc)
-    if miss.size:
-        msg = (
-            f"after {_REPAIR_ROUNDS} repair rounds {miss.size} points are still uncovered "
-            f"(first {sc.points.label(int(miss[0]))}); use more robots or larger footprints"
+    def candidate(s: int) -> tuple[Any, ...]:
+        part = (
+            balanced_partition(xy, load, capacity(c, rho), seed=s)
+            if n_robots > 1
+            else np.zeros(xy.shape[0], dtype=np.intp)
         )
-        raise InfeasibleError(msg, points=tuple(int(i) for i in miss))
+        tours = []
+        for k in range(n_robots):
+            mine = xy[part == k]
+            if style == "lanes":
+                tours.append(lanes_tour(mine, 1.5 * rho[k]))
+            else:
+                tours.append(loop_tour(mine, np.sqrt(2.0) * rho[k], p[part == k], seed=s))
+        out_doc, sc = assemble(tours)
+        repaired = 0
+        for _ in range(_REPAIR_ROUNDS):
+            miss = uncovered_points(sc)
+            if miss.size == 0:
+                break
+            for i in miss:
+                k = int(part[i])
+                tours[k] = _insert(tours[k], xy[i])
+            repaired += int(miss.size)
+            out_doc, sc = assemble(tours)
+        miss = uncovered_points(sc)
+        if miss.size:
+            msg = (
+                f"after {_REPAIR_ROUNDS} repair rounds {miss.size} points are still uncovered "
+                f"(first {sc.points.label(int(miss[0]))}); use more robots or larger footprints"
+            )
+            raise InfeasibleError(msg, points=tuple(int(i) for i in miss))
+        zones: tuple[Any, ...] = ()
+        n_zones = 0
+        if n_robots > 1:
+            from persimon.avoidance import find_zones
+
+            try:
+                zones = tuple(find_zones(sc))
+                n_zones = len(zones)
+            except PersimonError as e:
+                notes.append(f"seed {s}: collision zones: {e}")
+                n_zones = 10**9
+        length = sum(r.length for r in sc.robots)
+        return (n_zones, length), part, tours, out_doc, sc, zones, repaired
+
+    # Crossings are avoided where possible: of a few partitions (seeds), keep the one whose
+    # paths share the fewest collision zones, then the shortest.
+    tries = [candidate(seed + k) for k in range(_ATTEMPTS if n_robots > 1 else 1)]
+    _, part, tours, out_doc, sc, zones, repaired = min(tries, key=lambda t: t[0])
+    if repaired:
+        notes.append(f"inserted {repaired} uncovered points as waypoints")
 
     sol = solve(sc)
     margin = float(sol.stability_margin)
@@ -227,8 +251,7 @@ def plan_paths(
             tours, assemble, sc, sol, improve, rho, xy, part
         )
         margin = float(sol.stability_margin)
-    zones: tuple[Any, ...] = ()
-    if n_robots > 1:
+    if improve > 0 and n_robots > 1:
         from persimon.avoidance import find_zones
 
         try:

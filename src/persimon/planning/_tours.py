@@ -131,14 +131,15 @@ def _two_opt(D: FloatArray, order: list[int], budget: int = 200_000) -> list[int
 def tsp_order(P: ArrayLike, *, seed: int = 0, time_limit_s: float | None = None) -> list[int]:
     """A short closed tour through the points ``P`` (K, 2): visiting order of the indices.
 
-    OR-Tools' routing solver (guided local search for ``time_limit_s``, by default
-    ``0.2 + 0.005 K`` s up to 2 s) when the optional ``ortools`` package is installed
-    (``persimon[plan]``), else nearest neighbour from a seeded start followed by 2-opt.
+    OR-Tools' routing solver (cheapest arc, then greedy descent to a local optimum, so the
+    tour is reproducible; ``time_limit_s`` only caps a runaway search, by default 10 s) when
+    the optional ``ortools`` package is installed (``persimon[plan]``), else nearest
+    neighbour from a seeded start followed by 2-opt.
     """
     X = np.asarray(P, dtype=np.float64)
     n = X.shape[0]
     if time_limit_s is None:
-        time_limit_s = min(2.0, 0.2 + 0.005 * n)
+        time_limit_s = 10.0
     if n <= 3:
         return list(range(n))
     D = np.linalg.norm(X[:, None, :] - X[None, :, :], axis=2)
@@ -160,8 +161,11 @@ def tsp_order(P: ArrayLike, *, seed: int = 0, time_limit_s: float | None = None)
         params.first_solution_strategy = (
             routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
         )
+        # Greedy descent stops at a local optimum of OR-Tools' move set (2-opt, or-opt,
+        # relocate, ...): the same tour on every machine, unlike a time-limited
+        # metaheuristic. The time limit only guards against a runaway search.
         params.local_search_metaheuristic = (
-            routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+            routing_enums_pb2.LocalSearchMetaheuristic.GREEDY_DESCENT
         )
         params.time_limit.FromMilliseconds(int(1000 * time_limit_s))
         sol = routing.SolveWithParameters(params)
