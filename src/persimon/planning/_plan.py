@@ -233,17 +233,16 @@ def plan_paths(
             except PersimonError as e:
                 notes.append(f"seed {s}: collision zones: {e}")
                 n_zones = 10**9
-        length = sum(r.length for r in sc.robots)
-        return (n_zones, length), part, tours, out_doc, sc, zones, repaired
+        sol = solve(sc)
+        key = (n_zones, -float(sol.stability_margin))
+        return key, part, tours, out_doc, sc, zones, repaired, sol
 
     # Crossings are avoided where possible: of a few partitions (seeds), keep the one whose
-    # paths share the fewest collision zones, then the shortest.
+    # paths share the fewest collision zones, then the one with the highest margin.
     tries = [candidate(seed + k) for k in range(_ATTEMPTS if n_robots > 1 else 1)]
-    _, part, tours, out_doc, sc, zones, repaired = min(tries, key=lambda t: t[0])
+    _, part, tours, out_doc, sc, zones, repaired, sol = min(tries, key=lambda t: t[0])
     if repaired:
         notes.append(f"inserted {repaired} uncovered points as waypoints")
-
-    sol = solve(sc)
     margin = float(sol.stability_margin)
     history = [margin]
     if improve > 0:
