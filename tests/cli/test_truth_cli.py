@@ -14,12 +14,12 @@ def test_laps_count_the_waiting() -> None:
     from persimon.cli._simulate import _laps_driven
 
     # 1500 s run on a 10 m loop at 1 m/s: robot a waits 840 s, so it drives 66 m = 6.6 laps
-    # (not 150), waiting 56% of the time; robot b never waits: 150 laps.
+    # (not 150), waiting 840/1500 = 56.0% of the time; robot b never waits: 150 laps.
     a = Ns(t=np.array([0.0, 30.0, 870.0, 1500.0]), s=np.array([0.0, 30.0, 30.0, 660.0]),
            length=100.0)
     b = Ns(t=np.array([0.0, 1500.0]), s=np.array([0.0, 1500.0]), length=10.0)
     text = _laps_driven(Ns(robot_names=("a", "b"), trajectories=(a, b)))
-    assert text == "a 6.6 laps, 56% waiting; b 150.0 laps, 0% waiting"
+    assert text == "a 6.6 laps, 56.0% waiting; b 150.0 laps, 0.0% waiting"
     assert _laps_driven(Ns(robot_names=("b",), trajectories=(b,))) == "150.0 laps"
 
 

@@ -146,3 +146,12 @@ def test_map_draws_a_red_cross_on_every_uncovered_point() -> None:
         px, py = art.ax.transData.transform((x, y))
         r0, c0 = round(h - py), round(px)
         assert not red[r0 - 2 : r0 + 3, c0 - 2 : c0 + 3].any(), (x, y)
+
+
+def test_plot_map_cli_marks_uncovered_points(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(RING))
+    fig = tmp_path / "map.svg"
+    res = CliRunner().invoke(app, ["plot", str(bad), "--kind", "map", "-o", str(fig)])
+    assert res.exit_code == 0, res.output
+    assert "uncovered (17)" in fig.read_text()  # the legend entry of the 17 red crosses

@@ -73,4 +73,16 @@ def test_simulation_table_shows_laps_stops_and_distances(built: Any) -> None:
         assert head in table
     d = run_facts(built.scenario, built.optimal).min_distance[("left", "right")]
     assert f"left–right {d:.3g}" in table
-    assert "left 0 (0%)" in table
+    assert "left 0 (0.0%)" in table
+
+
+def test_demo_simulation_files_carry_stops_and_min_distance(built: Any) -> None:
+    from persimon.demo._pipeline import _robot_extra
+    from persimon.sim._files import simulation_to_dict
+
+    sim = built.optimal
+    doc = simulation_to_dict(sim, robot_extra=_robot_extra(built.scenario, sim, {}))
+    d = run_facts(built.scenario, sim).min_distance[("left", "right")]
+    for entry, other in zip(doc["robots"], ("right", "left"), strict=True):
+        assert entry["stops"] == []
+        assert entry["min_distance"] == {other: d}

@@ -272,7 +272,7 @@ def _laps_driven(result: Any) -> str:
     if max(waits) == 0:
         return f"{max(laps):.1f} laps"
     parts = [
-        f"{n} {lp:.1f} laps, {w:.0%} waiting"
+        f"{n} {lp:.1f} laps, {w:.1%} waiting"
         for n, lp, w in zip(result.robot_names, laps, waits, strict=True)
     ]
     return "; ".join(parts)

@@ -182,7 +182,7 @@ def _simulation_section(
         f = facts[name] = run_facts(scenario, sim)
         laps = ", ".join(f"{r} {v:.1f}" for r, v in f.laps.items())
         stops = ", ".join(
-            f"{r} {f.stops[r]} ({f.waiting_share[r]:.0%})" for r in f.laps
+            f"{r} {f.stops[r]} ({f.waiting_share[r]:.1%})" for r in f.laps
         )
         dist = ", ".join(f"{a}–{b} {d:.3g}" for (a, b), d in f.min_distance.items()) or "n/a"
         rows.append(
