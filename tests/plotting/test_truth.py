@@ -185,3 +185,22 @@ def test_surface_leaves_empty_regions_empty_and_paths_on_the_floor() -> None:
     for line in (*art.paths, *art.footprints):
         z = np.asarray(line.get_data_3d()[2])
         assert np.all(z == 0.0)
+
+
+def test_titles_labels_and_legends_stay_inside_the_figure(scenario: Any, solution: Any) -> None:
+    from persimon.plotting import plot_scenario, plot_slack
+
+    for art in (plot_scenario(scenario), plot_slack(scenario, solution)):
+        fig = art.ax.figure
+        render(fig)
+        r = fig.canvas.get_renderer()
+        box = fig.bbox
+        for text in (art.ax.title, art.ax.xaxis.label, art.ax.yaxis.label):
+            e = text.get_window_extent(r)
+            inside = e.x0 >= box.x0 and e.y0 >= box.y0 and e.x1 <= box.x1 and e.y1 <= box.y1
+            assert inside, text.get_text()
+        leg = art.ax.get_legend()
+        if leg is not None:
+            e = leg.get_window_extent(r)
+            assert e.y0 >= box.y0
+            assert e.y1 <= art.ax.get_window_extent(r).y0

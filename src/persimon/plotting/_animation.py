@@ -281,7 +281,7 @@ def render_frames(
     # One scale for the whole animation, so circle sizes compare across frames.
     reference = float(fields.max()) if fields.size and fields.max() > 0 else 1.0
 
-    fig = Figure(figsize=size, dpi=dpi, layout="constrained")
+    fig = Figure(figsize=size, dpi=dpi, layout="compressed")
     canvas: Any = FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     art = plot_field_snapshot(

@@ -74,7 +74,7 @@ def new_axes(
         return ax
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figsize, layout="compressed")
     if projection is None:
         return fig.add_subplot()
     return fig.add_subplot(projection=projection)

@@ -198,5 +198,7 @@ def plot_slack(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     if ring is not None:
-        ax.legend(loc="upper right", fontsize="small")
+        # Below the map: inside it the legend would hide binding points at the edge.
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), fontsize="small",
+                  frameon=False)
     return SlackArtists(ax, pts, ring, cbar)

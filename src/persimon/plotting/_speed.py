@@ -250,7 +250,8 @@ def plot_speed_profile(
         path_ax.set_xlabel("x (m)")
         path_ax.set_ylabel("y (m)")
         path_ax.set_title(f"{rob.name}: path coloured by speed")
-        path_ax.legend(loc="best", fontsize="small")
+        path_ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), fontsize="small",
+                       frameon=False)
         if colorbar:
             cbar = axes_colorbar(path_ax, lc, "speed (m/s)")
 

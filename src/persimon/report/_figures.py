@@ -81,7 +81,7 @@ def standard_figures(
         figures["surface"] = ("The field as a surface at the end of the run, on one scale", fig)
 
         label, sim = sims[0]
-        fig = Figure(figsize=(15.0, 4.8), layout="constrained")
+        fig = Figure(figsize=(15.0, 4.8), layout="compressed")
         axes1 = fig.subplots(1, 3)
         if sim.snapshots is not None and len(sim.snapshot_times) >= 3:
             st = np.asarray(sim.snapshot_times, dtype=np.float64)
