@@ -97,8 +97,12 @@ def _peak_time(sim: Any) -> float | None:
 
 
 def _slack_tolerance(scenario: Any, margin: float) -> float:
-    """The solve's verification tolerance at this scale (controllers' REL_TOL, ABS_TOL)."""
-    from persimon.controllers._tolerance import ABS_TOL, REL_TOL
+    """Display snap of slack to the margin: 1e-6 relative plus 1e-9 of the problem's scale.
+
+    Far below HiGHS's feasibility tolerance (1e-7 on the LP rows), so only rounding noise of
+    the recomputation is snapped, never a real difference between points.
+    """
+    REL_TOL, ABS_TOL = 1e-6, 1e-9
 
     p = np.asarray(scenario.points.production, dtype=np.float64)
     c = max(float(np.max(r.consumption, initial=0.0)) for r in scenario.robots)
