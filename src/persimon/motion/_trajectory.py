@@ -353,7 +353,9 @@ class Trajectory:
         uidx, d = uidx[d > 0], d[d > 0]
         mark = np.zeros(t.size)
         mark[uidx] = d
-        shifted = t + np.cumsum(mark) - mark
+        # Each knot is delayed by the stops strictly before it (an exclusive sum: adding
+        # and subtracting its own stop would round a tiny time away).
+        shifted = t + np.concatenate(([0.0], np.cumsum(mark)[:-1]))
         t_new = np.insert(shifted, uidx + 1, shifted[uidx] + d)
         s_new = np.insert(s, uidx + 1, s[uidx])
         v_stop, a_stop = v.copy(), a.copy()
