@@ -55,6 +55,9 @@ FD_STEP = 1e-7
 #: Stop when the model predicts less than this relative improvement of the figure.
 PRED_RTOL = 1e-9
 MAX_ITERATIONS = 60
+#: Stop when the figure improved by less than this (relative) over this many iterations.
+STALL_RTOL = 1e-6
+STALL_WINDOW = 6
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,6 +255,7 @@ def refine(
     iterations = accepted = lps = 0
     feasible = objective == "margin" or (margin >= min_margin and np.isfinite(value))
     phase = "margin" if objective == "margin" or not feasible else "minmax"
+    history: list[float] = [value]
     while iterations < max_iterations and rho > 1e-7:
         iterations += 1
         x = np.concatenate(xs)
@@ -321,6 +325,16 @@ def refine(
                 rho = min(2.0 * rho, 1.0)
         else:
             rho *= 0.25
+        # Stall: the figure moved less than STALL_RTOL over the last STALL_WINDOW iterations
+        # (the tail of a trust-region SLP on a piecewise-smooth figure creeps).
+        history.append(value)
+        if (
+            phase == objective
+            and len(history) > STALL_WINDOW
+            and abs(history[-1] - history[-1 - STALL_WINDOW])
+            <= STALL_RTOL * max(abs(value), 1e-3 * scale)
+        ):
+            break
     stats = {
         "iterations": iterations,
         "accepted": accepted,
