@@ -187,13 +187,13 @@ def test_avoidance_point_waits_and_matches_the_supervisor(tmp_path: Path) -> Non
 
     f = tmp_path / "p.yaml"
     f.write_text(f"scenario: {ROOT / 'examples' / 'sweeps' / 'scenarios' / 'two_loops.yaml'}\n"
-                 "duration: 500\navoid_collisions: true\ngrid: {policy: [fcfs]}\n")
+                 "duration: 1000\navoid_collisions: true\ngrid: {policy: [fcfs]}\n")
     run_sweep(load_sweep(f), tmp_path / "r.csv")
     (row,) = read_rows(tmp_path / "r.csv")
     sc = load_scenario(ROOT / "examples" / "sweeps" / "scenarios" / "two_loops.yaml")
     sol, _ = plan_with_avoidance(sc, policy="fcfs")
-    run = supervise(sc, {r.name: r.profile for r in sol.robots}, 500.0, policy="fcfs")
-    sim = simulate(sc, run.trajectories, 500.0)
+    run = supervise(sc, {r.name: r.profile for r in sol.robots}, 1000.0, policy="fcfs")
+    sim = simulate(sc, run.trajectories, 1000.0)
     assert float(row["waits"]) == sum(run.stop_time(n) for n in run.trajectories) > 0
     assert float(row["peak"]) == sim.peak_field
     assert float(row["margin"]) == sol.stability_margin
