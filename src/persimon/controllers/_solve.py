@@ -15,6 +15,7 @@ from persimon.controllers._basis import Basis, build_basis, quadrature_cell_time
 from persimon.controllers._diagnose import diagnose_alone, name_points
 from persimon.controllers._highs import Status
 from persimon.controllers._objective import Objective, Optimum, Options
+from persimon.controllers._prefix import uses_prefix
 from persimon.controllers._problem import ControlProblem, RobotProblem
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
 from persimon.controllers._tolerance import REL_TOL
@@ -143,7 +144,10 @@ def solve(
 
     bases = [build_basis(r) for r in problem.robots]
     t_build = time.perf_counter()
-    phis = [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
+    # Aligned cells under the margin objective use prefix-time rows (_prefix): Φ, one entry per
+    # cell under every arc, is not needed there and would dominate time and memory at scale.
+    skip_phi = objective == "margin" and uses_prefix(bases)
+    phis = [] if skip_phi else [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
     mask = counted_points(problem)
     t_lp = time.perf_counter()
     optimum = strategy.optimise(problem, bases, phis, mask, options)
