@@ -28,8 +28,8 @@ from bench_solve import make_instance, persimon_problem
 
 from persimon.controllers import build_basis, stability_margin
 from persimon.controllers._margin import solve_margin_lp
-from persimon.controllers._prefix import solve_prefix_margin_lp
 from persimon.controllers._objective_margin import point_rows
+from persimon.controllers._prefix import solve_prefix_margin_lp
 from persimon.controllers._verify import counted_points
 
 

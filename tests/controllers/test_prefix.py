@@ -9,9 +9,9 @@ import pytest
 
 from persimon.controllers import ControlProblem, RobotProblem, Status, build_basis, solve
 from persimon.controllers._margin import solve_margin_lp
+from persimon.controllers._objective_margin import point_rows
 from persimon.controllers._overlap import interval_overlap
 from persimon.controllers._prefix import prefix_map, share_group_time, solve_prefix_margin_lp
-from persimon.controllers._objective_margin import point_rows
 from persimon.controllers._verify import counted_points
 
 from ._helpers import arcs, problem, random_instance, robot
