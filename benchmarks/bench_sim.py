@@ -13,12 +13,16 @@ Usage::
    then further until (b) every point's peak is within 0.1% of the exact peak field (short
    grazing arcs that a step can miss make (b) much stricter), and reports the time of each
    of those runs next to the exact one (ratio = how much faster exact is).
-4. Reports the event rate (point-events per second) of the exact simulator at 100,000 points.
+4. Reports the event rate (point-events per second) of the exact simulator at 100,000 points,
+   numpy scan against the compiled (numba) scan in the same run, with the fixed setup.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import platform
 import time
 
 import numpy as np
@@ -81,11 +85,18 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="2,000 points, 10,000 for the rate")
     ap.add_argument("--points", type=int, default=None)
     ap.add_argument("--rate-points", type=int, default=None)
+    ap.add_argument("--rate-only", action="store_true", help="only the event-rate section")
+    ap.add_argument("--json", default=None, help="write the event-rate figures to this file")
     args = ap.parse_args()
     n = args.points or (2_000 if args.quick else 20_000)
     n_rate = args.rate_points or (10_000 if args.quick else 100_000)
 
-    w = build(n)
+    if args.rate_only:
+        n = 0
+    w = build(n) if n else None
+    if w is None:
+        _rate_section(args, n_rate)
+        return
     print(f"scenario: {n} points x 3 robots x 20 laps ({w['duration']:.1f} s), "
           f"{w['n_arcs']} arcs, periods {[round(p.period, 2) for p in w['profiles']]} s")
     run = lambda: simulate_arrays(w["arcs"], w["cons"], w["prod"], w["trs"],  # noqa: E731
@@ -131,11 +142,76 @@ def main() -> None:
     print(f"(b) every point's peak within 0.1%: exact {t_exact:.3f} s, fixed-step {t_b:.2f} s "
           f"(dt = {dt_b:.5f} s): exact is {t_b / t_exact:.0f}x faster")
 
-    wr = build(n_rate, seed=1)
-    res, t_rate = timed(lambda: simulate_arrays(wr["arcs"], wr["cons"], wr["prod"], wr["trs"],
-                                                wr["duration"]))
-    print(f"event rate : {n_rate} points x 3 robots x 20 laps: {res.n_events} point-events in "
-          f"{t_rate:.2f} s = {res.n_events / t_rate:.3g} point-events/s")
+    _rate_section(args, n_rate)
+
+
+def _rate_section(args: argparse.Namespace, n_rate: int) -> None:
+    rate = event_rate(n_rate)
+    print(f"event rate : {n_rate} points x 3 robots x 20 laps, {rate['events']} point-events "
+          f"(coverage cached; best of 3, wall / CPU seconds)")
+    for be in ("numpy", "numba"):
+        r = rate[be]
+        print(f"  {be:5s} scan: {r['wall_s']:.3f} s wall ({r['events_per_s']:.3g} events/s), "
+              f"{r['cpu_s']:.3f} s CPU ({r['events_per_cpu_s']:.3g} events/CPU-s); fixed setup "
+              f"{r['setup_s']:.3f} s (first call in the process {r['first_s']:.3f} s)")
+    print(f"  numba / numpy: {rate['speedup_wall']:.1f}x (wall), {rate['speedup_cpu']:.1f}x "
+          f"(CPU); largest difference {rate['max_diff']:.2g} (relative to the peak)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"benchmark": "sim", "machine": machine(), "event_rate": rate}, f, indent=1)
+
+
+def machine() -> dict:
+    """What the figures were measured on."""
+    return {"platform": platform.platform(), "python": platform.python_version(),
+            "cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]}
+
+
+def event_rate(n_points: int) -> dict:
+    """The library's simulate on a scenario (coverage cached), numpy scan vs numba scan.
+
+    The fixed setup is the same call over a horizon too short for any event (validation,
+    trajectories, chunk planning); ``first_s`` is the first call of the process, which for
+    numba also loads the compiled code.
+    """
+    import persimon.sim._simulate as sm
+    from persimon.sim._events import integrate
+
+    w = build(n_points, seed=1)
+    out: dict = {"points": n_points}
+    res = {}
+    for be in ("numpy", "numba"):
+        # The library's simulate_arrays with the scan pinned to one backend.
+        sm.integrate = lambda *a, _be=be, **k: integrate(*a, backend=_be, **k)  # type: ignore
+        t0 = time.perf_counter()
+        simulate_arrays(w["arcs"], w["cons"], w["prod"], w["trs"], 1e-9)
+        first = time.perf_counter() - t0
+        _, setup = timed(lambda: simulate_arrays(w["arcs"], w["cons"], w["prod"], w["trs"],
+                                                 1e-9), repeat=3)
+        best_wall = best_cpu = np.inf
+        for _ in range(3):
+            t0, c0 = time.perf_counter(), time.process_time()
+            r = simulate_arrays(w["arcs"], w["cons"], w["prod"], w["trs"], w["duration"])
+            best_wall = min(best_wall, time.perf_counter() - t0)
+            best_cpu = min(best_cpu, time.process_time() - c0)
+        res[be] = r
+        out[be] = {"wall_s": best_wall, "cpu_s": best_cpu, "setup_s": setup, "first_s": first,
+                   "events_per_s": r.n_events / best_wall,
+                   "events_per_cpu_s": r.n_events / best_cpu}
+    sm.integrate = integrate  # type: ignore[assignment]
+    a, b = res["numba"], res["numpy"]
+    assert a.n_events == b.n_events
+    out["events"] = a.n_events
+    scale = b.peak_field
+    out["max_diff"] = max(
+        float(np.max(np.abs(a.peak_per_point - b.peak_per_point))) / scale,
+        float(np.max(np.abs(a.final_field - b.final_field))) / scale,
+        float(np.max(np.abs(a.max_field - b.max_field))) / scale,
+    )
+    assert out["max_diff"] <= 1e-12, out["max_diff"]
+    out["speedup_wall"] = out["numpy"]["wall_s"] / out["numba"]["wall_s"]
+    out["speedup_cpu"] = out["numpy"]["cpu_s"] / out["numba"]["cpu_s"]
+    return out
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from persimon.motion import Trajectory
+from persimon.sim._scan import HAVE_NUMBA, chunk_events, scan_chunk
 
 __all__ = [
     "ArcsLike",
@@ -38,6 +39,8 @@ IntArray = NDArray[np.intp]
 _CELL_BUDGET = 1 << 20
 #: Target mean number of coverage/deposit events per point in one time chunk.
 _EVENTS_PER_CHUNK = 24.0
+#: Expected point-events from which the compiled scan is used by default.
+_NUMBA_MIN_EVENTS = 200_000
 #: Target number of sample times in one time chunk.
 _SAMPLES_PER_CHUNK = 32
 
@@ -103,7 +106,12 @@ def coverage_intervals(
     exit_ = np.minimum(exit_raw, tb)
     keep = exit_ > entry
     entry_raw, exit_raw = entry_raw[keep], exit_raw[keep]
-    n_events = int(np.count_nonzero(entry_raw >= ta) + np.count_nonzero(exit_raw <= tb))
+    # An entry at the trajectory's first knot (the robot starts inside the arc) or an exit at
+    # its last knot (still inside at the end) is the run's clipping, not a footprint event.
+    n_events = int(
+        np.count_nonzero((entry_raw >= ta) & (entry_raw > traj.t0))
+        + np.count_nonzero((exit_raw <= tb) & (exit_raw < traj.t_end))
+    )
     return pt[rows[keep]], entry[keep], exit_[keep], n_events
 
 
@@ -193,6 +201,7 @@ def integrate(
     chunk_duration: float | None = None,
     progress: Callable[[float], None] | None = None,
     track_zero: bool = False,
+    backend: str | None = None,
 ) -> Outcome:
     """Integrate the clamped field exactly on ``[t_start, t_end]``.
 
@@ -200,18 +209,28 @@ def integrate(
     (R, N), ``sample_times`` sorted within ``[t_start, t_end]``; ``snapshot_index`` picks
     the sample times at which the whole field is kept; ``track_zero`` also records the
     first time each point's field is 0 and its lowest value (``first_zero``, ``trough``).
+    ``backend``: ``"numba"`` scans each point's events in compiled code (``persimon[fast]``),
+    ``"numpy"`` uses the padded-matrix scan; both give the same field to rounding. By default
+    numba is used when it is installed and the run has at least :data:`_NUMBA_MIN_EVENTS`
+    expected events (below that, loading the compiled code costs more than it saves).
     """
     N = int(production.size)
     R = len(arcs)
     pts = [arc_points(a) for a in arcs]
+    rate = 0.0  # expected events per second over all points
+    for r in range(R):
+        tr = trajectories[r]
+        laps = (tr.position(t_end) - tr.position(t_start)) / arcs[r].length
+        rate += 2.0 * pts[r].size * max(float(laps), 1.0) / (t_end - t_start)
+    if deposits is not None:
+        rate += deposits.total_rate
+    if backend is None:
+        many = rate * (t_end - t_start) >= _NUMBA_MIN_EVENTS
+        backend = "numba" if HAVE_NUMBA and many else "numpy"
+    if backend not in ("numba", "numpy") or (backend == "numba" and not HAVE_NUMBA):
+        msg = f"backend must be 'numpy' or, with numba installed, 'numba' (got {backend!r})"
+        raise ValueError(msg)
     if chunk_duration is None:
-        rate = 0.0  # expected events per second over all points
-        for r in range(R):
-            tr = trajectories[r]
-            laps = (tr.position(t_end) - tr.position(t_start)) / arcs[r].length
-            rate += 2.0 * pts[r].size * max(float(laps), 1.0) / (t_end - t_start)
-        if deposits is not None:
-            rate += deposits.total_rate
         per_point = rate / max(N, 1)
         # Few points: longer chunks (the per-chunk overhead would dominate otherwise).
         target = max(_EVENTS_PER_CHUNK, _CELL_BUDGET / 4 / max(N, 1))
@@ -242,7 +261,12 @@ def integrate(
         je = int(np.searchsorted(sample_times, tb, side="right" if last else "left"))
         ts = sample_times[js:je]
         ev_p, ev_t, ev_d, ev_j = [], [], [], []
-        for r in range(R):
+        if backend == "numba":
+            p_c, t_c, d_c, n_ev = chunk_events(arcs, trajectories, consumption, pts, ta, tb)
+            n_cov += n_ev
+            ev_p, ev_t, ev_d = [p_c], [t_c], [d_c]
+            ev_j = [np.zeros(p_c.size)] if deposits is not None else []
+        for r in range(R if backend == "numpy" else 0):
             p_i, t_in, t_out, n_ev = coverage_intervals(arcs[r], trajectories[r], ta, tb, pts[r])
             n_cov += n_ev
             cr = consumption[r, p_i]
@@ -257,10 +281,17 @@ def integrate(
             ev_t.append(d_t)
             ev_d.append(np.zeros(d_p.size))
             ev_j.append(d_s)
-        P = np.concatenate(ev_p) if ev_p else np.empty(0, dtype=np.intp)
-        Tm = np.concatenate(ev_t) if ev_t else np.empty(0)
-        D = np.concatenate(ev_d) if ev_d else np.empty(0)
-        Jm = np.concatenate(ev_j) if ev_j else np.empty(0)
+        P = _joined(ev_p, np.intp)
+        Tm, D, Jm = _joined(ev_t), _joined(ev_d), _joined(ev_j)
+        if backend == "numba":
+            scan_chunk(
+                P, Tm, D, Jm if deposits is not None else None, ta, tb, production, z, peak,
+                peak_time, first_zero, trough, track_zero, ts, js, sample_max, snap_rows,
+                snapshots,
+            )
+            if progress is not None:
+                progress((tb - t_start) / (t_end - t_start))
+            continue
         # Group by point only: the events arrive as 2R (or 2R + 1) runs already sorted by
         # point, which a stable merge sort exploits; times are sorted per row later.
         order = np.argsort(P, kind="stable")
@@ -280,6 +311,13 @@ def integrate(
         if progress is not None:
             progress((tb - t_start) / (t_end - t_start))
     return Outcome(z, peak, peak_time, first_zero, trough, sample_max, snapshots, n_cov, n_dep)
+
+
+def _joined(parts: list[NDArray[Any]], dtype: Any = np.float64) -> NDArray[Any]:
+    """The parts end to end (no copy for a single part)."""
+    if len(parts) == 1:
+        return parts[0]
+    return np.concatenate(parts) if parts else np.empty(0, dtype=dtype)
 
 
 def _block(
