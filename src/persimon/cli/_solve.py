@@ -10,6 +10,7 @@ import typer
 
 from persimon._io import check_writable
 from persimon.cli._app import check_suffix, command
+from persimon.cli._progress import Stages
 
 __all__ = ["solve_command"]
 
@@ -76,6 +77,11 @@ def solve_command(
         typer.Option("--policy", help="Supervisor policy with --avoid-collisions: fcfs "
                      "(default) or tightest-margin."),
     ] = None,
+    progress: Annotated[
+        bool | None,
+        typer.Option("--progress/--no-progress", help="Show the stages (loading, coverage, "
+                     "solving) and their times on stderr (default: when it is a terminal)."),
+    ] = None,
 ) -> None:
     """Compute speed controllers that keep the field bounded, verify them, write JSON.
 
@@ -112,6 +118,9 @@ def solve_command(
         msg = f"--policy {policy} needs --avoid-collisions (it chooses the supervisor planned for)"
         raise InputError(msg)
     check_suffix(output, (".json",))
+    # Loading, coverage and the LP take a minute at millions of points: say where it goes.
+    stage = Stages(progress)
+    stage("loading the scenario")
     sc = load_scenario(scenario)
     kalman = sc.field_model.is_kalman
     objective = objective or ("variance" if kalman else "margin")
@@ -124,7 +133,10 @@ def solve_command(
         )
         raise InputError(msg)
     if not kalman:
+        stage("coverage")
+        sc.coverage()  # cached on the scenario: computed here so that its stage gets its time
         check_coverable(sc)
+    stage("solving")
     if kalman:
         if avoid_collisions or min_margin != 0.0:
             msg = "--avoid-collisions and --min-margin apply to the linear field, not variance"
@@ -147,6 +159,7 @@ def solve_command(
         sol, _ = plan_with_avoidance(sc, policy=policy or "fcfs", count=count)
     else:
         sol = solve(sc, objective, min_margin=min_margin, basis=basis, count=count, degree=degree)
+    stage.done()
     if sol.status is Status.INFEASIBLE:
         raise InfeasibleError(sol.message, sol.infeasible_points)
     if sol.status is not Status.OPTIMAL:

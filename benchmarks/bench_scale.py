@@ -1,0 +1,206 @@
+"""End to end at scale: load a CSV scenario, coverage, solve, 20 laps of exact simulation.
+
+The instance is the one of ``bench_solve.py`` (four robots on overlapping circles, disk
+footprints, hot spots in ``p``) with ``--cells`` rectangular cells per robot, written as a
+YAML scenario with its points in a CSV file. The run happens in a child process so that its
+peak memory is its own: the figures are printed like ``/usr/bin/time -v`` (wall clock, user
+and system CPU, maximum resident set size from ``getrusage(RUSAGE_CHILDREN)``), with the time
+of every stage. A watchdog kills the child above ``--max-rss-gb`` (the machine is shared).
+
+    .venv/bin/python benchmarks/bench_scale.py --points 2000000
+    .venv/bin/python benchmarks/bench_scale.py --points 10000000 --stages coverage,solve
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+
+
+def write_instance(folder: Path, n_points: int, cells: int, seed: int = 0) -> Path:
+    """The bench_solve instance as ``scenario.yaml`` + ``points.csv`` in ``folder``."""
+    sys.path.insert(0, str(HERE))
+    from bench_solve import RADIUS, V_MAX, V_MIN, make_instance
+
+    _, xy, p = make_instance(n_points, 4, seed)
+    with open(folder / "points.csv", "w") as f:
+        f.write("x,y,production\n")
+        np.savetxt(f, np.column_stack((xy, p)), delimiter=",", fmt="%.9g")
+    robots = []
+    for r in range(4):
+        a = 2 * np.pi * r / 4
+        cx, cy = 2.0 * np.cos(a), 2.0 * np.sin(a)
+        robots.append(
+            f"  - name: r{r}\n"
+            f"    path: {{circle: {{center: [{cx:.12g}, {cy:.12g}], radius: 3.0}}, "
+            f"tolerance: 1.0e-3}}\n"
+            f"    footprint: {{radius: {RADIUS}}}\n"
+            f"    consumption: 1.0\n"
+            f"    speed: {{min: {V_MIN}, max: {V_MAX}}}\n"
+            f"    basis: {{kind: rectangular, count: {cells}}}\n"
+        )
+    text = "points:\n  csv: points.csv\nrobots:\n" + "".join(robots)
+    (folder / "scenario.yaml").write_text(text)
+    return folder / "scenario.yaml"
+
+
+def _rss() -> int:
+    """Peak resident set size of this process so far (kB)."""
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+
+
+def child(path: str, stages: list[str], laps: int) -> None:
+    """The measured run: every stage timed, figures as one JSON line on stdout."""
+    out: dict = {}
+    t0 = time.perf_counter()
+    from persimon.scenario import load_scenario
+
+    sc = load_scenario(path)
+    out["load_s"] = time.perf_counter() - t0
+    out["load_cpu_s"] = time.process_time()
+    out["load_rss_kb"] = _rss()
+    out["points"] = int(sc.points.production.size)
+    t = time.perf_counter()
+    arcs = sc.coverage()
+    out["coverage_s"] = time.perf_counter() - t
+    out["coverage_cpu_s"] = time.process_time()
+    out["coverage_rss_kb"] = _rss()
+    out["arcs"] = int(sum(a.n_arcs for a in arcs))
+    if "solve" in stages:
+        from persimon.controllers import solve
+
+        t = time.perf_counter()
+        sol = solve(sc)
+        out["solve_s"] = time.perf_counter() - t
+        out["solve_cpu_s"] = time.process_time()
+        out["solve_rss_kb"] = _rss()
+        out["status"] = sol.status.value
+        out["margin"] = sol.stability_margin
+        out["lp_s"] = sol.stats.get("lp_seconds")
+        out["rows_used"] = sol.stats.get("rows_used")
+        if "simulate" in stages:
+            from persimon.sim import simulate
+
+            duration = laps * max(r.period for r in sol.robots)
+            t = time.perf_counter()
+            res = simulate(sc, sol, duration)
+            out["simulate_s"] = time.perf_counter() - t
+            out["simulate_cpu_s"] = time.process_time()
+            out["simulate_rss_kb"] = _rss()
+            out["events"] = res.n_events
+            out["peak_field"] = res.peak_field
+    out["total_s"] = time.perf_counter() - t0
+    print(json.dumps(out))
+
+
+def _watch(proc: subprocess.Popen[str], limit_kb: int, hit: list[int]) -> None:
+    while proc.poll() is None:
+        try:
+            with open(f"/proc/{proc.pid}/status") as f:
+                for line in f:
+                    if line.startswith("VmRSS:"):
+                        rss = int(line.split()[1])
+                        if rss > limit_kb:
+                            hit.append(rss)
+                            proc.kill()
+        except OSError:
+            return
+        time.sleep(0.2)
+
+
+def run(n_points: int, cells: int, stages: list[str], laps: int, max_rss_gb: float) -> dict:
+    with tempfile.TemporaryDirectory(prefix="persimon-scale-") as tmp:
+        t = time.perf_counter()
+        path = write_instance(Path(tmp), n_points, cells)
+        write_s = time.perf_counter() - t
+        size_mb = (Path(tmp) / "points.csv").stat().st_size / 1e6
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t = time.perf_counter()
+        proc = subprocess.Popen(
+            [sys.executable, __file__, "--child", str(path), "--stages", ",".join(stages),
+             "--laps", str(laps)],
+            stdout=subprocess.PIPE, text=True,
+        )
+        hit: list[int] = []
+        watch = threading.Thread(target=_watch, args=(proc, int(max_rss_gb * 2**20), hit))
+        watch.start()
+        stdout, _ = proc.communicate()
+        watch.join()
+        wall = time.perf_counter() - t
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    fig = json.loads(stdout.strip().splitlines()[-1]) if proc.returncode == 0 else {}
+    fig.update(
+        n=n_points, cells=cells, stages=stages, laps=laps, csv_mb=size_mb, write_s=write_s,
+        wall_s=wall, user_s=after.ru_utime - before.ru_utime,
+        system_s=after.ru_stime - before.ru_stime,
+        # ru_maxrss of the children is the largest child's peak (kB on Linux).
+        max_rss_kb=after.ru_maxrss, returncode=proc.returncode,
+        killed_at_kb=hit[0] if hit else None,
+    )
+    return fig
+
+
+def report(f: dict) -> None:
+    print(f"\n== {f['n']:,} points x 4 robots x {f['cells']} cells, stages {','.join(f['stages'])}"
+          f" ({f['csv_mb']:.0f} MB of CSV) ==")
+    if f["returncode"] != 0:
+        why = f" (killed above {f['killed_at_kb'] / 2**20:.1f} GB)" if f["killed_at_kb"] else ""
+        print(f"child failed with status {f['returncode']}{why}")
+    cpu = 0.0
+    for k in ("load", "coverage", "solve", "simulate"):
+        if f"{k}_s" in f:
+            c = f[f"{k}_cpu_s"] - cpu
+            cpu = f[f"{k}_cpu_s"]
+            print(f"\t{k:<10}: {f[k + '_s']:8.2f} s wall, {c:7.2f} s CPU, peak RSS so far "
+                  f"{f[k + '_rss_kb'] / 2**20:.2f} GB")
+    if "margin" in f:
+        print(f"\tsolve: {f['status']}, margin {f['margin']:.6g}, LP {f['lp_s']:.2f} s, "
+              f"{f['rows_used']} rows; simulate: {f.get('events', 0):,} point-events")
+    print(f"\tUser time (seconds): {f['user_s']:.2f}")
+    print(f"\tSystem time (seconds): {f['system_s']:.2f}")
+    m, s = divmod(f["wall_s"], 60)
+    print(f"\tElapsed (wall clock) time (h:mm:ss or m:ss): {int(m)}:{s:05.2f}")
+    print(f"\tMaximum resident set size (kbytes): {f['max_rss_kb']}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--points", type=int, nargs="+", default=[2_000_000])
+    ap.add_argument("--cells", type=int, default=200)
+    ap.add_argument("--stages", default="coverage,solve,simulate")
+    ap.add_argument("--laps", type=int, default=20)
+    ap.add_argument("--max-rss-gb", type=float, default=7.5)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    stages = args.stages.split(",")
+    if args.child:
+        child(args.child, stages, args.laps)
+        return
+    results = []
+    for n in args.points:
+        f = run(n, args.cells, stages, args.laps, args.max_rss_gb)
+        report(f)
+        results.append(f)
+    if args.json:
+        machine = {"platform": platform.platform(), "python": platform.python_version(),
+                   "cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]}
+        with open(args.json, "w") as fh:
+            json.dump({"benchmark": "scale", "machine": machine, "results": results}, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
