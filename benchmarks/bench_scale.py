@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import resource
 import subprocess
 import sys
@@ -26,6 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _machine import machine
 
 HERE = Path(__file__).resolve().parent
 
@@ -196,10 +195,10 @@ def main() -> None:
         report(f)
         results.append(f)
     if args.json:
-        machine = {"platform": platform.platform(), "python": platform.python_version(),
-                   "cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]}
+        m = machine()
         with open(args.json, "w") as fh:
-            json.dump({"benchmark": "scale", "machine": machine, "results": results}, fh, indent=1)
+            json.dump({"benchmark": "scale", "machine": m, "date": m["date"], "results": results},
+                      fh, indent=1)
 
 
 if __name__ == "__main__":

@@ -21,11 +21,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 
 import numpy as np
+from _machine import machine
 
 from persimon.geometry import ClosedPath, disk_coverage
 from persimon.motion import SpeedProfile, Trajectory
@@ -158,13 +157,8 @@ def _rate_section(args: argparse.Namespace, n_rate: int) -> None:
           f"(CPU); largest difference {rate['max_diff']:.2g} (relative to the peak)")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"benchmark": "sim", "machine": machine(), "event_rate": rate}, f, indent=1)
-
-
-def machine() -> dict:
-    """What the figures were measured on."""
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]}
+            json.dump({"benchmark": "sim", "machine": machine(), "date": machine()["date"],
+                       "event_rate": rate}, f, indent=1)
 
 
 def event_rate(n_points: int) -> dict:

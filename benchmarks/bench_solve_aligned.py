@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 
 import numpy as np
+from _machine import machine
 from bench_solve import make_instance, persimon_problem
 
 from persimon.controllers import build_basis, stability_margin
@@ -99,8 +99,8 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as f:
             json.dump(
-                {"benchmark": "solve_aligned", "machine": platform.platform(),
-                 "processor": platform.processor(), "results": results}, f, indent=1,
+                {"benchmark": "solve_aligned", "machine": machine(), "date": machine()["date"],
+                 "results": results}, f, indent=1,
             )
 
 
