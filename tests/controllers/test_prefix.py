@@ -135,3 +135,15 @@ def test_aligned_solve_at_scale_uses_short_rows_and_row_generation() -> None:
     assert sol.stats["rounds"] >= 2
     assert sol.stats["rows_used"] < n
     assert sol.lp_objective == pytest.approx(_classic(pb), abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_prefix_lp_on_rectangular_cells_equals_the_phi_row_lp(seed: int) -> None:
+    # Large rectangular problems use the prefix rows too (arc ends inside cells: up to five
+    # entries per arc); same optimum as the Φ rows.
+    pb = random_instance(100 + seed, 60, 1 + seed % 3, max_arcs=2, p_scale=0.2)
+    bases = [build_basis(r) for r in pb.robots]
+    idx = np.flatnonzero(counted_points(pb))
+    res = solve_prefix_margin_lp(pb, idx, bases, row_generation=True, initial_rows=6)
+    assert res.status is Status.OPTIMAL
+    assert res.margin == pytest.approx(_classic(pb), abs=1e-9)

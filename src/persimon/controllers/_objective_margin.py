@@ -72,7 +72,7 @@ def optimise(
 ) -> Optimum:
     """Solve the margin LP on the counted points."""
     idx = np.flatnonzero(counted)
-    if uses_prefix(bases):  # aligned cells: prefix-time rows, O(arcs) per point (_prefix)
+    if uses_prefix(bases, problem.n_points):  # prefix-time rows, O(arcs) per point (_prefix)
         res = solve_prefix_margin_lp(problem, idx, bases, row_generation=options.row_generation)
     else:
         res = solve_margin_lp(

@@ -45,19 +45,32 @@ from persimon.controllers._margin import MarginResult, dedupe_rows
 from persimon.controllers._overlap import arc_point_index
 from persimon.controllers._problem import ControlProblem
 
-__all__ = ["prefix_map", "share_group_time", "solve_prefix_margin_lp", "uses_prefix"]
+__all__ = [
+    "PREFIX_MIN_POINTS",
+    "prefix_map",
+    "share_group_time",
+    "solve_prefix_margin_lp",
+    "uses_prefix",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 
-def uses_prefix(bases: Sequence[Basis]) -> bool:
-    """Whether the margin LP is built on prefix variables: every robot on aligned cells.
+#: From this many points rectangular cells use prefix rows too (rows of ~20 cells per arc are
+#: then the bulk of the time and memory of a solve; below it the Φ-row LP is kept as it is).
+PREFIX_MIN_POINTS = 100_000
 
-    Aligned cells are where ``Φ`` rows are long (one entry per cell under an arc); with a
-    fixed number of rectangular cells they are short already and the classic LP is kept.
+
+def uses_prefix(bases: Sequence[Basis], n_points: int = 0) -> bool:
+    """Whether the margin LP is built on prefix variables.
+
+    Always on aligned cells, where ``Φ`` rows are long (one entry per cell under an arc); on
+    rectangular cells from :data:`PREFIX_MIN_POINTS` points. B-splines keep the ``Φ`` rows.
     """
-    return all(b.kind == "aligned" for b in bases)
+    if all(b.kind == "aligned" for b in bases):
+        return True
+    return all(b.is_cells for b in bases) and n_points >= PREFIX_MIN_POINTS
 
 
 def prefix_map(
