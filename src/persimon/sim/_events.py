@@ -41,6 +41,8 @@ _CELL_BUDGET = 1 << 20
 _EVENTS_PER_CHUNK = 24.0
 #: Expected point-events from which the compiled scan is used by default.
 _NUMBA_MIN_EVENTS = 200_000
+#: Events per time chunk of the compiled scan (~130 MB of event arrays).
+_NUMBA_CHUNK_EVENTS = float(1 << 22)
 #: Target number of sample times in one time chunk.
 _SAMPLES_PER_CHUNK = 32
 
@@ -234,6 +236,10 @@ def integrate(
         per_point = rate / max(N, 1)
         # Few points: longer chunks (the per-chunk overhead would dominate otherwise).
         target = max(_EVENTS_PER_CHUNK, _CELL_BUDGET / 4 / max(N, 1))
+        if backend == "numba":
+            # No matrix: bound the chunk's event arrays instead (about 32 bytes per event),
+            # with a few events per point so that the pass over the points stays cheap.
+            target = max(_NUMBA_CHUNK_EVENTS / max(N, 1), 2.0)
         chunk_duration = (t_end - t_start) if per_point <= 0 else target / per_point
         # Few samples per chunk keep the evaluation at samples cheap: rows that cannot hold
         # the maximum are skipped against a bound that is tighter over a short chunk.
