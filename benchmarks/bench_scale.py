@@ -65,6 +65,9 @@ def child(path: str, stages: list[str], laps: int) -> None:
     """The measured run: every stage timed, figures as one JSON line on stdout."""
     out: dict = {}
     t0 = time.perf_counter()
+    if path.startswith("arrays:"):
+        _arrays_child(int(path.split(":")[1]), stages, out, t0)
+        return
     from persimon.scenario import load_scenario
 
     sc = load_scenario(path)
@@ -105,6 +108,38 @@ def child(path: str, stages: list[str], laps: int) -> None:
     print(json.dumps(out))
 
 
+def _arrays_child(n_points: int, stages: list[str], out: dict, t0: float) -> None:
+    """Coverage and solve from arrays (no scenario file): the 10^7-point case."""
+    sys.path.insert(0, str(HERE))
+    from bench_solve import make_instance, persimon_problem
+
+    from persimon.controllers import solve
+
+    paths, xy, p = make_instance(n_points, 4)
+    out["load_s"] = time.perf_counter() - t0
+    out["load_cpu_s"] = time.process_time()
+    out["load_rss_kb"] = _rss()
+    out["points"] = n_points
+    t = time.perf_counter()
+    pb = persimon_problem(paths, xy, p, 200)
+    out["coverage_s"] = time.perf_counter() - t
+    out["coverage_cpu_s"] = time.process_time()
+    out["coverage_rss_kb"] = _rss()
+    out["arcs"] = int(sum(r.arcs.n_arcs for r in pb.robots))
+    if "solve" in stages:
+        t = time.perf_counter()
+        sol = solve(pb)
+        out["solve_s"] = time.perf_counter() - t
+        out["solve_cpu_s"] = time.process_time()
+        out["solve_rss_kb"] = _rss()
+        out["status"] = sol.status.value
+        out["margin"] = sol.stability_margin
+        out["lp_s"] = sol.stats.get("lp_seconds")
+        out["rows_used"] = sol.stats.get("rows_used")
+    out["total_s"] = time.perf_counter() - t0
+    print(json.dumps(out))
+
+
 def _watch(proc: subprocess.Popen[str], limit_kb: int, hit: list[int]) -> None:
     while proc.poll() is None:
         try:
@@ -120,12 +155,17 @@ def _watch(proc: subprocess.Popen[str], limit_kb: int, hit: list[int]) -> None:
         time.sleep(0.2)
 
 
-def run(n_points: int, cells: int, stages: list[str], laps: int, max_rss_gb: float) -> dict:
+def run(
+    n_points: int, cells: int, stages: list[str], laps: int, max_rss_gb: float, arrays: bool
+) -> dict:
     with tempfile.TemporaryDirectory(prefix="persimon-scale-") as tmp:
         t = time.perf_counter()
-        path = write_instance(Path(tmp), n_points, cells)
+        if arrays:
+            path, size_mb = f"arrays:{n_points}", 0.0
+        else:
+            path = str(write_instance(Path(tmp), n_points, cells))
+            size_mb = (Path(tmp) / "points.csv").stat().st_size / 1e6
         write_s = time.perf_counter() - t
-        size_mb = (Path(tmp) / "points.csv").stat().st_size / 1e6
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
         proc = subprocess.Popen(
@@ -183,6 +223,8 @@ def main() -> None:
     ap.add_argument("--laps", type=int, default=20)
     ap.add_argument("--max-rss-gb", type=float, default=7.5)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--arrays", action="store_true",
+                    help="no scenario file: points and coverage from arrays (coverage, solve)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     stages = args.stages.split(",")
@@ -191,7 +233,7 @@ def main() -> None:
         return
     results = []
     for n in args.points:
-        f = run(n, args.cells, stages, args.laps, args.max_rss_gb)
+        f = run(n, args.cells, stages, args.laps, args.max_rss_gb, args.arrays)
         report(f)
         results.append(f)
     if args.json:

@@ -40,7 +40,14 @@ import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, Status, new_highs, pass_lp, status_of
+from persimon.controllers._highs import (
+    LinearProgram,
+    Status,
+    add_rows,
+    new_highs,
+    pass_lp,
+    status_of,
+)
 from persimon.controllers._margin import MarginResult, dedupe_rows
 from persimon.controllers._overlap import arc_point_index
 from persimon.controllers._problem import ControlProblem
@@ -179,15 +186,18 @@ def share_group_time(
 
 
 def _restricted_lp(
-    G: sps.csr_array, p: FloatArray, bases: Sequence[Basis], offs: IntArray, wait: FloatArray
+    G: sps.csr_array, p: FloatArray, bases: Sequence[Basis], offs: IntArray, wait: FloatArray,
+    keep_all: bool = False,
 ) -> tuple[LinearProgram, list[IntArray], IntArray]:
     """The LP over the point rows ``G`` with the breakpoints they do not refer to merged away.
+
+    ``keep_all`` keeps every breakpoint (the columns are then those of ``G``).
 
     Returns the LP (columns: kept ``Y`` per robot, then ``t_r``, then ``B``), each robot's
     cell -> group map, and the offsets of the robots' kept columns.
     """
     n = len(bases)
-    used = np.zeros(int(offs[-1]), dtype=bool)
+    used = np.full(int(offs[-1]), keep_all)
     used[G.indices] = True
     keep_cols: list[IntArray] = []
     groups: list[IntArray] = []
@@ -323,10 +333,17 @@ def solve_prefix_margin_lp(
     coefs: list[FloatArray] = []
     periods = np.full(n, np.nan)
     margin = float("nan")
+    # Rectangular cells: every breakpoint is soon referred to, so nothing merges; the LP is
+    # then built once and the new rows added to it (the dual simplex warm-starts).
+    static = not any(b.kind == "aligned" for b in bases)
+    h = None
     while True:
-        lp, groups, g_offs = _restricted_lp(Gd[active], pd[active], bases, offs, wait)
-        h = new_highs()
-        pass_lp(h, lp)
+        if h is None or not static:
+            lp, groups, g_offs = _restricted_lp(
+                Gd[active], pd[active], bases, offs, wait, keep_all=static
+            )
+            h = new_highs()
+            pass_lp(h, lp)
         h.run()
         rounds += 1
         iterations += int(h.getInfo().simplex_iteration_count)
@@ -354,12 +371,20 @@ def solve_prefix_margin_lp(
         if rounds >= max_rounds:
             status, text = Status.LIMIT, f"row generation stopped after {rounds} rounds"
             break
-        # Each round is a cold solve of a small LP: grow the active set geometrically.
-        k = max(initial_rows, active.size)
+        # A cold solve of a small LP per round: grow the active set geometrically; warm
+        # starts prefer smaller batches (as in _highs.solve_with_rows).
+        k = max(initial_rows, active.size // 2 if static else active.size)
         if new.size > k:
             new = new[np.argpartition(-v[new], k)[:k]]
         in_active[new] = True
         active = np.flatnonzero(in_active)
+        if static:
+            m = new.size
+            minus_b = sps.csr_array(
+                (-np.ones(m), (np.arange(m), np.zeros(m, dtype=np.intp))), shape=(m, 1)
+            )
+            block = sps.hstack([Gd[new], sps.csr_array((m, n)), minus_b], format="csr")
+            add_rows(h, sps.csr_array(block), pd[new], np.full(m, np.inf))
     seconds = time.perf_counter() - t0
     if status is not Status.OPTIMAL:
         return MarginResult(
