@@ -108,10 +108,37 @@ def child(path: str, stages: list[str], laps: int) -> None:
     print(json.dumps(out))
 
 
-def _arrays_child(n_points: int, stages: list[str], out: dict, t0: float) -> None:
-    """Coverage and solve from arrays (no scenario file): the 10^7-point case."""
+def _blocked_problem(paths, xy, p, cells: int, block: int):  # type: ignore[no-untyped-def]
+    """bench_solve's problem with ``disk_coverage`` run on blocks of ``block`` points.
+
+    The arcs of consecutive blocks are joined (indptr shifted): the same arcs as one call,
+    with the coverage's candidate arrays bounded by the block instead of all points.
+    """
+    from bench_solve import RADIUS, V_MAX, V_MIN
+
+    from persimon.controllers import ControlProblem, RobotProblem
+    from persimon.geometry import CoverageArcs, disk_coverage
+
+    robots = []
+    N = len(p)
+    for r, path in enumerate(paths):
+        parts = [disk_coverage(path, RADIUS, xy[i : i + block]) for i in range(0, N, block)]
+        counts = np.concatenate([np.diff(np.asarray(a.indptr)) for a in parts])
+        indptr = np.concatenate(([0], np.cumsum(counts)))
+        start = np.concatenate([np.asarray(a.start) for a in parts])
+        end = np.concatenate([np.asarray(a.end) for a in parts])
+        cov = CoverageArcs(parts[0].length, N, indptr, start, end)
+        del parts
+        robots.append(RobotProblem(f"r{r}", cov, np.ones(N), np.array([0.0, path.length]),
+                                   np.array([V_MIN]), np.array([V_MAX]), count=cells, index=r))
+    return ControlProblem(p, tuple(robots), xy)
+
+
+def _arrays_child(n_points: int, stages: list[str], out: dict, t0: float,
+                  block: int = 1_000_000) -> None:
+    """Coverage (in blocks of points) and solve from arrays: the 10^7-point case."""
     sys.path.insert(0, str(HERE))
-    from bench_solve import make_instance, persimon_problem
+    from bench_solve import make_instance
 
     from persimon.controllers import solve
 
@@ -121,7 +148,7 @@ def _arrays_child(n_points: int, stages: list[str], out: dict, t0: float) -> Non
     out["load_rss_kb"] = _rss()
     out["points"] = n_points
     t = time.perf_counter()
-    pb = persimon_problem(paths, xy, p, 200)
+    pb = _blocked_problem(paths, xy, p, 200, block)
     out["coverage_s"] = time.perf_counter() - t
     out["coverage_cpu_s"] = time.process_time()
     out["coverage_rss_kb"] = _rss()

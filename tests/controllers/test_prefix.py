@@ -64,7 +64,8 @@ def _piecewise(r: RobotProblem, rng: np.random.Generator) -> RobotProblem:
     L = r.length
     b = np.array([0.0, 0.3 * L, 0.55 * L, L])
     return dataclasses.replace(
-        r, limit_breakpoints=b, v_min=rng.uniform(0.1, 0.4, 3), v_max=rng.uniform(0.8, 1.5, 3)
+        r, limit_breakpoints=b, v_min=rng.uniform(0.1, 0.4, 3), v_max=rng.uniform(0.8, 1.5, 3),
+        max_accel=None, max_decel=None,
     )
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from persimon.motion import Trajectory
-from persimon.sim._scan import HAVE_NUMBA, chunk_events, scan_chunk
+from persimon.sim._scan import HAVE_NUMBA, chunk_events, lap_window, scan_chunk
 
 __all__ = [
     "ArcsLike",
@@ -89,9 +89,7 @@ def coverage_intervals(
     a = np.asarray(arcs.start, dtype=np.float64)
     b = np.asarray(arcs.end, dtype=np.float64)
     pt = arc_points(arcs) if points is None else points
-    # The exact (piecewise-quadratic) positions: a chord could miss a lap near ta or tb.
-    s_lo = float(traj.position(min(max(ta, traj.t0), traj.t_end)))
-    s_hi = float(traj.position(min(max(tb, traj.t0), traj.t_end)))
+    s_lo, s_hi = lap_window(traj, ta, tb)
     # A small slack on the lap bounds absorbs rounding; empty intervals are dropped below.
     k_min = np.ceil((s_lo - b) / L - 1e-9).astype(np.int64)
     k_max = np.floor((s_hi - a) / L + 1e-9).astype(np.int64)

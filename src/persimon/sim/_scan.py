@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["HAVE_NUMBA", "chunk_events", "scan_chunk"]
+__all__ = ["HAVE_NUMBA", "chunk_events", "lap_window", "scan_chunk"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -254,6 +254,16 @@ def _kernels() -> tuple[Any, Any]:
     return scan, cover
 
 
+def lap_window(traj: Any, ta: float, tb: float) -> tuple[float, float]:
+    """Arc lengths ``s(ta), s(tb)`` that bound the laps of a chunk (both event generators).
+
+    The exact (piecewise-quadratic) positions: a chord could miss a lap near ``ta`` or ``tb``.
+    """
+    s_lo = float(traj.position(min(max(ta, traj.t0), traj.t_end)))
+    s_hi = float(traj.position(min(max(tb, traj.t0), traj.t_end)))
+    return s_lo, s_hi
+
+
 def chunk_events(
     arcs: Any, trajectories: Any, consumption: FloatArray, points: Any, ta: float, tb: float
 ) -> tuple[IntArray, FloatArray, FloatArray, int]:
@@ -269,8 +279,7 @@ def chunk_events(
     empty_i = np.zeros(0, dtype=np.int64)
     empty_f = np.zeros(0)
     for r, (ar, tr) in enumerate(zip(arcs, trajectories, strict=True)):
-        s_lo = float(np.interp(ta, tr.t, tr.s))
-        s_hi = float(np.interp(tb, tr.t, tr.s))
+        s_lo, s_hi = lap_window(tr, ta, tb)
         L = float(ar.length)
         # Every query of the chunk lies in [s_lo − L, s_hi + L] (an arc is at most one lap, and
         # the lap window's slack is 1e-9 L): its insertion point is inside [lo, hi].
