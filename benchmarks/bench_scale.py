@@ -209,7 +209,8 @@ def run(
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
     fig = json.loads(stdout.strip().splitlines()[-1]) if proc.returncode == 0 else {}
     fig.update(
-        n=n_points, cells=cells, stages=stages, laps=laps, csv_mb=size_mb, write_s=write_s,
+        arrays=arrays, n=n_points, cells=cells, stages=stages, laps=laps, csv_mb=size_mb,
+        write_s=write_s,
         wall_s=wall, user_s=after.ru_utime - before.ru_utime,
         system_s=after.ru_stime - before.ru_stime,
         # ru_maxrss of the children is the largest child's peak (kB on Linux).
@@ -231,7 +232,7 @@ def report(f: dict) -> None:
             c = f[f"{k}_cpu_s"] - cpu
             cpu = f[f"{k}_cpu_s"]
             print(f"\t{k:<10}: {f[k + '_s']:8.2f} s wall, {c:7.2f} s CPU, peak RSS so far "
-                  f"{f[k + '_rss_kb'] / 2**20:.2f} GB")
+                  f"{f[k + '_rss_kb'] / 2**20:.2f} GiB")
     if "margin" in f:
         print(f"\tsolve: {f['status']}, margin {f['margin']:.6g}, LP {f['lp_s']:.2f} s, "
               f"{f['rows_used']} rows; simulate: {f.get('events', 0):,} point-events")
@@ -240,6 +241,7 @@ def report(f: dict) -> None:
     m, s = divmod(f["wall_s"], 60)
     print(f"\tElapsed (wall clock) time (h:mm:ss or m:ss): {int(m)}:{s:05.2f}")
     print(f"\tMaximum resident set size (kbytes): {f['max_rss_kb']}")
+    print(f"\t(peak {f['max_rss_kb'] / 2**20:.2f} GiB = {f['max_rss_kb'] * 1024 / 1e9:.2f} GB)")
 
 
 def main() -> None:

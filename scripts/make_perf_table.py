@@ -70,17 +70,24 @@ def _sim(doc: dict[str, Any]) -> list[Row]:
 def _scale(doc: dict[str, Any]) -> list[Row]:
     rows = []
     for r in doc["results"]:
-        stages = "load + " + " + ".join(r["stages"])
-        what = (f"end to end, {r['n']:,} points × 4 robots × {r['cells']} cells from CSV: "
+        if r.get("arrays", r.get("csv_mb") == 0):
+            src, stages = "from arrays, coverage in blocks of 10⁶ points", ""
+        else:
+            src, stages = "from CSV", "load + "
+        stages += " + ".join(r["stages"])
+        what = (f"end to end, {r['n']:,} points × 4 robots × {r['cells']} cells {src}: "
                 f"{stages} (`bench_scale.py`)")
         if r["returncode"] != 0:
-            rows.append((what, "–", f"failed (status {r['returncode']})", "–"))
+            why = (f"killed by the watchdog at {r['killed_at_kb'] / 2**20:.1f} GB"
+                   if r.get("killed_at_kb") else f"failed (status {r['returncode']})")
+            rows.append((what, "–", why, "–"))
             continue
         cpu = r["user_s"] + r["system_s"]
         parts = ", ".join(f"{k} {r[k + '_s']:.1f}" for k in ("load", "coverage", "solve",
                                                                 "simulate") if k + "_s" in r)
-        rows.append((what, "targets: ≤ 2 GB, ≤ 40 s",
-                     f"**{r['max_rss_kb'] / 2**20:.2f} GB peak RSS, {r['wall_s']:.1f} s wall "
+        target = "targets: ≤ 2 GB, ≤ 40 s" if r["n"] <= 2_000_000 else "target: fits (≤ 8 GB)"
+        rows.append((what, target,
+                     f"**{r['max_rss_kb'] / 2**20:.2f} GiB peak RSS, {r['wall_s']:.1f} s wall "
                      f"({cpu:.1f} s CPU)**; {parts} s", "–"))
     return rows
 

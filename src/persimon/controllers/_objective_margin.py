@@ -15,7 +15,7 @@ from persimon.controllers._diagnose import name_points
 from persimon.controllers._highs import Status
 from persimon.controllers._margin import solve_margin_lp
 from persimon.controllers._objective import Optimum, Options, Verdict
-from persimon.controllers._prefix import solve_prefix_margin_lp, uses_prefix
+from persimon.controllers._prefix import prefix_optimum, uses_prefix
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._tolerance import verify_tolerance
 from persimon.controllers._verify import counted_points
@@ -71,17 +71,17 @@ def optimise(
     options: Options,
 ) -> Optimum:
     """Solve the margin LP on the counted points."""
-    idx = np.flatnonzero(counted)
     if uses_prefix(bases, problem.n_points):  # prefix-time rows, O(arcs) per point (_prefix)
-        res = solve_prefix_margin_lp(problem, idx, bases, row_generation=options.row_generation)
-    else:
-        res = solve_margin_lp(
-            point_rows(problem, phis, idx),
-            problem.production[idx],
-            bases,
-            row_generation=options.row_generation,
-            waiting=np.asarray(problem.waiting),
-        )
+        return prefix_optimum(problem, bases, counted, options)
+    idx = np.flatnonzero(counted)
+    G = point_rows(problem, phis, idx)
+    res = solve_margin_lp(
+        G,
+        problem.production[idx],
+        bases,
+        row_generation=options.row_generation,
+        waiting=np.asarray(problem.waiting),
+    )
     stats = {
         "rows_used": res.rows_used,
         "rows_distinct": res.rows_total,

@@ -49,12 +49,14 @@ from persimon.controllers._highs import (
     status_of,
 )
 from persimon.controllers._margin import MarginResult, dedupe_rows
+from persimon.controllers._objective import Optimum, Options
 from persimon.controllers._overlap import arc_point_index
 from persimon.controllers._problem import ControlProblem
 
 __all__ = [
     "PREFIX_MIN_POINTS",
     "prefix_map",
+    "prefix_optimum",
     "share_group_time",
     "solve_prefix_margin_lp",
     "uses_prefix",
@@ -395,3 +397,21 @@ def solve_prefix_margin_lp(
         Status.OPTIMAL, text, tuple(coefs), periods, margin, int(active.size), N, rounds,
         iterations, seconds,
     )
+
+
+def prefix_optimum(
+    problem: ControlProblem, bases: list[Basis], counted: NDArray[np.bool_], options: Options
+) -> Optimum:
+    """The margin objective's :class:`Optimum` from the prefix LP (first stage only)."""
+    res = solve_prefix_margin_lp(
+        problem, np.flatnonzero(counted), bases, row_generation=options.row_generation
+    )
+    stats = {
+        "rows_used": res.rows_used,
+        "rows_distinct": res.rows_total,
+        "rounds": res.rounds,
+        "iterations": res.iterations,
+        "lp_seconds": res.seconds,
+        "formulation": "prefix",
+    }
+    return Optimum(res.status, res.message, res.coefficients, res.margin, stats)
