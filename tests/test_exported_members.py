@@ -20,6 +20,9 @@ PACKAGES = [
     "persimon.runtime",
     "persimon.plotting",
     "persimon.report",
+    "persimon.env",
+    "persimon.sweep",
+    "persimon.ros2",
 ]
 
 

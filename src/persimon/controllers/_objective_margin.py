@@ -6,23 +6,26 @@ in ``_margin``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
 from persimon.controllers._diagnose import name_points
-from persimon.controllers._highs import Status
-from persimon.controllers._margin import solve_margin_lp
+from persimon.controllers._highs import SolverTolerances, Status
+from persimon.controllers._margin import MarginProgram, margin_program
 from persimon.controllers._objective import Optimum, Options, Verdict
 from persimon.controllers._prefix import prefix_optimum, uses_prefix
 from persimon.controllers._problem import ControlProblem
-from persimon.controllers._tolerance import verify_tolerance
+from persimon.controllers._stages import Session, StageOutcome, keep_first, refine
+from persimon.controllers._tolerance import margin_allowance, rounding_floor
 from persimon.controllers._verify import counted_points
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile
 
-__all__ = ["check", "optimise", "point_rows", "verify"]
+__all__ = ["check", "optimise", "point_rows", "staged_optimum", "verify"]
 
 FloatArray = NDArray[np.float64]
 
@@ -70,26 +73,96 @@ def optimise(
     counted: NDArray[np.bool_],
     options: Options,
 ) -> Optimum:
-    """Solve the margin LP on the counted points."""
+    """Solve the margin LP on the counted points, then ``options.then`` and the tie-break.
+
+    Point rows are divided by ``s = max(p, c)`` so that they are of order one whatever the
+    units of the field (HiGHS's tolerances are absolute).
+    """
     if uses_prefix(bases, problem.n_points):  # prefix-time rows, O(arcs) per point (_prefix)
         return prefix_optimum(problem, bases, counted, options)
     idx = np.flatnonzero(counted)
     G = point_rows(problem, phis, idx)
-    res = solve_margin_lp(
-        G,
-        problem.production[idx],
+    p = problem.production[idx]
+    scale = max(float(np.max(p, initial=0.0)), float(np.max(np.abs(G.data), initial=0.0)))
+    scale = scale if scale > 0 else 1.0
+    mp = margin_program(
+        sps.csr_array(G / scale),
+        p / scale,
         bases,
         row_generation=options.row_generation,
         waiting=np.asarray(problem.waiting),
     )
-    stats = {
-        "rows_used": res.rows_used,
-        "rows_distinct": res.rows_total,
-        "rounds": res.rounds,
-        "iterations": res.iterations,
-        "lp_seconds": res.seconds,
+    session = Session(mp.program)
+    first = session.solve("margin", mp.program, sense=-1.0)
+    outcomes = [first]
+    gap = 0.0
+    if first.status is Status.OPTIMAL and options.then is not None:
+        kept, gap = keep_first(mp.program, first, options.optimality_gap)
+        outcomes += refine(
+            session, kept, mp.layout, options.then, options.then_name, options.optimality_gap
+        )
+    return staged_optimum(outcomes, first.value * scale, gap * scale, scale, mp, bases, None)
+
+
+def staged_optimum(
+    outcomes: list[StageOutcome],
+    value: float,
+    gap: float,
+    scale: float,
+    mp: MarginProgram | None,
+    bases: list[Basis],
+    recover: Callable[[FloatArray], tuple[FloatArray, ...]] | None,
+    units: list[float] | None = None,
+) -> Optimum:
+    """The last optimal stage's coefficients, with every stage recorded in ``stats``.
+
+    ``units[k]`` turns stage ``k``'s value back into field units (the LPs' field-unit rows
+    were divided by ``scale``); default: the first stage ``× scale``, the others as they are.
+    """
+    units = units or [scale] + [1.0] * (len(outcomes) - 1)
+    first = outcomes[0]
+    ok = [o for o in outcomes if o.status is Status.OPTIMAL]
+    tols = first.tolerances
+    for o in ok[1:]:
+        tols = tols.worst(o.tolerances)
+    stats: dict[str, object] = {
+        "rows_used": int(ok[-1].active.size) if ok else int(first.active.size),
+        "rows_distinct": mp.n_distinct if mp is not None else first.active.size,
+        "rounds": sum(o.rounds for o in outcomes),
+        "iterations": sum(o.iterations for o in outcomes),
+        "lp_seconds": sum(o.seconds for o in outcomes),
+        "stages": [
+            {
+                "stage": o.name,
+                "status": o.status.value,
+                "message": o.message,
+                "objective": o.value * units[k],
+                "seconds": o.seconds,
+            }
+            for k, o in enumerate(outcomes)
+        ],
     }
-    return Optimum(res.status, res.message, res.coefficients, res.margin, stats)
+    if first.status is not Status.OPTIMAL:
+        return Optimum(first.status, first.message, (), float("nan"), stats)
+    last = ok[-1]
+    if mp is not None:
+        coefs, _ = mp.recover(last.x, bases)
+    else:
+        assert recover is not None
+        coefs = recover(last.x)
+    # Stages after the first keep it within ``gap`` only if the last one is one of them.
+    row_tol = max(o.row_tolerance for o in ok) * scale
+    return Optimum(
+        Status.OPTIMAL,
+        first.message,
+        coefs,
+        value,
+        stats,
+        tolerances=tols,
+        row_tolerance=row_tol,
+        gap=gap if len(ok) > 1 else 0.0,
+        scale=scale,
+    )
 
 
 def verify(
@@ -100,20 +173,30 @@ def verify(
     optimum: Optimum,
     options: Options,
 ) -> Verdict:
-    """The recomputed margin must match the LP's; a best margin ``<= 0`` is INFEASIBLE."""
+    """The recomputed margin must be within HiGHS's tolerances of the LP's; ``<= 0`` is INFEASIBLE.
+
+    With later stages the LP's ``B`` may have moved down by up to ``optimum.gap`` from the
+    first-stage optimum ``optimum.value``.
+    """
     mask = counted_points(problem)
     margin = float(np.min(slack[mask]))
     lp_value = optimum.value
-    tol = verify_tolerance(problem, lp_value)
+    tols = optimum.tolerances or SolverTolerances(0.0, 0.0, 0)
+    below, above = margin_allowance(problem, tols, optimum.row_tolerance, optimum.scale)
+    below += optimum.gap
     none = np.zeros(0, dtype=np.intp)
-    if abs(margin - lp_value) > tol:
+    if margin < lp_value - below or margin > lp_value + above:
+        off = lp_value - below - margin if margin < lp_value - below else margin - lp_value - above
         msg = (
             f"verification failed: the margin recomputed from the returned speeds is "
-            f"{margin:.9g} but the LP reported {lp_value:.9g} (tolerance {tol:.3g})"
+            f"{margin:.9g} but the LP reported {lp_value:.9g}; HiGHS's tolerances (primal "
+            f"{tols.primal:.3g}, dual {tols.dual:.3g}) allow [{lp_value - below:.9g}, "
+            f"{lp_value + above:.9g}], exceeded by {off:.3g}"
         )
         return Verdict(Status.ERROR, msg, None, none)
-    if margin <= tol:
-        bad = np.flatnonzero(mask & (slack <= tol))
+    floor = rounding_floor(problem, sum(b.size for b in bases))
+    if margin <= floor:
+        bad = np.flatnonzero(mask & (slack <= floor))
         bad = bad[np.argsort(slack[bad])]
         msg = (
             f"no controller within the speed limits stabilises every point at once: the "
@@ -123,7 +206,7 @@ def verify(
             f"minimum speeds, raise the consumption or add coverage"
         )
         return Verdict(Status.INFEASIBLE, msg, None, bad)
-    binding = np.flatnonzero(mask & (slack <= margin + verify_tolerance(problem, margin)))
+    binding = np.flatnonzero(mask & (slack <= margin + below - optimum.gap + floor))
     return Verdict(Status.OPTIMAL, "verified", None, binding)
 
 

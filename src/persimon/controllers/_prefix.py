@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import (
     LinearProgram,
+    SolverTolerances,
     Status,
     add_rows,
     new_highs,
@@ -393,9 +394,12 @@ def solve_prefix_margin_lp(
             status, text, tuple(np.zeros(0) for _ in bases), np.full(n, np.nan),
             float("nan"), int(active.size), N, rounds, iterations, seconds,
         )
+    assert h is not None
+    # HiGHS's own tolerances on this (unscaled) model; rows left out hold to `tol`.
+    tols = SolverTolerances.of(h, int(h.getNumCol()))
     return MarginResult(
         Status.OPTIMAL, text, tuple(coefs), periods, margin, int(active.size), N, rounds,
-        iterations, seconds,
+        iterations, seconds, tolerances=tols, row_tolerance=tol,
     )
 
 
@@ -414,4 +418,7 @@ def prefix_optimum(
         "lp_seconds": res.seconds,
         "formulation": "prefix",
     }
-    return Optimum(res.status, res.message, res.coefficients, res.margin, stats)
+    return Optimum(
+        res.status, res.message, res.coefficients, res.margin, stats,
+        tolerances=res.tolerances, row_tolerance=res.row_tolerance, scale=1.0,
+    )
