@@ -75,13 +75,31 @@ def test_minmax_one_robot(tmp_path: Path) -> None:
     assert doc["stability_margin"] >= 0.05 - 1e-9
 
 
-def test_minmax_with_two_robots_exits_2_pointing_to_margin(tmp_path: Path) -> None:
+def test_minmax_independent_with_two_robots_exits_2_pointing_to_synchronised(
+    tmp_path: Path,
+) -> None:
+    sc = _scenario(tmp_path, TWO_ROBOTS)
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(
+        app,
+        ["solve", str(sc), "-o", str(out), "--objective", "minmax", "--schedule", "independent"],
+    )
+    assert res.exit_code == 2
+    assert "use --schedule synchronised or --objective margin" in res.output
+    assert not out.exists()
+
+
+def test_minmax_with_two_robots_is_synchronised_by_default(tmp_path: Path) -> None:
     sc = _scenario(tmp_path, TWO_ROBOTS)
     out = tmp_path / "sol.json"
     res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), "--objective", "minmax"])
-    assert res.exit_code == 2
-    assert "use --objective margin" in res.output
-    assert not out.exists()
+    assert res.exit_code == 0, res.output
+    doc = json.loads(out.read_text())
+    assert doc["schedule"] == "synchronised" and doc["period"] > 0
+    for r in doc["robots"]:
+        assert r["laps_per_period"] >= 1 and 0 <= r["start"] < r["breakpoints"][-1]
+        # One common period: laps per period times the lap time.
+        assert abs(r["laps_per_period"] * r["period"] - doc["period"]) <= 1e-6 * doc["period"]
 
 
 def test_zero_minimum_speed_is_refused_for_margin_with_the_reason(tmp_path: Path) -> None:

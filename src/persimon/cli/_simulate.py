@@ -194,7 +194,7 @@ def simulate_command(
         msg = "--solution is required (a solution file from persimon solve) unless --adaptive"
         raise InputError(msg)
     sc = load_scenario(scenario)
-    profiles, motions = _load_profiles(solution, sc)
+    profiles, motions, sc = _load_profiles(solution, sc)
     n = int(np.asarray(sc.points.production).size)
     z0 = parse_per_point(initial_field, n, "initial-field")
     p_true = None
@@ -278,12 +278,14 @@ def _laps_driven(result: Any) -> str:
     return "; ".join(parts)
 
 
-def _load_profiles(path: Path, scenario: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Cell profiles and driven motions (with acceleration ramps) by robot name."""
-    from persimon.controllers import load_solution
+def _load_profiles(path: Path, scenario: Any) -> tuple[dict[str, Any], dict[str, Any], Any]:
+    """Cell profiles and driven motions (with acceleration ramps) by robot name, and the
+    scenario with the solution's start positions (a synchronised plan's phases, theory §9)."""
+    from persimon.controllers import load_solution, with_solution_starts
 
     sol = load_solution(path, scenario)
     return (
         {str(r.name): r.profile for r in sol.robots},
         {str(r.name): r.motion for r in sol.robots},
+        with_solution_starts(scenario, sol),
     )

@@ -28,9 +28,16 @@ def solve_command(
         str | None,
         typer.Option(
             "--objective",
-            help="margin (any number of robots) or minmax (one robot); variance (one robot, "
-            "the default for field.model: kalman). Default: margin.",
+            help="margin (any number of robots), minmax (one robot; several robots with "
+            "--schedule synchronised, its default there) or variance (one robot, the default "
+            "for field.model: kalman). Default: margin.",
         ),
+    ] = None,
+    schedule: Annotated[
+        str | None,
+        typer.Option("--schedule", help="independent (every robot its own period) or "
+                     "synchronised (one common period, planned phases, conflict-free zones; "
+                     "default for minmax with >= 2 robots)."),
     ] = None,
     min_margin: Annotated[
         float,
@@ -99,7 +106,10 @@ def solve_command(
     margin: maximise the stability margin (the largest uniform error in the
     production rates the robots tolerate), any number of robots; each robot
     runs its own controller with its own period, no communication needed.
-    minmax: minimise the steady-state peak field of one robot.
+    minmax: minimise the steady-state peak field (several robots: synchronised
+    schedule, one common period with planned phases and conflict-free zones,
+    the peak certified by exact simulation; the start positions are written
+    to the solution and simulate/animate/report run from them).
     variance: for a scenario with field.model: kalman, minimise the certified
     steady-state peak of the variance (theory §9), one robot.
     Then, by default, the objective is kept within --optimality-gap and the
@@ -146,9 +156,18 @@ def solve_command(
         raise InputError(msg)
     if not kalman:
         check_coverable(sc)
+    if avoid_collisions and schedule == "synchronised":
+        msg = (
+            "--avoid-collisions plans stop-and-go for --schedule independent; a synchronised "
+            "plan is conflict-free by construction (drop --avoid-collisions)"
+        )
+        raise InputError(msg)
     if kalman:
-        if avoid_collisions or min_margin != 0.0:
-            msg = "--avoid-collisions and --min-margin apply to the linear field, not variance"
+        if avoid_collisions or min_margin != 0.0 or schedule is not None:
+            msg = (
+                "--avoid-collisions, --min-margin and --schedule apply to the linear field, "
+                "not variance"
+            )
             raise InputError(msg)
         from persimon.controllers import solve_kalman
 
@@ -184,6 +203,7 @@ def solve_command(
             degree=degree,
             then=then,
             optimality_gap=optimality_gap,
+            schedule=schedule,
         )
     if sol.status is Status.INFEASIBLE:
         raise InfeasibleError(sol.message, sol.infeasible_points)
@@ -256,5 +276,12 @@ def solve_command(
             if sol.objective == "margin"
             else f"drivable: largest acceleration used {_fmt(accel['peak_accel'])} m/s², braking "
             f"{_fmt(accel['peak_decel'])} m/s² ({accel['iterations']} sequential-LP iterations)"
+        )
+    if sol.schedule == "synchronised":
+        console.print(
+            f"synchronised: common period {_fmt(sol.period)} s; start / laps per period: "
+            + ", ".join(f"{r.name} {_fmt(r.start)} m / {r.laps_per_period}" for r in sol.robots)
+            + f"; {sol.stats.get('iterations', 0)} LP iterations, certified peaks "
+            + ", ".join(_fmt(p, 4) for p in sol.stats.get("peaks", []))
         )
     console.print(f"binding points: {len(sol.binding)}; status {sol.status.value} (verified)")

@@ -34,12 +34,13 @@ _IMAGE_SUFFIXES = (".png", ".svg", ".pdf")
 def _load_inputs(
     scenario_path: Path, solution_path: Path | None, simulation_paths: list[Path]
 ) -> tuple[Any, Any, list[Any]]:
-    from persimon.controllers import load_solution
+    from persimon.controllers import load_solution, with_solution_starts
     from persimon.scenario import load_scenario
     from persimon.sim import load_simulation
 
     scenario = load_scenario(scenario_path)
     solution = None if solution_path is None else load_solution(solution_path, scenario)
+    scenario = with_solution_starts(scenario, solution)
     sims = []
     names = tuple(r.name for r in scenario.robots)
     for p in simulation_paths:

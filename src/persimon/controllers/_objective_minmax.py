@@ -46,8 +46,9 @@ def check(problem: ControlProblem, options: Options) -> None:
     n = len(problem.robots)
     if n != 1:
         msg = (
-            f"--objective minmax handles exactly one robot (got {n}): with several robots "
-            f"the field is not periodic and has no exact peak LP; use --objective margin"
+            f"--objective minmax with --schedule independent handles exactly one robot (got "
+            f"{n}): independent periods make the field aperiodic, with no exact peak LP; use "
+            f"--schedule synchronised or --objective margin"
         )
         raise InputError(msg)
 

@@ -24,6 +24,7 @@ __all__ = [
     "RobotSolution",
     "Solution",
     "load_solution",
+    "with_solution_starts",
     "write_solution",
     "write_speed_csv",
     "write_trajectory_csv",
@@ -57,6 +58,11 @@ class RobotSolution:
         Acceleration and braking limits per cell of ``profile`` (m/s², ``inf``: none); with
         them the robot drives :attr:`motion`, the drivable version of ``profile``. A
         :class:`DrivableProfile` given as ``profile`` sets both (and ``period`` is its own).
+    start : float or None
+        Arc length (m) at t = 0 that the plan was made for (synchronised schedules); None: the
+        scenario's start.
+    laps_per_period : int or None
+        Laps per common period (synchronised schedules).
     """
 
     name: str
@@ -68,6 +74,8 @@ class RobotSolution:
     knots: FloatArray | None = None
     max_accel: FloatArray | None = None
     max_decel: FloatArray | None = None
+    start: float | None = None
+    laps_per_period: int | None = None
 
     def __post_init__(self) -> None:
         prof: Any = self.profile
@@ -136,6 +144,11 @@ class Solution:
         The LP's own optimum (``B*`` or ``Z̄*``) before recomputation.
     stats : dict
         Solver statistics (seconds, rounds, rows used, iterations).
+    schedule : str
+        ``"independent"`` (every robot its own period) or ``"synchronised"`` (one common
+        period, phases planned; theory §8).
+    period : float or None
+        The common period ``T`` (s) of a synchronised plan.
     """
 
     objective: str
@@ -151,6 +164,8 @@ class Solution:
     lp_objective: float = float("nan")
     min_margin: float = 0.0
     stats: dict[str, Any] = field(default_factory=dict)
+    schedule: str = "independent"
+    period: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "slack", frozen_or_none(self.slack))
@@ -204,6 +219,8 @@ class Solution:
             "format": FORMAT,
             "version": VERSION,
             "objective": self.objective,
+            "schedule": self.schedule,
+            "period": self.period,
             "status": self.status.value,
             "message": self.message,
             "stability_margin": self.stability_margin,
@@ -225,6 +242,8 @@ class Solution:
                     "coefficients": r.coefficients,
                     "knots": r.knots,
                     **_accel_fields(r),
+                    "start": r.start,
+                    "laps_per_period": r.laps_per_period,
                 }
                 for r in self.robots
             ],
@@ -337,6 +356,16 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
             raise SolutionFileError(msg) from e
         coef = rd.get("coefficients")
         knots = rd.get("knots")
+        start = rd.get("start")
+        if start is not None and not (
+            isinstance(start, int | float) and not isinstance(start, bool)
+            and math.isfinite(start) and start >= 0
+        ):
+            raise _fail(path, f"robots[{i}].start", "an arc length >= 0 m or null", start)
+        laps = rd.get("laps_per_period")
+        if laps is not None and not (isinstance(laps, int) and not isinstance(laps, bool)
+                                     and laps >= 1):
+            raise _fail(path, f"robots[{i}].laps_per_period", "an integer >= 1 or null", laps)
         acc = _read_accel(path, i, rd, "max_accel", prof.speed.size)
         dec = _read_accel(path, i, rd, "max_decel", prof.speed.size)
         motion = DrivableProfile(prof, acc, dec)
@@ -351,6 +380,8 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
                 knots,
                 acc,
                 dec,
+                start=None if start is None else float(start) % prof.length,
+                laps_per_period=laps,
             )
         )
     n_pts = len(doc.get("slack") or [])
@@ -407,6 +438,8 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
                     rs.knots,
                     rs.max_accel,
                     rs.max_decel,
+                    start=rs.start,
+                    laps_per_period=rs.laps_per_period,
                 )
             )
         robots = fixed
@@ -420,6 +453,15 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
     except ValueError:
         status = Status.ERROR
     binding = doc.get("binding_points") or []
+    schedule = doc.get("schedule", "independent")
+    if schedule not in ("independent", "synchronised"):
+        raise _fail(path, "schedule", "'independent' or 'synchronised'", schedule)
+    period = doc.get("period")
+    if period is not None and not (
+        isinstance(period, int | float) and not isinstance(period, bool)
+        and math.isfinite(period) and period > 0
+    ):
+        raise _fail(path, "period", "a time > 0 s or null", period)
     return Solution(
         objective=str(doc.get("objective", "margin")),
         status=status,
@@ -430,7 +472,31 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
         binding=np.asarray(binding, dtype=np.intp),
         message=str(doc.get("message", "")),
         stats={} if waiting is None else {"waiting_per_lap": dict(waiting)},
+        schedule=str(schedule),
+        period=None if period is None else float(period),
     )
+
+
+def with_solution_starts(scenario: Any, solution: Solution | None) -> Any:
+    """The scenario with each robot's ``start`` replaced by the solution's, where it has one.
+
+    A synchronised plan (theory §8) is only conflict-free and only has its certified peak from
+    the start positions it was planned for; every consumer of a solution (simulate, animate,
+    report, run) runs from these.
+    """
+    if solution is None or all(r.start is None for r in solution.robots):
+        return scenario
+    import dataclasses
+
+    robots = tuple(
+        rob if rs.start is None else dataclasses.replace(rob, start=float(rs.start))
+        for rob, rs in zip(scenario.robots, solution.robots, strict=True)
+    )
+    # Coverage depends on paths and footprints only; keep the cached arcs.
+    out = dataclasses.replace(scenario, robots=robots)
+    if getattr(scenario, "_coverage", None) is not None:
+        object.__setattr__(out, "_coverage", scenario._coverage)
+    return out
 
 
 def _writer(text: str) -> Callable[[Path], None]:

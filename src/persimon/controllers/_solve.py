@@ -22,6 +22,7 @@ from persimon.controllers._diagnose import diagnose_alone, name_points
 from persimon.controllers._highs import Status
 from persimon.controllers._objective import Objective, Optimum, Options
 from persimon.controllers._problem import ControlProblem, RobotProblem
+from persimon.controllers._schedule import resolve_schedule, solve_scheduled
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
 from persimon.controllers._stages import Then
 from persimon.controllers._tolerance import REL_TOL
@@ -88,6 +89,8 @@ def solve(
     waiting_per_lap: Any = None,
     then: str = "smooth",
     optimality_gap: float = OPTIMALITY_GAP,
+    schedule: str | None = None,
+    **schedule_options: Any,
 ) -> Solution:
     """Optimal speed controllers for a :class:`ControlProblem` or a Scenario (theory §4).
 
@@ -109,6 +112,10 @@ def solve(
         §5). The LP then maximises the margin guaranteed with laps of up to ``T_r + Δ_r``
         (``Σ_j Λ_rj y_rj + Δ_r t_r = 1``), and ``stability_margin`` and ``slack`` are that
         guaranteed figure (``stats["nominal_margin"]`` holds the margin without waiting).
+    schedule : {"independent", "synchronised"}, optional
+        ``synchronised`` (default for minmax with >= 2 robots): one common period, planned
+        phases, conflict-free zones (theory §8; ``schedule_options``: ``zones``, ``min_gap``,
+        ``laps``, ``seeds``). One robot always uses the §4 LP.
 
     then : {"smooth", "fastest", "none"}
         What to optimise once the objective is kept within ``optimality_gap`` of its optimum
@@ -155,12 +162,25 @@ def solve(
         optimality_gap=optimality_gap,
     )
     strategy = OBJECTIVES[objective]
+    source = None if isinstance(problem, ControlProblem) else problem
     if not isinstance(problem, ControlProblem):
         problem = ControlProblem.from_scenario(problem, basis=basis, count=count, degree=degree)
     else:
         problem = _with_basis(problem, basis, count, degree)
     if waiting_per_lap is not None:
         problem = dataclasses.replace(problem, waiting=waiting_array(problem, waiting_per_lap))
+    sched = resolve_schedule(objective, len(problem.robots), schedule)
+    if sched != "independent":
+        # Schedules other than independent own their LPs, certificate and Solution (§8).
+        if waiting_per_lap is not None:
+            msg = "waiting_per_lap applies to --schedule independent only (synchronised plans "
+            msg += "never wait)"
+            raise InputError(msg)
+        return solve_scheduled(source, problem, objective, sched, min_margin=min_margin,
+                               constant=_constant_comparison(problem), **schedule_options)
+    if schedule_options:
+        msg = f"{', '.join(sorted(schedule_options))}: only for --schedule synchronised"
+        raise InputError(msg)
     strategy.check(problem, options)
 
     constant = _constant_comparison(problem)

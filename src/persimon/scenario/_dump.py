@@ -69,7 +69,7 @@ def _robot_dict(robot: Robot) -> dict[str, Any]:
         basis["degree"] = robot.basis.degree
     if robot.basis.kind == "aligned":
         basis["merge_tolerance"] = robot.basis.merge_tolerance
-    return {
+    out: dict[str, Any] = {
         "name": robot.name,
         "path": {"waypoints": np.asarray(robot.path.vertices).tolist()},
         "footprint": {"radius": robot.footprint_radius},
@@ -79,6 +79,9 @@ def _robot_dict(robot: Robot) -> dict[str, Any]:
         "start": robot.start,
         "body_radius": robot.body_radius,
     }
+    if robot.laps_per_period is not None:
+        out["laps_per_period"] = robot.laps_per_period
+    return out
 
 
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
@@ -111,7 +114,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             "safety_distance": a.safety_distance,
             "braking_deceleration": a.braking_deceleration,
             "reaction_latency": a.reaction_latency,
-        },
+        }
+        | ({} if a.min_gap is None else {"min_gap": a.min_gap}),
     }
     fm = scenario.field_model
     if fm.is_kalman:

@@ -244,6 +244,7 @@ def _build(schema: ScenarioSchema, base: Path, source: str | None) -> Scenario:
         safety_distance=a.safety_distance,
         braking_deceleration=a.braking_deceleration,
         reaction_latency=a.reaction_latency,
+        min_gap=a.min_gap,
     )
     f = schema.field
     if f.model == "linear" and (f.process_noise is not None or f.measurement_noise is not None):
@@ -473,4 +474,5 @@ def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:
         basis=basis,
         start=rs.start,
         body_radius=rs.body_radius,
+        laps_per_period=rs.laps_per_period,
     )

@@ -120,11 +120,15 @@ class AvoidanceSettings:
         (default 1.0).
     reaction_latency : float
         Time between deciding to stop and starting to brake, seconds (default 0.1).
+    min_gap : float or None
+        Time gap (s) a synchronised plan keeps between two robots' zone occupancies; None: the
+        braking time ``v_max / braking_deceleration + reaction_latency`` (theory §8).
     """
 
     safety_distance: float = 0.1
     braking_deceleration: float = 1.0
     reaction_latency: float = 0.1
+    min_gap: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,6 +153,8 @@ class Robot:
         Arc length of the start position, metres, in ``[0, L)``.
     body_radius : float
         Radius of the robot's body for collision avoidance, metres.
+    laps_per_period : int or None
+        Laps per common period of a synchronised plan (theory §8); None: chosen by the solver.
     """
 
     name: str
@@ -159,6 +165,7 @@ class Robot:
     basis: BasisSpec = field(default_factory=BasisSpec)
     start: float = 0.0
     body_radius: float = 0.2
+    laps_per_period: int | None = None
 
     def __post_init__(self) -> None:
         c = frozen(self.consumption)

@@ -313,6 +313,7 @@ class RobotSchema(_Model):
     basis: BasisSchema = BasisSchema(kind="rectangular", count=40)
     start: NonNegMetres = 0.0
     body_radius: PositiveMetres = 0.2
+    laps_per_period: Annotated[int, Strict(), Field(ge=1)] | None = None
 
 
 class AvoidanceSchema(_Model):
@@ -321,6 +322,7 @@ class AvoidanceSchema(_Model):
         float, Strict(), Field(gt=0, json_schema_extra=_unit("m/s²"))
     ] = 1.0
     reaction_latency: Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("s"))] = 0.1
+    min_gap: Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("s"))] | None = None
 
 
 NoiseRate = Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("variance/s"))]

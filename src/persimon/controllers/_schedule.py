@@ -1,0 +1,104 @@
+"""Schedules: how the robots' periods relate, looked up by name (theory §8).
+
+``independent``: every robot its own period, no timing shared (the §4 LPs in ``_solve.py``).
+``synchronised``: one common period and planned phases, conflict-free zones
+(:mod:`persimon.controllers._synchronised`). The default is ``synchronised`` for the minmax
+objective with two or more robots, else ``independent``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from persimon.controllers._highs import Status
+from persimon.controllers._problem import ControlProblem
+from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
+from persimon.controllers._verify import counted_points, point_slack
+from persimon.errors import InfeasibleError, InputError
+from persimon.motion import SpeedProfile
+
+__all__ = ["SCHEDULES", "gaps_of", "resolve_schedule", "solve_scheduled"]
+
+SCHEDULES = ("independent", "synchronised")
+
+
+def resolve_schedule(objective: str, n_robots: int, schedule: str | None) -> str:
+    """The schedule to use: the one asked for, else the default for the objective."""
+    if schedule is None:
+        return "synchronised" if objective == "minmax" and n_robots >= 2 else "independent"
+    if schedule not in SCHEDULES:
+        msg = f"--schedule must be one of {', '.join(SCHEDULES)} (got {schedule!r})"
+        raise InputError(msg)
+    if n_robots == 1:
+        # One robot: the common period is its own; the §4 LP is exact and is used as is.
+        return "independent"
+    return schedule
+
+
+def gaps_of(scenario: Any) -> dict[tuple[str, str], float]:
+    """Zone time gap per robot pair (s): ``avoidance.min_gap`` or the larger braking time."""
+    av = scenario.avoidance
+    given = getattr(av, "min_gap", None)
+    brake = {
+        r.name: float(np.max(np.asarray(r.speed.v_max))) / float(av.braking_deceleration)
+        + float(av.reaction_latency)
+        for r in scenario.robots
+    }
+    names = [r.name for r in scenario.robots]
+    return {
+        (a, b): float(given) if given is not None else max(brake[a], brake[b])
+        for i, a in enumerate(names)
+        for b in names[i + 1 :]
+    }
+
+
+def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: Any) -> Solution:
+    from persimon.controllers._synchronised import solve_synchronised
+
+    zones = kw.pop("zones", None)
+    min_gap = kw.pop("min_gap", None)
+    laps = kw.pop("laps", None)
+    gap: float | Mapping[tuple[str, str], float] = 0.0 if min_gap is None else float(min_gap)
+    if source is not None:
+        if zones is None:
+            from persimon.avoidance import find_zones
+
+            zones = find_zones(source)
+        if min_gap is None:
+            gap = gaps_of(source)
+        if laps is None:
+            laps = [getattr(r, "laps_per_period", None) for r in source.robots]
+    return solve_synchronised(problem, objective, zones=zones or (), gap=gap, laps=laps, **kw)
+
+
+_TABLE: dict[str, Callable[..., Solution]] = {"synchronised": _synchronised}
+
+
+def solve_scheduled(
+    source: Any,
+    problem: ControlProblem,
+    objective: str,
+    schedule: str,
+    *,
+    constant: ConstantSpeedComparison,
+    **options: Any,
+) -> Solution:
+    """Solve with a non-independent schedule; an infeasible plan comes back as a status."""
+    try:
+        return _TABLE[schedule](source, problem, objective, constant=constant, **options)
+    except InfeasibleError as e:
+        profiles = [SpeedProfile(r.limit_breakpoints, r.v_max) for r in problem.robots]
+        slack = point_slack(problem, profiles)
+        mask = counted_points(problem)
+        robots = tuple(
+            RobotSolution(r.name, r.length, p, p.period) for r, p in zip(problem.robots,
+                                                                        profiles, strict=True)
+        )
+        return Solution(
+            objective, Status.INFEASIBLE, float(np.min(slack[mask])) if mask.any() else 0.0,
+            None, robots, slack, np.zeros(0, dtype=np.intp), constant, str(e), e.points,
+            schedule=schedule,
+        )

@@ -1,0 +1,427 @@
+"""The ``synchronised`` schedule: one common period, optimised phases (theory §8).
+
+``solve_synchronised`` reads the event orders of a start plan, solves the LP of
+:mod:`persimon.controllers._sync_lp` for those orders, certifies the plan's peak by exact
+simulation of one period from the periodic steady state, re-reads the orders and repeats
+while the certified peak falls (a step that raises it is never accepted).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+from persimon.controllers._basis import build_basis
+from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
+from persimon.controllers._laps import choose_laps
+from persimon.controllers._problem import ControlProblem
+from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
+from persimon.controllers._sync_lp import (
+    Layout,
+    OrderState,
+    Plan,
+    ZoneSpec,
+    build_rows,
+)
+from persimon.controllers._verify import counted_points, point_slack
+from persimon.errors import InfeasibleError, InputError
+from persimon.motion import SpeedProfile, Trajectory
+
+__all__ = ["SyncOutcome", "certify", "solve_synchronised", "zone_specs"]
+
+FloatArray = NDArray[np.float64]
+
+#: A step must lower the certified peak by this much (relative) to count as progress.
+PROGRESS = 1e-6
+#: Largest number of LP solves of one minmax run.
+MAX_LPS = 30
+
+
+def zone_specs(
+    problem: ControlProblem, zones: Sequence[Any], gap: float | Mapping[tuple[str, str], float]
+) -> tuple[ZoneSpec, ...]:
+    """Zones of :func:`persimon.avoidance.find_zones` as occupancy stretches (stop to exit)."""
+    index = {r.name: k for k, r in enumerate(problem.robots)}
+    out = []
+    for z in zones:
+        robots, st, en = [], [], []
+        for m in z.members:
+            if m.name not in index:
+                msg = f"zone {z.id} names robot {m.name!r}, which is not in the problem"
+                raise InputError(msg)
+            k = index[m.name]
+            L = problem.robots[k].length
+            s0 = float(m.stop) % L
+            pre = (float(m.entry) - float(m.stop)) % L
+            robots.append(k)
+            st.append(s0)
+            en.append(s0 + pre + float(m.exit) - float(m.entry))
+        gaps: dict[tuple[int, int], float] = {}
+        for a in robots:
+            for b in robots:
+                if a < b:
+                    na, nb = problem.robots[a].name, problem.robots[b].name
+                    g = (
+                        float(gap)
+                        if not isinstance(gap, Mapping)
+                        else float(gap.get((na, nb), gap.get((nb, na), 0.0)))
+                    )
+                    gaps[(a, b)] = g
+        out.append(ZoneSpec(int(z.id), tuple(robots), tuple(st), tuple(en), gaps))
+    return tuple(out)
+
+
+@dataclass(frozen=True, eq=False)
+class SyncOutcome:
+    """A certified synchronised plan."""
+
+    plan: Plan
+    profiles: tuple[SpeedProfile, ...]
+    starts: FloatArray
+    peak: float
+    lp_value: float
+
+
+def _profiles(layout: Layout, plan: Plan) -> tuple[SpeedProfile, ...]:
+    return tuple(b.render(a) for b, a in zip(layout.bases, plan.alphas, strict=True))
+
+
+def certify(
+    problem: ControlProblem, layout: Layout, plan: Plan
+) -> tuple[tuple[SpeedProfile, ...], FloatArray, float]:
+    """Profiles, start arc lengths (m) and the exact steady-state peak of ``plan``.
+
+    One period from ``Z = 0`` reaches the periodic state (windows longer than ``T`` never win,
+    theory §8), so the peak over the following period, simulated exactly, is the peak.
+    """
+    from persimon.sim._events import integrate
+
+    profiles = _profiles(layout, plan)
+    T = plan.period
+    starts = np.array(
+        [
+            float(pr.position_after(float((-th) % pr.period), 0.0)) % pr.length
+            for pr, th in zip(profiles, plan.thetas, strict=True)
+        ]
+    )
+    trajs = [Trajectory.from_profile(pr, s0, 2.0 * T) for pr, s0 in zip(profiles, starts,
+                                                                       strict=True)]
+    arcs = [r.arcs for r in problem.robots]
+    c = np.stack([r.consumption for r in problem.robots])
+    N = problem.n_points
+    p = np.asarray(problem.production, dtype=np.float64)
+    one = integrate(arcs, c, p.copy(), trajs, 0.0, T, np.zeros(N), np.array([0.0, T]),
+                    chunk_duration=T)
+    two = integrate(arcs, c, p.copy(), trajs, T, 2.0 * T, one.final, np.array([T, 2.0 * T]),
+                    chunk_duration=T)
+    mask = counted_points(problem)
+    peak = float(np.max(two.peak[mask], initial=0.0))
+    return profiles, starts, peak
+
+
+def _seed(problem: ControlProblem, layout: Layout, k: int) -> Plan:
+    """All robots at full speed scaled to one period, phases spread (seed ``k``)."""
+    per = [float(b.Lambda @ b.lower) for b in layout.bases]
+    T0 = max(m * t for m, t in zip(layout.laps, per, strict=True))
+    alphas = tuple(
+        np.clip(b.lower * T0 / (m * t), b.lower, b.upper)
+        for b, m, t in zip(layout.bases, layout.laps, per, strict=True)
+    )
+    n = len(layout.bases)
+    golden = (math.sqrt(5.0) - 1.0) / 2.0
+    frac = np.array([(r / n + k * golden * r) % 1.0 for r in range(n)])
+    thetas = frac * T0 / np.asarray(layout.laps, dtype=np.float64)
+    thetas -= thetas[0]
+    return Plan(alphas, thetas, T0)
+
+
+def _plan_of(layout: Layout, x: FloatArray, scale: float = 1.0) -> Plan:
+    n = len(layout.bases)
+    alphas = tuple(
+        np.clip(x[o : o + b.size] / scale, b.lower, b.upper)
+        for o, b in zip(layout.offsets, layout.bases, strict=True)
+    )
+    # One period for all: the mean of m_r Λ_r α_r (they agree to the solver tolerance).
+    T = float(np.mean([m * float(b.Lambda @ a) for m, b, a in zip(layout.laps, layout.bases,
+                                                                     alphas, strict=True)]))
+    return Plan(alphas, x[layout.theta : layout.theta + n] / scale, T)
+
+
+def _period_rows(layout: Layout, t_weight: float) -> sps.csr_array:
+    """``m_r Λ_r α_r − t_weight · T = 0`` for every robot (``t_weight = 0``: Charnes–Cooper)."""
+    rows, cols, vals = [], [], []
+    for r, (o, b, m) in enumerate(zip(layout.offsets, layout.bases, layout.laps, strict=True)):
+        rows += [r] * b.size
+        cols += list(range(o, o + b.size))
+        vals += list(m * b.Lambda)
+        if t_weight:
+            rows.append(r)
+            cols.append(layout.t_col)
+            vals.append(-t_weight)
+    return sps.csr_array((vals, (rows, cols)), shape=(len(layout.bases), layout.n_cols))
+
+
+def _coverage_rows(problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
+                   idx: NDArray[np.intp]) -> sps.csr_array:
+    """``Σ_r m_r c_r Φ_r(q) α_r`` for the points ``idx``, in the LP columns."""
+    blocks = []
+    for r, ph, m in zip(problem.robots, phis, layout.laps, strict=True):
+        blocks.append(sps.csr_array(sps.diags_array(m * r.consumption[idx]) @ ph[idx]))
+    n = len(layout.bases)
+    blocks.append(sps.csr_array((idx.size, n + 2)))
+    return sps.csr_array(sps.hstack(blocks, format="csr"))
+
+
+def _with_col(M: sps.csr_array, col: int, values: FloatArray, *, add: bool = False
+              ) -> sps.csr_array:
+    """``M`` with column ``col`` replaced by (or, with ``add``, increased by) ``values``."""
+    M = sps.csr_array(M)
+    n = M.shape[0]
+    V = sps.csr_array((np.asarray(values, dtype=np.float64), (np.arange(n), np.full(n, col))),
+                      shape=M.shape)
+    if not add:
+        keep = np.ones(M.shape[1])
+        keep[col] = 0.0
+        M = sps.csr_array(M @ sps.diags_array(keep))
+    return sps.csr_array(M + V)
+
+
+def _solve(lp: LinearProgram) -> tuple[Status, str, FloatArray, int]:
+    rg = solve_with_rows(
+        lp, 0, lambda i: (sps.csr_array((0, lp.cost.size)), np.zeros(0), np.zeros(0)),
+        lambda x: np.zeros(0), None, tolerance=0.0, batch=1,
+    )
+    return rg.status, rg.message, rg.x, rg.iterations
+
+
+def _col_bounds(layout: Layout) -> tuple[FloatArray, FloatArray]:
+    n = len(layout.bases)
+    lo = np.concatenate([b.lower for b in layout.bases] + [np.full(n, -np.inf), [0.0, 0.0]])
+    hi = np.concatenate([b.upper for b in layout.bases] + [np.full(n, np.inf), [np.inf] * 2])
+    lo[layout.theta] = hi[layout.theta] = 0.0  # the time origin: θ_1 = 0
+    return lo, hi
+
+
+def margin_plan(
+    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
+    zones: Sequence[ZoneSpec], seed: Plan,
+) -> tuple[Status, str, Plan | None, float, int]:
+    """Largest margin over plans with the zone orders of ``seed`` (Charnes–Cooper, §8)."""
+    rows, _ = build_rows(problem, layout, seed, zones, np.zeros(0, dtype=np.intp), None,
+                         with_points=False)
+    const = rows.zone[:, [layout.t_col]].toarray().ravel()
+    Z = _with_col(rows.zone, layout.t_col, -rows.zone_gap)
+    J = layout.theta
+    # Speed bounds as rows: w · lower <= y <= w · upper.
+    eye = sps.eye_array(J, layout.n_cols, format="csr")
+    lower = np.concatenate([b.lower for b in layout.bases])
+    upper = np.concatenate([b.upper for b in layout.bases])
+    w_lo = sps.csr_array((-lower, (np.arange(J), np.full(J, layout.t_col))), shape=eye.shape)
+    fin = np.flatnonzero(np.isfinite(upper))
+    w_hi = sps.csr_array((-upper[fin], (np.arange(fin.size), np.full(fin.size, layout.t_col))),
+                         shape=(fin.size, layout.n_cols))
+    idx = np.flatnonzero(counted_points(problem))
+    cov = _with_col(_coverage_rows(problem, layout, phis, idx), layout.z_col,
+                    -np.ones(idx.size))
+    A = sps.csr_array(sps.vstack([_period_rows(layout, 0.0), sps.csr_array(Z), eye + w_lo,
+                                  sps.csr_array(eye[fin]) + w_hi, sps.csr_array(cov)],
+                                 format="csr"))
+    n = len(layout.bases)
+    lo = np.concatenate((np.ones(n), -const, np.zeros(J), np.full(fin.size, -np.inf),
+                         problem.production[idx]))
+    hi = np.concatenate((np.ones(n), np.full(const.size, np.inf), np.full(J, np.inf),
+                         np.zeros(fin.size), np.full(idx.size, np.inf)))
+    c_lo, c_hi = _col_bounds(layout)
+    c_lo[:J], c_hi[:J] = 0.0, np.inf
+    c_lo[layout.z_col] = -np.inf
+    cost = np.zeros(layout.n_cols)
+    cost[layout.z_col] = -1.0
+    status, text, x, iters = _solve(LinearProgram(cost, c_lo, c_hi, A, lo, hi))
+    if status is not Status.OPTIMAL or x[layout.t_col] <= 0:
+        return status, text, None, float("nan"), iters
+    return status, text, _plan_of(layout, x, float(x[layout.t_col])), float(x[layout.z_col]), iters
+
+
+def minmax_plan(
+    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
+    zones: Sequence[ZoneSpec], ref: Plan, state: OrderState | None, min_margin: float,
+) -> tuple[Status, str, Plan | None, float, OrderState, int, int]:
+    """The minmax LP for the point and zone orders of ``ref`` (theory §8)."""
+    mask = counted_points(problem)
+    pts = np.flatnonzero(mask & (problem.production > 0))
+    rows, new_state = build_rows(problem, layout, ref, zones, pts, state)
+    stab = np.flatnonzero(mask & (problem.production + min_margin > 0))
+    cov = _with_col(_coverage_rows(problem, layout, phis, stab), layout.t_col,
+                    -(problem.production[stab] + min_margin))
+    W = _with_col(rows.window, layout.z_col, -np.ones(rows.window.shape[0]), add=True)
+    A = sps.csr_array(sps.vstack([_period_rows(layout, 1.0), sps.csr_array(cov), rows.order,
+                                  rows.zone, sps.csr_array(W)], format="csr"))
+    n = len(layout.bases)
+    no, nz, nw = rows.order.shape[0], rows.zone.shape[0], W.shape[0]
+    lo = np.concatenate((np.zeros(n), np.zeros(stab.size), np.zeros(no), rows.zone_gap,
+                         np.full(nw, -np.inf)))
+    hi = np.concatenate((np.zeros(n), np.full(stab.size + no + nz, np.inf), np.zeros(nw)))
+    c_lo, c_hi = _col_bounds(layout)
+    cost = np.zeros(layout.n_cols)
+    cost[layout.z_col] = 1.0
+    status, text, x, iters = _solve(LinearProgram(cost, c_lo, c_hi, A, lo, hi))
+    if status is not Status.OPTIMAL:
+        return status, text, None, float("nan"), new_state, rows.changed, iters
+    return (status, text, _plan_of(layout, x), float(x[layout.z_col]), new_state, rows.changed,
+            iters)
+
+
+def _verify_tol(problem: ControlProblem, T: float) -> float:
+    """Peak agreement: HiGHS's 1e-7 feasibility on rows in seconds, times the largest rate."""
+    scale = max(float(np.max(problem.production, initial=0.0)),
+                max(float(np.max(r.consumption)) for r in problem.robots))
+    return 1e-6 * scale * max(T, 1.0)
+
+
+def solve_synchronised(
+    problem: ControlProblem,
+    objective: str,
+    *,
+    zones: Sequence[Any] = (),
+    gap: float | Mapping[tuple[str, str], float] = 0.0,
+    laps: Sequence[int | None] | None = None,
+    min_margin: float = 0.0,
+    constant: ConstantSpeedComparison | None = None,
+    seeds: int = 3,
+) -> Solution:
+    """Synchronised plan for ``objective`` ("minmax" or "margin"), certified (theory §8).
+
+    Raises
+    ------
+    InfeasibleError
+        No common period fits the speed limits.
+    """
+    t0 = time.perf_counter()
+    m = choose_laps(problem, laps)
+    bases = tuple(build_basis(r) for r in problem.robots)
+    layout = Layout.of(bases, m)
+    phis = [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
+    specs = zone_specs(problem, zones, gap)
+    history: list[dict[str, Any]] = []
+    best: SyncOutcome | None = None
+    start_plans: list[tuple[float, Plan]] = []
+    for k in range(seeds):
+        _, _, plan, B, iters = margin_plan(problem, layout, phis, specs,
+                                           _seed(problem, layout, k))
+        if plan is not None:
+            start_plans.append((B, plan))
+            history.append({"stage": "start", "seed": k, "margin": B, "lp_iterations": iters})
+    if not start_plans:
+        names = ", ".join(f"{z.id}" for z in specs) or "none"
+        msg = (
+            "no conflict-free synchronised plan found within the speed limits (zones "
+            f"{names}; laps per period {list(m)}): the zone occupancies do not fit one "
+            "common period; use --schedule independent with --avoid-collisions"
+        )
+        raise InfeasibleError(msg)
+    if objective == "margin":
+        B, plan = max(start_plans, key=lambda bp: bp[0])
+        profiles, starts, peak = certify(problem, layout, plan)
+        best = SyncOutcome(plan, profiles, starts, peak, B)
+    else:
+        for _, plan in sorted(start_plans, key=lambda bp: -bp[0]):
+            out = _minmax_run(problem, layout, phis, specs, plan, min_margin, history)
+            if out is not None and (best is None or out.peak < best.peak):
+                best = out
+        if best is None:
+            msg = (
+                f"no synchronised plan keeps the stability margin >= {min_margin:g} field "
+                "units/s (--min-margin) with conflict-free zones; lower --min-margin"
+            )
+            raise InfeasibleError(msg)
+    return _solution(problem, objective, layout, best, specs, min_margin, constant, history,
+                     time.perf_counter() - t0)
+
+
+def _minmax_run(
+    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], start: Plan, min_margin: float, history: list[dict[str, Any]],
+) -> SyncOutcome | None:
+    """Iterate orders → LP → certify from ``start`` while the certified peak falls."""
+    profiles, starts, peak = certify(problem, layout, start)
+    history.append({"stage": "minmax-start", "peak": peak})
+    if not math.isfinite(peak):
+        return None
+    # The start plan is conflict-free and certified: the fallback if no LP step helps.
+    cur = SyncOutcome(start, profiles, starts, peak, peak)
+    state: OrderState | None = None
+    stalls = 0
+    for _ in range(MAX_LPS):
+        t1 = time.perf_counter()
+        st, _, plan, z, state, changed, iters = minmax_plan(
+            problem, layout, phis, specs, cur.plan, state, min_margin)
+        if plan is None:
+            history.append({"stage": "minmax", "status": st.value})
+            break
+        prof, s0, pk = certify(problem, layout, plan)
+        history.append({"stage": "minmax", "lp_peak": z, "peak": pk, "orders_changed": changed,
+                        "lp_iterations": iters, "seconds": time.perf_counter() - t1})
+        if abs(pk - z) > _verify_tol(problem, plan.period):
+            history[-1]["rejected"] = "certified peak differs from the LP"
+            break
+        if pk > cur.peak + _verify_tol(problem, plan.period):
+            history[-1]["rejected"] = "certified peak rose"
+            break
+        # Equal peaks are kept too: the new plan's ties let the next reading flip orders.
+        progress = pk < cur.peak * (1 - PROGRESS)
+        cur = SyncOutcome(plan, prof, s0, pk, z)
+        stalls = 0 if progress else stalls + 1
+        if stalls >= 2 or (not progress and changed == 0):
+            break
+    return cur
+
+
+def _solution(
+    problem: ControlProblem, objective: str, layout: Layout, out: SyncOutcome,
+    specs: Sequence[ZoneSpec], min_margin: float, constant: ConstantSpeedComparison | None,
+    history: list[dict[str, Any]], seconds: float,
+) -> Solution:
+    slack = point_slack(problem, list(out.profiles))
+    mask = counted_points(problem)
+    margin = float(np.min(slack[mask])) if mask.any() else float("inf")
+    tol = _verify_tol(problem, out.plan.period)
+    binding = np.flatnonzero(mask & (slack <= margin + tol))
+    robots = []
+    for r, b, a, prof, s0, mr in zip(problem.robots, layout.bases, out.plan.alphas, out.profiles,
+                                     out.starts, layout.laps, strict=True):
+        info = {"kind": r.basis, "count": b.size, "degree": b.degree,
+                "merge_tolerance": r.merge_tolerance}
+        coef, knots = (None, None) if b.is_cells else (a, b.knots)
+        robots.append(RobotSolution(r.name, r.length, prof, prof.period, info, coef, knots,
+                                    start=float(s0), laps_per_period=int(mr)))
+    minmax = [h for h in history if h.get("stage") == "minmax" and "peak" in h]
+    stats = {
+        "schedule": "synchronised",
+        "laps_per_period": list(layout.laps),
+        "zones": len(specs),
+        "iterations": len(minmax),
+        "peaks": [h["peak"] for h in minmax],
+        "orders_changed": [h["orders_changed"] for h in minmax],
+        "history": history,
+        "seconds": seconds,
+        "basis_sizes": [b.size for b in layout.bases],
+    }
+    status, message = Status.OPTIMAL, "verified (synchronised: certified by exact simulation)"
+    if objective == "margin" and margin <= tol:
+        status, message = Status.INFEASIBLE, (
+            f"no conflict-free synchronised plan stabilises every point: best margin "
+            f"{margin:.6g} <= 0 field units/s")
+    return Solution(
+        objective, status, margin, out.peak, tuple(robots), slack,
+        binding if status is Status.OPTIMAL else np.zeros(0, dtype=np.intp), constant, message,
+        tuple(int(i) for i in np.flatnonzero(mask & (slack <= tol))) if status is
+        Status.INFEASIBLE else (),
+        out.lp_value, min_margin, stats, schedule="synchronised", period=out.plan.period,
+    )
