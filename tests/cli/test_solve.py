@@ -95,9 +95,11 @@ def test_minmax_with_two_robots_is_synchronised_by_default(tmp_path: Path) -> No
     res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out), "--objective", "minmax"])
     assert res.exit_code == 0, res.output
     doc = json.loads(out.read_text())
-    assert doc["schedule"] == "synchronised" and doc["period"] > 0
+    assert doc["schedule"] == "synchronised"
+    assert doc["period"] > 0
     for r in doc["robots"]:
-        assert r["laps_per_period"] >= 1 and 0 <= r["start"] < r["breakpoints"][-1]
+        assert r["laps_per_period"] >= 1
+        assert 0 <= r["start"] < r["breakpoints"][-1]
         # One common period: laps per period times the lap time.
         assert abs(r["laps_per_period"] * r["period"] - doc["period"]) <= 1e-6 * doc["period"]
 
