@@ -176,6 +176,8 @@ def solve(
             msg = "waiting_per_lap applies to --schedule independent only (synchronised plans "
             msg += "never wait)"
             raise InputError(msg)
+        if objective == "margin":
+            strategy.check(problem, options)  # v_min > 0, no --min-margin: as independent
         return solve_scheduled(source, problem, objective, sched, min_margin=min_margin,
                                constant=_constant_comparison(problem), **schedule_options)
     if schedule_options:
