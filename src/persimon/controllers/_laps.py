@@ -80,7 +80,7 @@ def choose_laps(
     (2, 1)
     """
     n = len(problem.robots)
-    fixed = [None] * n if given is None else list(given)
+    fixed: list[int | None] = [None] * n if given is None else list(given)
     for r, g in zip(problem.robots, fixed, strict=True):
         if g is not None and (isinstance(g, bool) or int(g) != g or int(g) < 1):
             msg = f"robots[{r.index}].laps_per_period must be an integer >= 1 (got {g!r})"
@@ -92,10 +92,35 @@ def choose_laps(
         if np.max(np.multiply(laps, lo)) > np.min(np.multiply(laps, hi)) * (1 + 1e-12):
             raise _no_common_period(problem, laps, True)
         return laps
+    ranked = _ranked(problem, fixed, free, lo, hi)
+    if not ranked:
+        raise _no_common_period(problem, [1 if v is None else int(v) for v in fixed], False)
+    return ranked[0]
+
+
+def lap_candidates(
+    problem: ControlProblem, given: Sequence[int | None] | None, count: int
+) -> list[tuple[int, ...]]:
+    """The first ``count`` lap vectors in the order of :func:`choose_laps` (one if all given)."""
+    first = choose_laps(problem, given)
+    n = len(problem.robots)
+    fixed: list[int | None] = [None] * n if given is None else list(given)
+    free = [k for k in range(n) if fixed[k] is None]
+    if not free:
+        return [first]
+    lo, hi = lap_time_ranges(problem)
+    return _ranked(problem, fixed, free, lo, hi)[:count]
+
+
+def _ranked(
+    problem: ControlProblem, fixed: list[int | None], free: list[int],
+    lo: NDArray[np.float64], hi: NDArray[np.float64],
+) -> list[tuple[int, ...]]:
+    n = len(problem.robots)
     top = MAX_AUTO_LAPS
     while top > 1 and top ** len(free) > _MAX_CANDIDATES:
         top -= 1
-    best: tuple[float, int, float, int, tuple[int, ...]] | None = None
+    keyed: list[tuple[tuple[float, int, float, int, tuple[int, ...]], tuple[int, ...]]] = []
     for combo in itertools.product(range(1, top + 1), repeat=len(free)):
         vec = [0 if v is None else int(v) for v in fixed]
         for k, v in zip(free, combo, strict=True):
@@ -109,9 +134,6 @@ def choose_laps(
         spread = float(np.max(a) / np.min(a))
         # Fewest laps among the plans where no robot must slow below 1/SPREAD_OK of its
         # full-speed lap rate; past that, the smallest spread.
-        key = (max(spread, SPREAD_OK), max(laps), spread, sum(laps), laps)
-        if best is None or key < best:
-            best = key
-    if best is None:
-        raise _no_common_period(problem, [1 if v is None else int(v) for v in fixed], False)
-    return best[4]
+        keyed.append(((max(spread, SPREAD_OK), max(laps), spread, sum(laps), laps), laps))
+    keyed.sort()
+    return [laps for _, laps in keyed]

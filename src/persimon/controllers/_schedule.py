@@ -39,20 +39,18 @@ def resolve_schedule(objective: str, n_robots: int, schedule: str | None) -> str
 
 
 def gaps_of(scenario: Any) -> dict[tuple[str, str], float]:
-    """Zone time gap per robot pair (s): ``avoidance.min_gap`` or the larger braking time."""
+    """Zone time gap per robot pair (s): ``avoidance.min_gap``, else the reaction latency.
+
+    The occupancy already starts at the stop point, one braking distance before the entry, so
+    the next robot enters at least the braking time (braking distance at ``v_max`` plus the
+    latency) after the previous one left; the gap adds one more latency of timing slack
+    (theory §8).
+    """
     av = scenario.avoidance
     given = getattr(av, "min_gap", None)
-    brake = {
-        r.name: float(np.max(np.asarray(r.speed.v_max))) / float(av.braking_deceleration)
-        + float(av.reaction_latency)
-        for r in scenario.robots
-    }
+    g = float(av.reaction_latency) if given is None else float(given)
     names = [r.name for r in scenario.robots]
-    return {
-        (a, b): float(given) if given is not None else max(brake[a], brake[b])
-        for i, a in enumerate(names)
-        for b in names[i + 1 :]
-    }
+    return {(a, b): g for i, a in enumerate(names) for b in names[i + 1 :]}
 
 
 def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: Any) -> Solution:

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from persimon.controllers._basis import build_basis
 from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
-from persimon.controllers._laps import choose_laps
+from persimon.controllers._laps import lap_candidates
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
 from persimon.controllers._sync_lp import (
@@ -40,6 +40,10 @@ FloatArray = NDArray[np.float64]
 
 #: A step must lower the certified peak by this much (relative) to count as progress.
 PROGRESS = 1e-6
+#: Vectors of laps per period tried when the scenario does not fix them.
+LAP_CANDIDATES = 3
+#: Phases tried per robot by the greedy start.
+PHASE_GRID = 240
 #: Largest number of LP solves of one minmax run.
 MAX_LPS = 30
 
@@ -126,8 +130,14 @@ def certify(
     return profiles, starts, peak
 
 
-def _seed(problem: ControlProblem, layout: Layout, k: int) -> Plan:
-    """All robots at full speed scaled to one period, phases spread (seed ``k``)."""
+def _seed(layout: Layout, zones: Sequence[ZoneSpec], k: int) -> Plan:
+    """Full speed scaled to one period; phases placed greedily (seed ``k``).
+
+    Robots are placed one after the other (scenario order for seed 0, a drawn order after);
+    each takes the phase, on a grid of :data:`PHASE_GRID` over its lap, whose zone occupancies
+    overlap least with those already placed (each widened by twice the gap). The LPs then
+    remove what overlap remains; this only picks the zone orders.
+    """
     per = [float(b.Lambda @ b.lower) for b in layout.bases]
     T0 = max(m * t for m, t in zip(layout.laps, per, strict=True))
     alphas = tuple(
@@ -135,9 +145,37 @@ def _seed(problem: ControlProblem, layout: Layout, k: int) -> Plan:
         for b, m, t in zip(layout.bases, layout.laps, per, strict=True)
     )
     n = len(layout.bases)
-    golden = (math.sqrt(5.0) - 1.0) / 2.0
-    frac = np.array([(r / n + k * golden * r) % 1.0 for r in range(n)])
-    thetas = frac * T0 / np.asarray(layout.laps, dtype=np.float64)
+    rng = np.random.default_rng(k)
+    # Occupancy intervals relative to θ_r = 0: (zone, start, end, gap) per robot.
+    occ: list[list[tuple[int, float, float]]] = [[] for _ in range(n)]
+    for zi, z in enumerate(zones):
+        for r, s0, s1 in zip(z.robots, z.start, z.end, strict=True):
+            b, a, m = layout.bases[r], alphas[r], layout.laps[r]
+            t0 = float((b.integrate([0.0], [s0]) @ a)[0])
+            t1 = t0 + float((b.integrate([s0], [s1]) @ a)[0])
+            for i in range(m):
+                occ[r].append((zi, t0 + i * T0 / m, t1 + i * T0 / m))
+    gap = max((g for z in zones for g in z.gap.values()), default=0.0)
+    order = list(range(n)) if k == 0 else list(rng.permutation(n))
+    thetas = np.zeros(n)
+    placed: list[tuple[int, float, float]] = []
+    for r in order:
+        lap = T0 / layout.laps[r]
+        cand = np.linspace(0.0, lap, PHASE_GRID, endpoint=False)
+        cost = np.zeros(cand.size)
+        for zi, t0, t1 in occ[r]:
+            for zj, u0, u1 in placed:
+                if zj != zi:
+                    continue
+                for sh in (-T0, 0.0, T0):
+                    lo = np.maximum(cand + t0 - 2 * gap, u0 + sh)
+                    hi = np.minimum(cand + t1 + 2 * gap, u1 + sh)
+                    cost += np.maximum(hi - lo, 0.0)
+        best = np.flatnonzero(cost <= cost.min() + 1e-12 * T0)
+        # Among the best phases take the middle of a run of them (the most room either side).
+        th = float(cand[best[best.size // 2]]) if k == 0 else float(cand[rng.choice(best)])
+        thetas[r] = th
+        placed += [(zi, (t0 + th) % T0, (t0 + th) % T0 + (t1 - t0)) for zi, t0, t1 in occ[r]]
     thetas -= thetas[0]
     return Plan(alphas, thetas, T0)
 
@@ -249,6 +287,32 @@ def margin_plan(
     return status, text, _plan_of(layout, x, float(x[layout.t_col])), float(x[layout.z_col]), iters
 
 
+def fast_plan(
+    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
+    zones: Sequence[ZoneSpec], seed: Plan, min_margin: float,
+) -> tuple[Status, str, Plan | None, float, int]:
+    """Shortest common period with the zone orders of ``seed`` (robots as fast as the zones
+    allow: close to constant maximum speed, a start plan for minmax)."""
+    rows, _ = build_rows(problem, layout, seed, zones, np.zeros(0, dtype=np.intp), None,
+                         with_points=False)
+    mask = counted_points(problem)
+    stab = np.flatnonzero(mask & (problem.production + min_margin > 0))
+    cov = _with_col(_coverage_rows(problem, layout, phis, stab), layout.t_col,
+                    -(problem.production[stab] + min_margin))
+    A = sps.csr_array(sps.vstack([_period_rows(layout, 1.0), cov, rows.zone], format="csr"))
+    n = len(layout.bases)
+    lo = np.concatenate((np.zeros(n), np.zeros(stab.size), rows.zone_gap))
+    hi = np.concatenate((np.zeros(n), np.full(stab.size + rows.zone.shape[0], np.inf)))
+    c_lo, c_hi = _col_bounds(layout)
+    c_hi[layout.z_col] = 0.0
+    cost = np.zeros(layout.n_cols)
+    cost[layout.t_col] = 1.0
+    status, text, x, iters = _solve(LinearProgram(cost, c_lo, c_hi, A, lo, hi))
+    if status is not Status.OPTIMAL:
+        return status, text, None, float("nan"), iters
+    return status, text, _plan_of(layout, x), float(x[layout.t_col]), iters
+
+
 def minmax_plan(
     problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
     zones: Sequence[ZoneSpec], ref: Plan, state: OrderState | None, min_margin: float,
@@ -294,7 +358,7 @@ def solve_synchronised(
     laps: Sequence[int | None] | None = None,
     min_margin: float = 0.0,
     constant: ConstantSpeedComparison | None = None,
-    seeds: int = 3,
+    seeds: int = 4,
 ) -> Solution:
     """Synchronised plan for ``objective`` ("minmax" or "margin"), certified (theory §8).
 
@@ -304,45 +368,100 @@ def solve_synchronised(
         No common period fits the speed limits.
     """
     t0 = time.perf_counter()
-    m = choose_laps(problem, laps)
+    candidates = lap_candidates(problem, laps, LAP_CANDIDATES)
     bases = tuple(build_basis(r) for r in problem.robots)
-    layout = Layout.of(bases, m)
     phis = [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
     specs = zone_specs(problem, zones, gap)
     history: list[dict[str, Any]] = []
-    best: SyncOutcome | None = None
+    best: tuple[SyncOutcome, Layout] | None = None
+    failure = ""
+    for m in candidates:
+        layout = Layout.of(bases, m)
+        history.append({"stage": "laps", "laps_per_period": list(m)})
+        try:
+            out = _for_laps(problem, objective, layout, phis, specs, min_margin, seeds, history)
+        except InfeasibleError as e:
+            failure = str(e)
+            continue
+        better = best is None or (
+            out.lp_value > best[0].lp_value if objective == "margin" else out.peak < best[0].peak
+        )
+        if better:
+            best = (out, layout)
+    if best is None:
+        raise InfeasibleError(failure)
+    stops = _supervised_stops(problem, best[0], zones)
+    return _solution(problem, objective, best[1], best[0], specs, min_margin, constant, history,
+                     time.perf_counter() - t0, stops)
+
+
+def _for_laps(
+    problem: ControlProblem, objective: str, layout: Layout, phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], min_margin: float, seeds: int, history: list[dict[str, Any]],
+) -> SyncOutcome:
+    """The best certified plan for one vector of laps per period."""
     start_plans: list[tuple[float, Plan]] = []
+    fast_plans: list[tuple[float, Plan]] = []
     for k in range(seeds):
-        _, _, plan, B, iters = margin_plan(problem, layout, phis, specs,
-                                           _seed(problem, layout, k))
+        sd = _seed(layout, specs, k)
+        _, _, plan, B, iters = margin_plan(problem, layout, phis, specs, sd)
         if plan is not None:
             start_plans.append((B, plan))
             history.append({"stage": "start", "seed": k, "margin": B, "lp_iterations": iters})
+        if objective == "minmax":
+            _, _, fplan, T, iters = fast_plan(problem, layout, phis, specs, sd, min_margin)
+            if fplan is not None:
+                fast_plans.append((T, fplan))
+                history.append({"stage": "start-fast", "seed": k, "period": T,
+                                "lp_iterations": iters})
     if not start_plans:
         names = ", ".join(f"{z.id}" for z in specs) or "none"
         msg = (
             "no conflict-free synchronised plan found within the speed limits (zones "
-            f"{names}; laps per period {list(m)}): the zone occupancies do not fit one "
-            "common period; use --schedule independent with --avoid-collisions"
+            f"{names}; laps per period {list(layout.laps)}): the zone occupancies do not fit "
+            "one common period; use --schedule independent with --avoid-collisions"
         )
         raise InfeasibleError(msg)
     if objective == "margin":
         B, plan = max(start_plans, key=lambda bp: bp[0])
         profiles, starts, peak = certify(problem, layout, plan)
-        best = SyncOutcome(plan, profiles, starts, peak, B)
-    else:
-        for _, plan in sorted(start_plans, key=lambda bp: -bp[0]):
-            out = _minmax_run(problem, layout, phis, specs, plan, min_margin, history)
-            if out is not None and (best is None or out.peak < best.peak):
-                best = out
-        if best is None:
-            msg = (
-                f"no synchronised plan keeps the stability margin >= {min_margin:g} field "
-                "units/s (--min-margin) with conflict-free zones; lower --min-margin"
-            )
-            raise InfeasibleError(msg)
-    return _solution(problem, objective, layout, best, specs, min_margin, constant, history,
-                     time.perf_counter() - t0)
+        return SyncOutcome(plan, profiles, starts, peak, B)
+    best: SyncOutcome | None = None
+    # Distinct starts only (seeds often agree): the fastest plans, then the widest margin.
+    tried: set[float] = set()
+    widest = max(start_plans, key=lambda bp: bp[0])
+    starts_in = [*sorted(fast_plans, key=lambda tp: tp[0]), widest]
+    for key, plan in starts_in:
+        tag = round(key, 9)
+        if tag in tried:
+            continue
+        tried.add(tag)
+        out = _minmax_run(problem, layout, phis, specs, plan, min_margin, history)
+        if out is not None and (best is None or out.peak < best.peak):
+            best = out
+    if best is None:
+        msg = (
+            f"no synchronised plan keeps the stability margin >= {min_margin:g} field "
+            "units/s (--min-margin) with conflict-free zones; lower --min-margin"
+        )
+        raise InfeasibleError(msg)
+    return best
+
+
+def _supervised_stops(problem: ControlProblem, out: SyncOutcome, zones: Sequence[Any]
+                      ) -> dict[str, float]:
+    """Stop time (s) per robot when the stop-and-go supervisor runs the plan for 2 periods.
+
+    An independent check of the zone rows: a conflict-free plan is never stopped.
+    """
+    if not zones:
+        return {r.name: 0.0 for r in problem.robots}
+    from persimon.avoidance import Supervisor
+
+    names = [r.name for r in problem.robots]
+    run = Supervisor(zones).run(names, list(out.profiles), [float(s) for s in out.starts],
+                                2.0 * out.plan.period)
+    return {n: run.stop_time(n) for n in names}
 
 
 def _minmax_run(
@@ -386,7 +505,7 @@ def _minmax_run(
 def _solution(
     problem: ControlProblem, objective: str, layout: Layout, out: SyncOutcome,
     specs: Sequence[ZoneSpec], min_margin: float, constant: ConstantSpeedComparison | None,
-    history: list[dict[str, Any]], seconds: float,
+    history: list[dict[str, Any]], seconds: float, stops: dict[str, float],
 ) -> Solution:
     slack = point_slack(problem, list(out.profiles))
     mask = counted_points(problem)
@@ -412,8 +531,14 @@ def _solution(
         "history": history,
         "seconds": seconds,
         "basis_sizes": [b.size for b in layout.bases],
+        "supervised_stop_seconds": stops,
     }
     status, message = Status.OPTIMAL, "verified (synchronised: certified by exact simulation)"
+    if any(v > 0 for v in stops.values()):
+        status, message = Status.ERROR, (
+            "verification failed: the stop-and-go supervisor stops robots on the synchronised "
+            f"plan ({', '.join(f'{n} {v:.3g} s' for n, v in stops.items() if v > 0)} over two "
+            "periods), so its zone rows do not hold")
     if objective == "margin" and margin <= tol:
         status, message = Status.INFEASIBLE, (
             f"no conflict-free synchronised plan stabilises every point: best margin "

@@ -121,8 +121,8 @@ class AvoidanceSettings:
     reaction_latency : float
         Time between deciding to stop and starting to brake, seconds (default 0.1).
     min_gap : float or None
-        Time gap (s) a synchronised plan keeps between two robots' zone occupancies; None: the
-        braking time ``v_max / braking_deceleration + reaction_latency`` (theory §8).
+        Time gap (s) a synchronised plan keeps between two robots' zone occupancies (from
+        stop point to exit); None: ``reaction_latency`` (theory §8).
     """
 
     safety_distance: float = 0.1
