@@ -1,0 +1,152 @@
+"""Synchronised plans (theory §8): exact rows, hand-derived optima, conflict-free crossings."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from avoidance.layouts import eight_and_circle, three_loops, two_loops
+from persimon.controllers import (
+    Status,
+    load_solution,
+    solve,
+    with_solution_starts,
+    write_solution,
+)
+from persimon.controllers._laps import choose_laps
+from persimon.controllers._synchronised import solve_synchronised
+from persimon.errors import InfeasibleError
+
+from ._helpers import arcs, problem, random_instance, robot
+
+
+def _one_robot_cases() -> list[object]:
+    # Existing one-robot minmax instances: one arc, two arcs on a self-crossing path, a
+    # wrapping arc, and random multi-arc instances.
+    return [
+        problem(0.1, [robot("a", arcs(10.0, [[(2.0, 3.0)]]), 1.0, 0.1, 1.0, basis="aligned")]),
+        problem(
+            [0.1, 0.05],
+            [robot("a", arcs(12.0, [[(1.0, 2.0), (6.0, 7.5)], [(9.0, 13.0)]]), 1.5, 0.2, 1.0,
+                   basis="aligned")],
+        ),
+        random_instance(3, 6, 1),
+        random_instance(11, 8, 1),
+    ]
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_one_robot_rows_reproduce_todays_minmax(k: int) -> None:
+    # One robot, m = 1, no zones: the order rows are implied and the window rows are those of
+    # §4.2, so the synchronised LP must land on today's optimum (independent code path).
+    pb = _one_robot_cases()[k]
+    ref = solve(pb, "minmax")
+    assert ref.status is Status.OPTIMAL
+    # The public entry keeps today's LP for one robot, bit for bit.
+    same = solve(pb, "minmax", schedule="synchronised")
+    assert same.predicted_max_field == ref.predicted_max_field
+    sync = solve_synchronised(pb, "minmax")
+    assert sync.status is Status.OPTIMAL, sync.message
+    assert sync.predicted_max_field == pytest.approx(ref.predicted_max_field, rel=1e-9, abs=1e-9)
+
+
+def _ring_pair(p: float) -> object:
+    a = arcs(10.0, [[(2.0, 3.0)]])
+    return problem(p, [robot("a", a, 2.0, 0.25, 1.0, basis="aligned"),
+                       robot("b", a, 2.0, 0.25, 1.0, basis="aligned", index=1)])
+
+
+def test_two_identical_robots_on_a_ring_hand_derived() -> None:
+    # Ring L = 10 m, one point covered on [2, 3] (ℓ = 1 m), v in [0.25, 1], p = 0.2, c = 2.
+    # Each robot spends d ≤ ℓ/v_min = 4 s on the arc and ≥ 9 s off it, T = 9 + d for the
+    # faster one; the two gaps sum to T − d_a − d_b ≥ 9 − 4 = 5 s, and the field at the end
+    # of a gap is ≥ p·gap, so the peak is ≥ p · 5/2 = 0.5, reached with d = 4 s for both and
+    # the robots half a period apart (windows over an arc lose p(T−d) − c d < 0).
+    sol = solve(_ring_pair(0.2), "minmax")
+    assert sol.status is Status.OPTIMAL, sol.message
+    assert sol.schedule == "synchronised"
+    assert sol.predicted_max_field == pytest.approx(0.5, rel=1e-7)
+    assert sol.period == pytest.approx(13.0, rel=1e-7)
+    # One robot alone on the same ring: p (T − τ) = 0.2 · 9 at v_max off the arc.
+    alone = solve(problem(0.2, [robot("a", arcs(10.0, [[(2.0, 3.0)]]), 2.0, 0.25, 1.0,
+                                      basis="aligned")]), "minmax")
+    assert alone.predicted_max_field == pytest.approx(1.8, rel=1e-7)
+    assert sol.predicted_max_field <= alone.predicted_max_field
+    # Half a period apart: positions at t = 0 differ by half a lap in time.
+    a, b = sol.robots
+    dt = float(b.profile.time_to(b.start) - a.profile.time_to(a.start)) % sol.period
+    assert min(dt, sol.period - dt) == pytest.approx(sol.period / 2, rel=1e-6)
+
+
+def test_laps_per_period_choice_and_refusal() -> None:
+    a10 = arcs(10.0, [[(0.0, 1.0)]])
+    a20 = arcs(20.0, [[(0.0, 1.0)]])
+    pb = problem(0.1, [robot("a", a10, 1.0, 0.9, 1.0), robot("b", a20, 1.0, 0.9, 1.0, index=1)])
+    # Lap times at v_max: 10 s and 20 s; (1, 1) would need a in [10, 11.1] and b in [20, 22.2].
+    assert choose_laps(pb) == (2, 1)
+    with pytest.raises(InfeasibleError, match=r"robots\[0\] \(a\) doing 1 lap"):
+        choose_laps(pb, [1, 1])
+    sol = solve(pb, "minmax", laps=[1, 1])
+    assert sol.status is Status.INFEASIBLE
+    assert "no common period fits the speed limits" in sol.message
+
+
+LAYOUTS = {"two_loops": two_loops, "three_loops": three_loops, "eight_and_circle": eight_and_circle}
+
+
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
+def test_crossing_layouts_conflict_free_and_no_worse(name: str) -> None:
+    from persimon.controllers._sync_compare import compare_schedules
+
+    sc = LAYOUTS[name]()
+    out = compare_schedules(sc, periods=20.0)
+    sync = out["synchronised"]
+    # Zero stops and the clearance kept, from the supervised exact run (not the LP).
+    assert sync.stops == 0
+    assert sync.min_distance >= sync.clearance
+    # The certified peak is the simulated one (from zero, after one period it is periodic).
+    assert out["synchronised_predicted"].peak == pytest.approx(sync.peak, rel=1e-3)
+    tol = 1e-6 * sync.peak
+    assert sync.peak <= out["margin"].peak + tol
+    assert sync.peak <= out["avoid"].peak + tol
+    assert sync.peak <= out["constant"].peak + tol
+
+
+def test_solution_file_round_trip_and_starts(tmp_path: Path) -> None:
+    sc = two_loops()
+    sol = solve(sc, "minmax")
+    path = write_solution(sol, tmp_path / "s.json")
+    doc = json.loads(path.read_text())
+    assert doc["schedule"] == "synchronised"
+    assert doc["period"] == pytest.approx(sol.period)
+    back = load_solution(path, sc)
+    assert back.schedule == "synchronised"
+    assert back.period == pytest.approx(sol.period)
+    for r, q in zip(sol.robots, back.robots, strict=True):
+        assert q.start == pytest.approx(r.start)
+        assert q.laps_per_period == r.laps_per_period
+    moved = with_solution_starts(sc, back)
+    assert [r.start for r in moved.robots] == pytest.approx([r.start for r in sol.robots])
+    # An independent solution leaves the scenario's starts alone.
+    indep = solve(sc, "margin")
+    assert indep.schedule == "independent"
+    assert with_solution_starts(sc, indep) is sc
+    doc["robots"][0]["start"] = -1.0
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"robots\[0\]\.start"):
+        load_solution(tmp_path / "bad.json", sc)
+
+
+def test_margin_synchronised_is_conflict_free_and_stable() -> None:
+    sc = two_loops()
+    sol = solve(sc, "margin", schedule="synchronised")
+    assert sol.status is Status.OPTIMAL, sol.message
+    assert sol.stability_margin > 0
+    assert sol.stats["supervised_stop_seconds"] == {"a": 0.0, "b": 0.0}
+    # The common period holds for the rendered profiles.
+    for r in sol.robots:
+        assert r.laps_per_period * r.period == pytest.approx(sol.period, rel=1e-6)
+    assert np.isfinite(sol.predicted_max_field)
