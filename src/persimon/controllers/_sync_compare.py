@@ -8,7 +8,7 @@ included) from ``Z = 0``. The peak reported is the largest field over the run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -29,6 +29,7 @@ class Supervised:
     min_distance: float
     clearance: float
     seconds_to_plan: float
+    stats: dict[str, Any] = field(default_factory=dict)
 
 
 def supervised_run(scenario: Any, profiles: dict[str, SpeedProfile], duration: float,
@@ -69,9 +70,20 @@ def compare_schedules(scenario: Any, *, periods: float = 20.0) -> dict[str, Supe
     longest = max([sync.period or 0.0] + [r.period for s in (margin, avoid) for r in s.robots])
     D = periods * float(longest)
     by = {r.name: r.profile for r in sync.robots}
+    from persimon.avoidance import find_zones
+    from persimon.avoidance._supervisor import Supervisor
+    from persimon.errors import ScenarioError
+
+    try:  # the scenario's own starts, unless two of them lie inside one zone
+        Supervisor(find_zones(scenario)).run([r.name for r in scenario.robots],
+                                             [const[r.name] for r in scenario.robots],
+                                             [r.start for r in scenario.robots], 1e-3)
+    except ScenarioError:
+        scenario = with_solution_starts(scenario, sync)
     out = {
-        "synchronised": supervised_run(with_solution_starts(scenario, sync), by, D,
-                                       "synchronised (minmax)", t_sync),
+        "synchronised": replace(supervised_run(with_solution_starts(scenario, sync), by, D,
+                                               "synchronised (minmax)", t_sync),
+                                stats=dict(sync.stats)),
         "margin": supervised_run(scenario, {r.name: r.profile for r in margin.robots}, D,
                                  "independent margin", t_margin),
         "avoid": supervised_run(scenario, {r.name: r.profile for r in avoid.robots}, D,
