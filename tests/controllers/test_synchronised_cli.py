@@ -6,9 +6,9 @@ import json
 from pathlib import Path
 
 import pytest
-from avoidance.layouts import two_loops
 from typer.testing import CliRunner
 
+from avoidance.layouts import two_loops
 from persimon.cli import app
 from persimon.scenario import dump_scenario
 
