@@ -208,58 +208,50 @@ def build_rows(
     changed = 0
     p = problem.production
     if with_points:
+        # Every arc end of every robot and lap copy, once: [entries; exits] per robot, each
+        # reduced into [0, T) by whole periods (the shift goes into its T column).
+        base: list[int] = []
+        ev_blocks = []
+        for r, rp in enumerate(problem.robots):
+            a = np.asarray(rp.arcs.start, dtype=np.float64)
+            e = np.asarray(rp.arcs.end, dtype=np.float64)
+            m = layout.laps[r]
+            cp = np.repeat(np.arange(m), a.size)
+            ev_blocks.append(event_rows(layout, r, np.concatenate((np.tile(a, m), np.tile(e, m))),
+                                        np.concatenate((cp, cp))))
+            base.append(n_ev)
+            n_ev += 2 * a.size * m
+        E_ev = sps.csr_array(sps.vstack(ev_blocks, format="csr"))
+        vals_all = E_ev @ x
+        shift_all = -np.floor(vals_all / T)
+        red_all = vals_all + shift_all * T
+        blocks.append(sps.csr_array(E_ev + sps.csr_array(
+            (shift_all, (np.arange(n_ev), np.full(n_ev, layout.t_col))), shape=E_ev.shape)))
         for q in points:
-            ev_robot: list[int] = []
-            ev_s: list[float] = []
-            ev_copy: list[int] = []
-            ev_entry: list[bool] = []
-            ev_c: list[float] = []
-            ev_pair: list[int] = []
+            ids_in, ids_out, cons_l = [], [], []
             for r, rp in enumerate(problem.robots):
                 c = float(rp.consumption[q])
-                if c <= 0:
-                    continue
                 lo, hi = int(rp.arcs.indptr[q]), int(rp.arcs.indptr[q + 1])
-                for k in range(lo, hi):
-                    a, e = float(rp.arcs.start[k]), float(rp.arcs.end[k])
-                    for i in range(layout.laps[r]):
-                        ev_robot += [r, r]
-                        ev_s += [a, e]
-                        ev_copy += [i, i]
-                        ev_entry += [True, False]
-                        ev_c += [c, c]
-                        ev_pair += [len(ev_pair) // 2] * 2
-            if not ev_robot:
+                if c <= 0 or hi == lo:
+                    continue
+                Kr, m = int(np.asarray(rp.arcs.start).size), layout.laps[r]
+                idx = (np.arange(m)[:, None] * Kr + np.arange(lo, hi)[None, :]).ravel()
+                ids_in.append(base[r] + idx)
+                ids_out.append(base[r] + Kr * m + idx)
+                cons_l.append(np.full(idx.size, c))
+            if not ids_in:
                 continue
-            rob = np.asarray(ev_robot)
-            E = sps.vstack(
-                [
-                    event_rows(layout, r, np.asarray(ev_s)[rob == r], np.asarray(ev_copy)[rob == r])
-                    for r in np.unique(rob)
-                ],
-                format="csr",
-            )
-            # vstack grouped events by robot; regroup the metadata the same way.
-            perm = np.concatenate([np.flatnonzero(rob == r) for r in np.unique(rob)])
-            entry = np.asarray(ev_entry)[perm]
-            cons = np.asarray(ev_c)[perm]
-            pair = np.asarray(ev_pair)[perm]
-            vals = E @ x
-            shift = -np.floor(vals / T)
-            red = vals + shift * T
+            ev = np.concatenate(ids_in + ids_out)  # local: entries 0..K-1, then exits
+            K = ev.size // 2
             prev = state.point_rank.get(int(q)) if state is not None else None
-            rank = _ranks(red, T, prev)
+            rank = _ranks(red_all[ev], T, prev)
             if prev is not None and not np.array_equal(prev, rank):
                 changed += 1
             new.point_rank[int(q)] = rank
             twoK = rank.size
             by_rank = np.empty(twoK, dtype=np.intp)
             by_rank[rank] = np.arange(twoK)
-            gl = n_ev + by_rank  # global event index of each rank
-            # Shifts of the reduction go into the T column of each event's own row.
-            E = sps.csr_array(E + sps.csr_array(
-                (shift, (np.arange(twoK), np.full(twoK, layout.t_col))), shape=E.shape))
-            blocks.append(E)
+            gl = ev[by_rank]  # global event index of each rank
             # Cyclic order: x_{k+1} - x_k >= 0, x_0 + T - x_{2K-1} >= 0.
             nk = twoK
             rr = np.repeat(np.arange(nk), 2)
@@ -269,14 +261,10 @@ def build_rows(
             tt[-1] = 1.0
             order.add(rr, ee, vv, tt)
             # Intervals: entry rank, exit rank, wrap, consumption.
-            ints = np.flatnonzero(entry)
-            ex_of = np.empty(pair.max() + 1, dtype=np.intp)
-            ex_of[pair[~entry]] = np.flatnonzero(~entry)
-            ra = rank[ints]
-            re = rank[ex_of[pair[ints]]]
-            ci = cons[ints]
+            ra = rank[:K]
+            re = rank[K:]
+            ci = np.concatenate(cons_l)
             wrap = (re < ra).astype(np.intp)
-            K = ints.size
             # Window (u = exit of P, t = entry of Q), keys = shift * 2K + rank.
             u_key = re[:, None] * np.ones((1, K), dtype=np.intp)  # (P, Q)
             t_key = np.where(ra[None, :] > re[:, None], 0, 1) * twoK + ra[None, :]
@@ -301,12 +289,10 @@ def build_rows(
             coef = np.concatenate(
                 (np.full(K * K, pq), np.full(K * K, -pq), -c_sel, c_sel)
             )
-            ev = gl[keys % twoK]
             tsum = np.asarray(
                 np.bincount(wr, weights=coef * (keys // twoK), minlength=K * K), dtype=np.float64
             )
-            window.add(wr, ev, coef, tsum)
-            n_ev += twoK
+            window.add(wr, gl[keys % twoK], coef, tsum)
     for z in zones:
         starts, ends, who = [], [], []
         for r, s0, s1 in zip(z.robots, z.start, z.end, strict=True):
