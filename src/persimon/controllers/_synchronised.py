@@ -359,8 +359,13 @@ def solve_synchronised(
     min_margin: float = 0.0,
     constant: ConstantSpeedComparison | None = None,
     seeds: int = 4,
+    time_limit: float = 120.0,
 ) -> Solution:
     """Synchronised plan for ``objective`` ("minmax" or "margin"), certified (theory §8).
+
+    ``time_limit`` (s) bounds the search: once it has passed, no further start plan, lap vector
+    or LP step is begun (the first start plan is always carried through one LP step), and the
+    best certified plan so far is returned (``stats["time_limited"]``).
 
     Raises
     ------
@@ -368,6 +373,7 @@ def solve_synchronised(
         No common period fits the speed limits.
     """
     t0 = time.perf_counter()
+    deadline = t0 + float(time_limit)
     candidates = lap_candidates(problem, laps, LAP_CANDIDATES)
     bases = tuple(build_basis(r) for r in problem.robots)
     phis = [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
@@ -376,10 +382,14 @@ def solve_synchronised(
     best: tuple[SyncOutcome, Layout] | None = None
     failure = ""
     for m in candidates:
+        if best is not None and time.perf_counter() > deadline:
+            history.append({"stage": "time-limit"})
+            break
         layout = Layout.of(bases, m)
         history.append({"stage": "laps", "laps_per_period": list(m)})
         try:
-            out = _for_laps(problem, objective, layout, phis, specs, min_margin, seeds, history)
+            out = _for_laps(problem, objective, layout, phis, specs, min_margin, seeds, history,
+                            deadline)
         except InfeasibleError as e:
             failure = str(e)
             continue
@@ -398,11 +408,15 @@ def solve_synchronised(
 def _for_laps(
     problem: ControlProblem, objective: str, layout: Layout, phis: Sequence[sps.csr_array],
     specs: Sequence[ZoneSpec], min_margin: float, seeds: int, history: list[dict[str, Any]],
+    deadline: float,
 ) -> SyncOutcome:
     """The best certified plan for one vector of laps per period."""
     start_plans: list[tuple[float, Plan]] = []
     fast_plans: list[tuple[float, Plan]] = []
     for k in range(seeds):
+        if start_plans and time.perf_counter() > deadline:
+            history.append({"stage": "time-limit"})
+            break
         sd = _seed(layout, specs, k)
         _, _, plan, B, iters = margin_plan(problem, layout, phis, specs, sd)
         if plan is not None:
@@ -432,11 +446,14 @@ def _for_laps(
     widest = max(start_plans, key=lambda bp: bp[0])
     starts_in = [*sorted(fast_plans, key=lambda tp: tp[0]), widest]
     for key, plan in starts_in:
+        if best is not None and time.perf_counter() > deadline:
+            history.append({"stage": "time-limit"})
+            break
         tag = round(key, 9)
         if tag in tried:
             continue
         tried.add(tag)
-        out = _minmax_run(problem, layout, phis, specs, plan, min_margin, history)
+        out = _minmax_run(problem, layout, phis, specs, plan, min_margin, history, deadline)
         if out is not None and (best is None or out.peak < best.peak):
             best = out
     if best is None:
@@ -467,6 +484,7 @@ def _supervised_stops(problem: ControlProblem, out: SyncOutcome, zones: Sequence
 def _minmax_run(
     problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
     specs: Sequence[ZoneSpec], start: Plan, min_margin: float, history: list[dict[str, Any]],
+    deadline: float,
 ) -> SyncOutcome | None:
     """Iterate orders → LP → certify from ``start`` while the certified peak falls."""
     profiles, starts, peak = certify(problem, layout, start)
@@ -477,7 +495,10 @@ def _minmax_run(
     cur = SyncOutcome(start, profiles, starts, peak, peak)
     state: OrderState | None = None
     stalls = 0
-    for _ in range(MAX_LPS):
+    for step in range(MAX_LPS):
+        if step and time.perf_counter() > deadline:
+            history.append({"stage": "time-limit"})
+            break
         t1 = time.perf_counter()
         st, _, plan, z, state, changed, iters = minmax_plan(
             problem, layout, phis, specs, cur.plan, state, min_margin)
@@ -532,6 +553,7 @@ def _solution(
         "seconds": seconds,
         "basis_sizes": [b.size for b in layout.bases],
         "supervised_stop_seconds": stops,
+        "time_limited": any(h.get("stage") == "time-limit" for h in history),
     }
     status, message = Status.OPTIMAL, "verified (synchronised: certified by exact simulation)"
     if any(v > 0 for v in stops.values()):
