@@ -44,6 +44,8 @@ PROGRESS = 1e-6
 LAP_CANDIDATES = 3
 #: Phases tried per robot by the greedy start.
 PHASE_GRID = 240
+#: Largest number of zone-order moves tried per lap vector.
+MAX_SWAPS = 8
 #: Largest number of LP solves of one minmax run.
 MAX_LPS = 30
 
@@ -462,6 +464,69 @@ def _for_laps(
             "units/s (--min-margin) with conflict-free zones; lower --min-margin"
         )
         raise InfeasibleError(msg)
+    return _swap_moves(problem, layout, phis, specs, best, min_margin, history, deadline)
+
+
+def _occupancies(layout: Layout, plan: Plan, z: ZoneSpec) -> list[tuple[int, float, float]]:
+    """(robot, start, end) of every occupancy of zone ``z`` in ``plan``, start in [0, T)."""
+    out = []
+    T = plan.period
+    for r, s0, s1 in zip(z.robots, z.start, z.end, strict=True):
+        b, a, m = layout.bases[r], plan.alphas[r], layout.laps[r]
+        t0 = float(plan.thetas[r]) + float((b.integrate([0.0], [s0]) @ a)[0])
+        d = float((b.integrate([s0], [s1]) @ a)[0])
+        for i in range(m):
+            st = (t0 + i * T / m) % T
+            out.append((r, st, st + d))
+    return sorted(out, key=lambda o: o[1])
+
+
+def _swap_moves(
+    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], best: SyncOutcome, min_margin: float,
+    history: list[dict[str, Any]], deadline: float,
+) -> SyncOutcome:
+    """Zone-order moves (theory §8, step 4): let one robot pass its successor in a zone.
+
+    For every zone and every pair of neighbouring occupancies of different robots, shift the
+    first robot's phase to just after the second's exit, rebuild a start plan for the new
+    orders (shortest period) and iterate; a move is kept only if its certified peak is lower.
+    First improvement, repeated until no move helps, :data:`MAX_SWAPS` moves are tried, or time
+    is up.
+    """
+    tried = 0
+    improved = True
+    while improved and tried < MAX_SWAPS:
+        improved = False
+        T = best.plan.period
+        moves = []
+        for z in specs:
+            occ = _occupancies(layout, best.plan, z)
+            for k in range(len(occ)):
+                (ra, sa, _), (rb, sb, eb) = occ[k], occ[(k + 1) % len(occ)]
+                if ra != rb:
+                    end_b = eb if sb >= sa else eb + T
+                    g = z.gap[(min(ra, rb), max(ra, rb))]
+                    moves.append((ra, end_b + g - sa))
+        for r, delta in moves:
+            if tried >= MAX_SWAPS or time.perf_counter() > deadline:
+                return best
+            tried += 1
+            th = best.plan.thetas.copy()
+            th[r] += delta
+            th -= th[0]
+            cand = Plan(best.plan.alphas, th, T)
+            _, _, start, _, _ = fast_plan(problem, layout, phis, specs, cand, min_margin)
+            if start is None:
+                history.append({"stage": "swap", "robot": r, "status": "infeasible"})
+                continue
+            out = _minmax_run(problem, layout, phis, specs, start, min_margin, history, deadline)
+            history.append({"stage": "swap", "robot": r,
+                            "peak": None if out is None else out.peak})
+            if out is not None and out.peak < best.peak * (1 - PROGRESS):
+                best = out
+                improved = True
+                break
     return best
 
 
