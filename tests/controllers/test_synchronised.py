@@ -150,3 +150,20 @@ def test_margin_synchronised_is_conflict_free_and_stable() -> None:
     for r in sol.robots:
         assert r.laps_per_period * r.period == pytest.approx(sol.period, rel=1e-6)
     assert np.isfinite(sol.predicted_max_field)
+
+
+def test_scenario_laps_per_period_and_time_limit() -> None:
+    import dataclasses
+
+    sc = two_loops()
+    fixed = dataclasses.replace(
+        sc, robots=tuple(dataclasses.replace(r, laps_per_period=2) for r in sc.robots)
+    )
+    # A zero time limit still carries the first start plan through one LP step.
+    sol = solve(fixed, "minmax", time_limit=0.0)
+    assert sol.status is Status.OPTIMAL, sol.message
+    assert [r.laps_per_period for r in sol.robots] == [2, 2]
+    assert sol.stats["time_limited"]
+    for r in sol.robots:
+        assert 2 * r.period == pytest.approx(sol.period, rel=1e-6)
+    assert sol.stats["supervised_stop_seconds"] == {"a": 0.0, "b": 0.0}

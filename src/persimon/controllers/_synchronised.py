@@ -430,7 +430,7 @@ def _for_laps(
                 fast_plans.append((T, fplan))
                 history.append({"stage": "start-fast", "seed": k, "period": T,
                                 "lp_iterations": iters})
-    if not start_plans:
+    if not start_plans and not (objective == "minmax" and fast_plans):
         names = ", ".join(f"{z.id}" for z in specs) or "none"
         msg = (
             "no conflict-free synchronised plan found within the speed limits (zones "
@@ -445,8 +445,9 @@ def _for_laps(
     best: SyncOutcome | None = None
     # Distinct starts only (seeds often agree): the fastest plans, then the widest margin.
     tried: set[float] = set()
-    widest = max(start_plans, key=lambda bp: bp[0])
-    starts_in = [*sorted(fast_plans, key=lambda tp: tp[0]), widest]
+    # (A zero minimum speed can leave the margin LP without a finite period: fast plans only.)
+    widest = [max(start_plans, key=lambda bp: bp[0])] if start_plans else []
+    starts_in = [*sorted(fast_plans, key=lambda tp: tp[0]), *widest]
     for key, plan in starts_in:
         if best is not None and time.perf_counter() > deadline:
             history.append({"stage": "time-limit"})
