@@ -23,6 +23,11 @@ def demo_command(
     progress: Annotated[
         bool, typer.Option("--progress/--no-progress", help="Progress bar on stderr.")
     ] = True,
+    synchronised: Annotated[
+        bool,
+        typer.Option("--synchronised", help="Also plan the synchronised minmax schedule (one "
+                     "common period, conflict-free zones) and add it as a third column."),
+    ] = False,
 ) -> None:
     """Run the demo: three robots with heterogeneous footprints over a production map with
     hot spots, solved for the maximum stability margin and simulated at the optimal and at
@@ -32,5 +37,5 @@ def demo_command(
 
     from persimon.demo import run_demo
 
-    result = run_demo(out, quick=quick, progress=progress)
+    result = run_demo(out, quick=quick, progress=progress, synchronised=synchronised)
     Console(width=max(100, Console().width)).print(result.summary_table())

@@ -67,6 +67,12 @@ class DemoResult:
         Every file written, by role.
     seconds : dict of str to float
         Wall-clock time of each stage.
+    synchronised : Solution or None
+        With ``run_demo(synchronised=True)``: the synchronised minmax plan (theory §8).
+    sim_synchronised : SimulationResult or None
+        Its supervised exact run from its own start positions.
+    stops_synchronised : dict of str to tuple of Stop
+        The supervisor's waits in that run (none for a conflict-free plan).
     """
 
     out_dir: Path
@@ -78,6 +84,9 @@ class DemoResult:
     stops_constant: dict[str, tuple[Any, ...]] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
+    synchronised: Any = None
+    sim_synchronised: Any = None
+    stops_synchronised: dict[str, tuple[Any, ...]] = field(default_factory=dict)
 
     @property
     def margin_optimal(self) -> float:
@@ -89,11 +98,11 @@ class DemoResult:
         """Stability margin at constant maximum speed (field units/s)."""
         return float(self.solution.constant_speed.stability_margin)
 
-    def summary_rows(self) -> list[tuple[str, str, str]]:
-        """(quantity, optimal, constant max speed) rows of the summary table."""
+    def summary_rows(self) -> list[tuple[str, ...]]:
+        """(quantity, optimal, constant max speed[, synchronised]) rows of the summary table."""
         sol = self.solution
         cs = sol.constant_speed
-        rows = [
+        rows: list[tuple[str, ...]] = [
             (
                 "stability margin (field units/s)",
                 f"{self.margin_optimal:.4g}",
@@ -130,7 +139,18 @@ class DemoResult:
                 waits(self.stops_constant),
             )
         )
-        return rows
+        sync, ssim = self.synchronised, self.sim_synchronised
+        if sync is None or ssim is None:
+            return rows
+        third = [
+            f"{float(sync.stability_margin):.4g}",
+            f"{ssim.peak_field:.4g}",
+            f"{float(np.max(ssim.final_field)):.4g}",
+            *(f"{r.period:.4g} ({r.laps_per_period} per {sync.period:.4g} s)"
+              for r in sync.robots),
+            waits(self.stops_synchronised),
+        ]
+        return [(*row, x) for row, x in zip(rows, third, strict=True)]
 
     def summary_table(self) -> Any:
         """A :class:`rich.table.Table` of the results and the files written."""
@@ -144,12 +164,16 @@ class DemoResult:
         t.add_column("quantity")
         t.add_column("optimal speeds", justify="right")
         t.add_column("constant max speed", justify="right")
+        pad: tuple[str, ...] = ("",)
+        if self.synchronised is not None:
+            t.add_column("synchronised", justify="right")
+            pad = ("", "")
         for row in self.summary_rows():
             t.add_row(*row)
         t.add_section()
         for role, path in self.files.items():
-            t.add_row(f"wrote {role}", str(path), "")
-        t.add_row("total time (s)", f"{sum(self.seconds.values()):.1f}", "")
+            t.add_row(f"wrote {role}", str(path), *pad)
+        t.add_row("total time (s)", f"{sum(self.seconds.values()):.1f}", *pad)
         return t
 
 
@@ -192,6 +216,8 @@ def run_demo(
     quick: bool = False,
     progress: bool = True,
     laps: float = 8.0,
+    synchronised: bool = False,
+    synchronised_time_limit: float = 60.0,
 ) -> DemoResult:
     """Run the whole demo and write every output into ``out_dir``.
 
@@ -213,6 +239,12 @@ def run_demo(
         Progress bar while rendering the animation.
     laps : float
         Simulated time in periods of the slowest optimal robot.
+    synchronised : bool
+        Also plan the synchronised minmax schedule (one common period, planned phases,
+        conflict-free zones; theory §8), run it under the supervisor from its own start
+        positions for the same time, and add it as a third column of the summary.
+    synchronised_time_limit : float
+        Search time limit of that plan (s).
 
     Returns
     -------
@@ -353,6 +385,34 @@ def run_demo(
         title="persimon demo report",
     )
     lap("report")
+    sync = sim_sync = None
+    stops_sync: dict[str, tuple[Any, ...]] = {}
+    if synchronised:
+        from persimon.controllers import with_solution_starts
+
+        sync = solve(scenario, "minmax", schedule="synchronised",
+                     time_limit=synchronised_time_limit)
+        if sync.status is not Status.OPTIMAL:
+            msg = (
+                f"the demo's synchronised plan ended with status {sync.status.value} "
+                f"({sync.message}); expected a certified plan"
+            )
+            raise SolverError(msg)
+        files["solution (synchronised)"] = Path(
+            write_solution(sync, out / "solution_synchronised.json")
+        )
+        moved = with_solution_starts(scenario, sync)
+        sprof = {r.name: r.profile for r in sync.robots}
+        motion_sync: Any = sync
+        if zones:
+            run_sync = supervise(moved, sprof, duration, zones=zones)
+            motion_sync, stops_sync = run_sync.trajectories, dict(run_sync.stops)
+        sim_sync = simulate(moved, motion_sync, duration, samples=600)
+        files["simulation (synchronised)"] = write_simulation(
+            out / "simulation_synchronised.json", sim_sync
+        )
+        lap("synchronised")
     return DemoResult(
-        out, scenario, solution, sim_opt, sim_const, stops_opt, stops_const, files, seconds
+        out, scenario, solution, sim_opt, sim_const, stops_opt, stops_const, files, seconds,
+        sync, sim_sync, stops_sync,
     )
