@@ -167,3 +167,14 @@ def test_scenario_laps_per_period_and_time_limit() -> None:
     for r in sol.robots:
         assert 2 * r.period == pytest.approx(sol.period, rel=1e-6)
     assert sol.stats["supervised_stop_seconds"] == {"a": 0.0, "b": 0.0}
+
+
+def test_acceleration_limits_are_refused_not_ignored() -> None:
+    from persimon.errors import InputError
+
+    a = arcs(10.0, [[(2.0, 3.0)]])
+    lim = {"max_accel": np.array([0.5]), "max_decel": np.array([0.5])}
+    pb = problem(0.2, [robot("a", a, 2.0, 0.25, 1.0, **lim),
+                       robot("b", a, 2.0, 0.25, 1.0, index=1, **lim)])
+    with pytest.raises(InputError, match="does not model acceleration limits"):
+        solve(pb, "minmax")
