@@ -131,7 +131,7 @@ def test_minmax_aligned_is_no_worse_than_rectangular() -> None:
 
 
 def test_minmax_independent_refuses_several_robots() -> None:
-    # Several robots need the synchronised schedule (the default there, theory §11).
+    # Several robots need the synchronised schedule (the default there, theory §12).
     a = arcs(10.0, [[(2.0, 5.0)]])
     pb = problem(0.3, [robot("a", a, 2.0, 0.5, 2.0), robot("b", a, 2.0, 0.5, 2.0, index=1)])
     with pytest.raises(InputError, match="use --schedule synchronised or --objective margin"):

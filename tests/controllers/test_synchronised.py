@@ -1,4 +1,4 @@
-"""Synchronised plans (theory §11): exact rows, hand-derived optima, conflict-free crossings."""
+"""Synchronised plans (theory §12): exact rows, hand-derived optima, conflict-free crossings."""
 
 from __future__ import annotations
 

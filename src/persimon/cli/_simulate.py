@@ -280,7 +280,7 @@ def _laps_driven(result: Any) -> str:
 
 def _load_profiles(path: Path, scenario: Any) -> tuple[dict[str, Any], dict[str, Any], Any]:
     """Cell profiles and driven motions (with acceleration ramps) by robot name, and the
-    scenario with the solution's start positions (a synchronised plan's phases, theory §11)."""
+    scenario with the solution's start positions (a synchronised plan's phases, theory §12)."""
     from persimon.controllers import load_solution, with_solution_starts
 
     sol = load_solution(path, scenario)

@@ -1,4 +1,4 @@
-"""Laps per common period for synchronised plans (theory §11, "Laps per period").
+"""Laps per common period for synchronised plans (theory §12, "Laps per period").
 
 Robot ``r`` doing ``m_r`` laps per period ``T`` needs ``T`` in
 ``[m_r T_min,r, m_r T_max,r]`` with ``T_min,r = Σ λ / v_max`` and ``T_max,r = Σ λ / v_min``
@@ -55,7 +55,7 @@ def _no_common_period(problem: ControlProblem, laps: Sequence[int], given: bool)
 def choose_laps(
     problem: ControlProblem, given: Sequence[int | None] | None = None
 ) -> tuple[int, ...]:
-    """Laps per period of every robot: ``given`` where set, else chosen (theory §11).
+    """Laps per period of every robot: ``given`` where set, else chosen (theory §12).
 
     Automatic choice, over ``1 <= m_r <= MAX_AUTO_LAPS`` with greatest common divisor 1 and
     intersecting period ranges: the spread ``σ = max m_r T_min,r / min m_r T_min,r`` (how much

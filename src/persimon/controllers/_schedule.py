@@ -1,4 +1,4 @@
-"""Schedules: how the robots' periods relate, looked up by name (theory §11).
+"""Schedules: how the robots' periods relate, looked up by name (theory §12).
 
 ``independent``: every robot its own period, no timing shared (the §4 LPs in ``_solve.py``).
 ``synchronised``: one common period and planned phases, conflict-free zones
@@ -44,7 +44,7 @@ def gaps_of(scenario: Any) -> dict[tuple[str, str], float]:
     The occupancy already starts at the stop point, one braking distance before the entry, so
     the next robot enters at least the braking time (braking distance at ``v_max`` plus the
     latency) after the previous one left; the gap adds one more latency of timing slack
-    (theory §11).
+    (theory §12).
     """
     av = scenario.avoidance
     given = getattr(av, "min_gap", None)

@@ -146,7 +146,7 @@ class Solution:
         Solver statistics (seconds, rounds, rows used, iterations).
     schedule : str
         ``"independent"`` (every robot its own period) or ``"synchronised"`` (one common
-        period, phases planned; theory §11).
+        period, phases planned; theory §12).
     period : float or None
         The common period ``T`` (s) of a synchronised plan.
     """
@@ -480,7 +480,7 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
 def with_solution_starts(scenario: Any, solution: Solution | None) -> Any:
     """The scenario with each robot's ``start`` replaced by the solution's, where it has one.
 
-    A synchronised plan (theory §11) is only conflict-free and only has its certified peak from
+    A synchronised plan (theory §12) is only conflict-free and only has its certified peak from
     the start positions it was planned for; every consumer of a solution (simulate, animate,
     report, run) runs from these.
     """

@@ -114,7 +114,7 @@ def solve(
         guaranteed figure (``stats["nominal_margin"]`` holds the margin without waiting).
     schedule : {"independent", "synchronised"}, optional
         ``synchronised`` (default for minmax with >= 2 robots): one common period, planned
-        phases, conflict-free zones (theory §11; ``schedule_options``: ``zones``, ``min_gap``,
+        phases, conflict-free zones (theory §12; ``schedule_options``: ``zones``, ``min_gap``,
         ``laps``, ``seeds``). One robot always uses the §4 LP.
 
     then : {"smooth", "fastest", "none"}
@@ -171,7 +171,7 @@ def solve(
         problem = dataclasses.replace(problem, waiting=waiting_array(problem, waiting_per_lap))
     sched = resolve_schedule(objective, len(problem.robots), schedule)
     if sched != "independent":
-        # Schedules other than independent own their LPs, certificate and Solution (§11).
+        # Schedules other than independent own their LPs, certificate and Solution (§12).
         if waiting_per_lap is not None:
             msg = "waiting_per_lap applies to --schedule independent only (synchronised plans "
             msg += "never wait)"

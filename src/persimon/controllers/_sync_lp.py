@@ -1,4 +1,4 @@
-r"""The LPs of synchronised plans for fixed event orders (theory §11).
+r"""The LPs of synchronised plans for fixed event orders (theory §12).
 
 Columns of the minmax LP: ``[α_1 (J_1), ..., α_n (J_n), θ_1..θ_n, T, Z̄]``. Every event is the
 time at which robot ``r`` passes unwrapped arc length ``s`` in lap copy ``i``, plus ``k`` periods:
@@ -7,7 +7,7 @@ time at which robot ``r`` passes unwrapped arc length ``s`` in lap copy ``i``, p
 
 linear and homogeneous in ``(α, θ, T)`` (``Λ_r α_r = T/m_r`` replaces whole laps, so a row
 never holds a full lap of cells). For fixed cyclic orders of the events at every point and in
-every zone, the window rows are exact (theory §11) and the zone rows keep the occupancy intervals
+every zone, the window rows are exact (theory §12) and the zone rows keep the occupancy intervals
 of different robots apart by the gap ``g``.
 """
 
@@ -129,7 +129,7 @@ class OrderState:
 
 
 def _ranks(values: FloatArray, period: float, previous: IntArray | None) -> IntArray:
-    """Order of reduced event times; near-ties go against the previous order (theory §11)."""
+    """Order of reduced event times; near-ties go against the previous order (theory §12)."""
     tol = 1e-7 * period
     key = values.copy()
     if previous is not None and previous.size == values.size:
@@ -197,7 +197,7 @@ def build_rows(
     *,
     with_points: bool = True,
 ) -> tuple[OrderRows, OrderState]:
-    """Read the event orders of ``plan`` and build the rows that fix them (theory §11)."""
+    """Read the event orders of ``plan`` and build the rows that fix them (theory §12)."""
     x = plan_vector(layout, plan)
     T = plan.period
     blocks: list[sps.csr_array] = []

@@ -1,4 +1,4 @@
-"""The ``synchronised`` schedule: one common period, optimised phases (theory §11).
+"""The ``synchronised`` schedule: one common period, optimised phases (theory §12).
 
 ``solve_synchronised`` reads the event orders of a start plan, solves the LP of
 :mod:`persimon.controllers._sync_lp` for those orders, certifies the plan's peak by exact
@@ -105,7 +105,7 @@ def certify(
     """Profiles, start arc lengths (m) and the exact steady-state peak of ``plan``.
 
     One period from ``Z = 0`` reaches the periodic state (windows longer than ``T`` never win,
-    theory §11), so the peak over the following period, simulated exactly, is the peak.
+    theory §12), so the peak over the following period, simulated exactly, is the peak.
     """
     from persimon.sim._events import integrate
 
@@ -253,7 +253,7 @@ def margin_plan(
     problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
     zones: Sequence[ZoneSpec], seed: Plan,
 ) -> tuple[Status, str, Plan | None, float, int]:
-    """Largest margin over plans with the zone orders of ``seed`` (Charnes–Cooper, §11)."""
+    """Largest margin over plans with the zone orders of ``seed`` (Charnes–Cooper, §12)."""
     rows, _ = build_rows(problem, layout, seed, zones, np.zeros(0, dtype=np.intp), None,
                          with_points=False)
     const = rows.zone[:, [layout.t_col]].toarray().ravel()
@@ -319,7 +319,7 @@ def minmax_plan(
     problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
     zones: Sequence[ZoneSpec], ref: Plan, state: OrderState | None, min_margin: float,
 ) -> tuple[Status, str, Plan | None, float, OrderState, int, int]:
-    """The minmax LP for the point and zone orders of ``ref`` (theory §11)."""
+    """The minmax LP for the point and zone orders of ``ref`` (theory §12)."""
     mask = counted_points(problem)
     pts = np.flatnonzero(mask & (problem.production > 0))
     rows, new_state = build_rows(problem, layout, ref, zones, pts, state)
@@ -363,7 +363,7 @@ def solve_synchronised(
     seeds: int = 4,
     time_limit: float = 120.0,
 ) -> Solution:
-    """Synchronised plan for ``objective`` ("minmax" or "margin"), certified (theory §11).
+    """Synchronised plan for ``objective`` ("minmax" or "margin"), certified (theory §12).
 
     ``time_limit`` (s) bounds the search: once it has passed, no further start plan, lap vector
     or LP step is begun (the first start plan is always carried through one LP step), and the
@@ -487,7 +487,7 @@ def _swap_moves(
     specs: Sequence[ZoneSpec], best: SyncOutcome, min_margin: float,
     history: list[dict[str, Any]], deadline: float,
 ) -> SyncOutcome:
-    """Zone-order moves (theory §11, step 4): let one robot pass its successor in a zone.
+    """Zone-order moves (theory §12, step 4): let one robot pass its successor in a zone.
 
     For every zone and every pair of neighbouring occupancies of different robots, shift the
     first robot's phase to just after the second's exit, rebuild a start plan for the new

@@ -68,7 +68,7 @@ class DemoResult:
     seconds : dict of str to float
         Wall-clock time of each stage.
     synchronised : Solution or None
-        With ``run_demo(synchronised=True)``: the synchronised minmax plan (theory §11).
+        With ``run_demo(synchronised=True)``: the synchronised minmax plan (theory §12).
     sim_synchronised : SimulationResult or None
         Its supervised exact run from its own start positions.
     stops_synchronised : dict of str to tuple of Stop
@@ -241,7 +241,7 @@ def run_demo(
         Simulated time in periods of the slowest optimal robot.
     synchronised : bool
         Also plan the synchronised minmax schedule (one common period, planned phases,
-        conflict-free zones; theory §11), run it under the supervisor from its own start
+        conflict-free zones; theory §12), run it under the supervisor from its own start
         positions for the same time, and add it as a third column of the summary.
     synchronised_time_limit : float
         Search time limit of that plan (s).

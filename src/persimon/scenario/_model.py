@@ -122,7 +122,7 @@ class AvoidanceSettings:
         Time between deciding to stop and starting to brake, seconds (default 0.1).
     min_gap : float or None
         Time gap (s) a synchronised plan keeps between two robots' zone occupancies (from
-        stop point to exit); None: ``reaction_latency`` (theory §11).
+        stop point to exit); None: ``reaction_latency`` (theory §12).
     """
 
     safety_distance: float = 0.1
@@ -154,7 +154,7 @@ class Robot:
     body_radius : float
         Radius of the robot's body for collision avoidance, metres.
     laps_per_period : int or None
-        Laps per common period of a synchronised plan (theory §11); None: chosen by the solver.
+        Laps per common period of a synchronised plan (theory §12); None: chosen by the solver.
     """
 
     name: str
