@@ -43,11 +43,12 @@ def test_one_robot_rows_reproduce_todays_minmax(k: int) -> None:
     # One robot, m = 1, no zones: the order rows are implied and the window rows are those of
     # §4.2, so the synchronised LP must land on today's optimum (independent code path).
     pb = _one_robot_cases()[k]
-    ref = solve(pb, "minmax")
-    assert ref.status is Status.OPTIMAL
-    # The public entry keeps today's LP for one robot, bit for bit.
+    # The public entry keeps today's LP (and its second stage) for one robot, bit for bit.
     same = solve(pb, "minmax", schedule="synchronised")
-    assert same.predicted_max_field == ref.predicted_max_field
+    assert same.predicted_max_field == solve(pb, "minmax").predicted_max_field
+    # The first-stage optimum itself (no second stage trading peak within the gap).
+    ref = solve(pb, "minmax", then="none")
+    assert ref.status is Status.OPTIMAL
     sync = solve_synchronised(pb, "minmax")
     assert sync.status is Status.OPTIMAL, sync.message
     assert sync.predicted_max_field == pytest.approx(ref.predicted_max_field, rel=1e-9, abs=1e-9)
