@@ -215,5 +215,6 @@ def test_unwritable_output_exit_2(tmp_path: Path) -> None:
     out = blocker / "cov.json"  # a file where a folder should be
     code, _, stderr = _run("coverage", str(_scenario(tmp_path, MINIMAL)), "-o", str(out))
     assert code == 2
-    assert stderr.startswith(f"persimon: error: cannot write the coverage file {out}: ")
+    assert stderr.startswith(f"persimon: error: --output {out}: ")
+    assert f"{blocker} is a file, not a folder" in stderr
     assert stderr.count("\n") == 1

@@ -84,7 +84,7 @@ def test_options_initial_true_random_npz(files: Path) -> None:
 @pytest.mark.parametrize(("extra", "message"), [
     (["--duration", "-1"], "--duration must be a time > 0"),
     (["--duration", "10", "--samples", "50"], "--samples must be >= 200"),
-    (["--duration", "10", "--initial-field", "nope.csv"], "initial-field: file nope.csv"),
+    (["--duration", "10", "--initial-field", "nope.csv"], "--initial-field nope.csv: not found"),
     (["--duration", "10", "--true-production", "scale:x"], "scale needs a number"),
     (["--duration", "10", "--initial-field", "-2"], "initial field at points[0]"),
 ])
@@ -136,7 +136,8 @@ def test_unwritable_npz_folder_exits_2_and_writes_no_json(files: Path) -> None:
                "--duration", "20", "-o", str(out), "--npz", str(files / "blocker" / "s.npz"),
                "--no-progress")
     assert res.exit_code == 2, res.output
-    assert res.stderr.startswith("persimon: error: cannot write the --npz folder ")
+    assert res.stderr.startswith("persimon: error: --npz ")
+    assert "blocker is a file, not a folder" in res.stderr
     assert res.stderr.count("\n") == 1
     assert not out.exists()
 
@@ -147,7 +148,8 @@ def test_unwritable_output_exits_2_without_traceback(files: Path) -> None:
     res = _run(str(files / "sc.yaml"), "--solution", str(files / "sol.json"),
                "--duration", "20", "-o", str(out), "--no-progress")
     assert res.exit_code == 2, res.output
-    assert res.stderr.startswith("persimon: error: cannot write the output folder ")
+    assert res.stderr.startswith("persimon: error: --output ")
+    assert "blocker is a file, not a folder" in res.stderr
     assert res.stderr.count("\n") == 1
 
 

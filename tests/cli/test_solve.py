@@ -177,7 +177,8 @@ def test_unwritable_output_exits_2_without_traceback(tmp_path: Path) -> None:
     out = tmp_path / "blocker" / "sol.json"
     res = CliRunner().invoke(app, ["solve", str(sc), "-o", str(out)])
     assert res.exit_code == 2, res.output
-    assert res.stderr.startswith("persimon: error: cannot write the output folder ")
+    assert res.stderr.startswith("persimon: error: --output ")
+    assert "blocker is a file, not a folder" in res.stderr
     assert res.stderr.count("\n") == 1
 
 

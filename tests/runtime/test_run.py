@@ -138,13 +138,14 @@ def test_run_with_an_unwritable_output_exits_2_at_once(tmp_path: Path, which: st
     # A plain file where a folder should be. The log used to be opened after the monitor's
     # Zenoh session: the OSError was a traceback and the open session kept the process alive.
     (tmp_path / "blocker").write_text("")
-    bad = tmp_path / "blocker" / "out.json"
+    bad = tmp_path / "blocker" / ("out.jsonl" if which == "--log" else "out.json")
     log = bad if which == "--log" else tmp_path / "run.jsonl"
     extra = [] if which == "--log" else ["--replay-out", str(bad)]
     p = subprocess.run([sys.executable, "-m", "persimon", "run", str(CHAIN), "--solution",
                         str(CHAIN_SOL), "--duration", "5", "--log", str(log), *extra,
                         "--no-live"], capture_output=True, text=True, timeout=30)
     assert p.returncode == 2, p.stderr
-    assert p.stderr.startswith("persimon: error: cannot write the ")
+    assert p.stderr.startswith(f"persimon: error: {which} ")
+    assert "blocker is a file, not a folder" in p.stderr
     assert p.stderr.count("\n") == 1
     assert not (tmp_path / "run.jsonl").exists()

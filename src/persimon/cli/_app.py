@@ -84,6 +84,15 @@ def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
                 line = " ".join(str(e).split())
                 print(f"persimon: error: {line}", file=sys.stderr)
                 raise typer.Exit(exit_code_for(e)) from None
+            except MemoryError:
+                # The options that decide allocations are checked before allocating
+                # (docs/limits.md); what is left is an input too large for this machine.
+                print(
+                    f"persimon: error: {fn.__name__.removesuffix('_command')}: out of memory; "
+                    "the inputs are too large for this machine (docs/limits.md)",
+                    file=sys.stderr,
+                )
+                raise typer.Exit(2) from None
 
         app.command(*args, **kwargs)(wrapper)
         return fn

@@ -10,6 +10,7 @@ import typer
 
 from persimon._io import write_json
 from persimon.cli._app import check_suffix, command
+from persimon.cli._checks import check_inputs, check_outputs, scenario_fields
 
 __all__ = ["coverage", "coverage_document"]
 
@@ -48,15 +49,19 @@ def coverage(
     with production that no robot covers, or whose covering consumption is not above its
     production). Nothing is written on error.
     """
+    check_suffix(output, (".json",))
+    check_inputs({"scenario file": scenario})
+    check_outputs({"--output": output}, {"scenario file": scenario})
+
     from rich.console import Console
     from rich.table import Table
 
     from persimon.scenario import check_coverable, load_scenario
 
-    check_suffix(output, (".json",))
     sc = load_scenario(scenario)
-    check_coverable(sc)
-    doc = coverage_document(sc)
+    with scenario_fields(scenario):
+        check_coverable(sc)
+        doc = coverage_document(sc)
     # Compact JSON: one arc list per point and robot grows quickly with the number of points.
     write_json(output, doc, indent=None, what="coverage file")
 

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from persimon.cli._app import command
+from persimon.errors import InputError
 
 __all__ = ["demo_command"]
 
@@ -28,6 +29,14 @@ def demo_command(
     hot spots, solved for the maximum stability margin and simulated at the optimal and at
     constant maximum speed; writes the scenario, solution, simulations, figures, animation
     (GIF, MP4) and report.html into OUT and prints a summary."""
+    from persimon._io import check_writable
+
+    if out.exists() and not out.is_dir():
+        msg = f"--out {out}: exists and is not a directory; give a directory to write into"
+        raise InputError(msg)
+    # The folder is created (with its parents) and checked before the long pipeline runs.
+    check_writable(out, "--out folder")
+
     from rich.console import Console
 
     from persimon.demo import run_demo

@@ -11,10 +11,26 @@ from typing import Annotated
 import typer
 
 from persimon.cli._app import check_suffix, command
+from persimon.cli._checks import (
+    check_endpoints,
+    check_inputs,
+    check_number,
+    check_outputs,
+    check_port,
+    check_session,
+)
+from persimon.errors import InputError
 
 __all__ = ["agent_command", "clear_zone_command", "replay_command", "run_command"]
 
 _EP = "Zenoh endpoint, e.g. tcp/127.0.0.1:7447 (repeatable; default: the loopback mesh)."
+
+
+def _check_rates(speedup: float, drop: float, duplicate: float, delay: float) -> None:
+    check_number("--speedup", speedup, low=0.0, low_open=True, high=1e6)
+    check_number("--drop", drop, low=0.0, high=1.0)
+    check_number("--duplicate", duplicate, low=0.0, high=1.0)
+    check_number("--delay", delay, low=0.0, unit="s")
 
 
 @command("agent")
@@ -77,6 +93,24 @@ def agent_command(
 
     Prints a one-line JSON summary (laps, zone entries, waiting, tracking error) at the end.
     """
+    _check_rates(speedup, drop, duplicate, delay)
+    check_number("--duration", duration, low=0.0, low_open=True, unit="s", allow_inf=True)
+    check_number("--epoch", epoch, unit="s")
+    check_number("--start", start, low=0.0, unit="m")
+    check_number("--tracking-margin", tracking_margin, low=0.0, unit="m")
+    check_number("--lease", lease, low=0.0, low_open=True, unit="s")
+    check_number("--retry", retry, low=0.0, low_open=True, unit="s")
+    check_number("--request-lead", request_lead, low=0.0, unit="s")
+    check_port("--base-port", base_port)
+    check_session("--session", session)
+    check_endpoints("--listen", listen)
+    check_endpoints("--connect", connect)
+    if not robot.strip():
+        msg = "--robot must name a robot of the scenario (got an empty name)"
+        raise InputError(msg)
+    check_inputs({"scenario file": scenario, "--solution": solution, "--zones": zones,
+                  "--zenoh-config": zenoh_config})
+
     from persimon.runtime import AgentConfig, Faults, make_agent
     from persimon.runtime._agent import summary_line
 
@@ -125,16 +159,23 @@ def run_command(
 
     Exit status 6 if two robots came closer than their clearance.
     """
-    from persimon._io import check_writable
+    check_number("--duration", duration, low=0.0, low_open=True, unit="s", kind="a time")
+    _check_rates(speedup, drop, duplicate, delay)
+    # The robot count is not known yet; the port range is checked again by the runner.
+    check_port("--base-port", base_port, 2)
+    check_suffix(log, (".jsonl",), "--log")
+    inputs = {"scenario file": scenario, "--solution": solution}
+    check_inputs(inputs)
+    if replay_out is not None:
+        # Checked before the (long) run, not after it.
+        check_suffix(replay_out, (".json", ".npz"), "--replay-out")
+    check_outputs({"--log": log, "--replay-out": replay_out}, inputs)
+
     from persimon.errors import RuntimeFault
     from persimon.runtime import Faults, replay_log, run
     from persimon.sim import write_simulation
 
     faults = Faults(drop=drop, delay=delay, duplicate=duplicate)
-    if replay_out is not None:
-        # Checked before the (long) run, not after it.
-        check_suffix(replay_out, (".json", ".npz"), "--replay-out")
-        check_writable(replay_out.parent, "--replay-out folder")
     res = run(scenario, solution, duration, speedup=speedup, log=log, base_port=base_port,
               faults=faults, live=live and sys.stdout.isatty(),
               agent_args=["--ros2", "--ros-domain", str(ros_domain)] if ros2 else ())
@@ -164,11 +205,15 @@ def replay_command(
         "--scenario", help="Scenario file (default: the one named in the log).")] = None,
 ) -> None:
     """Replay a runtime log as a simulation file (same keys as persimon simulate)."""
+    check_suffix(output, (".json", ".npz"))
+    inputs = {"LOG": log, "--scenario": scenario}
+    check_inputs(inputs)
+    check_outputs({"--output": output}, inputs)
+
     from persimon.runtime import replay_log
     from persimon.scenario import load_scenario
     from persimon.sim import write_simulation
 
-    check_suffix(output, (".json", ".npz"))
     sc = None if scenario is None else load_scenario(scenario)
     result = replay_log(log, sc)
     write_simulation(output, result)
@@ -188,8 +233,15 @@ def clear_zone_command(
 ) -> None:
     """Operator: declare that dead robot ROBOT is no longer in ZONE, so it stops blocking it.
 
-    Only do this once the robot is known to be physically out of the zone.
+    Only do this once the robot is known to be physically out of the zone. Exit status 6 when
+    no agent of the session is seen at the endpoints (nothing was cleared).
     """
+    if not robot.strip():
+        msg = "clear-zone --robot must name the dead robot (got an empty name)"
+        raise InputError(msg)
+    check_session("--session", session)
+    check_endpoints("--connect", connect)
+
     from persimon.runtime import clear_zone
 
     clear_zone(session, zone, robot, connect, repeat=repeat)

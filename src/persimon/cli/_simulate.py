@@ -11,29 +11,53 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
-from persimon._io import check_writable
+from persimon._io import check_allocation, read_input_bytes, read_input_text
 from persimon.cli._app import check_suffix, command
+from persimon.cli._checks import check_inputs, check_number, check_outputs
 from persimon.errors import InputError
 
 __all__ = ["parse_per_point", "parse_true_production", "simulate_command"]
 
 #: Show a progress bar when the run spans more laps than this.
 _PROGRESS_LAPS = 200
+#: Memory per sample time: times and max_field (16 B), and as JSON about 110 B more.
+_BYTES_PER_SAMPLE = 128
+#: Memory per kept field value: 8 B in the result; JSON output holds it again as text.
+_BYTES_PER_SNAPSHOT_VALUE = {".npz": 8, ".json": 64}
+#: Memory per trajectory knot (t, s: 16 B), and as JSON about 80 B more.
+_BYTES_PER_KNOT = 96
+#: Most random deposits a run may expect: about 10^5 per second are drawn and applied here
+#: (1.4e6 in 11 s on the test machine), so 10^8 is already a quarter of an hour.
+_MAX_DEPOSITS = 1e8
+
+
+def _per_point_file(text: str) -> Path | None:
+    """The file named by a per-point option, or None when it is a number (or scale:/shift:)."""
+    try:
+        float(text)
+    except ValueError:
+        kind, sep, _ = text.partition(":")
+        if sep and kind in ("scale", "shift"):
+            return None
+        return Path(text)
+    return None
 
 
 def _read_values(path: Path, n: int, what: str) -> np.ndarray:
     """One number per point from a .npy, .json (list or {"values": [...]}) or CSV/text file."""
     try:
         if path.suffix.lower() == ".npy":
-            v = np.load(path, allow_pickle=False)
+            import io
+
+            v = np.load(io.BytesIO(read_input_bytes(path, f"--{what}")), allow_pickle=False)
         elif path.suffix.lower() == ".json":
-            doc = json.loads(path.read_text(encoding="utf-8"))
+            doc = json.loads(read_input_text(path, f"--{what}"))
             if isinstance(doc, dict):
                 doc = doc.get("values", doc.get(what))
             v = np.asarray(doc, dtype=np.float64)
         else:
             rows = []
-            for line in path.read_text(encoding="utf-8").splitlines():
+            for line in read_input_text(path, f"--{what}").splitlines():
                 cells = [c.strip() for c in line.replace(";", ",").split(",") if c.strip()]
                 if not cells:
                     continue
@@ -142,6 +166,9 @@ def simulate_command(
     distributed: Annotated[bool, typer.Option(
         "--distributed", help="--adaptive: every robot estimates from its own observations "
         "and re-plans only its own controller.")] = False,
+    allow_out_of_limits: Annotated[bool, typer.Option(
+        "--allow-out-of-limits", help="Simulate speeds outside the scenario's speed limits "
+                                      "with a warning (refused by default).")] = False,
 ) -> None:
     """Simulate the field exactly, event to event, under the given speed profiles.
 
@@ -149,15 +176,13 @@ def simulate_command(
     times and every robot's trajectory (see docs/simulation.md). Exit status 2 for invalid
     input (nothing is written).
     """
-    from persimon.scenario import load_scenario
-    from persimon.sim import simulate, write_simulation
-
-    if not (np.isfinite(duration) and duration > 0):
-        msg = f"--duration must be a time > 0 s (got {duration})"
-        raise InputError(msg)
+    check_number("--duration", duration, low=0.0, low_open=True, unit="s", kind="a time")
+    check_number("--random-production", random_production, low=0.0, low_open=True)
     if samples < 200:
         msg = f"--samples must be >= 200 (got {samples})"
         raise InputError(msg)
+    check_allocation(f"--samples {samples}", samples * _BYTES_PER_SAMPLE,
+                     f"{_BYTES_PER_SAMPLE} B per sample time")
     if snapshots < 0 or snapshots == 1:
         msg = f"--snapshots must be 0 (none) or >= 2 (got {snapshots})"
         raise InputError(msg)
@@ -177,6 +202,20 @@ def simulate_command(
             "from the periodic motion); drop one of them"
         )
         raise InputError(msg)
+    inputs: dict[str, Path | None] = {
+        "scenario file": scenario,
+        "--solution": solution,
+        "--initial-field": _per_point_file(initial_field),
+        "--true-production": (None if true_production is None
+                              else _per_point_file(true_production)),
+        "--prior": None if prior is None else _per_point_file(prior),
+    }
+    tp = inputs["--true-production"]
+    if tp is not None and not tp.exists() and ":" in str(tp):
+        inputs["--true-production"] = None  # a malformed kind:value, reported when parsed
+    check_inputs(inputs)
+    check_outputs({"--output": output, "--npz": npz}, inputs)
+
     if adaptive or prior is not None or distributed:
         from persimon.cli._adaptive import run_adaptive
 
@@ -193,13 +232,36 @@ def simulate_command(
     if solution is None:
         msg = "--solution is required (a solution file from persimon solve) unless --adaptive"
         raise InputError(msg)
+    from persimon.scenario import load_scenario
+    from persimon.sim import simulate, write_simulation
+
     sc = load_scenario(scenario)
     profiles, motions = _load_profiles(solution, sc)
+    _check_limits(sc, profiles, allow_out_of_limits)
     n = int(np.asarray(sc.points.production).size)
+    if snapshots:
+        per_value = max(_BYTES_PER_SNAPSHOT_VALUE[output.suffix.lower()],
+                        _BYTES_PER_SNAPSHOT_VALUE[".json" if npz is None else ".npz"])
+        check_allocation(f"--snapshots {snapshots}", float(snapshots) * n * per_value,
+                         f"{snapshots} snapshots x {n} points x {per_value} B")
+    knots = sum((duration / p.period + 2.0) * len(np.asarray(p.breakpoints))
+                for p in profiles.values())
+    check_allocation(f"--duration {duration:g}", knots * _BYTES_PER_KNOT,
+                     f"{knots:.3g} trajectory knots over {duration:g} s, {_BYTES_PER_KNOT} B each")
     z0 = parse_per_point(initial_field, n, "initial-field")
     p_true = None
     if true_production is not None:
         p_true = parse_true_production(true_production, np.asarray(sc.points.production))
+    if random_production is not None:
+        p_sum = float(np.sum(p_true if p_true is not None else sc.points.production))
+        expected = random_production * p_sum * duration
+        if not expected <= _MAX_DEPOSITS:
+            msg = (
+                f"--random-production {random_production:g}: about {expected:.3g} deposits "
+                f"expected over {duration:g} s (K x total production x duration), more than "
+                f"{_MAX_DEPOSITS:.0e}; give a smaller K or a shorter --duration"
+            )
+            raise InputError(msg)
     motion: dict[str, Any] = dict(motions)
     extra: dict[str, dict[str, Any]] = {}
     if avoid_collisions:
@@ -236,10 +298,6 @@ def simulate_command(
             snapshot_times=snap_times, from_rest=from_rest,
         )
     elapsed = time.perf_counter() - started
-    # Both outputs' folders are checked first: a bad --npz must not leave the JSON behind.
-    check_writable(output.parent, "output folder")
-    if npz is not None:
-        check_writable(npz.parent, "--npz folder")
     write_simulation(output, result, robot_extra=extra)
     if npz is not None:
         write_simulation(npz.with_suffix(".npz"), result, robot_extra=extra)
@@ -276,6 +334,38 @@ def _laps_driven(result: Any) -> str:
         for n, lp, w in zip(result.robot_names, laps, waits, strict=True)
     ]
     return "; ".join(parts)
+
+
+#: Relative slack on the speed limits: LP solutions meet their bounds to the solver's
+#: feasibility tolerance (1e-7 on slowness, HiGHS' default), far inside this.
+_LIMIT_RTOL = 1e-6
+
+
+def _check_limits(scenario: Any, profiles: dict[str, Any], allow: bool) -> None:
+    """Refuse (or, with ``allow``, warn about) speeds outside the scenario's limits."""
+    problems = []
+    for r in scenario.robots:
+        prof = profiles.get(str(r.name))
+        if prof is None:
+            continue
+        b = np.asarray(prof.breakpoints, dtype=np.float64)
+        v = np.asarray(prof.speed, dtype=np.float64)
+        lo, hi = r.speed.cell_bounds(np.clip(b, 0.0, float(r.speed.length)))
+        over = np.flatnonzero((v > hi * (1 + _LIMIT_RTOL)) | (v < lo * (1 - _LIMIT_RTOL)))
+        if over.size:
+            j = int(over[0])
+            problems.append(
+                f"{r.name} drives {v[j]:.6g} m/s on [{b[j]:g}, {b[j + 1]:g}] m outside its "
+                f"limits [{lo[j]:.6g}, {hi[j]:.6g}] m/s ({over.size} cells)"
+            )
+    if not problems:
+        return
+    text = "; ".join(problems)
+    if not allow:
+        msg = (f"--solution: speeds outside the scenario's limits: {text}; fix the solution, or "
+               "pass --allow-out-of-limits to simulate it anyway")
+        raise InputError(msg)
+    typer.echo(f"persimon: warning: simulating speeds outside the limits: {text}", err=True)
 
 
 def _load_profiles(path: Path, scenario: Any) -> tuple[dict[str, Any], dict[str, Any]]:

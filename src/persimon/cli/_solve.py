@@ -8,10 +8,28 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from persimon._io import check_writable
+from persimon._io import check_allocation, check_writable
 from persimon.cli._app import check_suffix, command
+from persimon.cli._checks import check_inputs, check_number, check_outputs, scenario_fields
+from persimon.errors import InputError
 
-__all__ = ["solve_command"]
+__all__ = ["check_count", "solve_command"]
+
+
+#: Memory per basis cell of one robot, measured: 705 MB at 100,000 cells (--count) on the
+#: minimal example (coverage rows, LP matrices, verification arrays).
+_BYTES_PER_CELL = 8 * 1024
+#: Memory per row of <robot>_trajectory.csv: 11 float64 arrays plus about 120 B of text.
+_BYTES_PER_TRAJECTORY_ROW = 208
+
+
+def check_count(count: int, option: str = "--count") -> None:
+    """Refuse a cell count below 1 or whose LP would pass the memory limit."""
+    if count < 1:
+        msg = f"{option} must be >= 1 (got {count})"
+        raise InputError(msg)
+    check_allocation(f"{option} {count}", count * _BYTES_PER_CELL,
+                     f"{_BYTES_PER_CELL} B per cell and robot")
 
 
 def _fmt(x: float | None, digits: int = 6) -> str:
@@ -112,27 +130,23 @@ def solve_command(
     recomputation within what the solver's tolerances allow. Nothing is
     written on error.
     """
-
-    from rich.console import Console
-    from rich.table import Table
-
-    from persimon.controllers import (
-        Status,
-        solve,
-        write_solution,
-        write_speed_csv,
-        write_trajectory_csv,
-    )
-    from persimon.errors import InfeasibleError, InputError, SolverError
-    from persimon.scenario import check_coverable, load_scenario
-
-    if trajectory_rate is not None and not (np.isfinite(trajectory_rate) and trajectory_rate > 0):
-        msg = f"--trajectory-rate must be a rate > 0 Hz (got {trajectory_rate})"
-        raise InputError(msg)
+    # Arguments and files first, before the (slow) import of the LP solver.
+    check_number("--trajectory-rate", trajectory_rate, low=0.0, low_open=True, unit="Hz")
+    check_number("--min-margin", min_margin, low=0.0)
+    if count is not None:
+        check_count(count)
     if policy is not None and not avoid_collisions:
         msg = f"--policy {policy} needs --avoid-collisions (it chooses the supervisor planned for)"
         raise InputError(msg)
     check_suffix(output, (".json",))
+    check_inputs({"scenario file": scenario})
+    if csv is not None and csv.exists() and not csv.is_dir():
+        msg = f"--csv {csv}: is a file, expected a folder"
+        raise InputError(msg)
+    check_outputs({"--output": output}, {"scenario file": scenario})
+
+    from persimon.scenario import check_coverable, load_scenario
+
     sc = load_scenario(scenario)
     kalman = sc.field_model.is_kalman
     objective = objective or ("variance" if kalman else "margin")
@@ -145,14 +159,41 @@ def solve_command(
         )
         raise InputError(msg)
     if not kalman:
-        check_coverable(sc)
+        with scenario_fields(scenario):
+            check_coverable(sc)
+    for i, robot in enumerate(sc.robots):
+        if count is None and robot.basis.count is not None:
+            check_count(robot.basis.count, f"robots[{i}].basis.count")
+    if csv is not None or trajectory_rate is not None:
+        where = csv if csv is not None else output.parent
+        names = [f"{rb.name}_speed.csv" for rb in sc.robots] if csv is not None else []
+        if trajectory_rate is not None:
+            names += [f"{rb.name}_trajectory.csv" for rb in sc.robots]
+        # A --csv folder that does not exist yet is created, and then holds no input.
+        if where.is_dir():
+            check_outputs({"--output": output, "--csv": [where / n for n in names]},
+                          {"scenario file": scenario})
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from persimon.controllers import (
+        Status,
+        solve,
+        write_solution,
+        write_speed_csv,
+        write_trajectory_csv,
+    )
+    from persimon.errors import InfeasibleError, SolverError
+
     if kalman:
         if avoid_collisions or min_margin != 0.0:
             msg = "--avoid-collisions and --min-margin apply to the linear field, not variance"
             raise InputError(msg)
         from persimon.controllers import solve_kalman
 
-        sol = solve_kalman(sc, basis=basis, count=count, degree=degree)
+        with scenario_fields(scenario):
+            sol = solve_kalman(sc, basis=basis, count=count, degree=degree)
     elif avoid_collisions:
         if objective != "margin" or basis is not None or degree is not None:
             msg = (
@@ -173,26 +214,35 @@ def solve_command(
                 "uses --then smooth --optimality-gap 1e-6)"
             )
             raise InputError(msg)
-        sol, _ = plan_with_avoidance(sc, policy=policy or "fcfs", count=count)
+        with scenario_fields(scenario):
+            sol, _ = plan_with_avoidance(sc, policy=policy or "fcfs", count=count)
     else:
-        sol = solve(
-            sc,
-            objective,
-            min_margin=min_margin,
-            basis=basis,
-            count=count,
-            degree=degree,
-            then=then,
-            optimality_gap=optimality_gap,
-        )
+        with scenario_fields(scenario):
+            sol = solve(
+                sc,
+                objective,
+                min_margin=min_margin,
+                basis=basis,
+                count=count,
+                degree=degree,
+                then=then,
+                optimality_gap=optimality_gap,
+            )
     if sol.status is Status.INFEASIBLE:
         raise InfeasibleError(sol.message, sol.infeasible_points)
     if sol.status is not Status.OPTIMAL:
         msg = f"solve failed with status {sol.status.value}: {sol.message}"
         raise SolverError(msg)
 
+    if trajectory_rate is not None:
+        # Checked before the solution is written: one lap at this rate is the row count.
+        rows = sum(float(r.period) * trajectory_rate for r in sol.robots)
+        check_allocation(
+            f"--trajectory-rate {trajectory_rate:g}", rows * _BYTES_PER_TRAJECTORY_ROW,
+            f"{rows:.3g} rows of one lap at {trajectory_rate:g} Hz, "
+            f"{_BYTES_PER_TRAJECTORY_ROW} B per row",
+        )
     # Every output folder is made and checked first: a bad --csv must not leave the solution.
-    check_writable(output.parent, "output folder")
     if csv is not None:
         check_writable(csv, "--csv folder")
     write_solution(sol, output)

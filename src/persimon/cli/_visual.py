@@ -13,7 +13,9 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from persimon._io import check_allocation
 from persimon.cli._app import command
+from persimon.cli._checks import check_inputs, check_number, check_outputs
 from persimon.errors import InputError, SolutionFileError
 
 __all__ = ["PLOT_KINDS", "animate_command", "plot_command", "report_command"]
@@ -29,6 +31,25 @@ PLOT_KINDS = {
 }
 
 _IMAGE_SUFFIXES = (".png", ".svg", ".pdf")
+#: Animation frame size in inches (``render_frames``' default) and bytes per RGB pixel.
+_FRAME_INCHES = (6.4, 5.6)
+#: Largest raster side in pixels: the Agg renderer refuses 2^16 and more.
+_MAX_PIXELS_SIDE = 32768
+
+
+def _check_frames(option: str, frames: int, dpi: float) -> None:
+    """Rendered frames are kept in memory as RGB images until written."""
+    w, h = (_FRAME_INCHES[0] * dpi, _FRAME_INCHES[1] * dpi)
+    check_allocation(f"{option} {frames}", float(frames + 1) * w * h * 3,
+                     f"{frames + 1} frames of {w:.0f} x {h:.0f} RGB pixels")
+
+
+def _check_inputs_outputs(
+    outputs: dict[str, Any], scenario: Path, solution: Path | None, simulations: list[Path]
+) -> None:
+    inputs = {"scenario file": scenario, "--solution": solution, "--simulation": simulations}
+    check_inputs(inputs)
+    check_outputs(outputs, inputs)
 
 
 def _load_inputs(
@@ -66,6 +87,15 @@ def _check_output(output: Path, suffixes: tuple[str, ...], option: str = "--outp
 
 def _save_figure(fig: Any, output: Path, dpi: float) -> None:
     from persimon._io import atomic_write
+
+    w, h = (float(x) * dpi for x in fig.get_size_inches())
+    if output.suffix.lower() == ".png" and max(w, h) > _MAX_PIXELS_SIDE:
+        msg = (
+            f"--dpi {dpi:g}: the image would be {w:.0f} x {h:.0f} pixels, more than "
+            f"{_MAX_PIXELS_SIDE} on a side; give a smaller --dpi"
+        )
+        raise InputError(msg)
+    check_allocation(f"--dpi {dpi:g}", w * h * 4, f"{w:.0f} x {h:.0f} RGBA pixels")
 
     def write(tmp: Path) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -146,8 +176,11 @@ def plot_command(
     if kind not in PLOT_KINDS:
         msg = f"--kind must be one of {', '.join(PLOT_KINDS)} (got {kind!r})"
         raise InputError(msg)
+    check_number("--dpi", dpi, low=1.0, high=2400.0)
+    check_number("--time", time, unit="s")
     _check_output(output, _IMAGE_SUFFIXES)
     sims_in = list(simulation or [])
+    _check_inputs_outputs({"--output": output}, scenario, solution, sims_in)
     needs = PLOT_KINDS[kind]
     if "solution" in needs and solution is None:
         msg = f"--kind {kind} needs --solution FILE (a file written by persimon solve)"
@@ -221,9 +254,9 @@ def animate_command(
         typer.Option("--solution", help="Solution file; checked against the scenario (optional)."),
     ] = None,
     frames: Annotated[int, typer.Option("--frames", help="Number of frames.", min=1)] = 60,
-    fps: Annotated[float, typer.Option("--fps", help="Frames per second.", min=0.1)] = 12.0,
+    fps: Annotated[float, typer.Option("--fps", help="Frames per second (0.1 to 100).")] = 12.0,
     dpi: Annotated[
-        float, typer.Option("--dpi", help="Pixels per inch (frames 6.4 x 5.6 in).", min=10)
+        float, typer.Option("--dpi", help="Pixels per inch (frames 6.4 x 5.6 in; 10 to 600).")
     ] = 80.0,
     progress: Annotated[
         bool, typer.Option("--progress/--no-progress", help="Progress bar on stderr.")
@@ -236,10 +269,15 @@ def animate_command(
     zone are drawn hollow and labelled "waiting". A simulation file without field snapshots
     is re-run exactly from its own trajectories.
     """
-    from persimon.plotting import ANIMATION_FORMATS, animate
-
+    check_number("--fps", fps, low=0.1, high=100.0)
+    check_number("--dpi", dpi, low=10.0, high=600.0)
     for out in output:
-        _check_output(out, ANIMATION_FORMATS)
+        _check_output(out, (".gif", ".mp4"))
+    _check_frames("--frames", frames, dpi)
+    _check_inputs_outputs({"--output": output}, scenario, solution, [simulation])
+
+    from persimon.plotting import animate
+
     sc, _, sims = _load_inputs(scenario, solution, [simulation])
     animate(sc, sims[0], output, n_frames=frames, fps=fps, dpi=dpi, progress=progress)
     for out in output:
@@ -271,11 +309,13 @@ def report_command(
 ) -> None:
     """Write one self-contained HTML report (opens offline): scenario, solution table,
     figures and an animation player."""
-    from persimon.plotting import figure_to_png, render_frames
-    from persimon.report import standard_figures, write_report
-
     _check_output(output, (".html", ".htm"))
     sims_in = list(simulation or [])
+    _check_frames("--frames", frames, 80.0)
+    _check_inputs_outputs({"--output": output}, scenario, solution, sims_in)
+
+    from persimon.plotting import figure_to_png, render_frames
+    from persimon.report import standard_figures, write_report
     sc, sol, sims = _load_inputs(scenario, solution, sims_in)
     named = {}
     for p, s in zip(sims_in, sims, strict=True):

@@ -9,6 +9,7 @@ import typer
 
 from persimon._io import write_json
 from persimon.cli._app import check_suffix, command
+from persimon.cli._checks import check_inputs, check_outputs
 from persimon.errors import InputError
 
 __all__ = ["zones_command", "zones_document"]
@@ -60,6 +61,11 @@ def zones_command(
     Exit status 2 for an invalid scenario or solution, or when a robot is within clearance of
     another path along its whole loop. Nothing is written on error.
     """
+    check_suffix(output, (".json",))
+    inputs = {"scenario file": scenario, "--solution": solution}
+    check_inputs(inputs)
+    check_outputs({"--output": output}, inputs)
+
     from rich.console import Console
     from rich.table import Table
 
@@ -73,7 +79,6 @@ def zones_command(
         msg = f"--policy {policy} needs --solution (the waiting bounds depend on the speeds)"
         raise InputError(msg)
     policy = policy or "fcfs"
-    check_suffix(output, (".json",))
     sc = load_scenario(scenario)
     sol = None
     if solution is not None:

@@ -10,11 +10,16 @@ import sys
 import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import highspy
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    # Imported where a model is built: commands that only read solution files (simulate,
+    # plot, agent) need not load the solver (issue 14, start-up).
+    import highspy
 
 __all__ = [
     "LinearProgram",
@@ -31,7 +36,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-INF = float(highspy.kHighsInf)
+INF = float("inf")  # highspy.kHighsInf
 
 
 class Status(enum.Enum):
@@ -118,6 +123,8 @@ def new_highs() -> highspy.Highs:
     before any option can be set; the file descriptor is redirected for that one construction
     so CLI output (and JSON on stdout) stays clean.
     """
+    import highspy
+
     global _banner_done
     with _banner_lock:
         if not _banner_done:
@@ -161,6 +168,8 @@ def _inf(a: FloatArray) -> FloatArray:
 
 def pass_lp(h: highspy.Highs, lp: LinearProgram) -> None:
     """Hand the model to HiGHS as one column-wise sparse matrix."""
+    import highspy
+
     model = highspy.HighsLp()
     A = sps.csc_array(lp.A)
     model.num_col_ = int(lp.cost.size)
@@ -191,22 +200,25 @@ def add_rows(h: highspy.Highs, A: sps.csr_array, lower: FloatArray, upper: Float
     )
 
 
-_STATUS = {
-    highspy.HighsModelStatus.kOptimal: Status.OPTIMAL,
-    highspy.HighsModelStatus.kInfeasible: Status.INFEASIBLE,
-    highspy.HighsModelStatus.kUnbounded: Status.UNBOUNDED,
-    highspy.HighsModelStatus.kUnboundedOrInfeasible: Status.UNBOUNDED,
-    highspy.HighsModelStatus.kTimeLimit: Status.LIMIT,
-    highspy.HighsModelStatus.kIterationLimit: Status.LIMIT,
-    highspy.HighsModelStatus.kSolutionLimit: Status.LIMIT,
-    highspy.HighsModelStatus.kMemoryLimit: Status.LIMIT,
-}
+def _status_map() -> dict[object, Status]:
+    import highspy
+
+    return {
+        highspy.HighsModelStatus.kOptimal: Status.OPTIMAL,
+        highspy.HighsModelStatus.kInfeasible: Status.INFEASIBLE,
+        highspy.HighsModelStatus.kUnbounded: Status.UNBOUNDED,
+        highspy.HighsModelStatus.kUnboundedOrInfeasible: Status.UNBOUNDED,
+        highspy.HighsModelStatus.kTimeLimit: Status.LIMIT,
+        highspy.HighsModelStatus.kIterationLimit: Status.LIMIT,
+        highspy.HighsModelStatus.kSolutionLimit: Status.LIMIT,
+        highspy.HighsModelStatus.kMemoryLimit: Status.LIMIT,
+    }
 
 
 def status_of(h: highspy.Highs) -> tuple[Status, str]:
     """Map ``HighsModelStatus`` to :class:`Status` and HiGHS's own wording."""
     st = h.getModelStatus()
-    return _STATUS.get(st, Status.ERROR), str(h.modelStatusToString(st))
+    return _status_map().get(st, Status.ERROR), str(h.modelStatusToString(st))
 
 
 @dataclass(frozen=True, eq=False)

@@ -297,8 +297,14 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
     SolutionFileError
         With the field path (``robots[1].speed[3]``) of the first problem found.
     """
+    from persimon._io import read_input_text
+    from persimon.errors import InputError
+
     try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+        # Bounded read: a link to /dev/zero or a huge file is refused at once (docs/limits.md).
+        doc = json.loads(read_input_text(path, "solution file"))
+    except InputError as e:
+        raise SolutionFileError(str(e)) from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         msg = f"{path}: cannot read a JSON solution file ({e})"
         raise SolutionFileError(msg) from e

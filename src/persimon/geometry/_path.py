@@ -478,6 +478,16 @@ give the corners of a closed loop (the last one joins the first)
                 "close for a spline through them; merge them or move them apart"
             )
             raise ScenarioError(msg)
+        # Collinear control points give a spline that runs out and back along one line and
+        # overshoots the end points where its velocity passes through zero: the curvature
+        # samples see a straight line (κ = 0), so no error bound could be stated truly.
+        spread = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
+        if spread[1] <= 1e-12 * spread[0]:  # rounding level; nearer ones meet MIN_RADIUS
+            msg = (
+                "control points all lie on one straight line: a closed spline through them "
+                "doubles back on itself; give control points that enclose an area"
+            )
+            raise ScenarioError(msg)
         t = np.concatenate(([0.0], np.cumsum(chord)))
         cs = CubicSpline(t, closed, bc_type="periodic")
         period = float(t[-1])

@@ -17,9 +17,11 @@ __all__ = ["replay_log"]
 
 
 def _records(path: Path) -> list[dict[str, Any]]:
+    from persimon._io import read_input_text
+
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as e:
+        lines = read_input_text(path, "runtime log").splitlines()
+    except (OSError, UnicodeDecodeError, ValueError) as e:
         msg = f"runtime log {path} cannot be read: {e}"
         raise SolutionFileError(msg) from e
     out = []

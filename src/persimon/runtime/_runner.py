@@ -102,6 +102,10 @@ class Runner:
         self.session = f"run-{uuid.uuid4().hex[:8]}"
         n = len(self.names)
         self.base_port = free_base_port(n + 2) if base_port is None else int(base_port)
+        if not 1 <= self.base_port <= 65536 - (n + 2):
+            msg = (f"--base-port must leave room for {n + 2} consecutive ports below 65536 "
+                   f"(1..{65536 - (n + 2)}; got {self.base_port})")
+            raise InputError(msg)
         self.faults = faults
         self.startup = float(startup)
         self.startup_timeout = float(startup_timeout)

@@ -128,7 +128,6 @@ def make_agent(scenario_path: str, solution_path: str, robot: str, config: Any, 
     ``zones_path``, or computed with :func:`runtime_zones`), nothing else about the team.
     Without endpoints in ``config``, the default loopback mesh of :func:`default_endpoints`.
     """
-    from pathlib import Path
 
     from persimon.avoidance import zones_from_json
     from persimon.controllers import load_solution
@@ -140,8 +139,10 @@ def make_agent(scenario_path: str, solution_path: str, robot: str, config: Any, 
     solution = load_solution(solution_path, scenario)
     if zones_path is not None:
         try:
-            text = Path(zones_path).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as e:
+            from persimon._io import read_input_text
+
+            text = read_input_text(zones_path, "--zones file")
+        except (OSError, UnicodeDecodeError, ValueError) as e:
             msg = (f"--zones file {zones_path} cannot be read ({e}); give the zone table "
                    "written by persimon zones -o, or omit --zones")
             raise InputError(msg) from None
@@ -154,5 +155,10 @@ def make_agent(scenario_path: str, solution_path: str, robot: str, config: Any, 
     a = float(scenario.avoidance.braking_deceleration) if deceleration is None else deceleration
     config = dataclasses.replace(config, deceleration=a, tracking_margin=tracking_margin)
     r = scenario.robots[i]
+    L = float(r.path.length)
+    if start is not None and not 0.0 <= float(start) < L:
+        msg = (f"--start must be an arc length in [0, {L:g}) m, the length of {robot}'s path "
+               f"(got {start:g})")
+        raise InputError(msg)
     return Agent(robot, r.path, solution.robots[i].profile, zones, config,
                  start=float(r.start) if start is None else float(start))

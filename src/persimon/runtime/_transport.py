@@ -26,6 +26,7 @@ import logging
 import math
 import queue
 import random
+import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ from pydantic import BaseModel
 from persimon.errors import InputError, RuntimeFault
 from persimon.runtime._messages import encode, parse_message
 
-__all__ = ["Faults", "LivelinessEvent", "Transport", "zenoh_config"]
+__all__ = ["Faults", "LivelinessEvent", "Transport", "zenoh_config", "zenoh_reason"]
 
 log = logging.getLogger("persimon.runtime")
 
@@ -101,12 +102,30 @@ def zenoh_config(listen: Sequence[str], connect: Sequence[str],
     """
     import zenoh
 
-    conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
+    try:
+        conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
+    except Exception as e:  # zenoh's ZError: a file that is not a Zenoh JSON5 configuration
+        msg = f"--zenoh-config {config_file}: not a valid Zenoh configuration ({zenoh_reason(e)})"
+        raise InputError(msg) from None
     conf.insert_json5("mode", json.dumps("peer"))
-    conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    for key, eps in (("listen", listen), ("connect", connect)):
+        try:
+            conf.insert_json5(f"{key}/endpoints", json.dumps(list(eps)))
+        except Exception as e:  # a malformed endpoint: the user's input
+            msg = f"--{key} {list(eps)}: not valid Zenoh endpoints ({zenoh_reason(e)})"
+            raise InputError(msg) from None
     conf.insert_json5("scouting/multicast/enabled", "false")
     return conf
+
+
+def zenoh_reason(e: BaseException) -> str:
+    """Zenoh's error text without its Rust source locations and debug wrappers."""
+    text = " ".join(str(e).split())
+    text = re.sub(r"\s*at /\S+?\.rs:\d+(?::\d+)?\.?", "", text)
+    m = re.search(r'msg: "([^"]*)"', text)
+    if m:
+        text = m.group(1)
+    return text.strip() or type(e).__name__
 
 
 class Transport:
@@ -153,12 +172,14 @@ class Transport:
         self._delayed: list[tuple[float, int, str, bytes]] = []
         self._n = 0
         self.sent = self.dropped = self.invalid = 0
+        conf = zenoh_config(listen, connect, config_file)
         try:
-            self.session = zenoh.open(zenoh_config(listen, connect, config_file))
-        except Exception as e:  # zenoh raises its own ZError for bad endpoints
+            self.session = zenoh.open(conf)
+        except Exception as e:  # zenoh raises its own ZError, e.g. for a port in use
             msg = (f"cannot open a Zenoh session for {me} (listen {list(listen)}, connect "
-                   f"{list(connect)}): {e}; check that the port is free and the endpoints valid")
-            raise RuntimeFault(msg) from e
+                   f"{list(connect)}): {zenoh_reason(e)}; check that the port is free and the "
+                   "endpoints valid")
+            raise RuntimeFault(msg) from None
         self._subs: list[Any] = []
         self._tokens: dict[str, Any] = {}
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,7 @@ import yaml
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
+from persimon._io import read_input_bytes
 from persimon.errors import InputError, ScenarioError
 from persimon.scenario._messages import show, validation_message
 from persimon.scenario._model import (
@@ -39,56 +39,33 @@ from persimon.scenario._sources import (
     read_points_csv,
 )
 from persimon.scenario._speed import build_speed_limits
+from persimon.scenario._yaml import AliasError, load_yaml
 
 __all__ = ["SUFFIXES", "load_scenario", "parse_scenario_text", "scenario_from_dict"]
 
 #: Scenario file suffixes and their formats.
 SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".toml": "toml", ".json": "json"}
 
-_FLOAT_TAG = "tag:yaml.org,2002:float"
+def _read_bounded_text(p: Path, what: str) -> str:
+    """UTF-8 text (BOM allowed) of an input file, within the input size limit.
 
-
-class _Loader(yaml.SafeLoader):  # type: ignore[misc]  # yaml has no type stubs here
-    """Safe YAML loader with YAML 1.2 floats (``1e-3`` is a number) and no duplicate keys."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-        seen: set[Any] = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)
-            try:
-                duplicate = key in seen
-                seen.add(key)
-            except TypeError:
-                continue  # an unhashable key; the base constructor reports it
-            if duplicate:
-                raise yaml.constructor.ConstructorError(
-                    "while constructing a mapping",
-                    node.start_mark,
-                    f"found duplicate key {key!r}",
-                    key_node.start_mark,
-                )
-        mapping: dict[Any, Any] = super().construct_mapping(node, deep=deep)
-        return mapping
-
-
-# PyYAML implements YAML 1.1, where "1e-3" (no dot) is a string; scenario files are written by
-# people who expect it to be a number, so the float resolver is replaced by a YAML 1.2 one.
-_Loader.yaml_implicit_resolvers = {
-    first: [(tag, rx) for tag, rx in resolvers if tag != _FLOAT_TAG]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_Loader.add_implicit_resolver(
-    _FLOAT_TAG,
-    re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
-        |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-        re.X,
-    ),
-    list("-+0123456789."),
-)
+    Folders, devices and pipes are refused before they are opened, and the read stops at
+    :func:`persimon._io.max_input_bytes` (``/dev/zero`` or a huge file fails at once).
+    """
+    if p.is_dir():
+        msg = f"{what} expected, got a directory: {p}"
+        raise ScenarioError(msg)
+    if not p.exists():
+        msg = f"{what} not found: {p}"
+        raise ScenarioError(msg)
+    try:
+        data = read_input_bytes(p, what)
+        return data.decode("utf-8-sig")
+    except InputError as e:
+        raise ScenarioError(str(e)) from None
+    except UnicodeDecodeError as e:
+        msg = f"cannot read {what} {p}: not UTF-8 text (byte {e.start}: {e.reason})"
+        raise ScenarioError(msg) from None
 
 
 FloatArray = NDArray[np.float64]
@@ -108,7 +85,13 @@ def parse_scenario_text(text: str, fmt: str, source: str) -> Any:
     """Parse ``text`` as ``fmt`` ("yaml", "toml" or "json"); syntax errors name the line."""
     if fmt == "yaml":
         try:
-            return yaml.load(text, Loader=_Loader)
+            return load_yaml(text)
+        except AliasError as e:
+            msg = f"{source}: refused YAML: {e}"
+            raise ScenarioError(msg) from None
+        except RecursionError:
+            msg = f"{source}: refused YAML: nested too deeply"
+            raise ScenarioError(msg) from None
         except yaml.MarkedYAMLError as e:
             mark = e.problem_mark or e.context_mark
             where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -157,17 +140,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
             "(expected .yaml, .yml, .toml or .json)"
         )
         raise ScenarioError(msg)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        msg = f"scenario file not found: {p}"
-        raise ScenarioError(msg) from None
-    except IsADirectoryError:
-        msg = f"scenario file expected, got a directory: {p}"
-        raise ScenarioError(msg) from None
-    except (OSError, UnicodeDecodeError) as e:
-        msg = f"cannot read scenario file {p}: {e}"
-        raise ScenarioError(msg) from e
+    text = _read_bounded_text(p, "scenario file")
     data = parse_scenario_text(text, fmt, str(p))
     return scenario_from_dict(data, base_dir=p.parent, source=str(p))
 
@@ -314,6 +287,7 @@ def _build_points(ps: PointsSchema, base: Path) -> Points:
             rectangle=g.rectangle, polygon=g.polygon, spacing=g.spacing, where="points.grid"
         )
     n = xy.shape[0]
+    _check_coordinates(xy, "points")
     prod = ps.production
     if csv_production is not None:
         production = csv_production
@@ -337,6 +311,19 @@ def _build_points(ps: PointsSchema, base: Path) -> Points:
         assert prod is not None
         production = np.full(n, float(prod))
     return Points(xy, production)
+
+
+def _check_coordinates(xy: np.ndarray, where: str) -> None:
+    from persimon.geometry._path import MAX_COORDINATE
+
+    bad = np.flatnonzero(~np.all(np.abs(xy) <= MAX_COORDINATE, axis=1))
+    if bad.size:
+        i = int(bad[0])
+        msg = (
+            f"{where}[{i}]: coordinates must be finite and within ±{MAX_COORDINATE:g} m "
+            f"(got ({xy[i, 0]:g}, {xy[i, 1]:g})); give coordinates in metres"
+        )
+        raise ScenarioError(msg)
 
 
 def _build_path(ps: PathSchema, where: str, base: Path) -> Any:
@@ -427,7 +414,15 @@ def _check_vertex_budget(ps: PathSchema, where: str) -> None:
 
 
 def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:
+    from persimon.geometry._path import MAX_COORDINATE
+
     where = f"robots[{i}]"
+    if not rs.footprint.radius <= MAX_COORDINATE:
+        msg = (
+            f"{where}.footprint.radius: must be at most {MAX_COORDINATE:g} m "
+            f"(got {rs.footprint.radius:g})"
+        )
+        raise ScenarioError(msg)
     path = _build_path(rs.path, f"{where}.path", base)
     length = float(path.length)
     if isinstance(rs.consumption, list):

@@ -19,17 +19,23 @@ FloatArray = NDArray[np.float64]
 
 
 def _read_text(path: Path, where: str) -> str:
-    try:
-        return path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        msg = f"{where}: file not found: {path}"
-        raise ScenarioError(msg) from None
-    except IsADirectoryError:
+    from persimon._io import read_input_bytes
+    from persimon.errors import InputError
+
+    if path.is_dir():
         msg = f"{where}: expected a file, got a directory: {path}"
+        raise ScenarioError(msg)
+    if not path.exists():
+        msg = f"{where}: file not found: {path}"
+        raise ScenarioError(msg)
+    try:
+        # Bounded: a link to /dev/zero or a huge file fails at once (docs/limits.md).
+        return read_input_bytes(path, where).decode("utf-8-sig")
+    except InputError as e:
+        raise ScenarioError(str(e)) from None
+    except UnicodeDecodeError as e:
+        msg = f"{where}: cannot read {path}: not UTF-8 text (byte {e.start}: {e.reason})"
         raise ScenarioError(msg) from None
-    except (OSError, UnicodeDecodeError) as e:
-        msg = f"{where}: cannot read {path}: {e}"
-        raise ScenarioError(msg) from e
 
 
 def _read_csv(

@@ -108,6 +108,15 @@ def load_simulation(path: str | os.PathLike[str]) -> SimulationResult:
     """Read a file written by :func:`write_simulation` (JSON or ``.npz``)."""
     p = Path(path)
     where = str(p)
+    from persimon._io import check_input_file, read_input_text
+
+    if not p.exists():
+        msg = f"simulation file {where} does not exist"
+        raise SolutionFileError(msg)
+    try:
+        check_input_file(p, "simulation file")  # no folders, devices, huge files
+    except InputError as e:
+        raise SolutionFileError(str(e)) from None
     try:
         if p.suffix.lower() == ".npz":
             with np.load(p, allow_pickle=False) as z:
@@ -122,7 +131,7 @@ def load_simulation(path: str | os.PathLike[str]) -> SimulationResult:
                     robots.append({**meta, "trajectory": {**traj, "length": meta["length"]}})
                 doc["robots"] = robots
         else:
-            doc = json.loads(p.read_text(encoding="utf-8"))
+            doc = json.loads(read_input_text(p, "simulation file"))
     except FileNotFoundError as e:
         msg = f"simulation file {where} does not exist"
         raise SolutionFileError(msg) from e
