@@ -94,6 +94,7 @@ def refused(d: Path, *args: str, code: int = 2, names: str = "") -> str:
         lambda d: ["zones", str(d / "sc.yaml"), "--solution", str(d / "sol.json"), "-o",
                    str(d / "sol.json")],
         lambda d: ["replay", str(d / "sim.json"), "-o", str(d / "sim.json")],
+        lambda d: ["plan-paths", str(d / "sc.yaml"), "--robots", "1", "-o", str(d / "sc.yaml")],
     ],
 )
 def test_an_output_that_is_an_input_is_refused(files: Path, make: object,

@@ -70,6 +70,10 @@ def plan_paths_command(
     from persimon.planning import plan_paths
 
     check_suffix(output, (".yaml", ".yml"))
+    from persimon.cli._checks import check_inputs, check_outputs
+
+    check_inputs({"scenario file": scenario})
+    check_outputs({"--output": output}, {"scenario file": scenario})
     doc = read_document(scenario)
     res = plan_paths(doc, robots, style=style, seed=seed, improve=improve,
                      base_dir=scenario.parent)
