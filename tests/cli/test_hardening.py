@@ -382,9 +382,9 @@ def test_simulating_speeds_outside_the_limits_is_refused_or_warned(files: Path,
     fast.write_text(json.dumps(doc))
     args = ["simulate", str(files / "sc.yaml"), "--solution", str(fast), "--duration", "5",
             "-o", str(tmp_path / "s.json")]
-    err = refused(tmp_path, *args, names="--allow-out-of-limits")
+    err = refused(tmp_path, *args, names="--ignore-limits")
     assert "r1" in err
-    res = CliRunner().invoke(app, [*args, "--allow-out-of-limits"])
+    res = CliRunner().invoke(app, [*args, "--ignore-limits"])
     assert res.exit_code == 0, res.output
     assert "warning" in res.stderr
     assert "outside" in res.stderr

@@ -167,7 +167,7 @@ def simulate_command(
         "--distributed", help="--adaptive: every robot estimates from its own observations "
         "and re-plans only its own controller.")] = False,
     allow_out_of_limits: Annotated[bool, typer.Option(
-        "--allow-out-of-limits", help="Simulate speeds outside the scenario's speed limits "
+        "--ignore-limits", help="Simulate speeds outside the scenario's speed limits "
                                       "with a warning (refused by default).")] = False,
 ) -> None:
     """Simulate the field exactly, event to event, under the given speed profiles.
@@ -363,7 +363,7 @@ def _check_limits(scenario: Any, profiles: dict[str, Any], allow: bool) -> None:
     text = "; ".join(problems)
     if not allow:
         msg = (f"--solution: speeds outside the scenario's limits: {text}; fix the solution, or "
-               "pass --allow-out-of-limits to simulate it anyway")
+               "pass --ignore-limits to simulate it anyway")
         raise InputError(msg)
     typer.echo(f"persimon: warning: simulating speeds outside the limits: {text}", err=True)
 
