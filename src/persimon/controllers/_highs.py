@@ -64,6 +64,8 @@ def highs_options(**options: bool | float | str) -> Iterator[None]:
     thread pool when it first runs, so a ``threads`` change resets the global scheduler on
     entry and exit.
     """
+    import highspy
+
     token = _overrides.set((*_overrides.get(), *options.items()))
     if "threads" in options:
         highspy.Highs.resetGlobalScheduler(True)
