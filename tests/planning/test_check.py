@@ -155,3 +155,26 @@ def test_plot_map_cli_marks_uncovered_points(tmp_path: Path) -> None:
     res = CliRunner().invoke(app, ["plot", str(bad), "--kind", "map", "-o", str(fig)])
     assert res.exit_code == 0, res.output
     assert "uncovered (17)" in fig.read_text()  # the legend entry of the 17 red crosses
+
+
+def test_short_cells_are_a_warning_with_or_without_acceleration_limits() -> None:
+    # 40 cells of 0.457 m on an 18.3 m loop; braking 0.8 -> 0.1 m/s at 0.5 m/s² needs
+    # (0.64 - 0.01) / (2 * 0.5) = 0.63 m: short, but solve plans ramps across cells.
+    from persimon.planning import check_design
+    from persimon.scenario import scenario_from_dict
+
+    for limits in ({}, {"max_accel": 0.5, "max_decel": 0.5}):
+        doc = {
+            "points": {"xy": [[3.0, 3.0]], "production": 0.01},
+            "robots": [{"name": "w", "path": {"rounded_rectangle": {
+                "center": [3, 3], "width": 5, "height": 5, "corner_radius": 1.0}},
+                "footprint": {"radius": 2.6}, "consumption": 1.0,
+                "speed": {"min": 0.1, "max": 0.8, **limits},
+                "basis": {"kind": "rectangular", "count": 40}}],
+            "avoidance": {"braking_deceleration": 0.5},
+        }
+        item = next(i for i in check_design(scenario_from_dict(doc)).items
+                    if i.name == "braking")
+        assert item.ok
+        assert item.warn
+        assert "0.63 m" in item.detail

@@ -134,8 +134,9 @@ def check_design(scenario: Any, tolerances: Mapping[str, float] | None = None) -
       lap it implies for *any* controller within the limits (holding times at ``v_min``); a
       failure only if the paths are within clearance all along;
     * **starts**: robots that start inside a zone (the supervisor assumes they start outside);
-    * **braking**: speed-limit stretches and basis cells shorter than the distance needed to
-      brake from ``v_max`` to ``v_min`` at the scenario's braking deceleration;
+    * **braking** (a warning, never a failure): speed-limit stretches and basis cells shorter
+      than the distance needed to brake from ``v_max`` to ``v_min`` (``speed.max_decel``, else
+      the scenario's braking deceleration);
     * **smoothing**: paths whose sampling error exceeds the tolerance asked for
       (``tolerances`` by robot name, from the scenario file; skipped when not given).
     """
@@ -223,8 +224,9 @@ def check_design(scenario: Any, tolerances: Mapping[str, float] | None = None) -
     decel = float(scenario.avoidance.braking_deceleration)
     short = []
     for r in scenario.robots:
-        d_r = getattr(r.speed, "max_decel", None)
-        d = float(np.min(d_r)) if d_r is not None else decel
+        d_r = getattr(r.speed, "max_decel", None)  # inf (per stretch) where not limited
+        d_lim = float(np.min(d_r)) if d_r is not None else float("inf")
+        d = d_lim if np.isfinite(d_lim) else decel
         vmax = float(np.max(r.speed.v_max))
         vmin = float(np.min(r.speed.v_min))
         need = (vmax**2 - vmin**2) / (2.0 * d)
@@ -239,20 +241,26 @@ def check_design(scenario: Any, tolerances: Mapping[str, float] | None = None) -
             cell = r.length / int(count)
             if cell < need:
                 short.append(f"{r.name}: cells of {cell:.3g} m < {need:.3g} m ({count} cells)")
-    # The piecewise-constant model changes speed instantly; only with an acceleration limit
-    # (speed.max_decel) is a too-short cell a failure, else it is a warning.
-    drivable = any(getattr(r.speed, "max_decel", None) is not None for r in scenario.robots)
+    # Never a failure: without acceleration limits the model changes speed instantly (a real
+    # robot cannot), and with them solve plans ramps that span several cells (theory §8),
+    # so a short cell is only a speed the robot may not reach there. Both are worth knowing.
+    drivable = all(
+        np.all(np.isfinite(getattr(r.speed, "max_decel", [np.inf]))) for r in scenario.robots
+    )
     items.append(
         CheckItem(
             "braking",
-            not (short and drivable),
+            True,
             "every cell and speed-limit stretch is longer than the distance to brake from "
             "v_max to v_min"
             if not short
             else "; ".join(short)
-            + " (braking from v_max to v_min at the braking deceleration): a full speed "
-            "step there cannot be driven; use fewer cells or a larger deceleration",
-            warn=bool(short) and not drivable,
+            + " (braking from v_max to v_min): "
+            + ("solve plans ramps across several cells there (the plan accounts for them)"
+               if drivable else
+               "the plan would change speed faster than a robot can; give speed.max_accel / "
+               "max_decel so solve plans drivable ramps, or use fewer cells"),
+            warn=bool(short),
         )
     )
 
