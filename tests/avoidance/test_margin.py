@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from persimon.avoidance import find_zones, supervise
+from persimon.avoidance import braking_of, find_zones, supervise
 from persimon.avoidance._margin import (
     avoidance_plan,
     guaranteed_margin,
@@ -14,6 +14,7 @@ from persimon.avoidance._margin import (
     plan_with_avoidance,
     slowest_profiles,
     worst_case_waiting,
+    zone_waiting_bounds,
 )
 from persimon.controllers import solve, stability_margin
 from persimon.errors import InputError
@@ -25,6 +26,27 @@ from .layouts import eight_and_circle, three_loops, two_loops
 from .test_supervisor import _zone_sc, max_speed_profiles
 
 LAYOUTS = [two_loops, three_loops, eight_and_circle]
+
+
+def test_braking_and_restart_losses_hand_derived() -> None:
+    # The scenario's limits d = a = 1 m/s² at v = 1 m/s: braking distance D' = 0.5 m. Both
+    # robots start past their request points (stop − 0.5 m) and ask at t = 0; a (at its stop,
+    # 0.6 m from the entry) goes first and holds the zone to its exit, 1.6 s. b, 1 mm before
+    # its stop point, brakes over 1 mm (rest at 2 ms), waits to t = 1.6 s and restarts:
+    # lost = (1.6 − 0.002) at rest + 0.001 braking loss (D'/v) + 0.5 restart loss (v/2a).
+    sc = _zone_sc(8.9, 3.899)
+    run = supervise(sc, max_speed_profiles(sc), 5.0)
+    (s,) = run.stops["b"]
+    assert s.duration_s == pytest.approx(1.598 + 0.001 + 0.5)
+    # The bound: H = (0.6 + 1.0) m / 1 m/s + max(D'/v, v/2a) = 1.6 + 0.5 s, plus b's own
+    # losses D'/v + v/2a = 1 s, per zone: W = 3.1 s >= 2.099 s.
+    zones = find_zones(sc)
+    brk = braking_of(sc)
+    H = holding_times(zones, max_speed_profiles(sc), brk)
+    assert all(h == pytest.approx(2.1) for h in H.values())
+    W = zone_waiting_bounds(zones, max_speed_profiles(sc), braking=brk)
+    assert all(w == pytest.approx(3.1) for w in W.values())
+    assert s.duration_s <= W[(s.zone_id, "b")]
 
 
 def test_holding_times_and_fcfs_bound_hand_derived() -> None:
@@ -44,14 +66,15 @@ def test_holding_times_and_fcfs_bound_hand_derived() -> None:
 
 
 def test_fcfs_bound_is_attained() -> None:
-    # a requests at its stop point at t = 0 and holds the zone until its exit (1.6 s);
-    # b reaches its stop 1 ms later and waits 1.599 s: the bound H = 1.6 s is tight.
+    # Instantaneous stops (braking=None): a requests at its stop point at t = 0 and holds the
+    # zone until its exit (1.6 s); b reaches its stop 1 ms later and waits 1.599 s: the
+    # bound H = 1.6 s is tight.
     sc = _zone_sc(8.9, 3.899)
-    run = supervise(sc, max_speed_profiles(sc), 5.0)
+    run = supervise(sc, max_speed_profiles(sc), 5.0, braking=None)
     (s,) = run.stops["b"]
     assert s.duration_s == pytest.approx(1.599)
     # a run that ends while b waits: the wait is cut at the end, the trajectory reaches it
-    short = supervise(sc, max_speed_profiles(sc), 1.0)
+    short = supervise(sc, max_speed_profiles(sc), 1.0, braking=None)
     (s,) = short.stops["b"]
     assert s.duration_s == pytest.approx(0.999)
     tr = short.trajectories["b"]

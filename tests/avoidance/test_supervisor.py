@@ -14,6 +14,7 @@ from persimon.avoidance import (
     Supervisor,
     Zone,
     ZoneMember,
+    braking_of,
     find_zones,
     min_distance_exact,
     supervise,
@@ -72,7 +73,9 @@ def check_run(sc, profiles, run, policy):  # type: ignore[no-untyped-def]
 
         sup = Supervisor(zones, policy, margins=robot_margins(sc, profiles))
         handicaps = sup.handicaps(names, [profiles[n].period for n in names])
-    W = zone_waiting_bounds(zones, profiles, policy=policy, handicaps=handicaps)
+    # The run brakes and restarts at the scenario's limits: the bound counts those losses.
+    W = zone_waiting_bounds(zones, profiles, policy=policy, handicaps=handicaps,
+                            braking=braking_of(sc))
     check_exclusive(sc, run)
     for i, a in enumerate(sc.robots):
         for b in sc.robots[i + 1:]:
@@ -92,10 +95,12 @@ def check_run(sc, profiles, run, policy):  # type: ignore[no-untyped-def]
         expect = math.floor((run.duration - first) / (T + delta) - 1e-9)
         assert run.laps_completed[a.name] >= expect
         # Waiting robots stop only at stop points (or where they start).
-        stops_at = {round(z.member(a.name).stop, 9) for z in zones if a.name in z.names}
+        stops_at = [z.member(a.name).stop for z in zones if a.name in z.names]
+        L = a.path.length
         for s in run.stops[a.name]:
-            pos = round(s.where_s % a.path.length, 9)
-            assert pos in stops_at or math.isclose(s.where_s, a.start), (a.name, s)
+            # request point + braking distance: the stop point up to rounding (1e-9 m)
+            at_stop = any(abs((s.where_s - p + L / 2) % L - L / 2) < 1e-9 for p in stops_at)
+            assert at_stop or math.isclose(s.where_s, a.start), (a.name, s)
 
 
 @pytest.mark.parametrize("policy", POLICIES)
@@ -233,7 +238,7 @@ def test_tightest_margin_favours_the_tightest_robot() -> None:
     assert tm.stop_time("c") <= fcfs.stop_time("c")
     assert tm.stop_time("a") >= fcfs.stop_time("a")
     check_run_margins = zone_waiting_bounds(
-        tm.zones, profiles, policy="tightest-margin",
+        tm.zones, profiles, policy="tightest-margin", braking=braking_of(sc),
         handicaps=Supervisor(tm.zones, "tightest-margin", margins={"a": 1.0, "b": 0.5, "c": 0.0},
                              ageing=20.0).handicaps(["a", "b", "c"], [1, 1, 1]))
     for name in ("a", "b", "c"):

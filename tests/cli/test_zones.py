@@ -65,8 +65,10 @@ def test_zones_with_a_solution_reports_the_guarantee(tmp_path: Path) -> None:
     code, stdout, stderr = _run("zones", str(sc_path), "-o", str(out), "--solution", str(sol))
     assert code == 0, stderr
     g = json.loads(out.read_text(encoding="utf-8"))["guarantee"]
-    # two zones, the other robot holds each for (0.6 + 1.0) m / 1 m/s: 3.2 s per lap
-    assert abs(g["waiting_per_lap"]["a"] - 3.2) < 1e-9
+    # two zones; braking/restart at the scenario's 1 m/s² from 1 m/s: D' = 0.5 m. The other
+    # robot holds each for (0.6 + 1.0) m / 1 m/s + max(D'/v, v/2a) = 2.1 s, plus a's own
+    # losses D'/v + v/2a = 1 s: 3.1 s per zone, 6.2 s per lap
+    assert abs(g["waiting_per_lap"]["a"] - 6.2) < 1e-9
     assert g["margin"] < g["nominal_margin"]
     assert "worst-case waiting per lap" in stdout
 

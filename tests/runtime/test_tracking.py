@@ -7,6 +7,7 @@ import math
 import pytest
 
 from persimon.geometry import ClosedPath
+from persimon.motion import SpeedProfile
 from persimon.runtime import (
     DEFAULT_TRACKING_MARGIN,
     DFLTracker,
@@ -49,7 +50,7 @@ def test_circle_converges_from_an_offset_start() -> None:
 def run_path(path: ClosedPath, v: float, a: float, steps: int,
              stop_at: tuple[int, int] | None = None) -> tuple[float, DFLTracker, list[float]]:
     ps = PathSampler(path)
-    ref = ReferenceMotion(lambda s: v, 0.0, a)
+    ref = ReferenceMotion(SpeedProfile.constant(path.length, v), 0.0, a)
     r = ps.reference(0.0, v, 0.0)
     tr = DFLTracker(Pose(r.px, r.py, math.atan2(r.vy, r.vx), v))
     worst, xis = 0.0, []
@@ -112,7 +113,7 @@ def test_turn_rate_saturation_is_respected() -> None:
 
 
 def test_brake_lands_on_the_target() -> None:
-    ref = ReferenceMotion(lambda s: 1.0, 0.0, 2.0)
+    ref = ReferenceMotion(SpeedProfile.constant(10.0, 1.0), 0.0, 2.0)
     ref.brake_to(0.3)  # 0.25 m would be the braking distance at 2 m/s²: 0.3 is reachable
     for _ in range(200):
         ref.advance(0.01)

@@ -12,6 +12,7 @@ from persimon.avoidance._distance import min_distance_exact
 from persimon.avoidance._margin import (
     AvoidancePlan,
     avoidance_plan,
+    brake_stretches,
     guaranteed_margin,
     holding_times,
     margin_with_waiting,
@@ -22,9 +23,11 @@ from persimon.avoidance._margin import (
     zone_waiting_bounds,
 )
 from persimon.avoidance._supervisor import (
+    Braking,
     Stop,
     SupervisedRun,
     Supervisor,
+    braking_of,
     supervise,
 )
 from persimon.avoidance._zones import (
@@ -40,13 +43,16 @@ from persimon.avoidance._zones import (
 
 __all__ = [
     "AvoidancePlan",
+    "Braking",
     "Stop",
     "SupervisedRun",
     "Supervisor",
     "Zone",
     "ZoneMember",
     "avoidance_plan",
+    "brake_stretches",
     "braking_distance",
+    "braking_of",
     "clearances",
     "find_zones",
     "find_zones_on_paths",

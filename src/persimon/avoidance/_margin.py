@@ -6,8 +6,15 @@ the exit), so it holds ``z`` for at most
 
 .. math:: H_{r',z} = t_{r'}(\text{stop} \to \text{exit}),
 
-its travel time from stop point to exit at its profile speeds (braking and restart are
-instantaneous in the model; the braking distance lies inside the stretch stop → entry).
+its travel time from stop point to exit at its profile speeds. With braking and restart limits
+(``braking``; the supervisor's model, ``_supervisor.py``) the robot asks at its braking point
+``D' = v²/(2d)`` before the stop point and its holding time grows to
+
+.. math:: H_{r',z} = t_{r'}(\text{stop} \to \text{exit}) + \max(D'/v, v/(2a)),
+
+the larger of the stretch braking point → stop point (granted on arrival there) and the
+restart loss (granted at rest); the lost-time function of a grant after ``τ`` is convex in
+``τ`` between these ends.
 
 FCFS. When ``r`` requests ``z`` at ``t_0``, every other member has at most one outstanding
 request (waiting or holding); its next request comes after it has left ``z`` and driven on to
@@ -17,7 +24,9 @@ at most once before ``r``:
 .. math:: W^{\text{fcfs}}_{r,z} = \sum_{r' \in z, r' \ne r} H_{r',z},
           \qquad \Delta_r = \sum_{z \ni r} W_{r,z}
 
-(each zone is requested once per lap).
+(each zone is requested once per lap). With limits, each zone where ``r`` waits adds its own
+braking and restart loss, ``W_{r,z} += D'/v + v/(2a)``: the time lost to a grant after
+``τ ≤ W`` is at most ``max(τ − D'/v, D'/v) + v/(2a) ≤ W + D'/v + v/(2a)``.
 
 Tightest margin with ageing. Keys are virtual request times ``t + θ``, so ``r'`` is served
 before ``r`` only for requests made before ``t_0 + X``, ``X = θ_r − θ_{r'}``. Besides its
@@ -51,7 +60,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from persimon.avoidance._supervisor import POLICIES, Supervisor
+from persimon.avoidance._supervisor import (
+    POLICIES,
+    Braking,
+    BrakingSpec,
+    Supervisor,
+    _braking_for,
+    _room,
+    braking_of,
+    stop_speed,
+)
 from persimon.avoidance._zones import Zone, find_zones
 from persimon.errors import InputError, SolverError
 from persimon.motion import SpeedProfile
@@ -59,6 +77,7 @@ from persimon.motion import SpeedProfile
 __all__ = [
     "AvoidancePlan",
     "avoidance_plan",
+    "brake_stretches",
     "guaranteed_margin",
     "holding_times",
     "margin_with_waiting",
@@ -79,9 +98,37 @@ def _span_time(profile: SpeedProfile, a: float, b: float) -> float:
     return float(profile.time_to(b - shift) - profile.time_to(a - shift))
 
 
-def holding_times(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile]
-                  ) -> dict[tuple[int, str], float]:
-    """``H_{r,z}``: time (s) robot ``r`` holds zone ``z`` once granted at its stop point.
+def brake_stretches(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile],
+                    braking: BrakingSpec) -> dict[tuple[int, str], tuple[float, float]]:
+    """Per (zone, robot): braking distance ``D'`` (m) before the stop point and the speed
+    ``v`` (m/s) there, exactly as the supervisor places its request points."""
+    spans: dict[str, list[tuple[float, float]]] = {}
+    for z in zones:
+        for m in z.members:
+            spans.setdefault(m.name, []).append((m.entry, m.exit))
+    out = {}
+    for z in zones:
+        for m in z.members:
+            p = profiles[m.name]
+            v = stop_speed(p, m.stop)
+            b = _braking_for(braking, m.name)
+            dist = 0.0 if b is None else b.distance(v)
+            out[(z.id, m.name)] = (min(dist, _room(m.stop, m.entry, spans[m.name], p.length)), v)
+    return out
+
+
+def _losses(name: str, dist: float, v: float, braking: BrakingSpec) -> tuple[float, float]:
+    """(extra holding time, own stop loss) in seconds for one robot at one zone."""
+    b: Braking | None = _braking_for(braking, name)
+    if b is None or v <= 0:
+        return 0.0, 0.0
+    up = v / (2.0 * b.acceleration)
+    return max(dist / v, up), dist / v + up
+
+
+def holding_times(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile],
+                  braking: BrakingSpec = None) -> dict[tuple[int, str], float]:
+    """``H_{r,z}``: time (s) robot ``r`` holds zone ``z`` once granted (module docstring).
 
     Examples
     --------
@@ -91,13 +138,15 @@ def holding_times(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile]
     >>> {k: round(v, 9) for k, v in holding_times([z], p).items()}   # (3 - 1.4)/0.5, 1.6/1
     {(0, 'a'): 3.2, (0, 'b'): 1.6}
     """
+    bs = brake_stretches(zones, profiles, braking)
     out = {}
     for z in zones:
         for m in z.members:
             p = profiles[m.name]
             L = p.length
             lead = (m.entry - m.stop) % L
-            out[(z.id, m.name)] = _span_time(p, m.entry - lead + L, m.exit + L)
+            extra = _losses(m.name, *bs[(z.id, m.name)], braking)[0]
+            out[(z.id, m.name)] = _span_time(p, m.entry - lead + L, m.exit + L) + extra
     return out
 
 
@@ -106,6 +155,7 @@ def zone_waiting_bounds(
     handicaps: Mapping[str, float] | None = None,
     periods: Mapping[str, float] | None = None,
     spread: float | None = None,
+    braking: BrakingSpec = None,
 ) -> dict[tuple[int, str], float]:
     """``W_{r,z}``: the longest single wait (s) of robot ``r`` at zone ``z`` (module docstring).
 
@@ -122,11 +172,14 @@ def zone_waiting_bounds(
     spread : float, optional
         Use this upper bound on every handicap difference ``θ_r − θ_r'`` (s) instead of
         ``handicaps`` (a bound valid for any margins).
+    braking : Braking or mapping of str to Braking, optional
+        Braking and restart limits (the supervisor's); ``None``: instantaneous stops.
     """
     if policy not in POLICIES:
         msg = f"policy must be one of {', '.join(POLICIES)} (got {policy!r})"
         raise InputError(msg)
-    H = holding_times(zones, profiles)
+    H = holding_times(zones, profiles, braking)
+    bs = brake_stretches(zones, profiles, braking)
     theta = dict(handicaps or {})
     T = dict(periods) if periods is not None else {n: p.period for n, p in profiles.items()}
     out = {}
@@ -148,6 +201,8 @@ def zone_waiting_bounds(
                         b = math.floor(lead_s / To) + 1
                         n_ahead = max(a, b)
                 w += n_ahead * h
+            if len(z.members) > 1:
+                w += _losses(m.name, *bs[(z.id, m.name)], braking)[1]
             out[(z.id, m.name)] = w
     return out
 
@@ -157,13 +212,14 @@ def worst_case_waiting(
     handicaps: Mapping[str, float] | None = None,
     periods: Mapping[str, float] | None = None,
     spread: float | None = None,
+    braking: BrakingSpec = None,
 ) -> dict[str, float]:
-    """``Δ_r``: worst-case waiting per lap (s) of every robot, the sum over its zones.
+    """``Δ_r``: worst-case time lost per lap (s) of every robot, the sum over its zones.
 
     Robots in no zone get 0. Arguments as in :func:`zone_waiting_bounds`.
     """
     per = zone_waiting_bounds(zones, profiles, policy=policy, handicaps=handicaps,
-                              periods=periods, spread=spread)
+                              periods=periods, spread=spread, braking=braking)
     out = dict.fromkeys(profiles, 0.0)
     for (_zid, name), w in per.items():
         out[name] += w
@@ -234,6 +290,7 @@ def guaranteed_margin(
     zones: Sequence[Zone] | None = None,
     margins: Mapping[str, float] | None = None,
     ageing: float | None = None,
+    braking: BrakingSpec | str = "scenario",
 ) -> tuple[float, dict[str, float]]:
     """Guaranteed stability margin with stop-and-go waiting, and the waiting per lap.
 
@@ -246,6 +303,8 @@ def guaranteed_margin(
         Default :func:`~persimon.avoidance.find_zones` of the scenario.
     margins, ageing
         As in :func:`~persimon.avoidance.supervise` (``tightest-margin`` only).
+    braking : Braking, mapping, "scenario" or None
+        As in :func:`~persimon.avoidance.supervise` (default: the scenario's limits).
 
     Returns
     -------
@@ -264,7 +323,8 @@ def guaranteed_margin(
             margins = robot_margins(scenario, profiles)
         sup = Supervisor(zones, policy, margins=margins, ageing=ageing)
         theta = sup.handicaps(names, [profiles[n].period for n in names])
-    waiting = worst_case_waiting(zones, profiles, policy=policy, handicaps=theta)
+    brk = braking_of(scenario) if isinstance(braking, str) else braking
+    waiting = worst_case_waiting(zones, profiles, policy=policy, handicaps=theta, braking=brk)
     return margin_with_waiting(scenario, profiles, waiting), waiting
 
 
@@ -354,6 +414,8 @@ def avoidance_plan(
     if zones is None:
         zones = find_zones(scenario)
     names = [r.name for r in scenario.robots]
+    brk = braking_of(scenario)
+
     def solve_with(waiting: Mapping[str, float]) -> tuple[float, dict[str, SpeedProfile], Any]:
         from persimon.controllers import Status, solve
 
@@ -377,8 +439,8 @@ def avoidance_plan(
                 # period / 4, at most the mean period at minimum speed / 4.
                 spread = float(np.mean([slow[n].period for n in names])) / 4.0
             return worst_case_waiting(zones, slow, policy=policy, spread=spread,
-                                      periods=_fastest_periods(scenario))
-        return worst_case_waiting(zones, profs, policy=policy, handicaps=theta)
+                                      periods=_fastest_periods(scenario), braking=brk)
+        return worst_case_waiting(zones, profs, policy=policy, handicaps=theta, braking=brk)
 
     best: AvoidancePlan | None = None
     history: list[tuple[float, float]] = []

@@ -1,15 +1,29 @@
-"""The stop-and-go supervisor: an exact discrete-event simulation of who waits.
+r"""The stop-and-go supervisor: an exact discrete-event simulation of who waits.
 
 Every robot follows its speed profile exactly (piecewise-linear ``s(t)``). Along its path it
 meets, per zone, a *request* event at the stop point and a *release* event at the exit.
 
-* A request is granted at once if the zone is free; otherwise the robot stops exactly at the
-  stop point and joins the zone's queue. Braking is modelled as instantaneous at the stop
-  point: the braking distance (plus the distance covered during the reaction latency) lies
-  between the stop point and the entry, so a real robot that starts braking at the stop
-  point comes to rest before the entry.
+* The request is made at the *braking point* ``q = stop − D'`` with ``D' = v²/(2 d)`` (``v`` the
+  profile speed just before the stop point, ``d`` the robot's braking limit; clamped to the
+  previous exit of the robot, where it would have to brake harder). It is granted at once if
+  the zone is free; otherwise the robot brakes at constant deceleration to rest *at the stop
+  point* and joins the zone's queue. The stop point is one braking distance at the fastest
+  speed plus the reaction latency before the entry, so the robot rests outside the zone.
 * The holder releases the zone at its exit; the zone is then granted to the queued robot
-  the policy ranks first, which restarts at once.
+  the policy ranks first, which re-accelerates at its limit ``a`` back to its profile.
+* Braking and restarting cost time. With ``τ`` the time from the request to the grant and
+  ``T_b = 2 D'/v`` the braking time, the time lost is (constant-acceleration kinematics)
+
+  .. math:: \ell(τ) = \begin{cases} τ − T_b + D'/v + v/(2a) & τ ≥ T_b \text{ (at rest)} \\
+            Δv^2/(2 d' v) + Δv^2/(2 a v),\; Δv = d' τ & τ < T_b \text{ (granted braking)}
+            \end{cases}
+
+  with ``d' = v²/(2D')``. The trajectory records it as an equivalent stop: the robot keeps
+  its profile speed to the stop point and stands there for ``ℓ``, so every event after the
+  restart ramp (the zone's entry and exit, the next stop point) happens at its exact time;
+  only positions inside the ramps are approximated (the real robot is behind the recorded one
+  while braking and ahead of it while re-accelerating). Without limits (``braking=None``)
+  stops are instantaneous and ``ℓ = τ``.
 * While a robot waits, its footprint keeps acting (the trajectory has a flat stretch).
 
 Policies (the key is computed once, when the robot requests; smallest key first):
@@ -49,13 +63,89 @@ from persimon.avoidance._zones import Zone, find_zones
 from persimon.errors import DeadlockError, InputError, ScenarioError
 from persimon.motion import SpeedProfile, Trajectory
 
-__all__ = ["POLICIES", "Policy", "Stop", "SupervisedRun", "Supervisor", "supervise"]
+__all__ = ["POLICIES", "Braking", "Policy", "Stop", "SupervisedRun", "Supervisor",
+           "braking_of", "supervise"]
 
 FloatArray = NDArray[np.float64]
 Policy = Literal["fcfs", "tightest-margin"]
 POLICIES: tuple[str, ...] = ("fcfs", "tightest-margin")
 
 _RELEASE, _REQUEST = 0, 1  # releases first when two events coincide
+
+
+@dataclass(frozen=True)
+class Braking:
+    """A robot's longitudinal limits for stop-and-go (m/s²).
+
+    Attributes
+    ----------
+    deceleration : float
+        Braking limit ``d`` (> 0).
+    acceleration : float
+        Restart limit ``a`` (> 0).
+    """
+
+    deceleration: float
+    acceleration: float
+
+    def __post_init__(self) -> None:
+        for name in ("deceleration", "acceleration"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value > 0):
+                msg = f"braking {name} must be a finite number > 0 m/s² (got {value})"
+                raise InputError(msg)
+
+    def distance(self, v: float) -> float:
+        """Braking distance ``v²/(2d)`` (m) from speed ``v`` (m/s)."""
+        return v * v / (2.0 * self.deceleration)
+
+    def loss(self, v: float) -> float:
+        """Time lost (s) by a full stop from ``v`` and the restart: ``v/(2d) + v/(2a)``."""
+        return v / (2.0 * self.deceleration) + v / (2.0 * self.acceleration)
+
+
+BrakingSpec = Braking | Mapping[str, Braking] | None
+
+
+def braking_of(scenario: Any) -> dict[str, Braking]:
+    """Per robot, the limits stop-and-go uses: the speed block's ``max_decel``/``max_accel``
+    where given, otherwise the robot model's bound, otherwise the scenario's
+    ``avoidance.braking_deceleration`` for both."""
+    out = {}
+    d0 = float(scenario.avoidance.braking_deceleration)
+    for r in scenario.robots:
+        sp = getattr(r, "speed", None)
+        model = getattr(r, "model", None)
+        bound = None if model is None else getattr(model, "acceleration_bound", None)
+        d = getattr(sp, "max_decel", None) or bound or d0
+        a = getattr(sp, "max_accel", None) or bound or d
+        out[str(r.name)] = Braking(float(d), float(a))
+    return out
+
+
+def _braking_for(spec: BrakingSpec, name: str) -> Braking | None:
+    if spec is None or isinstance(spec, Braking):
+        return spec
+    return spec.get(name)
+
+
+def stop_speed(profile: SpeedProfile, stop: float) -> float:
+    """Profile speed (m/s) on the stretch just before the stop point ``stop`` (m)."""
+    L = profile.length
+    return float(profile.speed_at((stop - 1e-9 * max(1.0, L)) % L))
+
+
+def lost_time(tau: float, v: float, brake_dist: float, braking: Braking | None) -> float:
+    """Time lost (s) by a robot granted ``tau`` s after its request (module docstring)."""
+    if braking is None or brake_dist <= 0.0 or v <= 0.0:
+        return max(tau, 0.0)
+    t_b = 2.0 * brake_dist / v
+    up = v / (2.0 * braking.acceleration)
+    if tau >= t_b:
+        return tau - t_b + brake_dist / v + up
+    d_eff = v * v / (2.0 * brake_dist)
+    dv = d_eff * max(tau, 0.0)
+    return dv * dv / (2.0 * d_eff * v) + dv * dv / (2.0 * braking.acceleration * v)
 
 
 @dataclass(frozen=True)
@@ -67,9 +157,11 @@ class Stop:
     where_s : float
         Unwrapped arc length (m) where the robot waits (``where_s mod L`` on the path).
     at_t : float
-        Time (s) the wait starts.
+        Time (s) the equivalent stop starts (the robot reaches the stop point at its
+        profile speed).
     duration_s : float
-        Length of the wait (s), > 0 (the last wait may be cut by the end of the run).
+        Time lost (s), > 0: the wait plus braking and restart losses (the last one may be
+        cut by the end of the run).
     zone_id : int
         The zone the robot waits for.
     """
@@ -174,6 +266,12 @@ class _Robot:
     held: set[int] = field(default_factory=set)
     pieces: list[tuple[float, float, float, float]] = field(default_factory=list)
     stops: list[Stop] = field(default_factory=list)
+    braking: Braking | None = None
+    # per zone: (braking distance D' from the request point to the stop point, speed v)
+    brake: dict[int, tuple[float, float]] = field(default_factory=dict)
+    # the blocked robot's approach (t_request, s_request, t_at_stop, s_stop)
+    approach: tuple[float, float, float, float] | None = None
+    dist_now: float = 0.0
 
     def next_event(self) -> tuple[float, float, int, int]:
         """(time, unwrapped position, kind, zone) of the next event on the path."""
@@ -215,6 +313,9 @@ class Supervisor:
     ageing : float, optional
         Ageing horizon ``A`` in seconds for ``tightest-margin`` (> 0): the largest handicap.
         Default: the mean of the profiles' periods divided by 4.
+    braking : Braking or mapping of str to Braking, optional
+        The robots' braking and restart limits; ``None`` (default): instantaneous stops at
+        the stop point (module docstring).
     """
 
     #: The policy names accepted by :class:`Supervisor` and :func:`supervise`.
@@ -222,7 +323,7 @@ class Supervisor:
 
     def __init__(self, zones: Sequence[Zone], policy: str = "fcfs", *,
                  margins: Mapping[str, float] | None = None,
-                 ageing: float | None = None) -> None:
+                 ageing: float | None = None, braking: BrakingSpec = None) -> None:
         if policy not in POLICIES:
             msg = f"policy must be one of {', '.join(POLICIES)} (got {policy!r})"
             raise InputError(msg)
@@ -233,6 +334,7 @@ class Supervisor:
         self.policy = policy
         self.margins = dict(margins or {})
         self.ageing = ageing
+        self.braking = braking
 
     def handicaps(self, names: Sequence[str], periods: Sequence[float]) -> dict[str, float]:
         """Handicap ``θ_r`` (s) of every robot under the policy (all 0 for ``fcfs``)."""
@@ -276,13 +378,19 @@ class Supervisor:
             raise InputError(msg)
         index = {n: i for i, n in enumerate(names)}
         robots = [
-            _Robot(i, n, p, p.length, float(s0), [])
+            _Robot(i, n, p, p.length, float(s0), [], braking=_braking_for(self.braking, n))
             for i, (n, p, s0) in enumerate(zip(names, profiles, starts, strict=True))
         ]
+        spans: dict[int, list[tuple[float, float]]] = {i: [] for i in range(len(robots))}
+        for zn in self.zones:
+            for m in zn.members:
+                if m.name in index:
+                    spans[index[m.name]].append((m.entry, m.exit))
         handicap = self.handicaps(names, [p.period for p in profiles])
         zstate = {z.id: _ZoneState() for z in self.zones}
         zone_by_id = {z.id: z for z in self.zones}
         initial_requests: list[tuple[int, int]] = []
+        initial_dist: dict[tuple[int, int], float] = {}
         for zn in self.zones:
             for m in zn.members:
                 if m.name not in index:
@@ -291,11 +399,16 @@ class Supervisor:
                     raise InputError(msg)
                 rb = robots[index[m.name]]
                 L = rb.L
-                rb.events.append((m.stop % L, _REQUEST, zn.id))
+                v = stop_speed(rb.profile, m.stop)
+                dist = 0.0 if rb.braking is None else rb.braking.distance(v)
+                dist = min(dist, _room(m.stop, m.entry, spans[rb.index], L))
+                q = (m.stop - dist) % L
+                rb.brake[zn.id] = (dist, v)
+                rb.events.append((q, _REQUEST, zn.id))
                 rb.events.append((m.exit % L, _RELEASE, zn.id))
-                # Where the start lies in the cycle stop -> entry -> exit of this zone.
-                delta = (rb.start - m.stop) % L
-                a = (m.entry - m.stop) % L
+                # Where the start lies in the cycle request -> stop -> entry -> exit.
+                delta = (rb.start - q) % L
+                a = (m.entry - q) % L
                 e = a + (m.exit - m.entry)
                 if a <= delta < e:
                     st = zstate[zn.id]
@@ -309,7 +422,9 @@ class Supervisor:
                     st.holder = rb.index
                     rb.held.add(zn.id)
                 elif 0 < delta < a:
+                    # Past the request point: it asks at once and brakes in what is left.
                     initial_requests.append((rb.index, zn.id))
+                    initial_dist[(rb.index, zn.id)] = max(0.0, dist - delta)
         for rb in robots:
             rb.events.sort(key=lambda ev: (ev[0], ev[1]))
             rb.move_from(0.0, rb.start)
@@ -332,7 +447,7 @@ class Supervisor:
                 return (t, t + ahead, rb.index)
             return (t + handicap[rb.name], t + ahead, rb.index)
 
-        def request(rb: _Robot, t: float, s: float, z: int) -> None:
+        def request(rb: _Robot, t: float, s: float, z: int, dist: float | None = None) -> None:
             st = zstate[z]
             if st.holder is None or st.holder == rb.index:
                 if st.holder is None:
@@ -342,7 +457,13 @@ class Supervisor:
                 return
             rb.pieces.append((rb.t_a, rb.s_a, t, s))
             rb.waiting_for, rb.wait_since = z, t
-            rb.t_a, rb.s_a = t, s
+            # Equivalent stop: on at the profile speed to the stop point, then frozen there.
+            if dist is None:
+                dist = rb.brake.get(z, (0.0, 0.0))[0]
+            rb.dist_now = dist
+            t_stop = t + _span(rb.profile, s, s + dist)
+            rb.approach = (t, s, t_stop, s + dist)
+            rb.t_a, rb.s_a = t_stop, s + dist
             st.queue.append((key(rb, t, s, z), rb.index))
             check_cycle(rb)
 
@@ -384,16 +505,22 @@ class Supervisor:
                 st.holder = w
                 st.grants += 1
                 wr.held.add(z)
-                if t > wr.wait_since:
-                    wr.stops.append(Stop(wr.s_a, wr.wait_since, t - wr.wait_since, z))
+                v = wr.brake.get(z, (0.0, 0.0))[1]
+                lost = lost_time(t - wr.wait_since, v, wr.dist_now, wr.braking)
+                assert wr.approach is not None
+                wr.pieces.append(wr.approach)
+                t_stop = wr.approach[2]
+                wr.approach = None
+                if lost > 0:
+                    wr.stops.append(Stop(wr.s_a, t_stop, lost, z))
                 wr.waiting_for = None
-                wr.move_from(t, wr.s_a)
+                wr.move_from(t_stop + lost, wr.s_a)
 
         def initial_key(iz: tuple[int, int]) -> tuple[float, float, int]:
             return key(robots[iz[0]], 0.0, robots[iz[0]].start, iz[1])
 
         for i, zi in sorted(initial_requests, key=initial_key):
-            request(robots[i], 0.0, robots[i].start, zi)
+            request(robots[i], 0.0, robots[i].start, zi, initial_dist[(i, zi)])
 
         while True:
             best: tuple[float, int, int, float, int] | None = None
@@ -419,12 +546,20 @@ class Supervisor:
         laps: dict[str, int] = {}
         for rb in robots:
             if rb.waiting_for is not None:
-                if duration > rb.wait_since:
-                    rb.stops.append(Stop(rb.s_a, rb.wait_since, duration - rb.wait_since,
-                                         rb.waiting_for))
-                # the wait lasts until the end of the run: a flat final stretch
-                rb.pieces.append((rb.t_a, rb.s_a, duration, rb.s_a))
-                t_end, s_end = duration, rb.s_a
+                assert rb.approach is not None
+                t_q, s_q, t_stop, s_stop = rb.approach
+                if duration >= t_stop:
+                    rb.pieces.append(rb.approach)
+                    if duration > t_stop:
+                        rb.stops.append(Stop(s_stop, t_stop, duration - t_stop,
+                                             rb.waiting_for))
+                    # the wait lasts until the end of the run: a flat final stretch
+                    rb.pieces.append((t_stop, s_stop, duration, s_stop))
+                    s_end = s_stop
+                else:
+                    s_end = float(rb.profile.position_after(duration - t_q, s_q))
+                    rb.pieces.append((t_q, s_q, duration, s_end))
+                t_end = duration
             else:
                 s_end = float(rb.profile.position_after(duration - rb.t_a, rb.s_a))
                 rb.pieces.append((rb.t_a, rb.s_a, duration, s_end))
@@ -445,6 +580,22 @@ class Supervisor:
             trajectories=trajectories, stops=stops, min_distance=mind, laps_completed=laps,
             grants={zid: st.grants for zid, st in zstate.items()},
         )
+
+
+def _span(profile: SpeedProfile, a: float, b: float) -> float:
+    """Profile travel time (s) from unwrapped ``a`` forward to ``b``."""
+    if b <= a:
+        return 0.0
+    shift = math.floor(a / profile.length) * profile.length
+    return float(profile.time_to(b - shift) - profile.time_to(a - shift))
+
+
+def _room(stop: float, entry: float, spans: Sequence[tuple[float, float]], L: float) -> float:
+    """Longest braking stretch ending at ``stop`` that starts at or after the exit of the
+    robot's previous zone (it asks for a zone only once it has left the previous one)."""
+    # Every zone of the robot (its own one too: a zone can cover most of a loop) lies behind
+    # the stop point, which is outside all of them; the nearest exit bounds the stretch.
+    return min(((stop - e_out) % L for _e_in, e_out in spans), default=math.inf)
 
 
 def _knots(rb: _Robot, t_end: float, s_end: float) -> Trajectory:
@@ -486,6 +637,7 @@ def supervise(
     zones: Sequence[Zone] | None = None,
     margins: Mapping[str, float] | None = None,
     ageing: float | None = None,
+    braking: BrakingSpec | Literal["scenario"] = "scenario",
 ) -> SupervisedRun:
     """Run the stop-and-go supervisor on a scenario for ``duration`` seconds.
 
@@ -501,6 +653,9 @@ def supervise(
         Who waits (see :class:`Supervisor`).
     zones : sequence of Zone, optional
         The zone table; default :func:`~persimon.avoidance.find_zones` of the scenario.
+    braking : Braking, mapping of str to Braking, "scenario" or None
+        Braking and restart limits (default: :func:`braking_of` the scenario); ``None``:
+        instantaneous stops.
     margins : mapping of str to float, optional
         Per-robot margins for ``tightest-margin``; default :func:`robot_margins` of the
         scenario with these profiles.
@@ -528,6 +683,8 @@ def supervise(
         from persimon.avoidance._margin import robot_margins
 
         margins = robot_margins(scenario, profiles)
-    sup = Supervisor(zones, policy, margins=margins, ageing=ageing)
+    if isinstance(braking, str):
+        braking = braking_of(scenario)
+    sup = Supervisor(zones, policy, margins=margins, ageing=ageing, braking=braking)
     return sup.run(names, [profiles[n] for n in names], [float(r.start) for r in scenario.robots],
                    duration, paths=[r.path for r in scenario.robots])

@@ -21,6 +21,7 @@ from persimon.runtime._messages import (
 from persimon.runtime._monitor import LOG_FORMAT, Monitor, clearance_matrix, read_log
 from persimon.runtime._operator import clear_zone
 from persimon.runtime._protocol import PeerView, ZoneProtocol
+from persimon.runtime._reference import ReferenceMotion, planned_trajectory
 from persimon.runtime._replay import replay_log
 from persimon.runtime._runner import Runner, RunResult, run
 from persimon.runtime._setup import (
@@ -37,7 +38,6 @@ from persimon.runtime._tracking import (
     PathSampler,
     Pose,
     Reference,
-    ReferenceMotion,
     TrackerGains,
 )
 from persimon.runtime._transport import Faults, LivelinessEvent, Transport
@@ -82,6 +82,7 @@ __all__ = [  # noqa: RUF022
     "free_base_port",
     "make_agent",
     "parse_message",
+    "planned_trajectory",
     "read_log",
     "replay_log",
     "run",

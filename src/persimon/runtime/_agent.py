@@ -22,13 +22,8 @@ from typing import Any
 from persimon.errors import InputError, RuntimeFault
 from persimon.runtime._messages import PoseMessage
 from persimon.runtime._protocol import ZoneProtocol
-from persimon.runtime._tracking import (
-    DFLTracker,
-    PathSampler,
-    Pose,
-    ReferenceMotion,
-    TrackerGains,
-)
+from persimon.runtime._reference import ReferenceMotion
+from persimon.runtime._tracking import DFLTracker, PathSampler, Pose, TrackerGains
 from persimon.runtime._transport import Faults, LivelinessEvent, Transport
 
 __all__ = ["Agent", "AgentConfig", "ZoneLeg"]
@@ -68,7 +63,9 @@ class AgentConfig:
     lease, retry, settle, status_period : float
         Zone protocol timing (:class:`~persimon.runtime.ZoneProtocol`).
     deceleration : float
-        Braking and restart acceleration of the reference (m/s²).
+        Braking limit of the reference (m/s²).
+    acceleration : float or None
+        Restart limit of the reference (m/s²); ``None``: ``deceleration``.
     tracking_margin : float
         The tracking error (m) the zones were inflated for; exceeding it is reported.
     gains : TrackerGains
@@ -97,6 +94,7 @@ class AgentConfig:
     settle: float = 0.5
     status_period: float = 0.2
     deceleration: float = 1.0
+    acceleration: float | None = None
     tracking_margin: float = 0.05
     gains: TrackerGains = field(default_factory=TrackerGains)
     faults: Faults = field(default_factory=Faults)
@@ -113,6 +111,10 @@ class AgentConfig:
                 raise InputError(msg)
         if not self.duration > 0:  # inf (run until killed) is fine, 0, < 0 and NaN are not
             msg = f"agent option duration must be > 0 s or inf (got {self.duration})"
+            raise InputError(msg)
+        if self.acceleration is not None and not (math.isfinite(self.acceleration)
+                                                  and self.acceleration > 0):
+            msg = f"agent option acceleration must be a finite number > 0 (got {self.acceleration})"
             raise InputError(msg)
         if not self.request_lead >= 0:
             msg = f"agent option request_lead must be >= 0 s (got {self.request_lead})"
@@ -151,10 +153,15 @@ class Agent:
         Run-time settings.
     start : float
         Initial arc length (m).
+    t0 : float
+        Simulated time (s) at which the robot is at ``start`` (a restarted agent: now).
+    at_rest : bool
+        Start from rest and accelerate onto the plan (a restart after a crash).
     """
 
     def __init__(self, name: str, path: Any, profile: Any, zones: Sequence[Any],
-                 config: AgentConfig, start: float = 0.0) -> None:
+                 config: AgentConfig, start: float = 0.0, *, t0: float = 0.0,
+                 at_rest: bool = False) -> None:
         self.name = name
         self.config = config
         self.path = PathSampler(path)
@@ -166,11 +173,18 @@ class Agent:
             name, self.inc, {z.id: z.names for z in zones},
             lease_s=config.lease, retry_s=config.retry, settle_s=config.settle,
             status_s=config.status_period)
-        self.ref = ReferenceMotion(profile.speed_at, float(start), config.deceleration)
-        r = self.path.reference(self.ref.s, self.ref.sdot, 0.0)
-        self.tracker = DFLTracker(Pose(r.px, r.py, math.atan2(r.vy, r.vx), self.ref.sdot),
+        self.ref = ReferenceMotion(profile, float(start), config.deceleration,
+                                   config.acceleration, t0=t0, at_rest=at_rest)
+        tx, ty = self.path.tangent(self.ref.s)
+        px, py = self.path.point(self.ref.s)
+        self.tracker = DFLTracker(Pose(px, py, math.atan2(ty, tx), self.ref.sdot),
                                   config.gains)
-        self.t = 0.0
+        self.t = float(t0)
+        self.start = float(start)
+        # Per lap (counted from the start): time at rest and time lost (delay growth).
+        self.lap_wait: list[float] = [0.0]
+        self.lap_lost: list[float] = [0.0]
+        self._lap_delay0 = self.ref.delay
         self.leg: ZoneLeg | None = None
         self.max_error = 0.0
         self.entered = 0
@@ -271,8 +285,15 @@ class Agent:
         self._zone_logic(now)
         self.ref.advance(dt)
         self.t += dt
+        lap = int((self.ref.s - self.start) // self.L)
+        while len(self.lap_wait) <= lap:
+            self.lap_wait.append(0.0)
+            self.lap_lost.append(0.0)
+            self._lap_delay0 = self.ref.delay
         if self.ref.mode == "halt":
             self.wait_time += dt
+            self.lap_wait[lap] += dt
+        self.lap_lost[lap] = self.ref.delay - self._lap_delay0
         r = self.path.reference(self.ref.s, self.ref.sdot, self.ref.sddot)
         if self.io is not None:
             self.io.on_step(self, r, dt)
@@ -356,7 +377,14 @@ class Agent:
                 time.sleep(0.01)
             epoch = self._epoch
             # Simulated time starts where the wall clock is (a restarted agent joins late).
-            self.t = max(0.0, (time.time() - epoch) * c.speedup)
+            now_sim = max(0.0, (time.time() - epoch) * c.speedup)
+            if now_sim > self.t + c.dt:
+                # A late joiner (a restarted agent): its plan starts where and when it is.
+                self.ref = ReferenceMotion(self.profile, self.ref.s, c.deceleration,
+                                           c.acceleration, t0=now_sim,
+                                           at_rest=self.ref.mode != "follow")
+                self._lap_delay0 = self.ref.delay
+            self.t = now_sim
             self._next_sample = self.t
             last_pose = 0.0
             while True:
@@ -395,7 +423,9 @@ class Agent:
         p = self.protocol
         return {"robot": self.name, "t": self.t, "s": self.ref.s,
                 "laps": self.ref.s / self.L, "entered": self.entered,
-                "wait_time": self.wait_time, "max_tracking_error": self.max_error,
+                "wait_time": self.wait_time, "delay": self.ref.delay,
+                "lap_wait": list(self.lap_wait), "lap_lost": list(self.lap_lost),
+                "max_tracking_error": self.max_error,
                 "tracking_margin": self.config.tracking_margin,
                 "margin_exceeded": self.max_error > self.config.tracking_margin,
                 "duplicates": p.duplicates,

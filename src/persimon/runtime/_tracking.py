@@ -15,7 +15,7 @@ error obey ``ë + k_d ė + k_p e = 0``.
 
 Singularity at ``ξ = 0``. Two explicit rules keep the controller defined through stops and
 restarts (the reference only ever stops and restarts smoothly, with bounded deceleration and
-acceleration, see :class:`ReferenceMotion`):
+acceleration, see :class:`~persimon.runtime.ReferenceMotion`):
 
 * **hold**: while the reference is at rest and ``ξ`` has decayed below the floor ``ξ_min``,
   the robot stands still (``ξ = 0``, ``ω = 0``); the pose is frozen, not regulated.
@@ -39,7 +39,7 @@ import numpy as np
 
 from persimon.errors import InputError
 
-__all__ = ["DFLTracker", "PathSampler", "Pose", "Reference", "ReferenceMotion", "TrackerGains"]
+__all__ = ["DFLTracker", "PathSampler", "Pose", "Reference", "TrackerGains"]
 
 
 class Reference(NamedTuple):
@@ -250,86 +250,3 @@ class DFLTracker:
         th = th0 + w * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
         self.theta = math.atan2(math.sin(th), math.cos(th))
         self.xi = min(max(xi0 + dt * acc, 0.0), g.v_max)
-
-
-class ReferenceMotion:
-    """The reference ``s(t)``: the speed profile, with smooth stops at stop points.
-
-    Modes: ``cruise`` (``ṡ = v(s)`` of the profile), ``accel`` (ramping at ``±a`` towards the
-    profile speed after a cell boundary or a restart; a restart never jumps from 0, which keeps
-    the tracker away from the singularity while ``ξ`` is small),
-    ``brake`` (constant deceleration ``a`` so that the reference comes to rest exactly at the
-    target) and ``halt`` (at rest).
-
-    Parameters
-    ----------
-    speed_at : callable
-        ``v(s)`` in m/s for unwrapped ``s`` (the profile, periodic).
-    start : float
-        Initial unwrapped arc length (m).
-    deceleration : float
-        ``a`` in m/s², used for both braking and restarting.
-    """
-
-    def __init__(self, speed_at: Any, start: float, deceleration: float) -> None:
-        self.speed_at = speed_at
-        self.s = float(start)
-        self.a = float(deceleration)
-        self.sdot = float(speed_at(self.s))
-        self.sddot = 0.0
-        self.mode = "cruise"
-        self.target: float | None = None
-
-    def braking_distance(self) -> float:
-        """Distance (m) to rest from the current speed at deceleration ``a``."""
-        return self.sdot * self.sdot / (2.0 * self.a)
-
-    def brake_to(self, target: float) -> None:
-        """Come to rest at unwrapped ``target`` (m), harder than ``a`` if it is too close."""
-        if self.mode in ("brake", "halt") and self.target == target:
-            return
-        self.target = target
-        if target <= self.s or self.sdot == 0.0:
-            self.mode, self.sdot, self.sddot = "halt", 0.0, 0.0
-            return
-        self.mode = "brake"
-
-    def release(self) -> None:
-        """Resume the profile (accelerating at ``a`` if slower than it)."""
-        self.target = None
-        if self.mode in ("brake", "halt"):
-            self.mode = "accel"
-
-    def advance(self, dt: float) -> None:
-        """Advance ``s`` and ``ṡ`` by ``dt`` seconds."""
-        if self.mode == "halt":
-            self.sdot = self.sddot = 0.0
-            return
-        if self.mode == "brake":
-            assert self.target is not None
-            remaining = self.target - self.s
-            if remaining <= 1e-12:
-                self.s, self.mode, self.sdot, self.sddot = self.target, "halt", 0.0, 0.0
-                return
-            # v² = 2 a_eff d: the deceleration that lands exactly on the target.
-            a_eff = self.sdot * self.sdot / (2.0 * remaining)
-            new = self.sdot - a_eff * dt
-            if new <= 0.0:
-                self.s, self.mode, self.sdot, self.sddot = self.target, "halt", 0.0, 0.0
-                return
-            self.s = min(self.target, self.s + 0.5 * (self.sdot + new) * dt)
-            self.sdot, self.sddot = new, -a_eff
-            return
-        # Speed changes of the profile (cell to cell, restart from rest) are ramped at ``a``
-        # with the acceleration fed forward: the reference stays twice differentiable
-        # almost everywhere, so the tracker has no velocity step to absorb.
-        v = float(self.speed_at(self.s))
-        gap = v - self.sdot
-        if abs(gap) <= self.a * dt:
-            new, self.sddot, self.mode = v, 0.0, "cruise"
-        else:
-            self.sddot = math.copysign(self.a, gap)
-            new = self.sdot + self.sddot * dt
-            self.mode = "accel"
-        self.s += 0.5 * (self.sdot + new) * dt
-        self.sdot = new
