@@ -170,30 +170,71 @@ def test_lost_delayed_duplicated_messages(runner_factory) -> None:
         assert v["distance"] > v["clearance"]
 
 
-def test_restarted_agent_rejoins(runner_factory) -> None:
-    r = runner_factory(160.0)
+def _restart(r: Runner, name: str) -> tuple[float, float]:
+    """Kill and restart ``name``; its last reported (unwrapped) arc length and sim time."""
+    assert r.monitor is not None
+    r.kill(name)
+    time.sleep(0.3)
+    r.monitor.poll()
+    tr = r.monitor.tracks[r.monitor.index[name]]
+    last_s, last_t = tr.s[-1], tr.t[-1]
+    r.spawn(name)
+    return last_s, last_t
+
+
+def _lives(samples: list[tuple[float, float, int]]) -> tuple[list, list]:
+    incs = sorted({inc for _, _, inc in samples})
+    assert len(incs) == 2
+    return ([x for x in samples if x[2] == incs[0]], [x for x in samples if x[2] == incs[1]])
+
+
+def test_restarted_agent_rejoins_where_it_stopped(runner_factory) -> None:
+    duration = 160.0
+    r = runner_factory(duration)
     assert r.wait(until=lambda m: m.sim_time() > 20 and at(
-        "b", lambda st, s: st == "ahead" and 1.3 < s < 2.8)(m), timeout=40)
-    r.kill("b")
-    time.sleep(0.5)
-    r.spawn("b")
-    t_restart = r.sim_time()
+        "b", lambda st, s: st == "ahead" and 6.0 < s < 7.5)(m), timeout=40)
+    last_s, _ = _restart(r, "b")
     res = r.finish()
     assert not res.collisions
     assert_mutual_exclusion(r.log_path)
-    p = poses(r.log_path)
-    incs = {inc for _, _, inc in p["b"]}
-    assert len(incs) == 2
-    new = [x for x in p["b"] if x[2] == max(incs)]
-    # The new b starts at its start position, passes both zones, keeps lapping; a and c too.
-    assert new[0][1] == pytest.approx(2.0, abs=0.2)
+    old, new = _lives(poses(r.log_path)["b"])
+    # The new b re-localises where the old one stopped (the projection of its pose, within
+    # the tracking margin of its reference), not at its scenario start (2.0 m): the unwrapped
+    # arc length, so the lap count, goes on from there.
+    assert new[0][1] == pytest.approx(last_s, abs=2 * 0.05)
+    assert new[0][1] == pytest.approx(old[-1][1], abs=2 * 0.05)
+    t_restart = new[0][0]
     assert any(s > t_restart for s, _ in visits(new, ZONE_ARCS[0]["b"]))
     assert any(s > t_restart for s, _ in visits(new, ZONE_ARCS[1]["b"]))
-    assert laps_after(new, 0.0) > 4
-    assert laps_after(p["a"], t_restart) > 4
-    assert laps_after(p["c"], t_restart) > 4
+    # Progress from the run's own simulated time (a loaded machine slows the wall clock, not
+    # this): at 1 m/s a lap is L = 9.41 s; at least half the undisturbed laps remain.
+    p = poses(r.log_path)
+    expect = 0.5 * (duration - t_restart) / L
+    for samples in (new, p["a"], p["c"]):
+        assert laps_after(samples, t_restart) > expect
     assert res.exit_codes["b"] == 0
     assert math.isfinite(res.summary["peak_field"])
+
+
+def test_restart_inside_a_zone_goes_on_from_inside(runner_factory) -> None:
+    r = runner_factory(120.0)
+    arc = ZONE_ARCS[0]["b"]
+    assert r.wait(until=lambda m: m.sim_time() > 15 and at(
+        "b", lambda st, s: st == "inside" and 0.3 < (s - arc[0]) % L < 1.2)(m), timeout=40)
+    last_s, last_t = _restart(r, "b")
+    res = r.finish()
+    assert not res.collisions
+    assert_mutual_exclusion(r.log_path)
+    old, new = _lives(poses(r.log_path)["b"])
+    assert inside(arc, old[-1][1])  # died inside...
+    assert inside(arc, new[0][1])  # ...and came back inside
+    assert new[0][1] == pytest.approx(last_s, abs=2 * 0.05)
+    # It leaves the zone and laps on; a waited for zone 0 while b was dead inside it.
+    p = poses(r.log_path)
+    assert laps_after(new, 0.0) > 1
+    assert not any(last_t < s < new[0][0] for s, _ in visits(p["a"], ZONE_ARCS[0]["a"]))
+    for v in res.summary["min_separation"].values():
+        assert v["distance"] > v["clearance"]
 
 
 def _gone(pid: int) -> bool:

@@ -560,6 +560,13 @@ class Supervisor:
                     s_end = float(rb.profile.position_after(duration - t_q, s_q))
                     rb.pieces.append((t_q, s_q, duration, s_end))
                 t_end = duration
+            elif rb.t_a >= duration:
+                # Granted, but the run ends inside its equivalent stop: cut the stop there.
+                s_end, t_end = rb.s_a, duration
+                last = rb.stops[-1] if rb.stops else None
+                if last is not None and last.at_t + last.duration_s > duration:
+                    rb.stops[-1] = Stop(last.where_s, last.at_t, duration - last.at_t,
+                                        last.zone_id)
             else:
                 s_end = float(rb.profile.position_after(duration - rb.t_a, rb.s_a))
                 rb.pieces.append((rb.t_a, rb.s_a, duration, s_end))
@@ -599,33 +606,35 @@ def _room(stop: float, entry: float, spans: Sequence[tuple[float, float]], L: fl
 
 
 def _knots(rb: _Robot, t_end: float, s_end: float) -> Trajectory:
-    """Exact knots of the moving pieces (cell-boundary crossings) and the waits between."""
-    p = rb.profile
-    b = p.breakpoints[:-1]
-    ts: list[FloatArray] = []
-    ss: list[FloatArray] = []
+    """The moving pieces, each the profile's own trajectory, and the waits between them.
+
+    A moving piece is :meth:`Trajectory.from_profile` of the robot's profile (exact for a
+    cell profile and for a drivable one with its ramps), so the supervised motion is the one
+    ``simulate`` and the runtime use, delayed by the stops.
+    """
+    p, L = rb.profile, rb.L
+    parts: list[Trajectory] = []
+    t_now: float | None = None
+    s_now = 0.0
     for t_a, s_a, t_b, s_b in rb.pieces:
-        ts.append(np.array([t_a]))
-        ss.append(np.array([s_a]))
-        if s_b > s_a:
-            k0, k1 = math.floor(s_a / rb.L), math.floor(s_b / rb.L)
-            laps = np.arange(k0, k1 + 1, dtype=np.float64)
-            marks = (laps[:, None] * rb.L + b[None, :]).ravel()
-            marks = marks[(marks > s_a) & (marks < s_b)]
-            tau_a = float(p.time_to(s_a))
-            ts.append(t_a + p.time_to(marks) - tau_a)
-            ss.append(marks)
-        ts.append(np.array([t_b]))
-        ss.append(np.array([s_b]))
-    t = np.concatenate(ts)
-    s = np.concatenate(ss)
-    # Rounding can make neighbouring knots coincide; keep the later one of equal times.
-    keep = np.concatenate((np.diff(t) > 0, [True]))
-    t, s = t[keep], np.maximum.accumulate(s[keep])
-    if t.size < 2:
-        t = np.array([0.0, t_end])
-        s = np.array([s_end, s_end])
-    return Trajectory(t, s, rb.L)
+        if t_now is not None and t_a > t_now:
+            # The wait, at the engine's arc length (the moving part's end differs from it by
+            # rounding only; concatenate keeps the later knot).
+            parts.append(Trajectory(np.array([t_now, t_a]), np.array([s_a, s_a]), L))
+        if t_b > t_a:
+            if s_b > s_a:
+                part = Trajectory.from_profile(p, s_a, t_b - t_a, t_a)
+            else:
+                part = Trajectory(np.array([t_a, t_b]), np.array([s_a, s_a]), L)
+            parts.append(part)
+            t_now, s_now = t_b, float(part.s[-1])
+        elif t_now is None:
+            t_now, s_now = t_a, s_a
+    if t_now is not None and t_end > t_now:
+        parts.append(Trajectory(np.array([t_now, t_end]), np.array([s_now, s_now]), L))
+    if not parts:
+        return Trajectory(np.array([0.0, t_end]), np.array([s_end, s_end]), L)
+    return Trajectory.concatenate(parts, tol=1e-7)
 
 
 def supervise(

@@ -41,6 +41,10 @@ def agent_command(
     ] = False,
     start: Annotated[float | None, typer.Option(
         "--start", help="Start arc length (m); default: the scenario's.")] = None,
+    pose: Annotated[str | None, typer.Option(
+        "--pose", help="Re-localise after a restart: X,Y[,S] (m; S the last unwrapped arc "
+                       "length, keeps the lap count). The robot starts at rest at the "
+                       "projection of (X, Y) onto its path.")] = None,
     listen: Annotated[list[str] | None, typer.Option("--listen", help=_EP)] = None,
     connect: Annotated[list[str] | None, typer.Option("--connect", help=_EP)] = None,
     base_port: Annotated[int, typer.Option(
@@ -77,6 +81,7 @@ def agent_command(
 
     Prints a one-line JSON summary (laps, zone entries, waiting, tracking error) at the end.
     """
+    from persimon.errors import InputError
     from persimon.runtime import AgentConfig, Faults, make_agent
     from persimon.runtime._agent import summary_line
 
@@ -88,9 +93,18 @@ def agent_command(
                          faults=Faults(drop=drop, duplicate=duplicate, delay=delay, seed=seed),
                          listen=tuple(listen or ()), connect=tuple(connect or ()),
                          zenoh_config=None if zenoh_config is None else str(zenoh_config))
+    where: tuple[float, ...] | None = None
+    if pose is not None:
+        try:
+            where = tuple(float(v) for v in pose.split(","))
+        except ValueError:
+            where = ()
+        if len(where) not in (2, 3) or not all(math.isfinite(v) for v in where):
+            msg = f"--pose must be X,Y or X,Y,S with finite numbers in metres (got {pose!r})"
+            raise InputError(msg)
     a = make_agent(str(scenario), str(solution), robot, config,
                    zones_path=None if zones is None else str(zones), start=start,
-                   tracking_margin=tracking_margin, base_port=base_port)
+                   tracking_margin=tracking_margin, base_port=base_port, pose=where)
     if ros2:
         from persimon.ros2 import Ros2Bridge, Ros2Settings
 

@@ -31,6 +31,7 @@ from persimon.runtime._setup import (
     default_endpoints,
     free_base_port,
     make_agent,
+    robot_motion,
     runtime_zones,
 )
 from persimon.runtime._tracking import (
@@ -85,6 +86,7 @@ __all__ = [  # noqa: RUF022
     "planned_trajectory",
     "read_log",
     "replay_log",
+    "robot_motion",
     "run",
     "runtime_zones",
 ]

@@ -231,13 +231,17 @@ class Agent:
         if self.leg is None:
             here = self._inside_now()
             if here is not None:
-                # Started (or restarted) inside a zone: stand still and ask for it like at a
-                # stop point (the runner refuses two robots starting in the same zone).
-                here.stop = ref.s
-                here.stage = "wanting"
+                # Started (or restarted) inside a zone: it is there, so it holds the zone at
+                # once and defers every request until it leaves. Nobody else can be inside:
+                # the runner refuses two robots starting in one zone, and a robot that died
+                # inside blocks its zone until it is seen again (asking, as a newcomer with a
+                # late timestamp, would let a robot waiting outside in on top of it).
+                here.stage = "inside"
                 self.leg = here
-                self._outbox += p.want(here.zone, now)
-                ref.brake_to(ref.s)
+                self._outbox += p.commit(here.zone)
+                self._commit_token(here.zone)
+                self._outbox += p.enter(here.zone)
+                self.entered += 1
             else:
                 self.leg = self._next_leg()
             if self.leg is None:

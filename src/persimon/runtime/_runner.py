@@ -146,16 +146,27 @@ class Runner:
         return cmd + self.agent_args
 
     def spawn(self, name: str) -> None:
-        """Start (or restart) the agent of robot ``name`` in its own process group."""
+        """Start (or restart) the agent of robot ``name`` in its own process group.
+
+        A restarted agent re-localises: it is given the robot's last reported position and
+        arc length (``--pose``) and starts at rest there, not at the scenario's start.
+        """
         if name in self.procs and self.procs[name].poll() is None:
             msg = f"agent {name!r} is already running (pid {self.procs[name].pid})"
             raise RuntimeFault(msg)
         k = len(self._outputs[name])
+        extra: list[str] = []
+        if k > 0 and self.monitor is not None:
+            self.monitor.poll()
+            tr = self.monitor.tracks[self.monitor.index[name]]
+            if tr.t:
+                extra = ["--pose", f"{tr.x[-1]!r},{tr.y[-1]!r},{tr.s[-1]!r}"]
         out = self.workdir / f"{name}.{k}.out"
         err = self.workdir / f"{name}.{k}.err"
         self._outputs[name].append(out)
         with out.open("wb") as fo, err.open("wb") as fe:
-            self.procs[name] = subprocess.Popen(self.command(name), stdout=fo, stderr=fe,
+            self.procs[name] = subprocess.Popen(self.command(name) + extra, stdout=fo,
+                                                stderr=fe,
                                                 stdin=subprocess.DEVNULL,
                                                 start_new_session=True)
 

@@ -6,6 +6,8 @@ import dataclasses
 import socket
 from typing import Any
 
+import numpy as np
+
 from persimon.errors import InputError
 
 __all__ = [
@@ -16,6 +18,7 @@ __all__ = [
     "free_base_port",
     "make_agent",
     "robot_index",
+    "robot_motion",
     "runtime_zones",
 ]
 
@@ -45,6 +48,35 @@ def runtime_zones(scenario: Any, tracking_margin: float = DEFAULT_TRACKING_MARGI
     inflated = dataclasses.replace(
         av, safety_distance=float(av.safety_distance) + 2.0 * float(tracking_margin))
     return find_zones(dataclasses.replace(scenario, avoidance=inflated))
+
+
+def robot_motion(scenario: Any, solution: Any, index: int) -> Any:
+    """The motion robot ``index`` drives: a :class:`~persimon.motion.DrivableProfile`.
+
+    The solution's drivable motion where it carries acceleration limits; otherwise the
+    solution's cell profile with ramps at the robot's stop-and-go limits
+    (:func:`~persimon.avoidance.braking_of`): a robot cannot jump from one speed to another,
+    and the tracker would absorb every jump as a velocity step. The same object is given to
+    the central supervisor and to ``Trajectory.from_profile`` when runs are compared.
+    """
+    from persimon.avoidance import braking_of
+    from persimon.motion import DrivableProfile, SpeedProfile
+
+    rs = solution.robots[index]
+    motion = getattr(rs, "motion", None)
+    if motion is not None and getattr(motion, "limited", False):
+        return motion
+    r = scenario.robots[index]
+    L = float(r.path.length)
+    prof = rs.profile
+    # The solution file rounds the last breakpoint; the path's length is the truth.
+    bp, v = np.append(prof.breakpoints[:-1], L), np.asarray(prof.speed)
+    # Neighbouring cells of equal speed (to the LP's relative tolerance, 1e-9) are one cell;
+    # merged, they give the envelope no zero-length ramp at their common boundary.
+    keep = np.concatenate(([True], ~np.isclose(v[1:], v[:-1], rtol=1e-9, atol=0.0)))
+    prof = SpeedProfile(np.append(bp[:-1][keep], L), v[keep])
+    b = braking_of(scenario)[r.name]
+    return DrivableProfile(prof, max_accel=b.acceleration, max_decel=b.deceleration)
 
 
 def check_starts(scenario: Any, zones: Any) -> None:
@@ -121,12 +153,16 @@ def free_base_port(count: int, start: int = 20000, stop: int = 60000) -> int:
 def make_agent(scenario_path: str, solution_path: str, robot: str, config: Any, *,
                zones_path: str | None = None, start: float | None = None,
                tracking_margin: float = DEFAULT_TRACKING_MARGIN,
-               base_port: int = DEFAULT_BASE_PORT, deceleration: float | None = None) -> Any:
+               base_port: int = DEFAULT_BASE_PORT, deceleration: float | None = None,
+               pose: tuple[float, ...] | None = None) -> Any:
     """Build the :class:`~persimon.runtime.Agent` of ``robot`` from files.
 
     The agent gets its own path, its own profile and the zone table (read from
     ``zones_path``, or computed with :func:`runtime_zones`), nothing else about the team.
     Without endpoints in ``config``, the default loopback mesh of :func:`default_endpoints`.
+    With ``pose`` ``(x, y[, s])`` (m; ``s`` the last unwrapped arc length known, to keep
+    the lap count), the robot re-localises: it starts at rest at the
+    projection of that position onto its path (a restart after a crash).
     """
     from pathlib import Path
 
@@ -151,8 +187,23 @@ def make_agent(scenario_path: str, solution_path: str, robot: str, config: Any, 
     if not config.listen and not config.connect:
         listen, connect = default_endpoints(base_port, i, len(scenario.robots))
         config = dataclasses.replace(config, listen=listen, connect=connect)
-    a = float(scenario.avoidance.braking_deceleration) if deceleration is None else deceleration
-    config = dataclasses.replace(config, deceleration=a, tracking_margin=tracking_margin)
+    from persimon.avoidance import braking_of
+
+    brk = braking_of(scenario)[robot]
+    d = brk.deceleration if deceleration is None else deceleration
+    config = dataclasses.replace(config, deceleration=d, acceleration=brk.acceleration,
+                                 tracking_margin=tracking_margin)
     r = scenario.robots[i]
-    return Agent(robot, r.path, solution.robots[i].profile, zones, config,
-                 start=float(r.start) if start is None else float(start))
+    at_rest = False
+    if pose is not None:
+        # Re-localise: where the robot really is, projected onto its path; it starts at rest.
+        from persimon.motion import project_onto_path
+
+        start = float(project_onto_path(r.path, np.asarray([pose[:2]]))[0])
+        if len(pose) > 2:
+            # Unwrapped near the last arc length known (laps go on from the true position).
+            L = float(r.path.length)
+            start += L * round((float(pose[2]) - start) / L)
+        at_rest = True
+    return Agent(robot, r.path, robot_motion(scenario, solution, i), zones, config,
+                 start=float(r.start) if start is None else float(start), at_rest=at_rest)
