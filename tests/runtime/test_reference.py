@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from persimon.motion import SpeedProfile
-from persimon.runtime import ReferenceMotion
+from persimon.runtime import ReferenceMotion, read_log
 
 
 def test_unperturbed_reference_is_the_planned_motion() -> None:
@@ -73,3 +74,52 @@ def test_restart_never_exceeds_the_planned_speed_of_a_slower_cell() -> None:
         assert ref.sdot <= float(prof.speed_at(ref.s)) + 1e-12 or math.isclose(
             ref.s % 4.0, 1.0, abs_tol=1e-9)
     assert ref.mode == "follow"
+
+
+DATA = Path(__file__).parent / "data"
+
+
+def _logged(log: Path) -> tuple[np.ndarray, np.ndarray]:
+    t: list[float] = []
+    s: list[float] = []
+    for rec in read_log(log):
+        if rec["type"] == "pose":
+            t += rec["t"]
+            s += rec["s"]
+    return np.asarray(t), np.asarray(s)
+
+
+@pytest.mark.network
+@pytest.mark.timeout(90)
+def test_real_agent_drives_the_plan_at_any_speedup(tmp_path: Path) -> None:
+    # One agent process, nothing in its way: its logged reference is the planned drivable
+    # trajectory (Trajectory.from_profile of the same motion) to 1e-6 m, and the speedup
+    # changes only the wall time, never the motion.
+    from persimon.controllers import load_solution
+    from persimon.runtime import planned_trajectory, robot_motion, run
+    from persimon.scenario import load_scenario
+
+    sc_path, sol_path = DATA / "solo.yaml", DATA / "solo_solution.json"
+    sc = load_scenario(sc_path)
+    motion = robot_motion(sc, load_solution(sol_path, sc), 0)
+    plan = planned_trajectory(motion, float(sc.robots[0].start), 60.0)
+    runs = {}
+    for speedup in (20.0, 60.0):
+        log = tmp_path / f"x{speedup:g}.jsonl"
+        res = run(sc_path, sol_path, 40.0, speedup=speedup, log=log)
+        assert res.exit_codes == {"a": 0}
+        t, s = _logged(log)
+        assert t[-1] > 39.0
+        assert np.max(np.abs(s - plan.position(t))) < 1e-6
+        runs[speedup] = (t, s)
+        # The ramps brake before the slow stretch: the speed never exceeds the cell speed
+        # of any arc length passed (1.0 m/s on [0, 2.5), 0.4 m/s after).
+        v = np.diff(s) / np.diff(t)
+        cell = np.where(np.mod(s[1:], motion.length) >= 2.5, 0.4, 1.0)
+        cell_before = np.where(np.mod(s[:-1], motion.length) >= 2.5, 0.4, 1.0)
+        assert np.all(v <= np.maximum(cell, cell_before) + 1e-9)
+        assert np.all(v[(cell == 0.4) & (cell_before == 0.4)] <= 0.4 + 1e-9)
+    (t1, s1), (t2, s2) = runs[20.0], runs[60.0]
+    n = min(t1.size, t2.size)
+    assert np.max(np.abs(t1[:n] - t2[:n])) < 1e-9
+    assert np.max(np.abs(s1[:n] - s2[:n])) < 1e-9

@@ -254,10 +254,16 @@ class Agent:
                 leg.stage = "wanting"
                 self._outbox += p.want(leg.zone, now)
         if leg.stage == "wanting":
+            # Commit at the braking point at the earliest (where the central supervisor's
+            # robot asks), so the zone is held from there to the exit, as the waiting bounds
+            # assume; the request went out earlier only to have the grants there in time.
             # Commit only with the simulated clock caught up with the wall clock: an agent that
             # lags (a starved process steps in bursts) would otherwise enter at a simulated
             # time earlier than the release it was granted after.
-            if self.t >= self._target - 2 * self.config.dt and p.may_enter(leg.zone, now):
+            decision = (ref.mode in ("brake", "halt")
+                        or ref.s + ref.braking_distance() >= leg.stop - 1e-9)
+            if (decision and self.t >= self._target - 2 * self.config.dt
+                    and p.may_enter(leg.zone, now)):
                 leg.stage = "committed"
                 self._outbox += p.commit(leg.zone)
                 self._commit_token(leg.zone)
@@ -400,6 +406,13 @@ class Agent:
                 while self.t + c.dt <= target + 1e-9 and steps < 500:
                     self.step(wall)
                     steps += 1
+                    if self._outbox:
+                        # A release (and its deferred grants) goes out at once, not after the
+                        # rest of a catch-up burst: the waiting robot's restart is delayed by
+                        # the transport only. Safe: this robot's simulated exit is no later
+                        # than the wall clock the receiver will commit at.
+                        self._send()
+                        tr.flush()
                 self.protocol.position = self.ref.s
                 self._outbox += self.protocol.tick(wall)
                 self._send()
