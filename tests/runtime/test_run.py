@@ -148,3 +148,24 @@ def test_run_with_an_unwritable_output_exits_2_at_once(tmp_path: Path, which: st
     assert p.stderr.startswith("persimon: error: cannot write the ")
     assert p.stderr.count("\n") == 1
     assert not (tmp_path / "run.jsonl").exists()
+
+
+@pytest.mark.network
+@pytest.mark.timeout(90)
+def test_run_reports_every_breach_and_exits_6(tmp_path: Path) -> None:
+    # data/square.yaml: a unicycle at 1 m/s cuts the square's 90° corners by ~0.2 m (the
+    # bound stated in tests/runtime/test_tracking.py), beyond the 0.05 m zone margin.
+    log = tmp_path / "run.jsonl"
+    p = subprocess.run([sys.executable, "-m", "persimon", "run", str(DATA / "square.yaml"),
+                        "--solution", str(DATA / "square_solution.json"), "--duration", "20",
+                        "--speedup", "20", "--log", str(log), "--no-live"],
+                       capture_output=True, text=True, timeout=80)
+    assert p.returncode == 6, p.stderr
+    assert "breach: a: tracking error" in p.stdout
+    assert "track err / margin m" in p.stdout  # the per-robot table
+    assert p.stderr.startswith("persimon: error: 1 breach(es)")
+    [summary] = [r for r in read_log(log) if r["type"] == "summary"]
+    assert summary["breaches"] == [b for b in summary["breaches"] if b.startswith("a: tracking")]
+    row = summary["robots"]["a"]
+    assert 0.05 < row["max_tracking_error"] < 0.25
+    assert row["tracking_margin"] == 0.05

@@ -156,6 +156,7 @@ def zone_waiting_bounds(
     periods: Mapping[str, float] | None = None,
     spread: float | None = None,
     braking: BrakingSpec = None,
+    request_leads: Mapping[str, float] | None = None,
 ) -> dict[tuple[int, str], float]:
     """``W_{r,z}``: the longest single wait (s) of robot ``r`` at zone ``z`` (module docstring).
 
@@ -174,6 +175,11 @@ def zone_waiting_bounds(
         ``handicaps`` (a bound valid for any margins).
     braking : Braking or mapping of str to Braking, optional
         Braking and restart limits (the supervisor's); ``None``: instantaneous stops.
+    request_leads : mapping of str to float, optional
+        Per robot, how long (s) before its braking point it may ask (the distributed
+        runtime asks ahead so the grants are there in time; a request is ranked by when it is
+        made, so another member that asks ``Λ`` early can be served first although it reaches
+        its braking point up to ``Λ`` later): adds ``Σ_{r'} Λ_{r'}`` to ``W_{r,z}`` (FCFS).
     """
     if policy not in POLICIES:
         msg = f"policy must be one of {', '.join(POLICIES)} (got {policy!r})"
@@ -200,7 +206,7 @@ def zone_waiting_bounds(
                         a = 1 + (math.floor((lead_s - g) / To) + 1 if lead_s >= g else 0)
                         b = math.floor(lead_s / To) + 1
                         n_ahead = max(a, b)
-                w += n_ahead * h
+                w += n_ahead * (h + float((request_leads or {}).get(o.name, 0.0)))
             if len(z.members) > 1:
                 w += _losses(m.name, *bs[(z.id, m.name)], braking)[1]
             out[(z.id, m.name)] = w
@@ -213,13 +219,15 @@ def worst_case_waiting(
     periods: Mapping[str, float] | None = None,
     spread: float | None = None,
     braking: BrakingSpec = None,
+    request_leads: Mapping[str, float] | None = None,
 ) -> dict[str, float]:
     """``Δ_r``: worst-case time lost per lap (s) of every robot, the sum over its zones.
 
     Robots in no zone get 0. Arguments as in :func:`zone_waiting_bounds`.
     """
     per = zone_waiting_bounds(zones, profiles, policy=policy, handicaps=handicaps,
-                              periods=periods, spread=spread, braking=braking)
+                              periods=periods, spread=spread, braking=braking,
+                              request_leads=request_leads)
     out = dict.fromkeys(profiles, 0.0)
     for (_zid, name), w in per.items():
         out[name] += w

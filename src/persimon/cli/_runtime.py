@@ -153,13 +153,26 @@ def run_command(
               faults=faults, live=live and sys.stdout.isatty(),
               agent_args=["--ros2", "--ros-domain", str(ros_domain)] if ros2 else ())
     s = res.summary
+    from rich.console import Console
+
+    from persimon.runtime._report import report_table
+
+    out = Console(highlight=False)
+    if not out.is_terminal:
+        out = Console(highlight=False, width=120)  # a log file gets the table unwrapped
     for pair, v in s["min_separation"].items():
         d = "-" if v["distance"] is None else f"{v['distance']:.3f}"
         print(f"min separation {pair}: {d} m (clearance {v['clearance']:.3f} m)")
     print(f"peak field {s['peak_field']:.6g}; laps " +
           ", ".join(f"{k} {v}" for k, v in s["laps"].items()) + f"; log {log}")
+    out.print(report_table(s, float(s["peak_field"])))
+    for b in res.breaches:
+        out.print(f"[red]breach: {b}[/red]")
     if replay_out is not None:
         write_simulation(replay_out, replay_log(log))
+    if res.breaches and not res.collisions:
+        msg = f"{len(res.breaches)} breach(es) of the plan's bounds: {res.breaches[0]}; see {log}"
+        raise RuntimeFault(msg)
     if res.collisions:
         msg = (f"robots {', '.join(res.collisions)} came closer than their clearance; see the "
                f"separation records in {log}")

@@ -46,6 +46,11 @@ class RunResult:
         """Robot pairs that came closer than their clearance (monitor's poses)."""
         return list(self.summary["collisions"])
 
+    @property
+    def breaches(self) -> list[str]:
+        """Every figure beyond its bound (loss per lap, tracking error, separation, exits)."""
+        return list(self.summary.get("breaches", []))
+
 
 class Runner:
     """Starts and supervises the agent processes of one run, and runs the monitor.
@@ -94,7 +99,8 @@ class Runner:
             raise InputError(msg)
         self.scenario_path, self.solution_path = str(scenario), str(solution)
         self.scenario = load_scenario(self.scenario_path)
-        load_solution(self.solution_path, self.scenario)  # fail here, not in every agent
+        # Fail here, not in every agent.
+        self.solution = load_solution(self.solution_path, self.scenario)
         self.names = [r.name for r in self.scenario.robots]
         self.duration, self.speedup = float(duration), float(speedup)
         self.zones = runtime_zones(self.scenario, tracking_margin)
@@ -293,9 +299,35 @@ class Runner:
         agents = {n: self._agent_summary(n) for n in self.names}
         summary["agents"] = agents
         summary["exit_codes"] = dict(self.exit_codes)
+        summary.update(self.report(summary, agents))
         self.monitor.write(summary)
         return RunResult(self.log_path, summary, agents, dict(self.exit_codes),
                          list(self.monitor.events))
+
+    def lost_bounds(self) -> dict[str, float]:
+        """Worst-case time lost per lap (s) of every robot: the run's zone table and the
+        motions its agents drive, with braking and restart at the robots' limits."""
+        from persimon.avoidance import braking_of, worst_case_waiting
+        from persimon.runtime._setup import request_lead_times, robot_motion
+
+        motions = {r.name: robot_motion(self.scenario, self.solution, i)
+                   for i, r in enumerate(self.scenario.robots)}
+        brk = braking_of(self.scenario)
+        lead = 0.3
+        if "--request-lead" in self.agent_args:
+            lead = float(self.agent_args[self.agent_args.index("--request-lead") + 1])
+        leads = request_lead_times(self.zones, motions, brk, lead * self.speedup)
+        return worst_case_waiting(self.zones, motions, braking=brk, request_leads=leads)
+
+    def report(self, summary: Mapping[str, Any],
+               agents: Mapping[str, Mapping[str, Any] | None]) -> dict[str, Any]:
+        """Per robot figures against their bounds, and the breaches (:mod:`._report`)."""
+        from persimon.runtime._report import robot_report
+
+        sc = self.scenario
+        return robot_report(self.names, {r.name: float(r.start) for r in sc.robots},
+                            {r.name: float(r.path.length) for r in sc.robots},
+                            self.lost_bounds(), summary, agents, self.exit_codes)
 
     def _agent_summary(self, name: str) -> dict[str, Any] | None:
         outs = self._outputs[name]

@@ -17,6 +17,7 @@ __all__ = [
     "default_endpoints",
     "free_base_port",
     "make_agent",
+    "request_lead_times",
     "robot_index",
     "robot_motion",
     "runtime_zones",
@@ -77,6 +78,41 @@ def robot_motion(scenario: Any, solution: Any, index: int) -> Any:
     prof = SpeedProfile(np.append(bp[:-1][keep], L), v[keep])
     b = braking_of(scenario)[r.name]
     return DrivableProfile(prof, max_accel=b.acceleration, max_decel=b.deceleration)
+
+
+def request_lead_times(zones: Any, motions: Any, braking: Any, lead_s: float
+                       ) -> dict[str, float]:
+    """Per robot, the longest time (simulated s) its request can precede its braking point.
+
+    The agent asks at the first arc length ``s`` with ``s >= stop − (v(s)²/(2d) + v(s) ℓ)``
+    (``ℓ`` = request lead × speedup, ``v`` the planned speed at ``s``); the braking point is
+    ``stop − v_stop²/(2d)``. The time between them along the plan, found on a 1 mm grid
+    (rounded up by one grid step at the slowest speed), is the allowance the FCFS bound
+    needs for the order of requests (``zone_waiting_bounds(request_leads=...)``).
+    """
+    from persimon.avoidance import brake_stretches
+
+    out: dict[str, float] = {}
+    stretches = brake_stretches(zones, motions, braking)
+    for (_zid, name), (dist, _v) in stretches.items():
+        m = motions[name]
+        z = next(z for z in zones if z.id == _zid)
+        stop = z.member(name).stop
+        q = stop - dist
+        d = braking[name].deceleration
+        vmax = float(np.max(m.speed_at(np.linspace(0.0, m.length, 2001))))
+        span = vmax * vmax / (2 * d) + vmax * lead_s + 1e-3
+        s = np.arange(stop - span, q, 1e-3)
+        v = m.speed_at(np.mod(s, m.length))
+        ok = s >= stop - (v * v / (2 * d) + v * lead_s)
+        s_req = float(s[np.argmax(ok)]) if ok.any() else q
+        tq = float(m.time_to(np.mod(q, m.length) + m.length))
+        tr = float(m.time_to(np.mod(s_req, m.length) + m.length))
+        lap = m.period if tr > tq else 0.0
+        vmin = float(np.min(v)) if v.size else 1.0
+        lam = max(0.0, tq - tr + lap) + 1e-3 / vmin
+        out[name] = max(out.get(name, 0.0), lam)
+    return out
 
 
 def check_starts(scenario: Any, zones: Any) -> None:
