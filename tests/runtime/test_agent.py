@@ -68,3 +68,21 @@ def test_config_refuses_a_duration_that_is_not_positive(duration: float) -> None
     with pytest.raises(InputError, match="duration must be > 0 s or inf"):
         AgentConfig(duration=duration)
     assert AgentConfig(duration=float("inf")).duration == float("inf")
+
+
+def test_started_inside_a_zone_holds_it_before_any_message() -> None:
+    # a (re)starts at 3.5 m, inside its zone [3, 4]: it holds the zone at once, so b's
+    # request (however early its timestamp) is deferred, not granted.
+    path = ClosedPath.circle([0.0, 0.0], 1.5, tolerance=0.002)
+    zone = Zone(0, (ZoneMember("a", 3.0, 4.0, 2.5), ZoneMember("b", 1.0, 2.0, 0.5)))
+    a = Agent("a", path, SpeedProfile.constant(path.length, 1.0), [zone], AgentConfig(),
+              start=3.5, at_rest=True)
+    b = ZoneProtocol("b", 5, {0: ("a", "b")})
+    a.protocol.peer_alive("b", 5, True, 0.0)
+    assert a.protocol.state[0] == "inside"
+    [request, _status] = b.want(0, 0.0)
+    assert not [m for m in a.protocol.handle(request, 0.0) if isinstance(m, GrantMessage)]
+    for _ in range(200):   # 2 s: from rest out of the zone (0.5 m), then the grant goes out
+        a.step(0.0)
+    assert a.protocol.state[0] == "outside"
+    assert any(isinstance(m, GrantMessage) and m.to == "b" for m in a._outbox)

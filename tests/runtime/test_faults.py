@@ -19,6 +19,8 @@ import pytest
 
 from persimon.runtime import Faults, Monitor, Runner, clear_zone, read_log
 
+from .logcheck import check_separation, check_waiting
+
 pytestmark = [pytest.mark.network, pytest.mark.timeout(90)]
 
 DATA = Path(__file__).parent / "data"
@@ -28,7 +30,11 @@ L = 9.414588539856927
 ZONE_ARCS = {0: {"a": (8.279, 10.550), "b": (3.574, 5.840)},
              1: {"b": (8.279, 10.550), "c": (3.574, 5.840)}}
 SPEEDUP = 15.0
-AGENT_ARGS = ["--request-lead", "0.05"]
+REQUEST_LEAD = 0.05
+AGENT_ARGS = ["--request-lead", str(REQUEST_LEAD)]
+# A dead robot outside a zone is excused once `settle` (0.5 wall s) has passed: until then
+# it blocks, by design; the waiting bound is checked outside that window (simulated s).
+SETTLE_SIM = (0.5 + 0.5) * SPEEDUP
 
 
 def inside(arc: tuple[float, float], s: float) -> bool:
@@ -115,6 +121,9 @@ def test_kill_outside_every_zone_others_go_on(runner_factory) -> None:
     assert any(s > t_kill + 10 for s, _ in visits(p["b"], ZONE_ARCS[0]["b"]))
     assert laps_after(p["b"], t_kill) > 5
     assert laps_after(p["c"], t_kill) > 5
+    # From the log alone (no runtime code): separation and the waiting bound.
+    check_separation(r.log_path)
+    check_waiting(r.log_path, REQUEST_LEAD, exclude=(t_kill - 1.0, t_kill + SETTLE_SIM))
 
 
 def test_kill_inside_a_zone_blocks_it_until_cleared(runner_factory) -> None:
@@ -143,6 +152,9 @@ def test_kill_inside_a_zone_blocks_it_until_cleared(runner_factory) -> None:
     assert any(e > t_clear for _, e in visits(p["b"], ZONE_ARCS[0]["b"]))
     assert not res.collisions
     assert any(e["what"] == "clear" for e in res.events)
+    check_separation(r.log_path)
+    # b is blocked by design while a lies dead inside zone 0, until the operator's clear.
+    check_waiting(r.log_path, REQUEST_LEAD, exclude=(t_kill - 1.0, t_clear + SETTLE_SIM))
 
 
 def test_lost_delayed_duplicated_messages(runner_factory) -> None:
@@ -168,6 +180,10 @@ def test_lost_delayed_duplicated_messages(runner_factory) -> None:
     assert all(res.agents[n]["invalid"] >= 3 for n in "abc")
     for v in res.summary["min_separation"].values():
         assert v["distance"] > v["clearance"]
+    check_separation(r.log_path)
+    # 50 ms delays are 0.75 simulated s at x15 and retransmissions every 0.1 wall s: each
+    # hand-over may cost up to delay + retry more (1.5 s + 1.5 s) per other member.
+    check_waiting(r.log_path, REQUEST_LEAD + 0.05 + 0.1)
 
 
 def _restart(r: Runner, name: str) -> tuple[float, float]:
@@ -214,6 +230,8 @@ def test_restarted_agent_rejoins_where_it_stopped(runner_factory) -> None:
         assert laps_after(samples, t_restart) > expect
     assert res.exit_codes["b"] == 0
     assert math.isfinite(res.summary["peak_field"])
+    check_separation(r.log_path)
+    check_waiting(r.log_path, REQUEST_LEAD, exclude=(old[-1][0] - 1.0, t_restart + SETTLE_SIM))
 
 
 def test_restart_inside_a_zone_goes_on_from_inside(runner_factory) -> None:
@@ -235,6 +253,8 @@ def test_restart_inside_a_zone_goes_on_from_inside(runner_factory) -> None:
     assert not any(last_t < s < new[0][0] for s, _ in visits(p["a"], ZONE_ARCS[0]["a"]))
     for v in res.summary["min_separation"].values():
         assert v["distance"] > v["clearance"]
+    check_separation(r.log_path)
+    check_waiting(r.log_path, REQUEST_LEAD, exclude=(last_t - 1.0, new[0][0] + SETTLE_SIM))
 
 
 def _gone(pid: int) -> bool:

@@ -199,6 +199,7 @@ class Agent:
         #: Optional robot I/O hook (e.g. persimon.ros2.Ros2Bridge): ``open(session)`` when the
         #: transport is up, ``on_step(agent, ref, dt)`` before each tracker step, ``close()``.
         self.io: Any = None
+        self._claim_if_inside()
 
     # ------------------------------------------------------------------ zone geometry
 
@@ -229,21 +230,7 @@ class Agent:
     def _zone_logic(self, now: float) -> None:
         p, ref = self.protocol, self.ref
         if self.leg is None:
-            here = self._inside_now()
-            if here is not None:
-                # Started (or restarted) inside a zone: it is there, so it holds the zone at
-                # once and defers every request until it leaves. Nobody else can be inside:
-                # the runner refuses two robots starting in one zone, and a robot that died
-                # inside blocks its zone until it is seen again (asking, as a newcomer with a
-                # late timestamp, would let a robot waiting outside in on top of it).
-                here.stage = "inside"
-                self.leg = here
-                self._outbox += p.commit(here.zone)
-                self._commit_token(here.zone)
-                self._outbox += p.enter(here.zone)
-                self.entered += 1
-            else:
-                self.leg = self._next_leg()
+            self.leg = self._next_leg()
             if self.leg is None:
                 return
         leg = self.leg
@@ -282,6 +269,26 @@ class Agent:
             if self.transport is not None:
                 self.transport.undeclare(f"inzone{leg.zone}")
             self.leg = None
+
+    def _claim_if_inside(self) -> None:
+        """Started (or restarted) inside a zone: hold it at once, before any message.
+
+        It is there, so it commits without asking and defers every request until it leaves.
+        Nobody else can be inside: the runner refuses two robots starting in one zone, and a
+        robot that died inside blocks its zone until it is seen again. Asking as a newcomer
+        (a late timestamp), or answering a request before claiming, would let a robot
+        waiting outside in on top of it.
+        """
+        here = self._inside_now()
+        if here is None:
+            return
+        p = self.protocol
+        here.stage = "inside"
+        self.leg = here
+        self._outbox += p.commit(here.zone)
+        self._commit_token(here.zone)
+        self._outbox += p.enter(here.zone)
+        self.entered += 1
 
     def _commit_token(self, zone: int) -> None:
         if self.transport is not None:
@@ -374,6 +381,8 @@ class Agent:
         if self.io is not None:
             self.io.open(tr.session)
         try:
+            if self.leg is not None and self.leg.stage == "inside":
+                self._commit_token(self.leg.zone)  # claimed in __init__, before any message
             tr.declare("alive", f"alive/{self.name}/{self.inc}")
             self._epoch = None if c.wait_start else (time.time() if c.epoch is None else c.epoch)
             deadline = time.time() + c.start_timeout
