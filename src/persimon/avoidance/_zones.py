@@ -194,8 +194,13 @@ def find_zones_on_paths(
     body_radii: ArrayLike,
     safety_distance: float,
     braking: ArrayLike,
+    heights: Sequence[tuple[float, float]] | None = None,
 ) -> tuple[Zone, ...]:
     """Collision zones of robots on closed polylines.
+
+    ``heights`` gives per robot ``(altitude, half_height)`` in metres: the vertical extent of
+    its exclusion ellipsoid. Two robots whose extents do not overlap
+    (``|h_r − h_q| >= hh_r + hh_q``) never conflict, so their crossings are not zones.
 
     Parameters
     ----------
@@ -245,6 +250,9 @@ def find_zones_on_paths(
     links: list[tuple[int, float, int, float]] = []
     for r in range(n):
         for q in range(r + 1, n):
+            if heights is not None and (abs(heights[r][0] - heights[q][0])
+                                        >= heights[r][1] + heights[q][1]):
+                continue  # one flies above the other's exclusion ellipsoid
             d = float(radii[r] + radii[q] + safety_distance)
             for k, kq, lo_r, hi_r, lo_q, hi_q in _conflicts(verts[r], verts[q], d):
                 a_r, b_r = cums[r][k] + lo_r, cums[r][k] + hi_r
@@ -379,19 +387,31 @@ def find_zones(scenario: Any) -> tuple[Zone, ...]:
     for the braking distance, and ``scenario.avoidance`` (``safety_distance``,
     ``braking_deceleration``, ``reaction_latency``). See :func:`find_zones_on_paths`.
     """
+    from persimon.avoidance._supervisor import braking_of
+
     av = scenario.avoidance
     robots = scenario.robots
+    # The stop point lies one braking distance at the robot's braking limit (speed block or
+    # robot model, else braking_deceleration) plus the reaction latency before the entry.
+    brk = braking_of(scenario)
     D = [
-        braking_distance(robot_vmax(r), float(av.braking_deceleration),
-                         float(av.reaction_latency))
+        braking_distance(robot_vmax(r), brk[r.name].deceleration, float(av.reaction_latency))
         for r in robots
     ]
+    heights = []
+    for r in robots:
+        model = getattr(r, "model", None)
+        if model is None:
+            heights.append((0.0, float(r.body_radius)))
+        else:
+            heights.append((float(model.altitude), float(model.half_height(r.body_radius))))
     return find_zones_on_paths(
         [r.name for r in robots],
         [r.path for r in robots],
         [float(r.body_radius) for r in robots],
         float(av.safety_distance),
         D,
+        heights,
     )
 
 

@@ -21,6 +21,7 @@ from persimon.runtime._messages import (
 from persimon.runtime._monitor import LOG_FORMAT, Monitor, clearance_matrix, read_log
 from persimon.runtime._operator import clear_zone
 from persimon.runtime._protocol import PeerView, ZoneProtocol
+from persimon.runtime._quadrotor import PointMassTracker
 from persimon.runtime._reference import ReferenceMotion, planned_trajectory
 from persimon.runtime._replay import replay_log
 from persimon.runtime._runner import Runner, RunResult, run
@@ -60,6 +61,7 @@ __all__ = [  # noqa: RUF022
     "PROTOCOL_VERSION",
     "PathSampler",
     "PeerView",
+    "PointMassTracker",
     "Pose",
     "PoseMessage",
     "Reference",

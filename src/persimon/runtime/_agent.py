@@ -21,9 +21,10 @@ from typing import Any
 
 from persimon.errors import InputError, RuntimeFault
 from persimon.runtime._messages import PoseMessage
+from persimon.runtime._models import make_tracker
 from persimon.runtime._protocol import ZoneProtocol
 from persimon.runtime._reference import ReferenceMotion
-from persimon.runtime._tracking import DFLTracker, PathSampler, Pose, TrackerGains
+from persimon.runtime._tracking import PathSampler, TrackerGains
 from persimon.runtime._transport import Faults, LivelinessEvent, Transport
 
 __all__ = ["Agent", "AgentConfig", "ZoneLeg"]
@@ -157,11 +158,13 @@ class Agent:
         Simulated time (s) at which the robot is at ``start`` (a restarted agent: now).
     at_rest : bool
         Start from rest and accelerate onto the plan (a restart after a crash).
+    model : UnicycleModel or QuadrotorModel, optional
+        The platform (default a unicycle); picks the tracker (``runtime._models``).
     """
 
     def __init__(self, name: str, path: Any, profile: Any, zones: Sequence[Any],
                  config: AgentConfig, start: float = 0.0, *, t0: float = 0.0,
-                 at_rest: bool = False) -> None:
+                 at_rest: bool = False, model: Any = None) -> None:
         self.name = name
         self.config = config
         self.path = PathSampler(path)
@@ -177,8 +180,9 @@ class Agent:
                                    config.acceleration, t0=t0, at_rest=at_rest)
         tx, ty = self.path.tangent(self.ref.s)
         px, py = self.path.point(self.ref.s)
-        self.tracker = DFLTracker(Pose(px, py, math.atan2(ty, tx), self.ref.sdot),
-                                  config.gains)
+        self.model = model
+        self.tracker = make_tracker(model, px, py, math.atan2(ty, tx), self.ref.sdot,
+                                    config.gains)
         self.t = float(t0)
         self.start = float(start)
         # Per lap (counted from the start): time at rest and time lost (delay growth).

@@ -34,9 +34,24 @@ MAX_GAP = 1.0
 
 
 def clearance_matrix(scenario: Any) -> np.ndarray:
-    """``body_r + body_r' + safety_distance`` (m) for every robot pair, shape (R, R)."""
-    b = np.array([float(r.body_radius) for r in scenario.robots])
+    """``body_r + body_r' + safety_distance`` (m) for every robot pair, shape (R, R).
+
+    0 for a pair whose exclusion volumes are vertically apart (a quadrotor flying above the
+    other robot's extent: ``|h − h'| >= hh + hh'``, the zone table's rule), which may pass
+    over each other in the plane.
+    """
+    robots = scenario.robots
+    b = np.array([float(r.body_radius) for r in robots])
     out: np.ndarray = b[:, None] + b[None, :] + float(scenario.avoidance.safety_distance)
+    hs = []
+    for r in robots:
+        m = getattr(r, "model", None)
+        hs.append((0.0, float(r.body_radius)) if m is None
+                  else (float(m.altitude), float(m.half_height(r.body_radius))))
+    for i, (h, hh) in enumerate(hs):
+        for j, (h2, hh2) in enumerate(hs):
+            if abs(h - h2) >= hh + hh2:
+                out[i, j] = 0.0
     np.fill_diagonal(out, 0.0)
     return out
 

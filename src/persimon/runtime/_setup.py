@@ -242,4 +242,5 @@ def make_agent(scenario_path: str, solution_path: str, robot: str, config: Any, 
             start += L * round((float(pose[2]) - start) / L)
         at_rest = True
     return Agent(robot, r.path, robot_motion(scenario, solution, i), zones, config,
-                 start=float(r.start) if start is None else float(start), at_rest=at_rest)
+                 start=float(r.start) if start is None else float(start), at_rest=at_rest,
+                 model=getattr(r, "model", None))

@@ -18,6 +18,7 @@ from persimon.scenario._model import (
     Robot,
     Scenario,
 )
+from persimon.scenario._robot_models import QuadrotorModel, UnicycleModel
 from persimon.scenario._speed import SpeedLimits
 
 __all__ = [
@@ -25,9 +26,11 @@ __all__ = [
     "BasisSpec",
     "FieldModel",
     "Points",
+    "QuadrotorModel",
     "Robot",
     "Scenario",
     "SpeedLimits",
+    "UnicycleModel",
     "check_coverable",
     "dump_scenario",
     "load_scenario",

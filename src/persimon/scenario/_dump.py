@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from pathlib import Path
@@ -78,6 +79,7 @@ def _robot_dict(robot: Robot) -> dict[str, Any]:
         "basis": basis,
         "start": robot.start,
         "body_radius": robot.body_radius,
+        "model": dataclasses.asdict(robot.model),
     }
     if robot.laps_per_period is not None:
         out["laps_per_period"] = robot.laps_per_period

@@ -475,4 +475,13 @@ def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:
         start=rs.start,
         body_radius=rs.body_radius,
         laps_per_period=rs.laps_per_period,
+        model=_robot_model(rs.model),
     )
+
+
+def _robot_model(ms: Any) -> Any:
+    """The robot model value of a validated ``robots[].model`` (looked up by kind)."""
+    from persimon.scenario._robot_models import ROBOT_MODELS
+
+    fields = ms.model_dump()
+    return ROBOT_MODELS[fields.pop("kind")](**fields)

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from persimon._arrays import frozen
 from persimon.errors import ScenarioError
+from persimon.scenario._robot_models import QuadrotorModel, UnicycleModel
 from persimon.scenario._speed import SpeedLimits
 
 if TYPE_CHECKING:
@@ -155,6 +156,8 @@ class Robot:
         Radius of the robot's body for collision avoidance, metres.
     laps_per_period : int or None
         Laps per common period of a synchronised plan (theory §12); None: chosen by the solver.
+    model : UnicycleModel or QuadrotorModel
+        The platform (``robots[].model``; default a unicycle).
     """
 
     name: str
@@ -166,6 +169,7 @@ class Robot:
     start: float = 0.0
     body_radius: float = 0.2
     laps_per_period: int | None = None
+    model: UnicycleModel | QuadrotorModel = field(default_factory=UnicycleModel)
 
     def __post_init__(self) -> None:
         c = frozen(self.consumption)

@@ -304,6 +304,22 @@ ConsumptionSpec = Annotated[
 ]
 
 
+class UnicycleModelSchema(_Model):
+    kind: Literal["unicycle"]
+
+
+class QuadrotorModelSchema(_Model):
+    kind: Literal["quadrotor"]
+    altitude: NonNegMetres
+    max_tilt_deg: Annotated[float, Strict(), Field(gt=0, le=60)] = 20.0
+    max_thrust_ratio: Annotated[float, Strict(), Field(gt=1)] = 2.0
+    downwash: PositiveMetres = 0.5
+
+
+RobotModelSchema = Annotated[UnicycleModelSchema | QuadrotorModelSchema,
+                             Field(discriminator="kind")]
+
+
 class RobotSchema(_Model):
     name: Annotated[str, Strict(), Field(min_length=1)]
     path: PathSchema
@@ -314,6 +330,7 @@ class RobotSchema(_Model):
     start: NonNegMetres = 0.0
     body_radius: PositiveMetres = 0.2
     laps_per_period: Annotated[int, Strict(), Field(ge=1)] | None = None
+    model: RobotModelSchema = UnicycleModelSchema(kind="unicycle")
 
 
 class AvoidanceSchema(_Model):
