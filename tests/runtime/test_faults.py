@@ -181,9 +181,11 @@ def test_lost_delayed_duplicated_messages(runner_factory) -> None:
     for v in res.summary["min_separation"].values():
         assert v["distance"] > v["clearance"]
     check_separation(r.log_path)
-    # 50 ms delays are 0.75 simulated s at x15 and retransmissions every 0.1 wall s: each
-    # hand-over may cost up to delay + retry more (1.5 s + 1.5 s) per other member.
-    check_waiting(r.log_path, REQUEST_LEAD + 0.05 + 0.1)
+    # A lost request or grant costs one retransmission period (0.1 wall s) plus the delay
+    # (0.05 s): 2.25 simulated s at x15. A round trip fails with probability
+    # 1 - 0.8² = 0.36 at 20 % drop; we allow 6 in a row per hand-over (0.36⁶ ≈ 0.2 %).
+    # Measured worst lap: 10.7 s at rest against 6.3 s without the allowance.
+    check_waiting(r.log_path, REQUEST_LEAD + 6 * (0.1 + 0.05))
 
 
 def _restart(r: Runner, name: str) -> tuple[float, float]:
