@@ -123,3 +123,20 @@ def test_real_agent_drives_the_plan_at_any_speedup(tmp_path: Path) -> None:
     n = min(t1.size, t2.size)
     assert np.max(np.abs(t1[:n] - t2[:n])) < 1e-9
     assert np.max(np.abs(s1[:n] - s2[:n])) < 1e-9
+
+
+def test_rejoin_time_is_the_trajectorys_inverse() -> None:
+    # The drivable plan has cruise pieces whose acceleration is rounding noise (~1e-16): the
+    # plan time of an arc length must still be Trajectory.time_at's (it once jumped 0.1 s,
+    # a 0.1 m step in the reference at a rejoin).
+    from persimon.motion import DrivableProfile
+    from persimon.runtime import planned_trajectory
+
+    L = 2 * math.pi * 1.5
+    prof = DrivableProfile(SpeedProfile(np.array([0.0, L / 2, L]), np.array([1.0, 0.5])),
+                           max_accel=3.57, max_decel=3.57)
+    ref = ReferenceMotion(prof, 0.0, 3.57)
+    tr = planned_trajectory(prof, 0.0, 100.0)
+    s = np.linspace(0.01, 40.0, 997)
+    got = np.array([ref.plan.time_at(float(x)) for x in s])
+    assert np.max(np.abs(got - tr.time_at(s))) < 1e-9

@@ -117,10 +117,21 @@ def braking_of(scenario: Any) -> dict[str, Braking]:
         sp = getattr(r, "speed", None)
         model = getattr(r, "model", None)
         bound = None if model is None else getattr(model, "acceleration_bound", None)
-        d = getattr(sp, "max_decel", None) or bound or d0
-        a = getattr(sp, "max_accel", None) or bound or d
+        # Limits per stretch of path (inf: none there): the weakest one anywhere governs
+        # (longest braking distance, longest restart).
+        d = _weakest(getattr(sp, "max_decel", None)) or bound or d0
+        a = _weakest(getattr(sp, "max_accel", None)) or bound or d
         out[str(r.name)] = Braking(float(d), float(a))
     return out
+
+
+def _weakest(limits: Any) -> float | None:
+    """Smallest finite limit (m/s²) of a scalar or per-stretch array; None if none given."""
+    if limits is None:
+        return None
+    arr = np.atleast_1d(np.asarray(limits, dtype=np.float64))
+    arr = arr[np.isfinite(arr)]
+    return float(arr.min()) if arr.size else None
 
 
 def _braking_for(spec: BrakingSpec, name: str) -> Braking | None:

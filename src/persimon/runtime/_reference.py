@@ -125,7 +125,9 @@ class _Plan:
         if a == 0.0:
             return self.T[k] + ds / v0 if v0 > 0 else self.T[k]
         root = math.sqrt(max(0.0, v0 * v0 + 2.0 * a * ds))
-        return self.T[k] + (root - v0) / a
+        # 2 ds / (v0 + root): the stable form of (root − v0) / a (no cancellation as a → 0).
+        den = v0 + root
+        return self.T[k] + (2.0 * ds / den if den > 0 else 0.0)
 
 
 class ReferenceMotion:
