@@ -19,6 +19,8 @@ import pytest
 
 from persimon.runtime import Faults, Monitor, Runner, clear_zone, read_log
 
+from .logcheck import check_separation, check_waiting
+
 pytestmark = [pytest.mark.network, pytest.mark.timeout(90)]
 
 DATA = Path(__file__).parent / "data"
@@ -28,7 +30,11 @@ L = 9.414588539856927
 ZONE_ARCS = {0: {"a": (8.279, 10.550), "b": (3.574, 5.840)},
              1: {"b": (8.279, 10.550), "c": (3.574, 5.840)}}
 SPEEDUP = 15.0
-AGENT_ARGS = ["--request-lead", "0.05"]
+REQUEST_LEAD = 0.05
+AGENT_ARGS = ["--request-lead", str(REQUEST_LEAD)]
+# A dead robot outside a zone is excused once `settle` (0.5 wall s) has passed: until then
+# it blocks, by design; the waiting bound is checked outside that window (simulated s).
+SETTLE_SIM = (0.5 + 0.5) * SPEEDUP
 
 
 def inside(arc: tuple[float, float], s: float) -> bool:
@@ -115,6 +121,9 @@ def test_kill_outside_every_zone_others_go_on(runner_factory) -> None:
     assert any(s > t_kill + 10 for s, _ in visits(p["b"], ZONE_ARCS[0]["b"]))
     assert laps_after(p["b"], t_kill) > 5
     assert laps_after(p["c"], t_kill) > 5
+    # From the log alone (no runtime code): separation and the waiting bound.
+    check_separation(r.log_path)
+    check_waiting(r.log_path, REQUEST_LEAD, exclude=(t_kill - 1.0, t_kill + SETTLE_SIM))
 
 
 def test_kill_inside_a_zone_blocks_it_until_cleared(runner_factory) -> None:
@@ -143,6 +152,9 @@ def test_kill_inside_a_zone_blocks_it_until_cleared(runner_factory) -> None:
     assert any(e > t_clear for _, e in visits(p["b"], ZONE_ARCS[0]["b"]))
     assert not res.collisions
     assert any(e["what"] == "clear" for e in res.events)
+    check_separation(r.log_path)
+    # b is blocked by design while a lies dead inside zone 0, until the operator's clear.
+    check_waiting(r.log_path, REQUEST_LEAD, exclude=(t_kill - 1.0, t_clear + SETTLE_SIM))
 
 
 def test_lost_delayed_duplicated_messages(runner_factory) -> None:
@@ -168,32 +180,83 @@ def test_lost_delayed_duplicated_messages(runner_factory) -> None:
     assert all(res.agents[n]["invalid"] >= 3 for n in "abc")
     for v in res.summary["min_separation"].values():
         assert v["distance"] > v["clearance"]
+    check_separation(r.log_path)
+    # A lost request or grant costs one retransmission period (0.1 wall s) plus the delay
+    # (0.05 s): 2.25 simulated s at x15. A round trip fails with probability
+    # 1 - 0.8² = 0.36 at 20 % drop; we allow 6 in a row per hand-over (0.36⁶ ≈ 0.2 %).
+    # Measured worst lap: 10.7 s at rest against 6.3 s without the allowance.
+    check_waiting(r.log_path, REQUEST_LEAD + 6 * (0.1 + 0.05))
 
 
-def test_restarted_agent_rejoins(runner_factory) -> None:
-    r = runner_factory(160.0)
+def _restart(r: Runner, name: str) -> tuple[float, float]:
+    """Kill and restart ``name``; its last reported (unwrapped) arc length and sim time."""
+    assert r.monitor is not None
+    r.kill(name)
+    time.sleep(0.3)
+    r.monitor.poll()
+    tr = r.monitor.tracks[r.monitor.index[name]]
+    last_s, last_t = tr.s[-1], tr.t[-1]
+    r.spawn(name)
+    return last_s, last_t
+
+
+def _lives(samples: list[tuple[float, float, int]]) -> tuple[list, list]:
+    incs = sorted({inc for _, _, inc in samples})
+    assert len(incs) == 2
+    return ([x for x in samples if x[2] == incs[0]], [x for x in samples if x[2] == incs[1]])
+
+
+def test_restarted_agent_rejoins_where_it_stopped(runner_factory) -> None:
+    duration = 160.0
+    r = runner_factory(duration)
     assert r.wait(until=lambda m: m.sim_time() > 20 and at(
-        "b", lambda st, s: st == "ahead" and 1.3 < s < 2.8)(m), timeout=40)
-    r.kill("b")
-    time.sleep(0.5)
-    r.spawn("b")
-    t_restart = r.sim_time()
+        "b", lambda st, s: st == "ahead" and 6.0 < s < 7.5)(m), timeout=40)
+    last_s, _ = _restart(r, "b")
     res = r.finish()
     assert not res.collisions
     assert_mutual_exclusion(r.log_path)
-    p = poses(r.log_path)
-    incs = {inc for _, _, inc in p["b"]}
-    assert len(incs) == 2
-    new = [x for x in p["b"] if x[2] == max(incs)]
-    # The new b starts at its start position, passes both zones, keeps lapping; a and c too.
-    assert new[0][1] == pytest.approx(2.0, abs=0.2)
+    old, new = _lives(poses(r.log_path)["b"])
+    # The new b re-localises where the old one stopped (the projection of its pose, within
+    # the tracking margin of its reference), not at its scenario start (2.0 m): the unwrapped
+    # arc length, so the lap count, goes on from there.
+    assert new[0][1] == pytest.approx(last_s, abs=2 * 0.05)
+    assert new[0][1] == pytest.approx(old[-1][1], abs=2 * 0.05)
+    t_restart = new[0][0]
     assert any(s > t_restart for s, _ in visits(new, ZONE_ARCS[0]["b"]))
     assert any(s > t_restart for s, _ in visits(new, ZONE_ARCS[1]["b"]))
-    assert laps_after(new, 0.0) > 4
-    assert laps_after(p["a"], t_restart) > 4
-    assert laps_after(p["c"], t_restart) > 4
+    # Progress from the run's own simulated time (a loaded machine slows the wall clock, not
+    # this): at 1 m/s a lap is L = 9.41 s; at least half the undisturbed laps remain.
+    p = poses(r.log_path)
+    expect = 0.5 * (duration - t_restart) / L
+    for samples in (new, p["a"], p["c"]):
+        assert laps_after(samples, t_restart) > expect
     assert res.exit_codes["b"] == 0
     assert math.isfinite(res.summary["peak_field"])
+    check_separation(r.log_path)
+    check_waiting(r.log_path, REQUEST_LEAD, exclude=(old[-1][0] - 1.0, t_restart + SETTLE_SIM))
+
+
+def test_restart_inside_a_zone_goes_on_from_inside(runner_factory) -> None:
+    r = runner_factory(120.0)
+    arc = ZONE_ARCS[0]["b"]
+    assert r.wait(until=lambda m: m.sim_time() > 15 and at(
+        "b", lambda st, s: st == "inside" and 0.3 < (s - arc[0]) % L < 1.2)(m), timeout=40)
+    last_s, last_t = _restart(r, "b")
+    res = r.finish()
+    assert not res.collisions
+    assert_mutual_exclusion(r.log_path)
+    old, new = _lives(poses(r.log_path)["b"])
+    assert inside(arc, old[-1][1])  # died inside...
+    assert inside(arc, new[0][1])  # ...and came back inside
+    assert new[0][1] == pytest.approx(last_s, abs=2 * 0.05)
+    # It leaves the zone and laps on; a waited for zone 0 while b was dead inside it.
+    p = poses(r.log_path)
+    assert laps_after(new, 0.0) > 1
+    assert not any(last_t < s < new[0][0] for s, _ in visits(p["a"], ZONE_ARCS[0]["a"]))
+    for v in res.summary["min_separation"].values():
+        assert v["distance"] > v["clearance"]
+    check_separation(r.log_path)
+    check_waiting(r.log_path, REQUEST_LEAD, exclude=(last_t - 1.0, new[0][0] + SETTLE_SIM))
 
 
 def _gone(pid: int) -> bool:

@@ -57,6 +57,10 @@ def agent_command(
     ] = False,
     start: Annotated[float | None, typer.Option(
         "--start", help="Start arc length (m); default: the scenario's.")] = None,
+    pose: Annotated[str | None, typer.Option(
+        "--pose", help="Re-localise after a restart: X,Y[,S] (m; S the last unwrapped arc "
+                       "length, keeps the lap count). The robot starts at rest at the "
+                       "projection of (X, Y) onto its path.")] = None,
     listen: Annotated[list[str] | None, typer.Option("--listen", help=_EP)] = None,
     connect: Annotated[list[str] | None, typer.Option("--connect", help=_EP)] = None,
     base_port: Annotated[int, typer.Option(
@@ -122,9 +126,18 @@ def agent_command(
                          faults=Faults(drop=drop, duplicate=duplicate, delay=delay, seed=seed),
                          listen=tuple(listen or ()), connect=tuple(connect or ()),
                          zenoh_config=None if zenoh_config is None else str(zenoh_config))
+    where: tuple[float, ...] | None = None
+    if pose is not None:
+        try:
+            where = tuple(float(v) for v in pose.split(","))
+        except ValueError:
+            where = ()
+        if len(where) not in (2, 3) or not all(math.isfinite(v) for v in where):
+            msg = f"--pose must be X,Y or X,Y,S with finite numbers in metres (got {pose!r})"
+            raise InputError(msg)
     a = make_agent(str(scenario), str(solution), robot, config,
                    zones_path=None if zones is None else str(zones), start=start,
-                   tracking_margin=tracking_margin, base_port=base_port)
+                   tracking_margin=tracking_margin, base_port=base_port, pose=where)
     if ros2:
         from persimon.ros2 import Ros2Bridge, Ros2Settings
 
@@ -180,13 +193,26 @@ def run_command(
               faults=faults, live=live and sys.stdout.isatty(),
               agent_args=["--ros2", "--ros-domain", str(ros_domain)] if ros2 else ())
     s = res.summary
+    from rich.console import Console
+
+    from persimon.runtime._report import report_table
+
+    out = Console(highlight=False)
+    if not out.is_terminal:
+        out = Console(highlight=False, width=120)  # a log file gets the table unwrapped
     for pair, v in s["min_separation"].items():
         d = "-" if v["distance"] is None else f"{v['distance']:.3f}"
         print(f"min separation {pair}: {d} m (clearance {v['clearance']:.3f} m)")
     print(f"peak field {s['peak_field']:.6g}; laps " +
           ", ".join(f"{k} {v}" for k, v in s["laps"].items()) + f"; log {log}")
+    out.print(report_table(s, float(s["peak_field"])))
+    for b in res.breaches:
+        out.print(f"[red]breach: {b}[/red]")
     if replay_out is not None:
         write_simulation(replay_out, replay_log(log))
+    if res.breaches and not res.collisions:
+        msg = f"{len(res.breaches)} breach(es) of the plan's bounds: {res.breaches[0]}; see {log}"
+        raise RuntimeFault(msg)
     if res.collisions:
         msg = (f"robots {', '.join(res.collisions)} came closer than their clearance; see the "
                f"separation records in {log}")

@@ -21,14 +21,10 @@ from typing import Any
 
 from persimon.errors import InputError, RuntimeFault
 from persimon.runtime._messages import PoseMessage
+from persimon.runtime._models import make_tracker
 from persimon.runtime._protocol import ZoneProtocol
-from persimon.runtime._tracking import (
-    DFLTracker,
-    PathSampler,
-    Pose,
-    ReferenceMotion,
-    TrackerGains,
-)
+from persimon.runtime._reference import ReferenceMotion
+from persimon.runtime._tracking import PathSampler, TrackerGains
 from persimon.runtime._transport import Faults, LivelinessEvent, Transport
 
 __all__ = ["Agent", "AgentConfig", "ZoneLeg"]
@@ -68,7 +64,9 @@ class AgentConfig:
     lease, retry, settle, status_period : float
         Zone protocol timing (:class:`~persimon.runtime.ZoneProtocol`).
     deceleration : float
-        Braking and restart acceleration of the reference (m/s²).
+        Braking limit of the reference (m/s²).
+    acceleration : float or None
+        Restart limit of the reference (m/s²); ``None``: ``deceleration``.
     tracking_margin : float
         The tracking error (m) the zones were inflated for; exceeding it is reported.
     gains : TrackerGains
@@ -97,6 +95,7 @@ class AgentConfig:
     settle: float = 0.5
     status_period: float = 0.2
     deceleration: float = 1.0
+    acceleration: float | None = None
     tracking_margin: float = 0.05
     gains: TrackerGains = field(default_factory=TrackerGains)
     faults: Faults = field(default_factory=Faults)
@@ -113,6 +112,10 @@ class AgentConfig:
                 raise InputError(msg)
         if not self.duration > 0:  # inf (run until killed) is fine, 0, < 0 and NaN are not
             msg = f"agent option duration must be > 0 s or inf (got {self.duration})"
+            raise InputError(msg)
+        if self.acceleration is not None and not (math.isfinite(self.acceleration)
+                                                  and self.acceleration > 0):
+            msg = f"agent option acceleration must be a finite number > 0 (got {self.acceleration})"
             raise InputError(msg)
         if not self.request_lead >= 0:
             msg = f"agent option request_lead must be >= 0 s (got {self.request_lead})"
@@ -151,10 +154,17 @@ class Agent:
         Run-time settings.
     start : float
         Initial arc length (m).
+    t0 : float
+        Simulated time (s) at which the robot is at ``start`` (a restarted agent: now).
+    at_rest : bool
+        Start from rest and accelerate onto the plan (a restart after a crash).
+    model : UnicycleModel or QuadrotorModel, optional
+        The platform (default a unicycle); picks the tracker (``runtime._models``).
     """
 
     def __init__(self, name: str, path: Any, profile: Any, zones: Sequence[Any],
-                 config: AgentConfig, start: float = 0.0) -> None:
+                 config: AgentConfig, start: float = 0.0, *, t0: float = 0.0,
+                 at_rest: bool = False, model: Any = None) -> None:
         self.name = name
         self.config = config
         self.path = PathSampler(path)
@@ -166,11 +176,19 @@ class Agent:
             name, self.inc, {z.id: z.names for z in zones},
             lease_s=config.lease, retry_s=config.retry, settle_s=config.settle,
             status_s=config.status_period)
-        self.ref = ReferenceMotion(profile.speed_at, float(start), config.deceleration)
-        r = self.path.reference(self.ref.s, self.ref.sdot, 0.0)
-        self.tracker = DFLTracker(Pose(r.px, r.py, math.atan2(r.vy, r.vx), self.ref.sdot),
-                                  config.gains)
-        self.t = 0.0
+        self.ref = ReferenceMotion(profile, float(start), config.deceleration,
+                                   config.acceleration, t0=t0, at_rest=at_rest)
+        tx, ty = self.path.tangent(self.ref.s)
+        px, py = self.path.point(self.ref.s)
+        self.model = model
+        self.tracker = make_tracker(model, px, py, math.atan2(ty, tx), self.ref.sdot,
+                                    config.gains)
+        self.t = float(t0)
+        self.start = float(start)
+        # Per lap (counted from the start): time at rest and time lost (delay growth).
+        self.lap_wait: list[float] = [0.0]
+        self.lap_lost: list[float] = [0.0]
+        self._lap_delay0 = self.ref.delay
         self.leg: ZoneLeg | None = None
         self.max_error = 0.0
         self.entered = 0
@@ -185,6 +203,7 @@ class Agent:
         #: Optional robot I/O hook (e.g. persimon.ros2.Ros2Bridge): ``open(session)`` when the
         #: transport is up, ``on_step(agent, ref, dt)`` before each tracker step, ``close()``.
         self.io: Any = None
+        self._claim_if_inside()
 
     # ------------------------------------------------------------------ zone geometry
 
@@ -215,17 +234,7 @@ class Agent:
     def _zone_logic(self, now: float) -> None:
         p, ref = self.protocol, self.ref
         if self.leg is None:
-            here = self._inside_now()
-            if here is not None:
-                # Started (or restarted) inside a zone: stand still and ask for it like at a
-                # stop point (the runner refuses two robots starting in the same zone).
-                here.stop = ref.s
-                here.stage = "wanting"
-                self.leg = here
-                self._outbox += p.want(here.zone, now)
-                ref.brake_to(ref.s)
-            else:
-                self.leg = self._next_leg()
+            self.leg = self._next_leg()
             if self.leg is None:
                 return
         leg = self.leg
@@ -236,10 +245,16 @@ class Agent:
                 leg.stage = "wanting"
                 self._outbox += p.want(leg.zone, now)
         if leg.stage == "wanting":
+            # Commit at the braking point at the earliest (where the central supervisor's
+            # robot asks), so the zone is held from there to the exit, as the waiting bounds
+            # assume; the request went out earlier only to have the grants there in time.
             # Commit only with the simulated clock caught up with the wall clock: an agent that
             # lags (a starved process steps in bursts) would otherwise enter at a simulated
             # time earlier than the release it was granted after.
-            if self.t >= self._target - 2 * self.config.dt and p.may_enter(leg.zone, now):
+            decision = (ref.mode in ("brake", "halt")
+                        or ref.s + ref.braking_distance() >= leg.stop - 1e-9)
+            if (decision and self.t >= self._target - 2 * self.config.dt
+                    and p.may_enter(leg.zone, now)):
                 leg.stage = "committed"
                 self._outbox += p.commit(leg.zone)
                 self._commit_token(leg.zone)
@@ -259,6 +274,26 @@ class Agent:
                 self.transport.undeclare(f"inzone{leg.zone}")
             self.leg = None
 
+    def _claim_if_inside(self) -> None:
+        """Started (or restarted) inside a zone: hold it at once, before any message.
+
+        It is there, so it commits without asking and defers every request until it leaves.
+        Nobody else can be inside: the runner refuses two robots starting in one zone, and a
+        robot that died inside blocks its zone until it is seen again. Asking as a newcomer
+        (a late timestamp), or answering a request before claiming, would let a robot
+        waiting outside in on top of it.
+        """
+        here = self._inside_now()
+        if here is None:
+            return
+        p = self.protocol
+        here.stage = "inside"
+        self.leg = here
+        self._outbox += p.commit(here.zone)
+        self._commit_token(here.zone)
+        self._outbox += p.enter(here.zone)
+        self.entered += 1
+
     def _commit_token(self, zone: int) -> None:
         if self.transport is not None:
             k = self.protocol.entries[zone]
@@ -271,8 +306,15 @@ class Agent:
         self._zone_logic(now)
         self.ref.advance(dt)
         self.t += dt
+        lap = int((self.ref.s - self.start) // self.L)
+        while len(self.lap_wait) <= lap:
+            self.lap_wait.append(0.0)
+            self.lap_lost.append(0.0)
+            self._lap_delay0 = self.ref.delay
         if self.ref.mode == "halt":
             self.wait_time += dt
+            self.lap_wait[lap] += dt
+        self.lap_lost[lap] = self.ref.delay - self._lap_delay0
         r = self.path.reference(self.ref.s, self.ref.sdot, self.ref.sddot)
         if self.io is not None:
             self.io.on_step(self, r, dt)
@@ -343,6 +385,8 @@ class Agent:
         if self.io is not None:
             self.io.open(tr.session)
         try:
+            if self.leg is not None and self.leg.stage == "inside":
+                self._commit_token(self.leg.zone)  # claimed in __init__, before any message
             tr.declare("alive", f"alive/{self.name}/{self.inc}")
             self._epoch = None if c.wait_start else (time.time() if c.epoch is None else c.epoch)
             deadline = time.time() + c.start_timeout
@@ -356,7 +400,14 @@ class Agent:
                 time.sleep(0.01)
             epoch = self._epoch
             # Simulated time starts where the wall clock is (a restarted agent joins late).
-            self.t = max(0.0, (time.time() - epoch) * c.speedup)
+            now_sim = max(0.0, (time.time() - epoch) * c.speedup)
+            if now_sim > self.t + c.dt:
+                # A late joiner (a restarted agent): its plan starts where and when it is.
+                self.ref = ReferenceMotion(self.profile, self.ref.s, c.deceleration,
+                                           c.acceleration, t0=now_sim,
+                                           at_rest=self.ref.mode != "follow")
+                self._lap_delay0 = self.ref.delay
+            self.t = now_sim
             self._next_sample = self.t
             last_pose = 0.0
             while True:
@@ -368,6 +419,13 @@ class Agent:
                 while self.t + c.dt <= target + 1e-9 and steps < 500:
                     self.step(wall)
                     steps += 1
+                    if self._outbox:
+                        # A release (and its deferred grants) goes out at once, not after the
+                        # rest of a catch-up burst: the waiting robot's restart is delayed by
+                        # the transport only. Safe: this robot's simulated exit is no later
+                        # than the wall clock the receiver will commit at.
+                        self._send()
+                        tr.flush()
                 self.protocol.position = self.ref.s
                 self._outbox += self.protocol.tick(wall)
                 self._send()
@@ -395,7 +453,9 @@ class Agent:
         p = self.protocol
         return {"robot": self.name, "t": self.t, "s": self.ref.s,
                 "laps": self.ref.s / self.L, "entered": self.entered,
-                "wait_time": self.wait_time, "max_tracking_error": self.max_error,
+                "wait_time": self.wait_time, "delay": self.ref.delay,
+                "lap_wait": list(self.lap_wait), "lap_lost": list(self.lap_lost),
+                "max_tracking_error": self.max_error,
                 "tracking_margin": self.config.tracking_margin,
                 "margin_exceeded": self.max_error > self.config.tracking_margin,
                 "duplicates": p.duplicates,
