@@ -39,18 +39,29 @@ def resolve_schedule(objective: str, n_robots: int, schedule: str | None) -> str
 
 
 def gaps_of(scenario: Any) -> dict[tuple[str, str], float]:
-    """Zone time gap per robot pair (s): ``avoidance.min_gap``, else the reaction latency.
+    """Zone time gap per robot pair (s): ``avoidance.min_gap``, else the reaction latency,
+    plus the commit lead of stop-and-go.
 
-    The occupancy already starts at the stop point, one braking distance before the entry, so
-    the next robot enters at least the braking time (braking distance at ``v_max`` plus the
-    latency) after the previous one left; the gap adds one more latency of timing slack
-    (theory §12).
+    The occupancy starts at the stop point, one braking distance before the entry. The
+    supervisor and the runtime commit to a zone earlier, at the braking point
+    ``v²/(2 d)`` before the stop point (they brake from there if it is not granted), which a
+    robot at ``v ≤ v_max`` reaches at most ``v_max / (2 d)`` seconds before the stop point; so
+    the gap adds the larger of the two robots' ``v_max / (2 d)`` (``d`` their braking limit)
+    to the latency, and a conflict-free plan is never stopped (theory §12).
     """
+    from persimon.avoidance import braking_of
+
     av = scenario.avoidance
     given = getattr(av, "min_gap", None)
     g = float(av.reaction_latency) if given is None else float(given)
+    brk = braking_of(scenario)
+    lead = {
+        r.name: float(np.max(r.speed.v_max)) / (2.0 * brk[r.name].deceleration)
+        for r in scenario.robots
+    }
     names = [r.name for r in scenario.robots]
-    return {(a, b): g for i, a in enumerate(names) for b in names[i + 1 :]}
+    return {(a, b): g + max(lead[a], lead[b]) for i, a in enumerate(names)
+            for b in names[i + 1 :]}
 
 
 def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: Any) -> Solution:
