@@ -237,3 +237,25 @@ def test_plot_sweep_draws_the_table(tmp_path: Path) -> None:
                           str(tmp_path / "f.png")], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == f"wrote {tmp_path / 'f.png'}"
     assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_dash_sweep_is_the_issue_interface(tmp_path: Path) -> None:
+    # `persimon plot --sweep results.csv --x … --y …` (the interface other tools use) draws
+    # the same figure as plot-sweep; mixing it with a scenario or omitting --y is exit 2.
+    spec = sweep_from_dict({"scenario": MINIMAL, "duration": 50,
+                            "grid": {"production_scale": [1.0, 2.0]}})
+    run_sweep(spec, tmp_path / "r.csv")
+    base = [sys.executable, "-m", "persimon", "plot", "--sweep", str(tmp_path / "r.csv")]
+    out = subprocess.run([*base, "--x", "production_scale", "--y", "margin", "-o",
+                          str(tmp_path / "f.png")], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == f"wrote {tmp_path / 'f.png'}"
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for extra, text in ((["--x", "production_scale", "-o", str(tmp_path / "g.png")],
+                         "--sweep needs --x COLUMN and --y COLUMN"),
+                        ([str(MINIMAL), "--x", "a", "--y", "b", "-o", str(tmp_path / "g.png")],
+                         "drop the scenario")):
+        p = subprocess.run([*base, *extra], capture_output=True, text=True, check=False)
+        assert p.returncode == 2
+        assert p.stderr.startswith("persimon: error:")
+        assert text in p.stderr
+    assert not (tmp_path / "g.png").exists()

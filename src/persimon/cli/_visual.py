@@ -136,7 +136,8 @@ def _instant(scenario: Any, sim: Any, time: float | None) -> tuple[float, np.nda
 
 @command("plot")
 def plot_command(
-    scenario: Annotated[Path, typer.Argument(help="Scenario file (.yaml, .yml, .toml, .json).")],
+    scenario: Annotated[Path | None, typer.Argument(
+        help="Scenario file (.yaml, .yml, .toml, .json); not with --sweep.")] = None,
     kind: Annotated[
         str, typer.Option("--kind", "-k", help="map, speed, surface, snapshot, max-field or slack.")
     ] = "map",
@@ -172,8 +173,32 @@ def plot_command(
         bool, typer.Option("--zones/--no-zones", help="map: draw the collision zones.")
     ] = False,
     dpi: Annotated[float, typer.Option("--dpi", help="Resolution of raster output.")] = 100.0,
+    sweep: Annotated[Path | None, typer.Option(
+        "--sweep", help="A results table of persimon sweep: draw --y against --x (same as "
+        "persimon plot-sweep).")] = None,
+    x: Annotated[str | None, typer.Option("--x", help="--sweep: column on the x axis.")] = None,
+    y: Annotated[str | None, typer.Option("--y", help="--sweep: column on the y axis.")] = None,
+    group: Annotated[str | None, typer.Option(
+        "--group", help="--sweep: one line per value of this column.")] = None,
 ) -> None:
     """Draw one figure of a scenario, solution or simulation to an image file."""
+    if sweep is not None:
+        if scenario is not None or solution is not None or simulation:
+            msg = "--sweep draws a results table alone; drop the scenario, --solution, --simulation"
+            raise InputError(msg)
+        if x is None or y is None:
+            msg = "--sweep needs --x COLUMN and --y COLUMN"
+            raise InputError(msg)
+        from persimon.cli._sweep import plot_sweep_command
+
+        plot_sweep_command(sweep, x, y, group=group, output=output)
+        return
+    if x is not None or y is not None or group is not None:
+        msg = "--x, --y and --group apply to --sweep only"
+        raise InputError(msg)
+    if scenario is None:
+        msg = "plot needs a SCENARIO file (or --sweep TABLE)"
+        raise InputError(msg)
     if kind not in PLOT_KINDS:
         msg = f"--kind must be one of {', '.join(PLOT_KINDS)} (got {kind!r})"
         raise InputError(msg)
