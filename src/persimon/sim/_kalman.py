@@ -188,15 +188,9 @@ def simulate_kalman_arrays(
     if not (np.isfinite(duration) and duration > 0):
         msg = f"duration must be a time > 0 s (got {duration})"
         raise InputError(msg)
-    t0 = trajectories[0].t0 if t_start is None else float(t_start)
-    t1 = t0 + duration
-    for r, tr in enumerate(trajectories):
-        if tr.t0 > t0 + 1e-12 * max(1.0, abs(t0)) or tr.t_end < t1 - 1e-9 * max(1.0, abs(t1)):
-            msg = (
-                f"robots[{r}] trajectory spans [{tr.t0}, {tr.t_end}] s but the run needs "
-                f"[{t0}, {t1}] s"
-            )
-            raise InputError(msg)
+    from persimon.sim._simulate import run_window
+
+    t0, t1 = run_window(trajectories, duration, t_start)
     if int(samples) < 2:
         msg = f"samples must be >= 2 (got {samples})"
         raise InputError(msg)

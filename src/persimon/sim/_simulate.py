@@ -13,7 +13,7 @@ from persimon.motion import DrivableProfile, SpeedProfile, Trajectory
 from persimon.sim._events import ArcsLike, DepositSource, integrate
 from persimon.sim._result import SimulationResult
 
-__all__ = ["as_trajectories", "field_inputs", "simulate", "simulate_arrays"]
+__all__ = ["as_trajectories", "field_inputs", "run_window", "simulate", "simulate_arrays"]
 
 FloatArray = NDArray[np.float64]
 
@@ -50,6 +50,22 @@ def field_inputs(
     p = _per_point(p if true_production is None else true_production, n_points,
                    "production" if true_production is None else "true production")
     return _per_point(initial_field, n_points, "initial field"), p
+
+
+def run_window(
+    trajectories: Sequence[Trajectory], duration: float, t_start: float | None
+) -> tuple[float, float]:
+    """``(t0, t1)`` of a run of ``duration`` s, checked to lie inside every trajectory."""
+    t0 = trajectories[0].t0 if t_start is None else float(t_start)
+    t1 = t0 + duration
+    for r, tr in enumerate(trajectories):
+        if tr.t0 > t0 + 1e-12 * max(1.0, abs(t0)) or tr.t_end < t1 - 1e-9 * max(1.0, abs(t1)):
+            msg = (
+                f"robots[{r}] trajectory spans [{tr.t0}, {tr.t_end}] s but the run needs "
+                f"[{t0}, {t1}] s; extend the trajectory or shorten the duration"
+            )
+            raise InputError(msg)
+    return t0, t1
 
 
 def simulate_arrays(
@@ -139,15 +155,7 @@ def simulate_arrays(
     if not (np.isfinite(duration) and duration > 0):
         msg = f"duration must be a time > 0 s (got {duration})"
         raise InputError(msg)
-    t0 = trajectories[0].t0 if t_start is None else float(t_start)
-    t1 = t0 + duration
-    for r, tr in enumerate(trajectories):
-        if tr.t0 > t0 + 1e-12 * max(1.0, abs(t0)) or tr.t_end < t1 - 1e-9 * max(1.0, abs(t1)):
-            msg = (
-                f"robots[{r}] trajectory spans [{tr.t0}, {tr.t_end}] s but the run needs "
-                f"[{t0}, {t1}] s; extend the trajectory or shorten the duration"
-            )
-            raise InputError(msg)
+    t0, t1 = run_window(trajectories, duration, t_start)
     samples = int(samples)
     if samples < 2:
         msg = f"samples must be >= 2 (got {samples})"
