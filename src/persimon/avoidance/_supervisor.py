@@ -53,7 +53,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 from persimon.avoidance._distance import min_distance_exact
 from persimon.avoidance._zones import Zone, find_zones
 from persimon.errors import DeadlockError, InputError, ScenarioError
-from persimon.motion import SpeedProfile, Trajectory
+from persimon.motion import DrivableProfile, SpeedProfile, Trajectory
 
 __all__ = ["POLICIES", "Braking", "Policy", "Stop", "SupervisedRun", "Supervisor",
            "braking_of", "supervise"]
@@ -650,7 +650,7 @@ def _knots(rb: _Robot, t_end: float, s_end: float) -> Trajectory:
 
 def supervise(
     scenario: Any,
-    profiles: Mapping[str, SpeedProfile],
+    profiles: Mapping[str, SpeedProfile | DrivableProfile],
     duration: float,
     *,
     policy: str = "fcfs",
@@ -702,9 +702,12 @@ def supervise(
     if policy == "tightest-margin" and margins is None:
         from persimon.avoidance._margin import robot_margins
 
-        margins = robot_margins(scenario, profiles)
+        margins = robot_margins(scenario, cast(Mapping[str, SpeedProfile], profiles))
     if isinstance(braking, str):
         braking = braking_of(scenario)
     sup = Supervisor(zones, policy, margins=margins, ageing=ageing, braking=braking)
-    return sup.run(names, [profiles[n] for n in names], [float(r.start) for r in scenario.robots],
+    # A DrivableProfile offers what the engine uses of a SpeedProfile (length, period,
+    # time_to, position_after), and _knots moves it with Trajectory.from_profile, ramps included.
+    moves = [cast(SpeedProfile, profiles[n]) for n in names]
+    return sup.run(names, moves, [float(r.start) for r in scenario.robots],
                    duration, paths=[r.path for r in scenario.robots])

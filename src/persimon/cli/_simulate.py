@@ -267,7 +267,11 @@ def simulate_command(
     if avoid_collisions:
         from persimon.avoidance import supervise
 
-        run = supervise(sc, profiles, duration, policy=policy or "fcfs")
+        # The supervisor moves each robot by its driven motion (ramps where limited), the same
+        # Trajectory code as without avoidance.
+        driven = {n: motions[n] if getattr(motions[n], "limited", False) else profiles[n]
+                  for n in profiles}
+        run = supervise(sc, driven, duration, policy=policy or "fcfs")
         # the supervisor's trajectories span [0, duration], stops included
         motion = dict(run.trajectories)
         for name in motion:

@@ -314,7 +314,9 @@ def run_demo(
     if zones:
         # The circle and the ellipse pass within two body radii of each other: let the
         # stop-and-go supervisor keep them apart, and simulate the trajectories it produced.
-        run_opt = supervise(scenario, profiles, duration, zones=zones)
+        # The optimal plan is driven with its acceleration ramps where the robots have limits.
+        driven = {r.name: r.motion if r.limited else r.profile for r in solution.robots}
+        run_opt = supervise(scenario, driven, duration, zones=zones)
         run_const = supervise(scenario, const, duration, zones=zones)
         motion_opt, motion_const = run_opt.trajectories, run_const.trajectories
         stops_opt, stops_const = dict(run_opt.stops), dict(run_const.stops)

@@ -61,7 +61,8 @@ def run_point(scenario: Any, index: int, key: str, values: dict[str, Any],
             motion: Any = sol
             waits = 0.0
             if settings["avoid_collisions"]:
-                run = supervise(sc, {r.name: r.profile for r in sol.robots}, duration,
+                run = supervise(sc, {r.name: r.motion if r.limited else r.profile
+                                     for r in sol.robots}, duration,
                                 policy=policy)
                 motion = run.trajectories
                 waits = sum(run.stop_time(n) for n in run.trajectories)
