@@ -14,7 +14,8 @@ empty, garbage and unreadable files, outputs that are inputs. It runs as a child
 
 The options come from the typer app itself, so a new option is fuzzed without editing this
 file. ``run`` and ``demo`` are left out (they spawn processes / take minutes: their argument
-checks are in test_hardening.py). The example budget is fixed and derandomised for CI;
+checks are in test_hardening.py), and so are ``sweep`` and ``plot-sweep``, whose inputs are a
+sweep file and a results table (tests/sweep checks their errors). The example budget is fixed and derandomised for CI;
 ``PERSIMON_FUZZ_EXAMPLES`` raises it, ``PERSIMON_FUZZ_REPORT=file.json`` writes the counts by
 kind, and ``PERSIMON_FUZZ_COLLECT=1`` records every violation instead of stopping at the
 first.
@@ -69,6 +70,8 @@ BASE: dict[str, list[str]] = {
     "agent": ["{sc}", "--solution", "{sol}", "--robot", "r1", "--duration", "2", "--speedup",
               "50", "--base-port", "{port}"],
     "clear-zone": ["--zone", "0", "--robot", "r1", "--connect", "tcp/127.0.0.1:9"],
+    "check": ["{sc}"],
+    "plan-paths": ["{sc}", "--robots", "1", "-o", "{out}/p.yaml"],
 }
 #: Options that make a valid agent run for a long time by design (until killed, or until a
 #: runner's start message): their hang is the user's request, not a bug.
@@ -76,7 +79,7 @@ NOT_FUZZED = {("agent", "--duration"), ("agent", "--speedup"), ("agent", "--epoc
               ("agent", "--wait-start"), ("agent", "--exit-with-parent")}
 
 #: Options that name outputs: what they name may be replaced when the command succeeds.
-OUTPUT_OPTIONS = {"-o", "--output", "--npz", "--csv", "--log", "--replay-out", "--out"}
+OUTPUT_OPTIONS = {"-o", "--output", "--npz", "--csv", "--log", "--replay-out", "--out", "--plot"}
 
 NUMBERS = ["0", "-1", "1", "-5", "0.5", "1e300", "-1e300", "1e-300", "nan", "inf", "-inf",
            "100000", "1e9", "100000000", "2147483648", "1.5"]
