@@ -15,7 +15,8 @@ empty, garbage and unreadable files, outputs that are inputs. It runs as a child
 The options come from the typer app itself, so a new option is fuzzed without editing this
 file. ``run`` and ``demo`` are left out (they spawn processes / take minutes: their argument
 checks are in test_hardening.py), and so are ``sweep`` and ``plot-sweep``, whose inputs are a
-sweep file and a results table (tests/sweep checks their errors). The example budget is fixed and derandomised for CI;
+sweep file and a results table (tests/sweep checks their errors). The example budget is
+fixed and derandomised for CI;
 ``PERSIMON_FUZZ_EXAMPLES`` raises it, ``PERSIMON_FUZZ_REPORT=file.json`` writes the counts by
 kind, and ``PERSIMON_FUZZ_COLLECT=1`` records every violation instead of stopping at the
 first.
