@@ -21,7 +21,7 @@ from scipy.optimize import nnls
 
 from persimon.errors import InputError
 from persimon.motion import Trajectory
-from persimon.sim._events import ArcsLike, coverage_intervals
+from persimon.sim._events import ArcsLike, point_events
 
 __all__ = ["Observations", "ProductionEstimator", "observe_linear"]
 
@@ -73,40 +73,17 @@ def observe_linear(
     instant, which is no observation).
     """
     N = int(arcs[0].n_points)
-    pts, times, drate, dn, rob, kind = [], [], [], [], [], []
-    for r, (a, tr) in enumerate(zip(arcs, trajectories, strict=True)):
-        pt, en, ex, _ = coverage_intervals(a, tr, t0, t1)
-        cr = consumption[r, pt]
-        served = cr > 0
-        pt, en, ex, cr = pt[served], en[served], ex[served], cr[served]
-        pts += [pt, pt]
-        times += [en, ex]
-        drate += [-cr, cr]
-        dn += [np.ones(pt.size, np.intp), -np.ones(pt.size, np.intp)]
-        rob += [np.full(pt.size, r, np.intp)] * 2
-        kind += [np.ones(pt.size, np.intp), -np.ones(pt.size, np.intp)]
-    if pts:
-        p_ = np.concatenate(pts)
-        t_ = np.concatenate(times)
-        # exits before entries at equal times: a hand-over is not an observation
-        k_ = np.concatenate(kind)
-        order = np.lexsort((k_, t_, p_))
-        p_, t_, k_ = p_[order], t_[order], k_[order]
-        d_ = np.concatenate(drate)[order]
-        n_ = np.concatenate(dn)[order]
-        r_ = np.concatenate(rob)[order]
-    else:
-        p_ = r_ = k_ = n_ = np.zeros(0, np.intp)
-        t_ = d_ = np.zeros(0)
+    # At equal times exits come first: a hand-over is not an observation.
+    p_, t_, dc, n_, r_, _ = point_events(arcs, trajectories, consumption, t0, t1)
+    d_ = -dc  # the net rate falls by the consumption of an arriving footprint
     counts = np.bincount(p_, minlength=N)
     C = int(counts.max(initial=0))
     pos = np.arange(p_.size) - np.repeat(np.cumsum(counts) - counts, counts)
     T = np.full((N, C), t1)
     D = np.zeros((N, C))
-    K = np.zeros((N, C), np.intp)
-    Nn = np.zeros((N, C), np.intp)
+    K = np.zeros((N, C), np.intp)  # +1 entry, -1 exit, 0 padding
     R = np.zeros((N, C), np.intp)
-    T[p_, pos], D[p_, pos], K[p_, pos], Nn[p_, pos], R[p_, pos] = t_, d_, k_, n_, r_
+    T[p_, pos], D[p_, pos], K[p_, pos], R[p_, pos] = t_, d_, n_, r_
     Z = np.asarray(z0, dtype=np.float64).copy()
     peak = Z.copy()
     p = np.asarray(production, dtype=np.float64)
@@ -143,7 +120,7 @@ def observe_linear(
             o_z.append(Z[i] - left_z[i])
             o_r.append(R[i, j])
             o_l.append(left_r[i])
-        covering = covering + np.where(live, Nn[:, j], 0)
+        covering = covering + np.where(live, K[:, j], 0)
         rate = np.where(live, rate + D[:, j], rate)
         rate = np.where(covering == 0, p, rate)  # exact reset: no float drift when uncovered
         leave = live & (K[:, j] < 0) & (covering == 0)

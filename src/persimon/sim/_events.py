@@ -29,6 +29,7 @@ __all__ = [
     "coverage_intervals",
     "covered_intervals",
     "integrate",
+    "point_events",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -114,6 +115,47 @@ def coverage_intervals(
     )
     return pt[rows[keep]], entry[keep], exit_[keep], n_events
 
+
+
+def point_events(
+    arcs: Sequence[ArcsLike],
+    trajectories: Sequence[Trajectory],
+    weight: FloatArray,
+    t0: float,
+    t1: float,
+) -> tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray, int]:
+    """Every footprint entry and exit in ``[t0, t1]`` of every robot, per point in time order.
+
+    ``weight (R, N)`` is what a covering robot contributes at each point (a consumption rate,
+    an information rate); robots with weight 0 at a point do not serve it and give no event.
+    Returns ``(point, time, change of the covering weight, step, robot, n_events)``, where
+    ``step`` is +1 for an entry and -1 for an exit, sorted by point, time and step (exits
+    first at equal times, so a hand-over never looks like an uncovered instant in reverse);
+    ``n_events`` counts the real footprint events as :func:`coverage_intervals` does.
+    """
+    pts, times, dw, step, rob = [], [], [], [], []
+    n_events = 0
+    for r, (a, tr) in enumerate(zip(arcs, trajectories, strict=True)):
+        pt, entry, exit_, ne = coverage_intervals(a, tr, t0, t1)
+        n_events += ne
+        w = weight[r, pt]
+        served = w > 0
+        pt, entry, exit_, w = pt[served], entry[served], exit_[served], w[served]
+        one = np.ones(pt.size, np.intp)
+        pts += [pt, pt]
+        times += [entry, exit_]
+        dw += [w, -w]
+        step += [one, -one]
+        rob += [r * one, r * one]
+    if not pts:
+        z, zi = np.zeros(0), np.zeros(0, np.intp)
+        return zi, z, z, zi, zi, 0
+    p = np.concatenate(pts)
+    t = np.concatenate(times)
+    k = np.concatenate(step)
+    order = np.lexsort((k, t, p))
+    return (p[order], t[order], np.concatenate(dw)[order], k[order],
+            np.concatenate(rob)[order], n_events)
 
 class DepositSource:
     """Compound Poisson production: reproducible deposits at every point.

@@ -20,8 +20,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from persimon.errors import InputError
 from persimon.motion import Trajectory
-from persimon.sim._events import ArcsLike, coverage_intervals
+from persimon.sim._events import ArcsLike, point_events
 from persimon.sim._result import SimulationResult
+from persimon.sim._simulate import _per_point, run_window
 
 __all__ = [
     "kalman_lap_peaks",
@@ -66,49 +67,6 @@ def riccati_step(P: ArrayLike, W: ArrayLike, info: ArrayLike, t: ArrayLike) -> F
     P, W, info, t = (np.broadcast_to(a, shape).astype(np.float64) for a in (P, W, info, t))
     g = _g(t * np.sqrt(W * info))
     return np.asarray((P + W * t * g) / (info * t * g * P + 1.0))
-
-
-def _per_point(value: ArrayLike, n: int, what: str, positive: bool = False) -> FloatArray:
-    a = np.asarray(value, dtype=np.float64)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        msg = f"{what} must be one number or one value per point, shape ({n},) (got {a.shape})"
-        raise InputError(msg)
-    ok = np.isfinite(a) & ((a > 0) if positive else (a >= 0))
-    if not np.all(ok):
-        i = int(np.flatnonzero(~ok)[0])
-        bound = "> 0" if positive else ">= 0"
-        msg = f"{what} at points[{i}] must be finite and {bound} (got {a[i]})"
-        raise InputError(msg)
-    return a
-
-
-def _events(
-    arcs: Sequence[ArcsLike],
-    trajectories: Sequence[Trajectory],
-    inv_v: FloatArray,
-    t0: float,
-    t1: float,
-) -> tuple[IntArray, FloatArray, FloatArray, IntArray, int]:
-    """Every information change ``(point, time, ΔI, Δcount)`` in ``[t0, t1]``, sorted."""
-    pts, times, dI, dn = [], [], [], []
-    n_events = 0
-    for r, (a, tr) in enumerate(zip(arcs, trajectories, strict=True)):
-        pt, entry, exit_, ne = coverage_intervals(a, tr, t0, t1)
-        n_events += ne
-        w = inv_v[r, pt]
-        pts += [pt, pt]
-        times += [entry, exit_]
-        dI += [w, -w]
-        dn += [np.ones(pt.size, np.intp), -np.ones(pt.size, np.intp)]
-    if not pts:
-        z = np.zeros(0)
-        return np.zeros(0, np.intp), z, z, np.zeros(0, np.intp), 0
-    p = np.concatenate(pts)
-    t = np.concatenate(times)
-    order = np.lexsort((t, p))
-    return p[order], t[order], np.concatenate(dI)[order], np.concatenate(dn)[order], n_events
 
 
 def simulate_kalman_arrays(
@@ -188,8 +146,6 @@ def simulate_kalman_arrays(
     if not (np.isfinite(duration) and duration > 0):
         msg = f"duration must be a time > 0 s (got {duration})"
         raise InputError(msg)
-    from persimon.sim._simulate import run_window
-
     t0, t1 = run_window(trajectories, duration, t_start)
     if int(samples) < 2:
         msg = f"samples must be >= 2 (got {samples})"
@@ -199,7 +155,7 @@ def simulate_kalman_arrays(
     if snapshot_times is not None:
         snap_t = np.clip(np.sort(np.asarray(snapshot_times, dtype=np.float64).ravel()), t0, t1)
         times = np.union1d(times, snap_t)
-    ep, et, edI, edn, n_events = _events(arcs, trajectories, 1.0 / V, t0, t1)
+    ep, et, edI, edn, _, n_events = point_events(arcs, trajectories, 1.0 / V, t0, t1)
 
     peak = P0.copy()
     peak_time = np.full(N, t0)
