@@ -108,16 +108,16 @@ def simulate_adaptive(
     base = ControlProblem.from_scenario(scenario)
     mask = counted_points(base)
 
+    truth = dataclasses.replace(base, production=p_true)
+
+    def true_margin(profs: list[Any]) -> float:
+        return float(np.min(point_slack(truth, profs)[mask]))
+
     def plan(p_hat: FloatArray) -> tuple[Any, float, float]:
         sol = solve(dataclasses.replace(base, production=p_hat), "margin")
         if sol.status is not Status.OPTIMAL:
             return None, float("nan"), float("nan")
-        true = point_slack(dataclasses.replace(base, production=p_true), list(sol.profiles))
-        return sol.profiles, sol.stability_margin, float(np.min(true[mask]))
-
-    def true_margin(profs: list[Any]) -> float:
-        true = point_slack(dataclasses.replace(base, production=p_true), profs)
-        return float(np.min(true[mask]))
+        return sol.profiles, sol.stability_margin, true_margin(list(sol.profiles))
 
     profiles, m_hat, m_true = plan(p_prior)
     kept: list[str] = []
