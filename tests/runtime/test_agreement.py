@@ -25,7 +25,7 @@ CROSS, CROSS_SOL = DATA / "cross.yaml", DATA / "cross_solution.json"
 @pytest.mark.network
 @pytest.mark.timeout(150)
 def test_runtime_agrees_with_the_central_supervisor(tmp_path: Path) -> None:
-    duration, speedup = 180.0, 6.0   # drivable period 7.78 s + waits: > 20 laps each
+    duration, speedup = 180.0, 3.0   # drivable period 7.78 s + waits: > 20 laps each
     sc = load_scenario(CROSS)
     sol = load_solution(CROSS_SOL, sc)
     zones = runtime_zones(sc)
