@@ -93,6 +93,29 @@ def test_slack_noise_is_not_coloured(scenario: Any, solution: Any) -> None:
     assert len(ticks) >= 3
 
 
+def test_slack_above_rounding_is_kept_and_binding_points_snap(scenario: Any, solution: Any) -> None:
+    """Only float64 rounding (64 ε · cells · scale, far below 1e-9 here) is snapped.
+
+    A point 1e-9 above the margin is a real difference (the old display snap, 1e-6
+    relative, hid it); a binding point 1e-11 off (the verifier's tie) is shown at the margin.
+    """
+    import dataclasses
+
+    from persimon.plotting import plot_slack
+
+    m = float(solution.stability_margin)
+    n = len(scenario.points.xy)
+    slack = np.full(n, m + 1.0)
+    slack[0] = m + 1e-9
+    slack[1] = m + 1e-11
+    sol = dataclasses.replace(solution, slack=slack, binding=np.array([1]))
+    art = plot_slack(scenario, sol)
+    shown = np.asarray(art.points.get_array())
+    assert shown[1] == m
+    assert shown[0] == m + 1e-9
+    assert np.all(shown[2:] == m + 1.0)
+
+
 def test_map_colorbar_as_tall_as_the_map_and_zones_over_paths(scenario: Any) -> None:
     from types import SimpleNamespace as Ns
 

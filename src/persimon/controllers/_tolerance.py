@@ -31,6 +31,7 @@ __all__ = [
     "minmax_margin_allowance",
     "peak_allowance",
     "rounding_floor",
+    "rounding_floor_of",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -126,4 +127,14 @@ def minmax_margin_allowance(
 
 def rounding_floor(problem: ControlProblem, cells: int) -> float:
     """Rounding error of the recomputed slack (``cells`` summed times, float64)."""
-    return float(64 * np.finfo(np.float64).eps * max(cells, 1) * _scale(problem))
+    return rounding_floor_of(_scale(problem), cells)
+
+
+def rounding_floor_of(scale: float, terms: int) -> float:
+    """Rounding error of a float64 sum of ``terms`` terms each at most ``scale`` in size.
+
+    ``64 ε · terms · scale``: the recomputed slack ``Σ c τ/T − p`` sums one term per cell,
+    each bounded by ``scale`` (``Σ_r max c_r + max p``); 64 covers the division and the
+    accumulated products with room to spare.
+    """
+    return float(64 * np.finfo(np.float64).eps * max(terms, 1) * scale)

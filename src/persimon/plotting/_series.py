@@ -96,18 +96,20 @@ def _peak_time(sim: Any) -> float | None:
     return float(np.asarray(pt)[int(np.argmax(np.asarray(ppp)))])
 
 
-def _slack_tolerance(scenario: Any, margin: float) -> float:
-    """Display snap of slack to the margin: 1e-6 relative plus 1e-9 of the problem's scale.
+def _slack_tolerance(scenario: Any, solution: Any) -> float:
+    """Float64 rounding floor of the recomputed slack (``controllers._tolerance``'s formula).
 
-    Far below HiGHS's feasibility tolerance (1e-7 on the LP rows), so only rounding noise of
-    the recomputation is snapped, never a real difference between points.
+    The slack ``Σ_r c_r τ_r / T_r − p`` sums one term per cell of every robot, each at most
+    ``Σ_r max c_r + max p``; differences below that are rounding of the recomputation.
     """
-    REL_TOL, ABS_TOL = 1e-6, 1e-9
+    from persimon.controllers._tolerance import rounding_floor_of
 
     p = np.asarray(scenario.points.production, dtype=np.float64)
-    c = max(float(np.max(r.consumption, initial=0.0)) for r in scenario.robots)
-    scale = max(float(np.max(p, initial=0.0)), c)
-    return float(REL_TOL * abs(margin) + ABS_TOL * scale + REL_TOL * 1e-3 * scale)
+    scale = float(np.max(p, initial=0.0)) + sum(
+        float(np.max(r.consumption, initial=0.0)) for r in scenario.robots
+    )
+    cells = sum(int(np.size(getattr(r.profile, "speed", ()))) for r in solution.robots)
+    return rounding_floor_of(scale, cells)
 
 
 @dataclass(frozen=True)
@@ -157,10 +159,14 @@ def plot_slack(
     xy = np.asarray(scenario.points.xy, dtype=np.float64)
     slack = as_points(solution.slack, xy.shape[0], "solution.slack")
     margin = float(solution.stability_margin)
-    # Differences below the solver's verification tolerance are rounding, not structure:
-    # snap them to the margin so that 1e-16 noise is not stretched over the whole colour map.
-    tol = _slack_tolerance(scenario, margin)
+    # The binding points are those the verification found tied with the margin (within the
+    # allowance derived from HiGHS's tolerances); they and differences below the float64
+    # rounding floor are shown at the margin, so 1e-16 noise is not stretched over the map.
+    tol = _slack_tolerance(scenario, solution)
     slack = np.where(np.abs(slack - margin) <= tol, margin, slack)
+    bind = np.asarray(getattr(solution, "binding", ()), dtype=np.intp)
+    bind = bind[(bind >= 0) & (bind < slack.size)]
+    slack[bind] = margin
     lo, hi = float(np.min(slack)), float(np.max(slack))
     if hi - lo <= tol:
         # One value everywhere: centre it on a readable scale instead of a zero-width one.
