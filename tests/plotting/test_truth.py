@@ -227,3 +227,24 @@ def test_titles_labels_and_legends_stay_inside_the_figure(scenario: Any, solutio
             e = leg.get_window_extent(r)
             assert e.y0 >= box.y0
             assert e.y1 <= art.ax.get_window_extent(r).y0
+            # Below the x label and the tick labels, never over them (a wide, short map).
+            assert e.y1 <= art.ax.xaxis.label.get_window_extent(r).y0
+            assert e.y1 <= art.ax.xaxis.get_tightbbox(r).y0 + 1e-6
+
+
+def test_speed_map_legend_below_its_x_label(scenario: Any, solution: Any) -> None:
+    """The path-coloured map's legend ('start') sits under its x label, not on it."""
+    from matplotlib.figure import Figure
+
+    from persimon.plotting import plot_speed_profile
+
+    fig = Figure(figsize=(11.0, 4.0), layout="constrained")
+    axes = fig.subplots(1, 2, width_ratios=[1.0, 1.4])
+    name = scenario.robots[0].name
+    art = plot_speed_profile(scenario, solution, name, (axes[0], axes[1]))
+    render(fig)
+    r = fig.canvas.get_renderer()
+    assert art.path_ax is not None
+    leg = art.path_ax.get_legend().get_window_extent(r)
+    assert leg.y1 <= art.path_ax.xaxis.label.get_window_extent(r).y0
+    assert leg.y0 >= fig.bbox.y0

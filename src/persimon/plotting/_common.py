@@ -148,3 +148,24 @@ def axes_colorbar(ax: Any, mappable: Any, label: str) -> Any:
     """
     cax = ax.inset_axes((1.03, 0.0, 0.045, 1.0))
     return ax.figure.colorbar(mappable, cax=cax, label=label)
+
+
+def legend_below(ax: Any, **kwargs: Any) -> Any:
+    """A frameless legend centred under ``ax``, below its tick labels and x label.
+
+    An anchor in axes fractions (``(0.5, -0.11)``) lands on the x label whenever the
+    axes are short (an equal-aspect map in a wide cell). The offset here is in points,
+    from the font sizes and pads the axis really uses, so it holds at any aspect and dpi.
+    """
+    from matplotlib.transforms import offset_copy
+
+    tick = ax.xaxis.get_major_ticks()[0] if ax.xaxis.get_major_ticks() else None
+    size = tick.tick1line.get_markersize() if tick is not None else 3.5
+    pad = tick.get_pad() if tick is not None else 3.5
+    tick_font = tick.label1.get_size() if tick is not None else 10.0
+    label = ax.xaxis.label
+    drop = size + pad + 1.2 * tick_font + ax.xaxis.labelpad + 1.2 * label.get_size() + 2.0
+    anchor = offset_copy(ax.transAxes, fig=ax.figure, y=-drop, units="points")
+    opts: dict[str, Any] = {"loc": "upper center", "fontsize": "small", "frameon": False}
+    opts.update(kwargs)
+    return ax.legend(bbox_to_anchor=(0.5, 0.0), bbox_transform=anchor, **opts)

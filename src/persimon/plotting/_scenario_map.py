@@ -11,6 +11,7 @@ from persimon.plotting._common import (
     PRODUCTION_CMAP,
     axes_colorbar,
     grid_marker_area,
+    legend_below,
     new_axes,
     robot_color,
     set_equal_limits,
@@ -188,9 +189,7 @@ def plot_scenario(
     ax.set_ylabel("y (m)")
     ax.set_title("Scenario: production, paths and footprints")
     # Below the map, never over the points and paths it explains.
-    ax.legend(
-        loc="upper center", bbox_to_anchor=(0.5, -0.11), ncols=4, fontsize="small", frameon=False
-    )
+    legend_below(ax, ncols=4)
     return ScenarioMapArtists(
         ax, points, tuple(paths), tuple(footprints), tuple(zone_lines), cbar, tuple(marks)
     )

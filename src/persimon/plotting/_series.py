@@ -7,7 +7,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from persimon.plotting._common import as_points, grid_marker_area, new_axes, set_equal_limits
+from persimon.plotting._common import (
+    as_points,
+    grid_marker_area,
+    legend_below,
+    new_axes,
+    set_equal_limits,
+)
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -209,6 +215,5 @@ def plot_slack(
     ax.set_ylabel("y (m)")
     if ring is not None:
         # Below the map: inside it the legend would hide binding points at the edge.
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), fontsize="small",
-                  frameon=False)
+        legend_below(ax)
     return SlackArtists(ax, pts, ring, cbar)

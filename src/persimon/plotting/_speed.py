@@ -11,7 +11,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from persimon.errors import InputError
 from persimon.motion import DrivableProfile
-from persimon.plotting._common import SPEED_CMAP, axes_colorbar, robot_color, set_equal_limits
+from persimon.plotting._common import (
+    SPEED_CMAP,
+    axes_colorbar,
+    legend_below,
+    robot_color,
+    set_equal_limits,
+)
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -250,8 +256,7 @@ def plot_speed_profile(
         path_ax.set_xlabel("x (m)")
         path_ax.set_ylabel("y (m)")
         path_ax.set_title(f"{rob.name}: path coloured by speed")
-        path_ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), fontsize="small",
-                       frameon=False)
+        legend_below(path_ax)
         if colorbar:
             cbar = axes_colorbar(path_ax, lc, "speed (m/s)")
 
