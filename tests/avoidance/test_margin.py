@@ -200,3 +200,30 @@ def test_plan_with_avoidance_returns_a_writable_solution(tmp_path) -> None:  # t
     write_solution(sol2, tmp_path / "sol2.json")
     assert load_solution(tmp_path / "sol2.json", sc).stability_margin == pytest.approx(
         sol2.stability_margin)
+
+
+def test_constant_speed_comparison_uses_its_own_worst_case_waiting() -> None:
+    # The perpendicular crossings of _zone_sc, one point on a's bottom side (0, -20), covered
+    # by a only over a 2 m chord (radius 1, straight side): τ = 2 s at 1 m/s, T = 80 m / 1.
+    # At constant max speed a's own FCFS bound is two zones × (H = 1.6 + 0.5 hold incl. the
+    # other's restart + own losses 0.5 + 0.5) = 6.2 s per lap (hand-derived above in
+    # test_braking_and_restart_losses_hand_derived), so the comparison a user reads is
+    # 2 / (80 + 6.2) − 0.01, NOT the margin of max speed with the plan's own waiting.
+    from persimon.scenario import scenario_from_dict
+
+    doc = {
+        "points": {"xy": [[0.0, -20.0]], "production": 0.01},
+        "robots": [
+            {"name": "a", "path": {"waypoints": [[-10, 0], [10, 0], [10, -20], [-10, -20]]},
+             "footprint": {"radius": 1.0}, "consumption": 1.0, "speed": {"min": 0.5, "max": 1.0}},
+            {"name": "b", "path": {"waypoints": [[0, -5], [0, 5], [20, 5], [20, -5]]},
+             "footprint": {"radius": 1.0}, "consumption": 1.0, "speed": {"min": 0.5, "max": 1.0}},
+        ],
+    }
+    sol, _ = plan_with_avoidance(scenario_from_dict(doc))
+    assert sol.constant_speed is not None
+    assert sol.constant_speed.stability_margin == pytest.approx(2.0 / 86.2 - 0.01, rel=1e-9)
+    assert list(sol.constant_speed.periods) == pytest.approx([80.0, 60.0])
+    # The plan itself: one point, so it is the binding one; its margin beats flat out.
+    assert list(sol.binding) == [0]
+    assert sol.stability_margin > sol.constant_speed.stability_margin

@@ -120,3 +120,36 @@ def test_solution_without_constant_speed_comparison_recomputes_it(built: Any) ->
         v = float(built.scenario.robots[r].speed.v_max[0])
         assert abs(L - 2 * np.pi * 0.6) < 0.01
         assert f"<td>{rob.name}</td><td>{rob.period:.4g}</td><td>{L / v:.4g}</td>" in table.group(0)
+
+
+def test_avoidance_plan_read_from_a_file_reports_guaranteed_figures(tmp_path: Path) -> None:
+    """A plan made with --avoid-collisions, read back from its file: the report's margin and
+    its constant-speed comparison are the *guaranteed* ones solve wrote (each with its own
+    worst-case waiting), labelled so, with the waiting per lap shown."""
+    from persimon.avoidance._margin import plan_with_avoidance
+    from persimon.controllers import load_solution, write_solution
+    from persimon.scenario import scenario_from_dict
+
+    doc = {
+        "points": {"xy": [[0.0, -20.0], [10.0, -12.0]], "production": 0.01},
+        "robots": [
+            {"name": "a", "path": {"waypoints": [[-10, 0], [10, 0], [10, -20], [-10, -20]]},
+             "footprint": {"radius": 1.0}, "consumption": 1.0, "speed": {"min": 0.5, "max": 1.0}},
+            {"name": "b", "path": {"waypoints": [[0, -5], [0, 5], [20, 5], [20, -5]]},
+             "footprint": {"radius": 1.0}, "consumption": 1.0, "speed": {"min": 0.5, "max": 1.0}},
+        ],
+    }
+    sc = scenario_from_dict(doc)
+    sol, waiting = plan_with_avoidance(sc)
+    write_solution(sol, tmp_path / "s.json")
+    loaded = load_solution(tmp_path / "s.json", sc)
+    text = render_report(sc, loaded)
+    data = _data(text)
+    assert data["margin"]["optimal"] == pytest.approx(sol.stability_margin, rel=1e-9)
+    assert sol.constant_speed is not None
+    assert data["margin"]["constant"] == pytest.approx(sol.constant_speed.stability_margin,
+                                                       rel=1e-9)
+    assert "guaranteed stability margin B" in text
+    assert "worst-case waiting per lap (s)" in text
+    for name, w in waiting.items():
+        assert f"{name} {w:.4g}" in text

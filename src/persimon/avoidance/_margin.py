@@ -490,7 +490,7 @@ def avoidance_plan(
             # Plan against the larger of the two so the next controllers are not optimistic.
             waiting = {n: max(actual[n], waiting[n]) for n in names}
     assert best is not None
-    solution = _as_solution(scenario, best, policy, bound, history)
+    solution = _as_solution(scenario, best, policy, bound, history, zones)
     return AvoidancePlan(
         profiles=best.profiles, waiting=best.waiting, guaranteed_margin=best.guaranteed_margin,
         nominal_margin=best.nominal_margin, policy=policy, bound=bound,
@@ -499,7 +499,8 @@ def avoidance_plan(
 
 
 def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
-                 history: Sequence[tuple[float, float]]) -> Any:
+                 history: Sequence[tuple[float, float]],
+                 zones: Sequence[Zone] | None = None) -> Any:
     """A :class:`~persimon.controllers.Solution` carrying the plan (writable as a file).
 
     ``stability_margin``, ``slack`` and ``binding`` are the *guaranteed* figures: recomputed
@@ -519,7 +520,25 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
     mask = _counted(scenario)
     slack = point_slack(scenario, profs, waiting)
     margin = float(np.min(slack[mask])) if mask.any() else math.inf
-    binding = np.flatnonzero(mask & (slack <= margin + 1e-9 * max(1.0, abs(margin))))
+    # A recomputation, not an LP optimum: binding are the points at the minimum to within
+    # the float64 rounding of the recomputed slack (one term per cell of every robot).
+    from persimon.controllers._tolerance import rounding_floor_of
+
+    scale = float(np.max(np.asarray(scenario.points.production), initial=0.0)) + sum(
+        float(np.max(np.asarray(r.consumption), initial=0.0)) for r in scenario.robots
+    )
+    floor = rounding_floor_of(scale, sum(int(np.size(p.speed)) for p in profs))
+    binding = np.flatnonzero(mask & (slack <= margin + floor))
+    # Constant max speed, guaranteed with ITS OWN worst-case waiting (not this plan's Δ):
+    # the comparison a user asks for ("would driving flat out through the zones be better?").
+    from persimon.controllers import ConstantSpeedComparison
+    from persimon.motion import SpeedProfile
+
+    flat = {r.name: SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in scenario.robots}
+    flat_margin, _ = guaranteed_margin(scenario, flat, policy, zones=zones)
+    constant = ConstantSpeedComparison(
+        float(flat_margin), None, np.array([flat[r.name].period for r in scenario.robots])
+    )
     extra = {
         "waiting_per_lap": waiting,
         "nominal_margin": plan.nominal_margin,
@@ -531,7 +550,7 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
     sol = plan.solution
     assert sol is not None  # every candidate plan comes from persimon.controllers.solve
     return dataclasses.replace(
-        sol, stability_margin=margin, slack=slack, binding=binding,
+        sol, stability_margin=margin, slack=slack, binding=binding, constant_speed=constant,
         message=(sol.message + "; " if sol.message else "") + note,
         stats={**sol.stats, **extra},
     )

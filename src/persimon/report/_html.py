@@ -107,17 +107,26 @@ def _scenario_section(scenario: Any) -> str:
 
 
 def _solution_section(solution: Any, cs: Any) -> str:
+    from persimon.report._runs import planned_waiting
+
     status = getattr(solution, "status", None)
     status_text = getattr(status, "value", status)
+    waiting = planned_waiting(solution)
     summary_rows = [
         ["objective", getattr(solution, "objective", "margin"), ""],
         ["status", str(status_text), ""],
         [
-            f"stability margin B ({MARGIN_UNIT})",
+            f"{'guaranteed ' if waiting else ''}stability margin B ({MARGIN_UNIT})",
             _num(solution.stability_margin),
             _num(None if cs is None else cs.stability_margin),
         ],
     ]
+    if waiting:
+        summary_rows.append([
+            "worst-case waiting per lap (s)",
+            ", ".join(f"{k} {_num(v)}" for k, v in waiting.items()),
+            "its own",
+        ])
     pmf = getattr(solution, "predicted_max_field", None)
     if pmf is not None or (cs is not None and cs.predicted_max_field is not None):
         summary_rows.append(
@@ -159,11 +168,17 @@ def _solution_section(solution: Any, cs: Any) -> str:
         rows,
         html_id="periods-table",
     )
+    guaranteed = (
+        " Guaranteed with each controller's own worst-case stop-and-go waiting per lap at the "
+        "collision zones (the plan was made with --avoid-collisions)."
+        if waiting
+        else ""
+    )
     margin_fig = (
         '<figure id="stability-margin" aria-live="polite">'
         "<figcaption>Stability margin: the largest uniform production error the controller "
         "tolerates (theory §2), optimal speeds against every robot at its maximum speed."
-        "</figcaption></figure>"
+        f"{_e(guaranteed)}</figcaption></figure>"
     )
     return f'<section id="solution"><h2>Solution</h2>{margin_fig}{summary}{robots}</section>'
 
@@ -291,9 +306,9 @@ def render_report(
     cs = getattr(solution, "constant_speed", None)
     if cs is None:
         # A solution read from a file carries only the speeds; recompute the comparison.
-        from persimon.report._runs import constant_speed_comparison
+        from persimon.report._runs import constant_speed_comparison, planned_waiting
 
-        cs = constant_speed_comparison(scenario)
+        cs = constant_speed_comparison(scenario, with_waiting=bool(planned_waiting(solution)))
     data = {
         "margin": {
             "optimal": float(solution.stability_margin),

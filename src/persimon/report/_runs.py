@@ -83,19 +83,35 @@ def run_facts(scenario: Any, simulation: Any) -> RunFacts:
     return RunFacts(laps, stops, share, dist)
 
 
-def constant_speed_comparison(scenario: Any) -> Any:
+def constant_speed_comparison(scenario: Any, *, with_waiting: bool = False) -> Any:
     """The margin and periods with every robot at ``v_max`` everywhere, from the scenario.
 
     For solution files that do not carry the comparison (``load_solution`` reads only the
     speeds): recomputed with :func:`persimon.controllers.stability_margin`, so the report
-    shows the number a solve would have written.
+    shows the number a solve would have written. ``with_waiting`` (a plan made with
+    ``--avoid-collisions``): the *guaranteed* margin of constant max speed, with its own
+    worst-case stop-and-go waiting (:func:`persimon.avoidance.guaranteed_margin`, FCFS), as
+    ``solve --avoid-collisions`` writes it.
     """
     from persimon.controllers import ConstantSpeedComparison, stability_margin
     from persimon.motion import SpeedProfile
 
     profiles = [SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in scenario.robots]
-    margin = float(stability_margin(scenario, profiles))
+    if with_waiting:
+        from persimon.avoidance import guaranteed_margin
+
+        named = {r.name: p for r, p in zip(scenario.robots, profiles, strict=True)}
+        margin = float(guaranteed_margin(scenario, named)[0])
+    else:
+        margin = float(stability_margin(scenario, profiles))
     return ConstantSpeedComparison(margin, None, np.array([p.period for p in profiles]))
+
+
+def planned_waiting(solution: Any) -> dict[str, float]:
+    """``Δ_r`` (s) the solution was planned with (``solve --avoid-collisions``), else ``{}``."""
+    stats = getattr(solution, "stats", None) or {}
+    waiting = stats.get("waiting_per_lap") or {}
+    return {str(k): float(v) for k, v in waiting.items() if float(v) > 0}
 
 
 def waiting_per_lap(facts: RunFacts, simulation: Any) -> dict[str, float]:
