@@ -135,3 +135,41 @@ def test_no_drivable_plan_is_infeasible_not_an_error() -> None:
     assert sol.status is Status.INFEASIBLE
     assert "acceleration" in sol.message
     assert sol.infeasible_points
+
+
+def test_ramps_can_beat_the_cell_optimum() -> None:
+    """Why "non-decreasing in max_accel" cannot hold together with the a -> inf limit.
+
+    Two rounded rectangles (7 m x 3.6 m, corner radius 1 m, centres 4 m apart) crossing over a
+    0.3 m grid with one hot spot, footprints 1.9 m, 30 cells each (the docs' example): a ramp
+    is a speed no cell has, so at moderate limits the drivable margin beats the cell optimum
+    of the same basis, then falls back to it as the ramps shrink (v^2 / 2a -> 0). The solver
+    says so in ``stats["acceleration"]["above_cell_optimum"]``.
+    """
+    from persimon.scenario import scenario_from_dict
+
+    def robot(name: str, cx: float) -> dict[str, object]:
+        return {
+            "name": name,
+            "path": {"rounded_rectangle": {"center": [cx, 3.0], "width": 7.0, "height": 3.6,
+                                           "corner_radius": 1.0}},
+            "footprint": {"radius": 1.9}, "consumption": 2.0,
+            "speed": {"min": 0.1, "max": 0.8}, "basis": {"kind": "rectangular", "count": 30},
+        }
+
+    doc = {
+        "points": {"grid": {"polygon": [[0, 0], [12, 0], [12, 6], [0, 6]], "spacing": 0.3},
+                   "production": {"base": 0.02,
+                                  "bumps": [{"center": [3, 3], "sigma": 1.0, "amplitude": 0.2}]}},
+        "robots": [robot("west", 4.0), robot("east", 8.0)],
+    }
+    pb = ControlProblem.from_scenario(scenario_from_dict(doc))
+    cell = solve(pb, then="none").stability_margin
+    mid = solve(_limited(pb, 1.0))
+    far = solve(_limited(pb, 1e4))
+    st = mid.stats["acceleration"]
+    assert st["cell_optimum"] == pytest.approx(cell, rel=1e-6)
+    assert mid.stability_margin > cell * (1 + 1e-4)  # measured 0.28894 vs 0.28688
+    assert st["above_cell_optimum"] is True
+    assert far.stability_margin == pytest.approx(cell, rel=1e-5)  # the limit still holds
+    assert far.stability_margin < mid.stability_margin  # so the sweep is not monotone

@@ -340,6 +340,12 @@ def solve_command(
             else f"drivable: largest acceleration used {_fmt(accel['peak_accel'])} m/s², braking "
             f"{_fmt(accel['peak_decel'])} m/s² ({accel['iterations']} sequential-LP iterations)"
         )
+        if accel.get("above_cell_optimum"):
+            console.print(
+                f"note: the ramps add margin: drivable {_fmt(accel['value'])} > cell optimum "
+                f"{_fmt(accel['cell_optimum'])} of this basis (a ramp is a speed no cell has); "
+                "a finer basis raises the cell optimum too (docs/controllers.md)"
+            )
     if sol.schedule == "synchronised":
         console.print(
             f"synchronised: common period {_fmt(sol.period)} s; start / laps per period: "

@@ -249,9 +249,17 @@ def solve(
         # Acceleration limits: the LP optimum is the start of the sequential LP on the
         # drivable motion (controllers/_accel.py); its exact figure is what gets verified.
         acc = refine(problem, bases, optimum.coefficients, mask, objective, min_margin=min_margin)
+        # The cell optimum the ramps started from: ramps can also ADD margin (a ramp is a
+        # speed no cell has; docs/controllers.md), which says the basis is coarse.
+        cell_optimum = float(optimum.value)
         optimum = dataclasses.replace(optimum, coefficients=acc.coefficients, value=acc.value)
         profiles = list(acc.motions)  # type: ignore[arg-type]  # duck-typed (time_to, period)
-        stats["acceleration"] = acc.stats
+        stats["acceleration"] = {
+            **acc.stats,
+            "cell_optimum": cell_optimum,
+            "above_cell_optimum": objective == "margin"
+            and acc.value > cell_optimum + optimality_gap * abs(cell_optimum),
+        }
         if not acc.feasible:
             slack = point_slack(problem, profiles)
             bad = np.flatnonzero(mask & (slack < min_margin))
