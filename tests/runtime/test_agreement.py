@@ -25,7 +25,9 @@ CROSS, CROSS_SOL = DATA / "cross.yaml", DATA / "cross_solution.json"
 @pytest.mark.network
 @pytest.mark.timeout(150)
 def test_runtime_agrees_with_the_central_supervisor(tmp_path: Path) -> None:
-    duration, speedup = 180.0, 3.0   # drivable period 7.78 s + waits: > 20 laps each
+    # Drivable period 7.78 s + waits: > 20 laps each. x10: 18 wall s; the speed-up changes
+    # nothing in scenario time (grants are stamped and honoured at their scenario time).
+    duration, speedup = 180.0, 10.0
     sc = load_scenario(CROSS)
     sol = load_solution(CROSS_SOL, sc)
     zones = runtime_zones(sc)
@@ -47,10 +49,13 @@ def test_runtime_agrees_with_the_central_supervisor(tmp_path: Path) -> None:
         # Time lost per lap (waiting + braking + restart, the delay behind the plan) never
         # exceeds the worst case computed on the same zone table and motions.
         assert max(agent["lap_lost"]) <= bound[r.name]
-        # Laps: measured 0.7-0.8 % fewer than the central model on an idle machine, 1.5 %
-        # with the rest of the suite running (each hand-over costs the runtime a step or two
-        # more, the 0.01 s decisions and the transport, slower under load): within 2 %.
-        assert laps == pytest.approx(laps_central, rel=0.02)
+        assert max(agent["lap_wait"]) <= bound[r.name]
+        # Laps within 1 % (issue 11). Measured +0.01 % (a) and +0.10 % (b), the same at x3
+        # and x10, idle or beside two busy processes: hand-overs cost no wall-clock latency
+        # (stamped grants, clock held at a zone); what is left is the central model's
+        # equivalent stop against the runtime's braking in 0.01 s steps (docs/runtime.md).
+        # Without the look-back (--lookback 0) it was -0.7 % / -0.8 %, -1.5 % under load.
+        assert laps == pytest.approx(laps_central, rel=0.01)
         assert agent["max_tracking_error"] < agent["tracking_margin"]
     # The monitor's field (from the poses) within 5 % of the exact central simulation.
     assert res.summary["peak_field"] == pytest.approx(exact.peak_field, rel=0.05)

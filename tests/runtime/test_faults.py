@@ -249,9 +249,12 @@ def test_restart_inside_a_zone_goes_on_from_inside(runner_factory) -> None:
     assert inside(arc, old[-1][1])  # died inside...
     assert inside(arc, new[0][1])  # ...and came back inside
     assert new[0][1] == pytest.approx(last_s, abs=2 * 0.05)
-    # It leaves the zone and laps on; a waited for zone 0 while b was dead inside it.
+    # It leaves the zone and laps on (progress from the run's own simulated time, as above:
+    # a loaded machine delays the restart in wall time, so in simulated time too); a waited
+    # for zone 0 while b was dead inside it.
     p = poses(r.log_path)
-    assert laps_after(new, 0.0) > 1
+    assert any(t > new[0][0] for t, _ in visits(new, ZONE_ARCS[1]["b"]))
+    assert laps_after(new, 0.0) > 0.5 * (120.0 - new[0][0]) / L
     assert not any(last_t < s < new[0][0] for s, _ in visits(p["a"], ZONE_ARCS[0]["a"]))
     for v in res.summary["min_separation"].values():
         assert v["distance"] > v["clearance"]

@@ -76,6 +76,10 @@ def agent_command(
     request_lead: Annotated[float, typer.Option(
         "--request-lead", help="Ask for a zone this long (wall s) before braking would have "
                                "to start.")] = 0.3,
+    lookback: Annotated[float, typer.Option(
+        "--lookback", help="A robot held at a zone lets its simulated clock fall this far "
+                           "(wall s) behind, so a grant is taken at the scenario time it was "
+                           "given, not when it arrives (0: off).")] = 0.2,
     drop: Annotated[float, typer.Option("--drop", help="Fault injection: drop probability.")
                     ] = 0.0,
     duplicate: Annotated[float, typer.Option(
@@ -83,6 +87,10 @@ def agent_command(
     delay: Annotated[float, typer.Option(
         "--delay", help="Fault injection: uniform random delay up to this (wall s).")] = 0.0,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the fault injection.")] = 0,
+    stop_at: Annotated[str | None, typer.Option(
+        "--stop-at", help="Disturbance: at simulated time T brake to rest and stay D "
+                          "simulated s (T,D), e.g. to see a synchronised plan's phase "
+                          "drift.")] = None,
     verbose: Annotated[bool, typer.Option("--verbose", help="Log warnings to stderr.")] = False,
     ros2: Annotated[bool, typer.Option(
         "--ros2", help="Also drive a ROS 2 robot over rmw_zenoh: Twist on <ns>/cmd_vel, the "
@@ -105,6 +113,19 @@ def agent_command(
     check_number("--lease", lease, low=0.0, low_open=True, unit="s")
     check_number("--retry", retry, low=0.0, low_open=True, unit="s")
     check_number("--request-lead", request_lead, low=0.0, unit="s")
+    check_number("--lookback", lookback, low=0.0, unit="s")
+    forced: tuple[float, float] | None = None
+    if stop_at is not None:
+        try:
+            t_stop, d_stop = (float(v) for v in stop_at.split(","))
+        except ValueError:
+            t_stop = d_stop = math.nan
+        if not (math.isfinite(t_stop) and math.isfinite(d_stop) and t_stop >= 0
+                and d_stop >= 0):
+            msg = (f"--stop-at must be T,D: two numbers >= 0 (simulated s), e.g. 30,5 "
+                   f"(got {stop_at!r})")
+            raise InputError(msg)
+        forced = (t_stop, d_stop)
     check_port("--base-port", base_port)
     check_session("--session", session)
     check_endpoints("--listen", listen)
@@ -123,6 +144,7 @@ def agent_command(
                          wait_start=wait_start, exit_with_parent=exit_with_parent,
                          duration=duration,
                          lease=lease, retry=retry, request_lead=request_lead,
+                         lookback=lookback, forced_stop=forced,
                          faults=Faults(drop=drop, duplicate=duplicate, delay=delay, seed=seed),
                          listen=tuple(listen or ()), connect=tuple(connect or ()),
                          zenoh_config=None if zenoh_config is None else str(zenoh_config))

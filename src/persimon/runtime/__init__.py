@@ -5,6 +5,7 @@ and liveness argument.
 """
 
 from persimon.runtime._agent import Agent, AgentConfig, ZoneLeg
+from persimon.runtime._drift import PhaseDrift, phase_drift, synchronised_plans
 from persimon.runtime._field import FieldIntegrator, Track
 from persimon.runtime._messages import (
     PROTOCOL_VERSION,
@@ -61,6 +62,7 @@ __all__ = [  # noqa: RUF022
     "PROTOCOL_VERSION",
     "PathSampler",
     "PeerView",
+    "PhaseDrift",
     "PointMassTracker",
     "Pose",
     "PoseMessage",
@@ -85,10 +87,12 @@ __all__ = [  # noqa: RUF022
     "free_base_port",
     "make_agent",
     "parse_message",
+    "phase_drift",
     "planned_trajectory",
     "read_log",
     "replay_log",
     "robot_motion",
     "run",
     "runtime_zones",
+    "synchronised_plans",
 ]

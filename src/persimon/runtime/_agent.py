@@ -61,6 +61,12 @@ class AgentConfig:
         Wall time between two published pose batches.
     request_lead : float
         How long (wall) before the robot would have to start braking it asks for a zone.
+    lookback : float
+        How far (wall s, times ``speedup`` in simulated s) the clock of a robot held at a zone
+        may fall behind the wall clock, so that a grant given at an earlier scenario time
+        (every grant is stamped) is taken at that time, not when it arrives: the hand-over
+        then costs the scenario no transport or loop latency (``docs/runtime.md``). 0: off
+        (always with a robot I/O hook, whose robot lives in wall time).
     lease, retry, settle, status_period : float
         Zone protocol timing (:class:`~persimon.runtime.ZoneProtocol`).
     deceleration : float
@@ -73,6 +79,11 @@ class AgentConfig:
         Tracker gains and unicycle limits.
     faults : Faults
         Fault injection on outgoing protocol messages.
+    forced_stop : (float, float) or None
+        A disturbance (fault injection): at simulated time ``t`` the robot brakes at its
+        limit to rest and stays at rest ``d`` simulated s, then goes on (``(t, d)``). Before a
+        zone it stops short of the stop point; committed or inside, it stops where it is and
+        keeps the zone.
     listen, connect : tuple of str
         Zenoh endpoints.
     zenoh_config : str or None
@@ -90,6 +101,7 @@ class AgentConfig:
     sample_period: float = 0.1
     pose_period: float = 0.05
     request_lead: float = 0.3
+    lookback: float = 0.2
     lease: float = 1.0
     retry: float = 0.1
     settle: float = 0.5
@@ -99,6 +111,7 @@ class AgentConfig:
     tracking_margin: float = 0.05
     gains: TrackerGains = field(default_factory=TrackerGains)
     faults: Faults = field(default_factory=Faults)
+    forced_stop: tuple[float, float] | None = None
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     zenoh_config: str | None = None
@@ -117,8 +130,16 @@ class AgentConfig:
                                                   and self.acceleration > 0):
             msg = f"agent option acceleration must be a finite number > 0 (got {self.acceleration})"
             raise InputError(msg)
-        if not self.request_lead >= 0:
-            msg = f"agent option request_lead must be >= 0 s (got {self.request_lead})"
+        for name in ("request_lead", "lookback"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                msg = f"agent option {name} must be a finite number >= 0 s (got {value})"
+                raise InputError(msg)
+        if self.forced_stop is not None and not (
+                len(self.forced_stop) == 2
+                and all(math.isfinite(x) and x >= 0 for x in self.forced_stop)):
+            msg = ("agent option forced_stop must be (time, duration), two finite numbers "
+                   f">= 0 s (got {self.forced_stop})")
             raise InputError(msg)
         if self.retry >= self.lease:
             msg = (f"agent option retry ({self.retry} s) must be shorter than the lease "
@@ -200,6 +221,10 @@ class Agent:
         self._outbox: list[Any] = []
         self._epoch: float | None = None
         self._target = -math.inf
+        # The previous step's (t, s), to place a zone exit inside the step that crossed it.
+        self._prev: tuple[float, float] | None = None
+        # Scenario time within the coming step at which a stopped reference is released.
+        self._release_at: float | None = None
         #: Optional robot I/O hook (e.g. persimon.ros2.Ros2Bridge): ``open(session)`` when the
         #: transport is up, ``on_step(agent, ref, dt)`` before each tracker step, ``close()``.
         self.io: Any = None
@@ -251,14 +276,15 @@ class Agent:
             # Commit only with the simulated clock caught up with the wall clock: an agent that
             # lags (a starved process steps in bursts) would otherwise enter at a simulated
             # time earlier than the release it was granted after.
-            decision = (ref.mode in ("brake", "halt")
-                        or ref.s + ref.braking_distance() >= leg.stop - 1e-9)
-            if (decision and self.t >= self._target - 2 * self.config.dt
-                    and p.may_enter(leg.zone, now)):
+            if self._decision(leg) and self._granted(leg, now):
                 leg.stage = "committed"
                 self._outbox += p.commit(leg.zone)
                 self._commit_token(leg.zone)
-                ref.release()
+                t_g = p.grant_time(leg.zone, now)
+                if t_g is not None and t_g > self.t and ref.mode in ("brake", "halt"):
+                    self._release_at = t_g  # held until the grant's scenario time
+                else:
+                    ref.release()
             elif ref.mode not in ("brake", "halt") and ref.s + ref.braking_distance() >= leg.stop:
                 # Never past the entry: if the stop point is already behind (the previous zone
                 # ended after it), brake harder, to rest half way to the entry at the latest.
@@ -269,10 +295,62 @@ class Agent:
             self.entered += 1
             self._outbox += p.enter(leg.zone)
         if leg.stage == "inside" and ref.s >= leg.exit:
-            self._outbox += p.leave(leg.zone, now)
+            t_exit = self.t
+            if self._prev is not None and ref.s > self._prev[1]:
+                # Where in the last step the exit was crossed (linear in the step).
+                t0, s0 = self._prev
+                t_exit = t0 + (self.t - t0) * min(1.0, max(0.0, (leg.exit - s0) / (ref.s - s0)))
+            self._outbox += p.leave(leg.zone, now, at=t_exit)
             if self.transport is not None:
                 self.transport.undeclare(f"inzone{leg.zone}")
             self.leg = None
+
+    def _decision(self, leg: ZoneLeg) -> bool:
+        """At (or past) the braking point of the leg's stop point: enter or brake now."""
+        ref = self.ref
+        return (ref.mode in ("brake", "halt")
+                or ref.s + ref.braking_distance() >= leg.stop - 1e-9)
+
+    def _granted(self, leg: ZoneLeg, now: float) -> bool:
+        """Every required grant held, and valid in scenario time by the end of this step.
+
+        Stamped grants hold from their scenario time; unstamped ones (older peers) only with
+        the simulated clock caught up with the wall clock: an agent that lags (a starved
+        process steps in bursts) would otherwise enter at a simulated time earlier than the
+        release it was granted after.
+        """
+        p = self.protocol
+        if not p.may_enter(leg.zone, now):
+            return False
+        t_g = p.grant_time(leg.zone, now)
+        if t_g is None:
+            return self.t >= self._target - 2 * self.config.dt
+        return t_g < self.t + self.config.dt
+
+    def blocked(self, now: float) -> bool:
+        """Stopping (or stopped) for a zone whose grants are not all here: until they come,
+        nothing this robot does depends on its clock, so the clock may wait for them."""
+        leg = self.leg
+        return (leg is not None and leg.stage == "wanting" and self._decision(leg)
+                and not self.protocol.may_enter(leg.zone, now))
+
+    def _forced_stop(self, now: float) -> None:
+        """The ``forced_stop`` disturbance: brake to rest, hold, then go on."""
+        assert self.config.forced_stop is not None
+        t0, d = self.config.forced_stop
+        ref, leg = self.ref, self.leg
+        if t0 <= self.t < t0 + d:
+            self._release_at = None  # a grant during the stop is taken when it ends
+            if ref.mode in ("follow", "accel"):
+                target = ref.s + ref.braking_distance()
+                if leg is not None and leg.stage in ("ahead", "wanting") and ref.s < leg.stop:
+                    target = min(target, leg.stop)
+                ref.brake_to(target)
+        elif (t0 + d <= self.t < t0 + d + self.config.dt and ref.mode in ("brake", "halt")
+              and (leg is None or leg.stage != "wanting" or not self._decision(leg))):
+            # Over: go on, unless held at a stop point for a missing grant (the zone logic
+            # releases it then).
+            ref.release()
 
     def _claim_if_inside(self) -> None:
         """Started (or restarted) inside a zone: hold it at once, before any message.
@@ -303,8 +381,22 @@ class Agent:
     def step(self, now: float) -> None:
         """Advance the reference, the zone logic and the unicycle by one step ``dt``."""
         dt = self.config.dt
+        self.protocol.sim_time = self.t
         self._zone_logic(now)
-        self.ref.advance(dt)
+        if self.config.forced_stop is not None:
+            self._forced_stop(now)
+        self._prev = (self.t, self.ref.s)
+        t_r = self._release_at
+        if t_r is not None:
+            # Released inside the step, at the grant's scenario time.
+            self._release_at = None
+            first = min(max(t_r - self.t, 0.0), dt)
+            if first > 0.0:
+                self.ref.advance(first)
+            self.ref.release()
+            self.ref.advance(dt - first)
+        else:
+            self.ref.advance(dt)
         self.t += dt
         lap = int((self.ref.s - self.start) // self.L)
         while len(self.lap_wait) <= lap:
@@ -410,13 +502,23 @@ class Agent:
             self.t = now_sim
             self._next_sample = self.t
             last_pose = 0.0
+            # A robot held at a zone lets its clock fall this far (simulated s) behind.
+            lag = 0.0 if self.io is not None else c.lookback * c.speedup
             while True:
                 wall = time.time()
-                target = min((wall - epoch) * c.speedup, c.duration)
+                raw = (wall - epoch) * c.speedup
+                target = min(raw, c.duration)
                 self._target = target
+                # Past the end (plus the look-back, for a grant given just before it) nobody
+                # will grant any more: a held robot's clock runs on to the end.
+                hold = lag if raw < c.duration + lag else 0.0
+                self.protocol.sim_time = self.t
                 self._dispatch(wall)
                 steps = 0
-                while self.t + c.dt <= target + 1e-9 and steps < 500:
+                while steps < 500:
+                    limit = target - hold if self.blocked(wall) else target
+                    if self.t + c.dt > limit + 1e-9:
+                        break
                     self.step(wall)
                     steps += 1
                     if self._outbox:

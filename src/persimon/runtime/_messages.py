@@ -65,6 +65,8 @@ class GrantMessage(_Envelope):
     to_inc: int = Field(ge=0)
     req: int = Field(ge=0)
     lease_s: float = Field(gt=0)
+    at: float | None = Field(default=None, ge=0, allow_inf_nan=False,
+                             description="scenario time (s) from which the grant holds")
 
 
 class ReleaseMessage(_Envelope):

@@ -18,6 +18,7 @@ from typing import IO, Any
 import numpy as np
 
 from persimon._io import to_jsonable
+from persimon.runtime._drift import PhaseDrift
 from persimon.runtime._field import FieldIntegrator, Track
 from persimon.runtime._transport import LivelinessEvent, Transport
 
@@ -76,11 +77,15 @@ class Monitor:
         Field integration step (simulated s).
     header : dict, optional
         Extra keys for the header record.
+    plans : mapping of robot name to Trajectory, optional
+        A synchronised plan's motion from scenario time 0 (``synchronised_plans``): the
+        monitor then reports every robot's phase drift against it (``_drift.py``).
     """
 
     def __init__(self, scenario: Any, zones: Sequence[Any], transport: Transport, *,
                  log: IO[str] | None, speedup: float, epoch: float | None, duration: float,
-                 dt: float = 0.05, header: dict[str, Any] | None = None) -> None:
+                 dt: float = 0.05, header: dict[str, Any] | None = None,
+                 plans: Any = None) -> None:
         from persimon.avoidance import zones_to_json
 
         self.scenario = scenario
@@ -107,6 +112,7 @@ class Monitor:
         self.last_t: dict[str, float] = dict.fromkeys(self.names, -math.inf)
         self.occupancy: dict[int, set[str]] = {z.id: set() for z in zones}
         self.events: list[dict[str, Any]] = []
+        self.drift = PhaseDrift(plans) if plans else None
         self._written_field = 1
         self.write({"type": "header", "format": LOG_FORMAT, "version": LOG_VERSION,
                     "robots": self.names, "speedup": self.speedup,
@@ -195,9 +201,10 @@ class Monitor:
             self.max_err[name] = max(self.max_err[name], max(m.err))
         if m.t:
             self.last_t[name] = m.t[-1]
+        extra = {} if self.drift is None else {"drift": self.drift.update(name, m.t, m.s)}
         self.write({"type": "pose", "robot": name, "inc": m.inc, "t": m.t, "x": m.x, "y": m.y,
                     "theta": m.theta, "s": m.s, "err": m.err, "state": m.state,
-                    "zone": m.zone, "laps": m.laps, "waiting_for": m.waiting_for})
+                    "zone": m.zone, "laps": m.laps, "waiting_for": m.waiting_for, **extra})
 
     # ------------------------------------------------------------------ results
 
@@ -226,7 +233,8 @@ class Monitor:
         return {"type": "summary", "duration": f.t, "peak_field": f.peak_field,
                 "final_field": f.Z, "peak_per_point": f.peak,
                 "min_separation": self.min_separation(), "collisions": self.collisions(),
-                "laps": dict(self.laps), "max_tracking_error": dict(self.max_err)}
+                "laps": dict(self.laps), "max_tracking_error": dict(self.max_err),
+                "phase_drift": None if self.drift is None else self.drift.summary()}
 
     def table(self) -> Any:
         """A rich table of the live state (robots, zones, field, separations)."""

@@ -19,6 +19,12 @@ leases, retransmission and incarnations. The argument for safety and liveness is
   or about which nothing is known, keeps blocking it.
 * A message from an older incarnation of a peer is ignored; a newer incarnation resets what
   was known about the peer (its earlier grants are void).
+* Every grant carries the granter's *scenario* time ``at`` (``sim_time``; for a deferred
+  grant, the scenario time of the granter's exit): the grant holds from then on. The
+  receiver keeps, per request, the earliest stamp of each granter (every copy repeats the
+  same promise) and enters no earlier in scenario time than the latest of them
+  (:meth:`ZoneProtocol.grant_time`), so exclusion holds in scenario time whatever the
+  transport latency and however far one agent's clock lags another's.
 """
 
 from __future__ import annotations
@@ -108,7 +114,8 @@ class ZoneProtocol:
         self.state: dict[int, str] = dict.fromkeys(self.members, "outside")
         self.entries: dict[int, int] = dict.fromkeys(self.members, 0)
         self.request: dict[int, tuple[int, int]] = {}
-        self.grants: dict[int, dict[str, tuple[int, float, float]]] = {}
+        # per zone, per granter: (granter incarnation, receipt wall time, lease, stamp ``at``)
+        self.grants: dict[int, dict[str, tuple[int, float, float, float | None]]] = {}
         self.deferred: dict[int, dict[str, tuple[int, int]]] = {z: {} for z in self.members}
         self.peers: dict[str, PeerView] = {
             n: PeerView() for ms in self.members.values() for n in ms if n != me
@@ -117,6 +124,8 @@ class ZoneProtocol:
         self._last_status = -1e300
         self._seen: OrderedDict[str, None] = OrderedDict()
         self.position = 0.0
+        #: Scenario time (s) of the agent's clock, stamped on the grants it gives.
+        self.sim_time = 0.0
         self.duplicates = 0
 
     # ------------------------------------------------------------------ envelopes
@@ -128,9 +137,11 @@ class ZoneProtocol:
         return {"sender": self.me, "inc": self.inc, "msg_id": f"{self.me}:{self.inc}:{self._seq}",
                 "ts": self.clock}
 
-    def _grant(self, z: int, to: str, to_inc: int, req: int) -> GrantMessage:
+    def _grant(self, z: int, to: str, to_inc: int, req: int,
+               at: float | None = None) -> GrantMessage:
+        stamp = max(0.0, self.sim_time if at is None else at)
         return GrantMessage(**self.envelope(), zone=z, to=to, to_inc=to_inc, req=req,
-                            lease_s=self.lease_s)
+                            lease_s=self.lease_s, at=stamp)
 
     def status(self) -> StatusMessage:
         """A status heartbeat now."""
@@ -198,6 +209,20 @@ class ZoneProtocol:
                 return False
         return True
 
+    def grant_time(self, z: int, now: float) -> float | None:
+        """Scenario time (s) from which every required grant of the current request holds:
+        the latest stamp (``-inf`` with nobody to ask); ``None`` if a grant has no stamp."""
+        got = self.grants.get(z, {})
+        out = -float("inf")
+        for n in self.required(z, now):
+            g = got.get(n)
+            if g is None:
+                continue
+            if g[3] is None:
+                return None
+            out = max(out, g[3])
+        return out
+
     def commit(self, z: int) -> list[Any]:
         """Commit to enter ``z`` (from now on requests for ``z`` are deferred)."""
         self.state[z] = "committed"
@@ -210,12 +235,13 @@ class ZoneProtocol:
         self.state[z] = "inside"
         return [self.status()]
 
-    def leave(self, z: int, now: float) -> list[Any]:
-        """Left ``z``: grant every deferred request, announce the release."""
+    def leave(self, z: int, now: float, at: float | None = None) -> list[Any]:
+        """Left ``z`` (at scenario time ``at``, default ``sim_time``): grant every deferred
+        request from then on, announce the release."""
         self.state[z] = "outside"
         self.request.pop(z, None)
         self.grants.pop(z, None)
-        out: list[Any] = [self._grant(z, n, inc, req)
+        out: list[Any] = [self._grant(z, n, inc, req, at)
                           for n, (inc, req) in sorted(self.deferred[z].items())]
         self.deferred[z].clear()
         out.append(ReleaseMessage(**self.envelope(), zone=z))
@@ -306,7 +332,11 @@ class ZoneProtocol:
             z = msg.zone
             if (msg.to == self.me and msg.to_inc == self.inc and self.state.get(z) == "wanting"
                     and self.request[z][0] == msg.req):
-                self.grants[z][msg.sender] = (msg.inc, now, msg.lease_s)
+                old = self.grants[z].get(msg.sender)
+                at = msg.at
+                if old is not None and old[0] == msg.inc and old[3] is not None and at is not None:
+                    at = min(at, old[3])  # every copy repeats the first promise
+                self.grants[z][msg.sender] = (msg.inc, now, msg.lease_s, at)
             return []
         return []
 

@@ -36,6 +36,7 @@ def robot_report(names: list[str], starts: Mapping[str, float], lengths: Mapping
     exit_codes : mapping of str to int or None
     """
     sep = summary.get("min_separation", {})
+    drift = summary.get("phase_drift") or {}
     rows: dict[str, Any] = {}
     breaches: list[str] = []
     for n in names:
@@ -59,6 +60,9 @@ def robot_report(names: list[str], starts: Mapping[str, float], lengths: Mapping
             "clearance": None if worst is None else worst[1]["clearance"],
             "closest": None if worst is None else worst[0],
             "exit_code": exit_codes.get(n),
+            # Synchronised plans only: |s − s_plan(t)| modulo the lap (m), largest and last.
+            "phase_drift": (drift[n]["max"] if n in drift else None),
+            "final_phase_drift": (drift[n]["final"] if n in drift else None),
         }
         rows[n] = row
         if row["max_lap_lost"] is not None and row["max_lap_lost"] > row["lost_bound"] + 1e-9:
@@ -87,8 +91,10 @@ def report_table(report: Mapping[str, Any], peak_field: float) -> Any:
         return "-" if v is None else format(v, fmt)
 
     t = Table(title=f"persimon run — peak field {peak_field:.6g}")
+    drift = any(r.get("phase_drift") is not None for r in report["robots"].values())
     for col in ("robot", "laps", "waiting s (%)", "max loss/lap / bound s",
-                "track err / margin m", "min sep / clearance m"):
+                "track err / margin m", "min sep / clearance m",
+                *(("phase drift max / final m",) if drift else ())):
         t.add_column(col)
     for n, r in report["robots"].items():
         lost_bad = r["max_lap_lost"] is not None and r["max_lap_lost"] > r["lost_bound"] + 1e-9
@@ -108,5 +114,7 @@ def report_table(report: Mapping[str, Any], peak_field: float) -> Any:
             mark(f"{num(r['max_tracking_error'], '.4f')} / {num(r['tracking_margin'], '.3f')}",
                  err_bad),
             mark(f"{num(r['min_separation'], '.3f')} / {num(r['clearance'], '.3f')}", sep_bad),
+            *((f"{num(r.get('phase_drift'), '.3f')} / "
+               f"{num(r.get('final_phase_drift'), '+.3f')}",) if drift else ()),
         )
     return t

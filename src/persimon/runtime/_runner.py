@@ -77,6 +77,8 @@ class Runner:
         Inflation of the zones for the tracking error (m).
     agent_args : sequence of str
         Extra options for every ``persimon agent``.
+    robot_args : mapping of robot name to sequence of str, optional
+        Extra options for one robot's agent (e.g. a ``--stop-at`` disturbance).
     workdir : path, optional
         Directory for the zone table and the agents' outputs (kept); default: a temporary
         directory removed by :meth:`close`.
@@ -89,9 +91,10 @@ class Runner:
                  base_port: int | None = None, startup: float = 0.5,
                  startup_timeout: float = 60.0, tracking_margin: float = DEFAULT_TRACKING_MARGIN,
                  agent_args: Sequence[str] = (),
+                 robot_args: Mapping[str, Sequence[str]] | None = None,
                  workdir: str | os.PathLike[str] | None = None) -> None:
         from persimon.avoidance import zones_to_json
-        from persimon.controllers import load_solution
+        from persimon.controllers import load_solution, with_solution_starts
         from persimon.scenario import load_scenario
 
         if not (duration > 0 and speedup > 0):
@@ -101,6 +104,8 @@ class Runner:
         self.scenario = load_scenario(self.scenario_path)
         # Fail here, not in every agent.
         self.solution = load_solution(self.solution_path, self.scenario)
+        # A synchronised plan's phases are part of it: its starts, as every agent uses.
+        self.scenario = with_solution_starts(self.scenario, self.solution)
         self.names = [r.name for r in self.scenario.robots]
         self.duration, self.speedup = float(duration), float(speedup)
         self.zones = runtime_zones(self.scenario, tracking_margin)
@@ -116,6 +121,7 @@ class Runner:
         self.startup = float(startup)
         self.startup_timeout = float(startup_timeout)
         self.agent_args = list(agent_args)
+        self.robot_args = {str(k): list(v) for k, v in (robot_args or {}).items()}
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         if workdir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="persimon-run-")
@@ -153,7 +159,7 @@ class Runner:
         if f.active:
             cmd += ["--drop", repr(f.drop), "--duplicate", repr(f.duplicate),
                     "--delay", repr(f.delay), "--seed", str(f.seed)]
-        return cmd + self.agent_args
+        return cmd + self.agent_args + self.robot_args.get(name, [])
 
     def spawn(self, name: str) -> None:
         """Start (or restart) the agent of robot ``name`` in its own process group.
@@ -211,11 +217,15 @@ class Runner:
         self.transport = Transport(
             self.session, "monitor", [f"tcp/127.0.0.1:{self.base_port + n}"],
             [f"tcp/127.0.0.1:{self.base_port + i}" for i in range(n)], poses=True)
+        from persimon.runtime._drift import synchronised_plans
+
         self.monitor = Monitor(self.scenario, self.zones, self.transport, log=self._log,
                                speedup=self.speedup, epoch=None, duration=self.duration,
                                header={"scenario": self.scenario_path,
                                        "solution": self.solution_path,
-                                       "session": self.session, "base_port": self.base_port})
+                                       "session": self.session, "base_port": self.base_port},
+                               plans=synchronised_plans(self.scenario, self.solution,
+                                                        self.duration))
         for name in self.names:
             self.spawn(name)
         m = self.monitor
@@ -377,7 +387,8 @@ def run(scenario: str | os.PathLike[str], solution: str | os.PathLike[str], dura
         *, speedup: float = 1.0, log: str | os.PathLike[str] | None = None,
         faults: Faults | Mapping[str, Faults] | None = None, base_port: int | None = None,
         startup: float = 0.5, tracking_margin: float = DEFAULT_TRACKING_MARGIN,
-        live: bool = False, agent_args: Sequence[str] = ()) -> RunResult:
+        live: bool = False, agent_args: Sequence[str] = (),
+        robot_args: Mapping[str, Sequence[str]] | None = None) -> RunResult:
     """Run every robot of ``scenario`` as its own agent process for ``duration`` simulated s.
 
     With ``live``, a rich table of the run is shown on the terminal while it runs. Returns the
@@ -385,7 +396,7 @@ def run(scenario: str | os.PathLike[str], solution: str | os.PathLike[str], dura
     """
     runner = Runner(scenario, solution, duration, speedup=speedup, log=log, faults=faults,
                     base_port=base_port, startup=startup, tracking_margin=tracking_margin,
-                    agent_args=agent_args)
+                    agent_args=agent_args, robot_args=robot_args)
     with runner:
         if not live:
             return runner.finish()
