@@ -86,3 +86,26 @@ def test_started_inside_a_zone_holds_it_before_any_message() -> None:
         a.step(0.0)
     assert a.protocol.state[0] == "outside"
     assert any(isinstance(m, GrantMessage) and m.to == "b" for m in a._outbox)
+
+
+def test_started_moving_past_the_braking_point_holds_the_zone_and_drives_through() -> None:
+    # a starts 0.3 m before its stop point (2.5) at 1 m/s with a 2 m/s² braking limit: its
+    # braking distance 1²/(2·2) = 0.25 m... at 2.3 m it is 0.2 m away (< 0.25): it cannot
+    # rest at the stop point, so it holds the zone at once instead of halting (a speed jump
+    # from 1 m/s to 0, 0.09 m of tracking error before this fix, on a user's warehouse).
+    path = ClosedPath.circle([0.0, 0.0], 1.5, tolerance=0.002)
+    zone = Zone(0, (ZoneMember("a", 3.0, 4.0, 2.5), ZoneMember("b", 1.0, 2.0, 0.5)))
+    cfg = AgentConfig(deceleration=2.0, request_lead=0.1)
+    a = Agent("a", path, SpeedProfile.constant(path.length, 1.0), [zone], cfg, start=2.3)
+    assert a.leg is not None
+    assert a.leg.stage == "committed"
+    slowest = 1.0
+    for _ in range(300):  # 3 s: through the zone (entry 0.7 m, exit 1.7 m ahead)
+        a.step(0.0)
+        slowest = min(slowest, a.ref.sdot)
+    assert slowest == pytest.approx(1.0)
+    assert a.entered == 1
+    assert a.max_error < cfg.tracking_margin
+    # 0.05 m before the braking point (2.25) it brakes and waits as usual.
+    b = Agent("a", path, SpeedProfile.constant(path.length, 1.0), [zone], cfg, start=2.2)
+    assert b.leg is None

@@ -225,8 +225,11 @@ def run_command(
     for pair, v in s["min_separation"].items():
         d = "-" if v["distance"] is None else f"{v['distance']:.3f}"
         print(f"min separation {pair}: {d} m (clearance {v['clearance']:.3f} m)")
+    # Laps from each robot's start, the table's figure (one figure).
+    laps = {k: r["laps"] for k, r in s.get("robots", {}).items()}
     print(f"peak field {s['peak_field']:.6g}; laps " +
-          ", ".join(f"{k} {v}" for k, v in s["laps"].items()) + f"; log {log}")
+          ", ".join(f"{k} {'-' if v is None else format(v, '.2f')}" for k, v in laps.items())
+          + f"; log {log}")
     out.print(report_table(s, float(s["peak_field"])))
     for b in res.breaches:
         out.print(f"[red]breach: {b}[/red]")

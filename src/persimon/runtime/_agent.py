@@ -361,10 +361,22 @@ class Agent:
         (a late timestamp), or answering a request before claiming, would let a robot
         waiting outside in on top of it.
         """
+        p = self.protocol
         here = self._inside_now()
         if here is None:
+            # Started moving past the braking point of its next zone: it cannot come to rest
+            # at the stop point at its limit (a halt there would be a speed jump no robot
+            # drives), so it holds the zone at once too, as the central supervisor grants a
+            # free zone to a robot that asks at t = 0. check_starts refuses a start where
+            # another robot holds the same zone.
+            nxt = self._next_leg()
+            if nxt is None or self.ref.s + self.ref.braking_distance() <= nxt.stop + 1e-9:
+                return
+            nxt.stage = "committed"
+            self.leg = nxt
+            self._outbox += p.commit(nxt.zone)
+            self._commit_token(nxt.zone)
             return
-        p = self.protocol
         here.stage = "inside"
         self.leg = here
         self._outbox += p.commit(here.zone)
@@ -477,7 +489,7 @@ class Agent:
         if self.io is not None:
             self.io.open(tr.session)
         try:
-            if self.leg is not None and self.leg.stage == "inside":
+            if self.leg is not None and self.leg.stage in ("committed", "inside"):
                 self._commit_token(self.leg.zone)  # claimed in __init__, before any message
             tr.declare("alive", f"alive/{self.name}/{self.inc}")
             self._epoch = None if c.wait_start else (time.time() if c.epoch is None else c.epoch)

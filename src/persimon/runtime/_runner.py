@@ -109,7 +109,11 @@ class Runner:
         self.names = [r.name for r in self.scenario.robots]
         self.duration, self.speedup = float(duration), float(speedup)
         self.zones = runtime_zones(self.scenario, tracking_margin)
-        check_starts(self.scenario, self.zones)
+        from persimon.runtime._setup import robot_motion
+
+        check_starts(self.scenario, self.zones,
+                     {r.name: robot_motion(self.scenario, self.solution, i)
+                      for i, r in enumerate(self.scenario.robots)})
         self.session = f"run-{uuid.uuid4().hex[:8]}"
         n = len(self.names)
         self.base_port = free_base_port(n + 2) if base_port is None else int(base_port)

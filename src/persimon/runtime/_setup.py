@@ -115,25 +115,46 @@ def request_lead_times(zones: Any, motions: Any, braking: Any, lead_s: float
     return out
 
 
-def check_starts(scenario: Any, zones: Any) -> None:
-    """Refuse two robots that start inside the same zone (no protocol can separate them).
+def check_starts(scenario: Any, zones: Any, motions: Any = None) -> None:
+    """Refuse two robots that start holding the same zone (no protocol can separate them).
+
+    A robot holds a zone at the start if it starts inside it or, moving (``motions``: the
+    motion each robot drives, :func:`robot_motion`), past its braking point: it cannot come
+    to rest at the stop point at its braking limit (:func:`~persimon.avoidance.braking_of`).
 
     Raises
     ------
     InputError
         Naming the zone, the robots and their start arc lengths.
     """
+    brk = None
+    if motions is not None:
+        from persimon.avoidance import braking_of
+
+        brk = braking_of(scenario)
     for z in zones:
         inside = []
         for m in z.members:
             r = next(r for r in scenario.robots if r.name == m.name)
             L = float(r.path.length)
-            if (float(r.start) - m.entry) % L < m.exit - m.entry:
-                inside.append(f"{m.name} (start {float(r.start):g} m, zone [{m.entry:.3g}, "
+            s0 = float(r.start)
+            where = (s0 - m.entry) % L
+            holds = where < m.exit - m.entry
+            if not holds and motions is not None and brk is not None:
+                # Forward distances to the stop point and to the entry: past the stop point
+                # (the next stop point lies beyond the entry), or nearer to it than its
+                # braking distance.
+                to_stop, to_entry = (m.stop - s0) % L, (m.entry - s0) % L
+                v = float(motions[m.name].speed_at(s0 % L))
+                holds = (to_stop > to_entry
+                         or v * v / (2.0 * brk[m.name].deceleration) > to_stop + 1e-9)
+            if holds:
+                inside.append(f"{m.name} (start {s0:g} m, zone [{m.entry:.3g}, "
                               f"{m.exit:.3g}] m)")
         if len(inside) > 1:
-            msg = (f"robots {', '.join(inside)} all start inside collision zone {z.id}; "
-                   f"move their start positions so that at most one starts in each zone")
+            msg = (f"robots {', '.join(inside)} all start holding collision zone {z.id} "
+                   f"(inside it, or too close to it to stop at their braking limit); move "
+                   f"their start positions so that at most one starts holding each zone")
             raise InputError(msg)
 
 
