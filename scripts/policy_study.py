@@ -14,7 +14,10 @@ The last rows per layout plan with the waiting added to the periods (``avoidance
 
 Run::
 
-    .venv/bin/python scripts/policy_study.py [--duration 3000] [--json out.json]
+    .venv/bin/python scripts/policy_study.py [--duration 3000] [--json out.json] [--markdown]
+
+``--markdown`` prints the table of ``docs/avoidance.md`` §6 (regenerate it with
+``--duration 2000 --markdown``); rows the two policies agree on are printed once.
 """
 
 from __future__ import annotations
@@ -132,6 +135,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=3000.0, help="seconds per run")
     ap.add_argument("--json", default=None, help="also write the rows as JSON here")
+    ap.add_argument("--markdown", action="store_true",
+                    help="also print the table of docs/avoidance.md section 6")
     args = ap.parse_args()
 
     from rich.console import Console
@@ -173,6 +178,34 @@ def main() -> None:
         from persimon._io import write_json
 
         write_json(args.json, rows)
+    if args.markdown:
+        print(markdown(rows))
+
+
+_FIGURES = ("stop_per_lap_mean", "stop_per_lap_max", "worst_case_per_lap", "margin_nominal",
+            "margin_guaranteed", "peak_field", "min_separation")
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    """The rows as the markdown table of docs/avoidance.md section 6."""
+    out = ["| layout | controllers | policy | stop/lap mean | max | worst case Δ | B nominal "
+           "| B guaranteed | peak field | min sep / clearance |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    label = {"margin-optimal": "margin-optimal", "planned w/ waiting": "planned"}
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["layout"], r["controller"]), []).append(r)
+    for (layout, controller), rs in groups.items():
+        same = all(all(math.isclose(r[k], rs[0][k], rel_tol=1e-9, abs_tol=1e-12)
+                       for k in _FIGURES) for r in rs)
+        for r in rs[:1] if same else rs:
+            out.append(
+                f"| {layout} | {label[controller]} | {'all' if same else r['policy']} "
+                f"| {r['stop_per_lap_mean']:.3g} s | {r['stop_per_lap_max']:.3g} s "
+                f"| {r['worst_case_per_lap']:.3g} s | {r['margin_nominal']:.3g} "
+                f"| {r['margin_guaranteed']:.3g} | {r['peak_field']:.3g} "
+                f"| {r['min_separation']:.3f} / {r['clearance']:.3g} m |")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":
