@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -76,12 +77,13 @@ def test_hovers_at_a_stop() -> None:
     assert max(v for _, v in tail) < 1e-3
 
 
-def _two_circles(models: list[dict], body: float = 0.2) -> object:
+def _two_circles(models: list[dict], body: float = 0.2, speed: dict | None = None) -> Any:
     return scenario_from_dict({
         "points": {"xy": [[0.0, 0.0]], "production": 0.1},
         "robots": [{"name": n, "path": {"circle": {"center": [cx, 0.0], "radius": 1.0}},
                     "footprint": {"radius": 0.5}, "consumption": 1.0,
-                    "speed": {"min": 0.2, "max": 1.0}, "body_radius": body, "model": m,
+                    "speed": speed or {"min": 0.2, "max": 1.0}, "body_radius": body,
+                    "model": m,
                     "start": 0.0}
                    for n, cx, m in zip("ab", (0.0, 1.2), models, strict=True)]})
 
@@ -112,6 +114,34 @@ def test_quadrotor_bound_is_the_planners_limit() -> None:
     assert (brk["a"].deceleration, brk["a"].acceleration) == (1.0, 1.0)
     assert brk["b"].deceleration == pytest.approx(GRAVITY * math.tan(math.radians(10.0)))
     assert brk["b"].acceleration == brk["b"].deceleration
+
+
+def test_the_planner_plans_within_the_quadrotors_bound() -> None:
+    # No max_accel/max_decel in the file: the scenario's limits are the model's bound
+    # (g tan 15° = 2.6277 m/s²) for the quadrotors b, c and none for the unicycle a; the
+    # solution's drivable motions use at most that bound (the sequential LP's ramps), and a
+    # limit given in the file wins over the bound.
+    from pathlib import Path
+
+    from persimon.controllers import solve
+    from persimon.scenario import load_scenario
+
+    sc = load_scenario(Path(__file__).parent / "data" / "mixed.yaml")
+    bound = GRAVITY * math.tan(math.radians(15.0))
+    assert np.all(np.isinf(sc.robots[0].speed.max_accel))
+    for r in sc.robots[1:]:
+        assert np.allclose(r.speed.max_accel, bound, rtol=1e-12)
+        assert np.allclose(r.speed.max_decel, bound, rtol=1e-12)
+    sol = solve(sc)
+    for rs in sol.robots[1:]:
+        assert rs.motion is not None
+        assert rs.motion.limited
+        assert 0.0 < rs.motion.peak_accel <= bound * (1 + 1e-9)
+        assert 0.0 < rs.motion.peak_decel <= bound * (1 + 1e-9)
+    own = _two_circles([{"kind": "unicycle"}, {"kind": "quadrotor", "altitude": 1.0}],
+                       speed={"min": 0.2, "max": 1.0, "max_accel": 0.5})
+    assert np.allclose(own.robots[1].speed.max_accel, 0.5)
+    assert np.allclose(own.robots[1].speed.max_decel, QuadrotorModel(1.0).acceleration_bound)
 
 
 @pytest.mark.network

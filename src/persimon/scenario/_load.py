@@ -438,6 +438,10 @@ def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:
         consumption = np.full(n, float(rs.consumption))
     sp = rs.speed
     curvature = getattr(path, "curvature", None)
+    model = _robot_model(rs.model)
+    # The platform's own bound (a quadrotor's g·tan(tilt)) where the file gives no limit:
+    # the planner then plans motions the platform can fly (issue 11 §5).
+    bound = getattr(model, "acceleration_bound", None)
     speed = build_speed_limits(
         where=f"{where}.speed",
         length=length,
@@ -447,8 +451,8 @@ def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:
         lateral_acceleration=sp.lateral_acceleration,
         vertex_s=None if curvature is None else np.asarray(path.cumulative),
         vertex_curvature=None if curvature is None else np.asarray(curvature),
-        max_accel=sp.max_accel,
-        max_decel=sp.max_decel,
+        max_accel=bound if sp.max_accel is None else sp.max_accel,
+        max_decel=bound if sp.max_decel is None else sp.max_decel,
     )
     if rs.start >= length:
         msg = f"{where}.start: must be in [0, {length:g}) m, the path length (got {rs.start:g})"
@@ -470,7 +474,7 @@ def _build_robot(rs: RobotSchema, i: int, n: int, base: Path) -> Robot:
         start=rs.start,
         body_radius=rs.body_radius,
         laps_per_period=rs.laps_per_period,
-        model=_robot_model(rs.model),
+        model=model,
     )
 
 
