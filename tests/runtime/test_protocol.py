@@ -59,39 +59,41 @@ def test_simultaneous_requests_only_the_older_enters() -> None:
 
 def test_grants_carry_the_scenario_time_they_hold_from() -> None:
     # a holds zone 1 (members a, b); b's request is deferred; a leaves at scenario time 7.25
-    # (passed explicitly: the exit inside a step), while a's clock already reads 7.3.
+    # (its exit, placed inside the step by the agent): the deferred grant holds from 7.25.
     ps = team(names=("a", "b"), zones={1: ("a", "b")})
-    ps["a"].sim_time, ps["b"].sim_time = 3.0, 3.0
     deliver(ps, ps["a"].want(1, 0.0), 0.0)
     deliver(ps, ps["a"].commit(1), 0.0)
     deliver(ps, ps["b"].want(1, 0.0), 0.0)
     assert not ps["b"].may_enter(1, 0.0)
-    ps["a"].sim_time = 7.3
     deliver(ps, ps["a"].leave(1, 0.5, at=7.25), 0.5)
     assert ps["b"].may_enter(1, 0.5)
     assert ps["b"].grant_time(1, 0.5) == 7.25
-    # A retransmitted request is granted again (stamp 9.0 = a's clock now), but the first
-    # promise stands: b keeps the earliest stamp of the same request.
-    ps["a"].sim_time = 9.0
+    # A retransmitted request is granted again at once, with the time since which a has been
+    # outside: 7.25 again (the same promise), however late it is answered.
     [request] = [m for m in ps["b"].tick(0.7) if isinstance(m, RequestMessage)]
     [grant] = ps["a"].handle(request, 0.7)
     assert isinstance(grant, GrantMessage)
-    assert grant.at == 9.0
+    assert grant.at == 7.25
     ps["b"].handle(grant, 0.7)
     assert ps["b"].grant_time(1, 0.7) == 7.25
     assert parse_message(encode(grant)) == grant
 
 
 def test_grant_time_is_the_latest_stamp_of_the_required_grants() -> None:
-    # c is outside (clock 2.0) and grants at once; b is outside with clock 5.5: a may enter
-    # from 5.5 on in scenario time. A grant without a stamp (an older peer) gives None.
+    # c has been outside zone 0 since 2.0, b since 5.5 (its last exit): a may enter from 5.5
+    # on in scenario time. A grant without a stamp (an older peer) gives None; copies keep
+    # the earliest stamp of the same request.
     ps = team()
-    ps["b"].sim_time, ps["c"].sim_time = 5.5, 2.0
+    ps["b"].outside_since[0], ps["c"].outside_since[0] = 5.5, 2.0
     deliver(ps, ps["a"].want(0, 0.0), 0.0)
     assert ps["a"].grant_time(0, 0.0) == 5.5
-    g = ps["a"].grants[0]["b"]
-    ps["a"].grants[0]["b"] = (*g[:3], None)
-    assert ps["a"].grant_time(0, 0.0) is None
+    g = ps["b"]._grant(0, "a", ps["a"].inc, ps["a"].request[0][0])
+    later = g.model_copy(update={"at": 6.0, "msg_id": "b:101:99"})
+    ps["a"].handle(later, 0.1)
+    assert ps["a"].grant_time(0, 0.1) == 5.5
+    old = ps["a"].grants[0]["b"]
+    ps["a"].grants[0]["b"] = (*old[:3], None)
+    assert ps["a"].grant_time(0, 0.1) is None
 
 
 def test_request_after_a_grant_has_lower_priority() -> None:

@@ -265,7 +265,10 @@ class Agent:
         leg = self.leg
         if leg.stage == "ahead":
             v = float(self.profile.speed_at(ref.s))
-            lead = v * v / (2 * ref.a) + v * self.config.request_lead * self.config.speedup
+            # Two steps more than the braking distance: the request is out before the step
+            # that reaches the braking point, where a held robot's clock waits for the grant.
+            lead = v * v / (2 * ref.a) + v * (self.config.request_lead * self.config.speedup
+                                              + 2 * self.config.dt)
             if ref.s >= leg.stop - lead:
                 leg.stage = "wanting"
                 self._outbox += p.want(leg.zone, now)
@@ -393,7 +396,6 @@ class Agent:
     def step(self, now: float) -> None:
         """Advance the reference, the zone logic and the unicycle by one step ``dt``."""
         dt = self.config.dt
-        self.protocol.sim_time = self.t
         self._zone_logic(now)
         if self.config.forced_stop is not None:
             self._forced_stop(now)
@@ -512,6 +514,8 @@ class Agent:
                                            at_rest=self.ref.mode != "follow")
                 self._lap_delay0 = self.ref.delay
             self.t = now_sim
+            # Outside its zones since it (re)started (a zone it holds: until its exit).
+            self.protocol.outside_since = dict.fromkeys(self.protocol.members, self.t)
             self._next_sample = self.t
             last_pose = 0.0
             # A robot held at a zone lets its clock fall this far (simulated s) behind.
@@ -524,7 +528,6 @@ class Agent:
                 # Past the end (plus the look-back, for a grant given just before it) nobody
                 # will grant any more: a held robot's clock runs on to the end.
                 hold = lag if raw < c.duration + lag else 0.0
-                self.protocol.sim_time = self.t
                 self._dispatch(wall)
                 steps = 0
                 while steps < 500:

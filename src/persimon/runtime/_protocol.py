@@ -19,12 +19,15 @@ leases, retransmission and incarnations. The argument for safety and liveness is
   or about which nothing is known, keeps blocking it.
 * A message from an older incarnation of a peer is ignored; a newer incarnation resets what
   was known about the peer (its earlier grants are void).
-* Every grant carries the granter's *scenario* time ``at`` (``sim_time``; for a deferred
-  grant, the scenario time of the granter's exit): the grant holds from then on. The
-  receiver keeps, per request, the earliest stamp of each granter (every copy repeats the
-  same promise) and enters no earlier in scenario time than the latest of them
-  (:meth:`ZoneProtocol.grant_time`), so exclusion holds in scenario time whatever the
-  transport latency and however far one agent's clock lags another's.
+* Every grant carries a *scenario* time ``at`` from which it holds: the time since which
+  the granter has been outside the zone (``outside_since``: its last exit, or its start),
+  for a deferred grant the scenario time of the exit it is sent at. The granter stays
+  outside until the requester's release (it defers, or its own later request waits for
+  it), so the zone is the requester's from ``at`` on. The receiver keeps, per request, the
+  earliest stamp of each granter (every copy repeats the same promise) and enters no
+  earlier in scenario time than the latest of them (:meth:`ZoneProtocol.grant_time`), so
+  exclusion holds in scenario time whatever the transport latency and however far one
+  agent's clock lags another's.
 """
 
 from __future__ import annotations
@@ -124,8 +127,9 @@ class ZoneProtocol:
         self._last_status = -1e300
         self._seen: OrderedDict[str, None] = OrderedDict()
         self.position = 0.0
-        #: Scenario time (s) of the agent's clock, stamped on the grants it gives.
-        self.sim_time = 0.0
+        #: Per zone, the scenario time (s) since which this robot has been outside it (its
+        #: start, then its last exit): the stamp of an immediate grant.
+        self.outside_since: dict[int, float] = dict.fromkeys(self.members, 0.0)
         self.duplicates = 0
 
     # ------------------------------------------------------------------ envelopes
@@ -137,11 +141,9 @@ class ZoneProtocol:
         return {"sender": self.me, "inc": self.inc, "msg_id": f"{self.me}:{self.inc}:{self._seq}",
                 "ts": self.clock}
 
-    def _grant(self, z: int, to: str, to_inc: int, req: int,
-               at: float | None = None) -> GrantMessage:
-        stamp = max(0.0, self.sim_time if at is None else at)
+    def _grant(self, z: int, to: str, to_inc: int, req: int) -> GrantMessage:
         return GrantMessage(**self.envelope(), zone=z, to=to, to_inc=to_inc, req=req,
-                            lease_s=self.lease_s, at=stamp)
+                            lease_s=self.lease_s, at=max(0.0, self.outside_since[z]))
 
     def status(self) -> StatusMessage:
         """A status heartbeat now."""
@@ -236,12 +238,14 @@ class ZoneProtocol:
         return [self.status()]
 
     def leave(self, z: int, now: float, at: float | None = None) -> list[Any]:
-        """Left ``z`` (at scenario time ``at``, default ``sim_time``): grant every deferred
-        request from then on, announce the release."""
+        """Left ``z`` (at scenario time ``at``, s): grant every deferred request from then on,
+        announce the release."""
         self.state[z] = "outside"
+        if at is not None:
+            self.outside_since[z] = float(at)
         self.request.pop(z, None)
         self.grants.pop(z, None)
-        out: list[Any] = [self._grant(z, n, inc, req, at)
+        out: list[Any] = [self._grant(z, n, inc, req)
                           for n, (inc, req) in sorted(self.deferred[z].items())]
         self.deferred[z].clear()
         out.append(ReleaseMessage(**self.envelope(), zone=z))
