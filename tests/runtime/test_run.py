@@ -27,7 +27,11 @@ def test_three_agents_crossing_many_laps(tmp_path: Path) -> None:
     """The issue's acceptance run, shortened: 3 robots sharing one 3-way zone, 600 s at x50."""
     duration = 600.0
     log = tmp_path / "run.jsonl"
-    res = run(TRIANGLE, TRIANGLE_SOL, duration, speedup=50.0, log=log)
+    # x50: a 0.05 wall s request lead is 2.5 simulated s (the default 0.3 would be 15 s, and
+    # the order of requests would drift from the central one); a 1 wall s look-back absorbs
+    # a loaded machine's stalls of the waiting agents (50 simulated s at x50).
+    res = run(TRIANGLE, TRIANGLE_SOL, duration, speedup=50.0, log=log,
+              agent_args=["--request-lead", "0.05", "--lookback", "1.0"])
     s = res.summary
     assert res.exit_codes == {"a": 0, "b": 0, "c": 0}
     # No collision: every pair stayed farther apart than its clearance.

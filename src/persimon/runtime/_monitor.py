@@ -77,6 +77,9 @@ class Monitor:
         Field integration step (simulated s).
     header : dict, optional
         Extra keys for the header record.
+    lag : float
+        Wall seconds the field integration stays behind the wall clock (> the agents'
+        look-back, whose held robots' samples come that late).
     plans : mapping of robot name to Trajectory, optional
         A synchronised plan's motion from scenario time 0 (``synchronised_plans``): the
         monitor then reports every robot's phase drift against it (``_drift.py``).
@@ -85,7 +88,7 @@ class Monitor:
     def __init__(self, scenario: Any, zones: Sequence[Any], transport: Transport, *,
                  log: IO[str] | None, speedup: float, epoch: float | None, duration: float,
                  dt: float = 0.05, header: dict[str, Any] | None = None,
-                 plans: Any = None) -> None:
+                 plans: Any = None, lag: float = 0.5) -> None:
         from persimon.avoidance import zones_to_json
 
         self.scenario = scenario
@@ -113,6 +116,7 @@ class Monitor:
         self.occupancy: dict[int, set[str]] = {z.id: set() for z in zones}
         self.events: list[dict[str, Any]] = []
         self.drift = PhaseDrift(plans) if plans else None
+        self.lag = float(lag)
         self._written_field = 1
         self.write({"type": "header", "format": LOG_FORMAT, "version": LOG_VERSION,
                     "robots": self.names, "speedup": self.speedup,
@@ -161,10 +165,10 @@ class Monitor:
                 self._event(item.type, item.sender,
                             zone=item.zone, **({"cleared": item.robot}
                                                if item.type == "clear" else {}))
-        # Pose batches arrive every ~0.05 wall s: 0.5 wall s of lag leaves every live robot's
-        # samples in place before the field is integrated over them.
+        # Pose batches arrive every ~0.05 wall s, a held robot's up to its look-back later:
+        # the lag leaves every live robot's samples in place before the field is integrated.
         if self.epoch is not None:
-            self.advance(min(self.sim_time() - 0.5 * self.speedup, self.duration))
+            self.advance(min(self.sim_time() - self.lag * self.speedup, self.duration))
         if self.log is not None:
             self.log.flush()
 

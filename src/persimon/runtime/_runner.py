@@ -229,7 +229,8 @@ class Runner:
                                        "solution": self.solution_path,
                                        "session": self.session, "base_port": self.base_port},
                                plans=synchronised_plans(self.scenario, self.solution,
-                                                        self.duration))
+                                                        self.duration),
+                               lag=max(0.5, self._agent_option("--lookback", 0.2) + 0.3))
         for name in self.names:
             self.spawn(name)
         m = self.monitor
@@ -331,11 +332,15 @@ class Runner:
         motions = {r.name: robot_motion(self.scenario, self.solution, i)
                    for i, r in enumerate(self.scenario.robots)}
         brk = braking_of(self.scenario)
-        lead = 0.3
-        if "--request-lead" in self.agent_args:
-            lead = float(self.agent_args[self.agent_args.index("--request-lead") + 1])
+        lead = self._agent_option("--request-lead", 0.3)
         leads = request_lead_times(self.zones, motions, brk, lead * self.speedup)
         return worst_case_waiting(self.zones, motions, braking=brk, request_leads=leads)
+
+    def _agent_option(self, name: str, default: float) -> float:
+        """A numeric option given to every agent (``agent_args``), else its default."""
+        if name in self.agent_args[:-1]:
+            return float(self.agent_args[self.agent_args.index(name) + 1])
+        return default
 
     def report(self, summary: Mapping[str, Any],
                agents: Mapping[str, Mapping[str, Any] | None]) -> dict[str, Any]:
