@@ -33,8 +33,7 @@ def test_runtime_agrees_with_the_central_supervisor(tmp_path: Path) -> None:
     zones = runtime_zones(sc)
     motions = {r.name: robot_motion(sc, sol, i) for i, r in enumerate(sc.robots)}
     bound = worst_case_waiting(zones, motions, braking=braking_of(sc))
-    res = run(CROSS, CROSS_SOL, duration, speedup=speedup, log=tmp_path / "run.jsonl",
-              agent_args=["--request-lead", "0.05"])
+    res = run(CROSS, CROSS_SOL, duration, speedup=speedup, log=tmp_path / "run.jsonl")
     central = supervise(sc, motions, duration, zones=zones)
     exact = simulate(sc, central.trajectories, duration)
     assert res.exit_codes == {"a": 0, "b": 0}

@@ -75,11 +75,12 @@ def agent_command(
         "--retry", help="Request retransmission period (wall s).")] = 0.1,
     request_lead: Annotated[float, typer.Option(
         "--request-lead", help="Ask for a zone this long (wall s) before braking would have "
-                               "to start.")] = 0.3,
+                               "to start (0: two steps before; the clock of a held robot "
+                               "waits for the grant; give 0.3 with --ros2).")] = 0.0,
     lookback: Annotated[float, typer.Option(
         "--lookback", help="A robot held at a zone lets its simulated clock fall this far "
                            "(wall s) behind, so a grant is taken at the scenario time it was "
-                           "given, not when it arrives (0: off).")] = 0.2,
+                           "given, not when it arrives (0: off).")] = 1.0,
     drop: Annotated[float, typer.Option("--drop", help="Fault injection: drop probability.")
                     ] = 0.0,
     duplicate: Annotated[float, typer.Option(

@@ -60,7 +60,11 @@ class AgentConfig:
     pose_period : float
         Wall time between two published pose batches.
     request_lead : float
-        How long (wall) before the robot would have to start braking it asks for a zone.
+        How long (wall) before the robot would have to start braking it asks for a zone
+        (beyond the two steps it always asks ahead). 0 by default: a held robot's clock waits
+        for the grant (``lookback``), so asking late costs nothing, and asking early would
+        rank the request before robots that reach their braking points first. A robot that
+        lives in wall time (an I/O hook) should ask early, e.g. 0.3 s.
     lookback : float
         How far (wall s, times ``speedup`` in simulated s) the clock of a robot held at a zone
         may fall behind the wall clock, so that a grant given at an earlier scenario time
@@ -100,8 +104,8 @@ class AgentConfig:
     dt: float = 0.01
     sample_period: float = 0.1
     pose_period: float = 0.05
-    request_lead: float = 0.3
-    lookback: float = 0.2
+    request_lead: float = 0.0
+    lookback: float = 1.0
     lease: float = 1.0
     retry: float = 0.1
     settle: float = 0.5

@@ -230,7 +230,7 @@ class Runner:
                                        "session": self.session, "base_port": self.base_port},
                                plans=synchronised_plans(self.scenario, self.solution,
                                                         self.duration),
-                               lag=max(0.5, self._agent_option("--lookback", 0.2) + 0.3))
+                               lag=max(0.5, self._agent_option("--lookback", 1.0) + 0.3))
         for name in self.names:
             self.spawn(name)
         m = self.monitor
@@ -332,8 +332,9 @@ class Runner:
         motions = {r.name: robot_motion(self.scenario, self.solution, i)
                    for i, r in enumerate(self.scenario.robots)}
         brk = braking_of(self.scenario)
-        lead = self._agent_option("--request-lead", 0.3)
-        leads = request_lead_times(self.zones, motions, brk, lead * self.speedup)
+        lead = self._agent_option("--request-lead", 0.0)
+        # Agents ask two 0.01 s steps ahead of their braking point besides the lead.
+        leads = request_lead_times(self.zones, motions, brk, lead * self.speedup + 0.02)
         return worst_case_waiting(self.zones, motions, braking=brk, request_leads=leads)
 
     def _agent_option(self, name: str, default: float) -> float:
