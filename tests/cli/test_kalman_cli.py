@@ -94,3 +94,26 @@ def test_simulate_adaptive_cli(tmp_path: Path) -> None:
         assert p.stderr.startswith("persimon: error:")
         assert text in p.stderr, p.stderr
         assert not bad.exists()
+
+
+def test_two_robots_solve_synchronised_and_simulate(tmp_path: Path) -> None:
+    from tests.controllers.test_kalman_sync import _crossing_circles
+
+    scen = tmp_path / "two.yaml"
+    scen.write_text(yaml.safe_dump(_crossing_circles(8)))
+    sol = tmp_path / "sol.json"
+    p = _run("solve", str(scen), "-o", str(sol), "--objective", "variance")
+    assert p.returncode == 0, p.stderr
+    assert "the linear field's minmax controller" in " ".join(p.stdout.split())
+    doc = json.loads(sol.read_text())
+    assert doc["objective"] == "variance"
+    assert doc["schedule"] == "synchronised"
+    peak, T = doc["predicted_max_field"], doc["period"]
+    sim = tmp_path / "sim.json"
+    # From zero variance the run tends to the certified periodic peak from below.
+    p = _run("simulate", str(scen), "--solution", str(sol), "--duration", str(60 * T),
+             "-o", str(sim))
+    assert p.returncode == 0, p.stderr
+    out = json.loads(sim.read_text())
+    assert out["peak_field"] <= peak * (1 + 1e-12)
+    assert abs(out["peak_field"] - peak) <= 1e-7 * peak

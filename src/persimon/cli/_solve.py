@@ -48,8 +48,8 @@ def solve_command(
         typer.Option(
             "--objective",
             help="margin (any number of robots), minmax (one robot; several robots with "
-            "--schedule synchronised, its default there) or variance (one robot, the default "
-            "for field.model: kalman). Default: margin.",
+            "--schedule synchronised, its default there) or variance (the default for "
+            "field.model: kalman; several robots on the synchronised schedule). Default: margin.",
         ),
     ] = None,
     schedule: Annotated[
@@ -135,7 +135,8 @@ def solve_command(
     the peak certified by exact simulation; the start positions are written
     to the solution and simulate/animate/report run from them).
     variance: for a scenario with field.model: kalman, minimise the certified
-    steady-state peak of the variance (theory §9), one robot.
+    steady-state peak of the variance (theory §9); several robots get one
+    common period, planned phases and conflict-free zones (theory §12).
     Then, by default, the objective is kept within --optimality-gap and the
     total variation of the slowness is minimised (--then smooth), so the
     speeds do not jump where nothing binds and the answer is unique.
@@ -315,9 +316,11 @@ def solve_command(
         st = sol.stats
         console.print(
             f"certified steady-state variance peak: {_fmt(sol.predicted_max_field)} "
-            f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)}; the linear "
-            f"field's margin controller: {_fmt(st['start_peaks'].get('linear_margin_controller'))})"
-            f"; {st['accepted_steps']} accepted SLP steps"
+            f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)}; "
+            + "; ".join(f"the linear field's {k.removeprefix('linear_').replace('_', ' ')}: "
+                        f"{_fmt(v)}" for k, v in st["start_peaks"].items()
+                        if k.startswith("linear_"))
+            + f"); {st['accepted_steps']} accepted SLP steps"
         )
         return
     console.print(

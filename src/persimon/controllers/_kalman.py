@@ -203,7 +203,9 @@ def solve_kalman(
 ) -> Solution:
     """Speeds that minimise the steady-state peak of the Kalman variance field (theory §9).
 
-    One robot. Starts from the better (certified) of constant maximum speed, the linear
+    Several robots: the synchronised schedule (one common period, planned phases,
+    conflict-free zones; :func:`persimon.controllers._kalman_sync.solve_kalman_synchronised`).
+    One robot: starts from the better (certified) of constant maximum speed, the linear
     field's margin-optimal controller, and ``start`` if given; then the certified sequential LP
     of the module docstring. ``predicted_max_field`` is the certified steady-state variance
     peak; ``stats`` records the peak at every accepted step and the starting candidates'.
@@ -211,7 +213,7 @@ def solve_kalman(
     Raises
     ------
     InputError
-        Not a Kalman scenario, or more than one robot.
+        Not a Kalman scenario.
     InfeasibleError
         A point with process noise > 0 that the robot never covers (its variance grows
         without bound whatever the speeds).
@@ -221,13 +223,9 @@ def solve_kalman(
     if fm is None or not fm.is_kalman:
         msg = "the variance objective needs a scenario with field.model: kalman"
         raise InputError(msg)
-    if len(scenario.robots) != 1:
-        msg = (
-            f"the Kalman variance objective handles exactly one robot (got "
-            f"{len(scenario.robots)}); several robots need a synchronised schedule"
-        )
-        raise InputError(msg)
     problem = ControlProblem.from_scenario(scenario, basis=basis, count=count, degree=degree)
+    if len(scenario.robots) > 1:
+        return _synchronised(scenario, problem, fm)
     r = problem.robots[0]
     W = np.asarray(fm.process_noise, dtype=np.float64)
     info = 1.0 / np.asarray(fm.measurement_noise, dtype=np.float64)
@@ -338,4 +336,17 @@ def solve_kalman(
         f"certified steady-state variance peak {peak:.6g} after {accepted} accepted steps "
         f"(started from {first.replace('_', ' ')}: {scores[first]:.6g})",
         (), best, 0.0, stats,
+    )
+
+
+def _synchronised(scenario: Any, problem: ControlProblem, fm: Any) -> Solution:
+    """Several robots: the synchronised variance plan with the scenario's zones and gaps."""
+    from persimon.avoidance import find_zones
+    from persimon.controllers._kalman_sync import solve_kalman_synchronised
+    from persimon.controllers._schedule import gaps_of
+
+    return solve_kalman_synchronised(
+        problem, np.asarray(fm.process_noise), np.asarray(fm.measurement_noise),
+        zones=find_zones(scenario), gap=gaps_of(scenario),
+        laps=[getattr(r, "laps_per_period", None) for r in scenario.robots],
     )

@@ -5,7 +5,12 @@ from persimon.sim._adaptive_run import simulate_adaptive
 from persimon.sim._events import covered_intervals
 from persimon.sim._files import load_simulation, write_simulation
 from persimon.sim._fixed_step import simulate_fixed_step
-from persimon.sim._kalman import kalman_lap_peaks, riccati_step, simulate_kalman_arrays
+from persimon.sim._kalman import (
+    kalman_lap_peaks,
+    kalman_periodic_state,
+    riccati_step,
+    simulate_kalman_arrays,
+)
 from persimon.sim._result import SimulationResult
 from persimon.sim._simulate import simulate, simulate_arrays
 from persimon.sim._steady import SteadyState, multi_robot_peak_bound, steady_state_peak
@@ -17,6 +22,7 @@ __all__ = [
     "SteadyState",
     "covered_intervals",
     "kalman_lap_peaks",
+    "kalman_periodic_state",
     "load_simulation",
     "multi_robot_peak_bound",
     "observe_linear",

@@ -26,6 +26,7 @@ from persimon.sim._simulate import _per_point, run_window
 
 __all__ = [
     "kalman_lap_peaks",
+    "kalman_periodic_state",
     "riccati_step",
     "simulate_kalman_arrays",
 ]
@@ -362,3 +363,114 @@ def _mat(W: float, info: float, t: float) -> FloatArray:
     """``exp(t [[0, W], [I, 0]]) / cosh`` as a 2x2 matrix."""
     g = float(_g(np.array([t * np.sqrt(W * info)]))[0])
     return np.array([[1.0, W * t * g], [info * t * g, 1.0]])
+
+
+def kalman_periodic_state(
+    arcs: Sequence[ArcsLike],
+    trajectories: Sequence[Trajectory],
+    period: float,
+    *,
+    process_noise: ArrayLike,
+    measurement_noise: ArrayLike,
+    t_start: float = 0.0,
+    samples: int = 50,
+) -> tuple[FloatArray, SimulationResult]:
+    """Periodic steady state of several robots' variance field with a common period (§9).
+
+    The lap map of each point over ``[t_start, t_start + period]`` is the product of the
+    Möbius maps of its stretches between footprint events (every robot's, information
+    adding); its positive fixed point is the variance at ``t_start`` on the periodic orbit.
+    The exact event simulator then runs one period from it, and its return to the same state
+    (checked to ``1e-9`` relative) certifies the orbit: the run's ``peak_per_point`` is the
+    steady-state peak of each point (``inf`` where ``W > 0`` and no robot ever covers it).
+
+    Returns
+    -------
+    P0 : ndarray (N,)
+        Variance at ``t_start`` on the periodic orbit.
+    result : SimulationResult
+        The exact run over one period from ``P0``.
+
+    Raises
+    ------
+    InputError
+        The run does not return to ``P0`` (the motions are not ``period``-periodic).
+
+    Examples
+    --------
+    Two robots half a period apart on a 20 s lap see the point of the §9 example every 10 s:
+    the steady state is the single robot's 9.0297631918 peak at twice the lap rate.
+
+    >>> from persimon.motion import SpeedProfile, Trajectory
+    >>> class Arcs:
+    ...     length, n_points = 20.0, 1
+    ...     indptr, start, end = np.array([0, 1]), np.array([3.0]), np.array([5.0])
+    >>> pr = SpeedProfile.constant(20.0, 1.0)
+    >>> trs = [Trajectory.from_profile(pr, start=s, duration=40.0) for s in (0.0, 10.0)]
+    >>> P0, res = kalman_periodic_state([Arcs(), Arcs()], trs, 20.0, process_noise=1.0,
+    ...                                 measurement_noise=1.0)
+    >>> round(res.peak_field, 10)
+    9.0297631918
+    """
+    R = len(arcs)
+    N = int(arcs[0].n_points)
+    W = _per_point(process_noise, N, "process noise")
+    V = np.broadcast_to(np.asarray(measurement_noise, dtype=np.float64), (N,))
+    if R == 0 or not np.all(np.isfinite(V)) or np.any(V <= 0):
+        msg = "measurement noise must be finite values > 0, one per point (or one number)"
+        raise InputError(msg)
+    T = float(period)
+    t0, t1 = float(t_start), float(t_start) + T
+    info = np.broadcast_to(1.0 / V, (R, N))
+    ep, et, _, edn, _, _ = point_events(arcs, trajectories, np.ascontiguousarray(info), t0, t1)
+    counts = np.bincount(ep, minlength=N)
+    C = int(counts.max(initial=0)) + 1
+    # Stretch table: column j of point i runs from its event j-1 (t0 for j = 0) to event j
+    # (t1 past the last), at the coverage level after event j-1; padding has zero length.
+    pos = np.arange(ep.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    ends = np.full((N, C), t1)
+    ends[ep, pos] = et
+    level = np.zeros((N, C), np.intp)
+    level[ep, pos + 1] = edn
+    level = np.cumsum(level, axis=1)
+    begin = np.concatenate([np.full((N, 1), t0), ends[:, :-1]], axis=1)
+    dur = np.maximum(ends - begin, 0.0)
+    a, b, c, d = np.ones(N), np.zeros(N), np.zeros(N), np.ones(N)
+    for j in range(C):
+        I_j = np.where(level[:, j] > 0, level[:, j] / V, 0.0)
+        g = _g(dur[:, j] * np.sqrt(W * I_j))
+        p, q = W * dur[:, j] * g, I_j * dur[:, j] * g
+        a, b, c, d = a + p * c, b + p * d, q * a + c, q * b + d
+        s = np.maximum.reduce([a, b, c, d])
+        a, b, c, d = a / s, b / s, c / s, d / s
+    # Fixed point of P -> (a P + b) / (c P + d): c P² + (d − a) P − b = 0, the root >= 0
+    # (the form without cancellation on each side of d = a).
+    dm = d - a
+    disc = np.sqrt(dm * dm + 4.0 * b * c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        P0 = np.where(dm > 0, 2.0 * b / (dm + disc), (disc - dm) / (2.0 * c))
+    P0 = np.where(W > 0, np.where(c > 0, P0, np.inf), 0.0)
+    finite = np.isfinite(P0)
+    res = simulate_kalman_arrays(
+        arcs, trajectories, T, process_noise=W, measurement_noise=V,
+        initial_variance=np.where(finite, P0, 0.0), t_start=t0, samples=samples,
+    )
+    back = res.final_field[finite]
+    if not np.allclose(back, P0[finite], rtol=1e-9, atol=1e-12 * max(1.0, float(W.max()) * T)):
+        worst = float(np.max(np.abs(back - P0[finite]) / np.maximum(P0[finite], 1e-300)))
+        msg = (
+            f"the motions are not {T:g} s-periodic: one period from the lap map's fixed point "
+            f"does not return to it (relative difference {worst:.3g})"
+        )
+        raise InputError(msg)
+    if not finite.all():
+        res = _with_infinite(res, ~finite)
+    return P0, res
+
+
+def _with_infinite(res: SimulationResult, never: NDArray[np.bool_]) -> SimulationResult:
+    """``res`` with ``peak_per_point = inf`` where a point's variance grows without bound."""
+    from dataclasses import replace
+
+    pk = np.where(never, np.inf, res.peak_per_point)
+    return replace(res, peak_per_point=pk, peak_field=float(pk.max(initial=0.0)))
