@@ -248,7 +248,8 @@ def plot_command(
         pos, waiting = plotting.robot_states(sc, sims[0], [t])
         if kind == "surface":
             fig = plotting.plot_field_surface(
-                sc, field, pos[0], title=f"Field at t = {t:.1f} s"
+                sc, field, pos[0],
+                title=f"{plotting.field_word(sc).capitalize()} at t = {t:.1f} s"
             ).ax.figure
         else:
             fig = plotting.plot_field_snapshot(

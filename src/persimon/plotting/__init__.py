@@ -22,6 +22,7 @@ from persimon.plotting._field import (
     SnapshotArtists,
     SurfaceArtists,
     field_marker_area,
+    field_word,
     plot_field_snapshot,
     plot_field_surface,
 )
@@ -45,6 +46,7 @@ __all__ = [
     "animate",
     "ensure_snapshots",
     "field_marker_area",
+    "field_word",
     "figure_to_png",
     "frame_times",
     "plot_field_snapshot",

@@ -215,12 +215,14 @@ def plot_field_surface(
             zorder=5,
         )
         robots.append(rm)
-    cbar = ax.figure.colorbar(surface, ax=ax, shrink=0.55, pad=0.08, label="field")
+    what = field_word(scenario)
+    cbar = ax.figure.colorbar(surface, ax=ax, shrink=0.55, pad=0.08, label=what)
     ax.set_zlim(0.0, 1.05 * top)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_zlabel("field")
-    ax.set_title(title if title is not None else "Accumulation field")
+    ax.set_zlabel(what)
+    ax.set_title(title if title is not None else
+                 "Variance field" if what == "variance" else "Accumulation field")
     ax.legend(loc="upper left", fontsize="small")
     return SurfaceArtists(ax, surface, tuple(paths), tuple(robots), tuple(footprints), cbar, tri)
 
@@ -398,7 +400,8 @@ def plot_field_snapshot(
         bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"},
         zorder=5,
     )
-    ax.set_title("Field: circle area proportional to the field")
+    what = field_word(scenario)
+    ax.set_title(f"{what.capitalize()}: circle area proportional to the {what}")
     if max_area is None:
         max_area = min(CIRCLE_MAX_AREA, 2.5 * grid_marker_area(ax, xy))
     artists = SnapshotArtists(
@@ -420,3 +423,9 @@ def _rgb(color: str) -> tuple[float, float, float]:
     from matplotlib.colors import to_rgb
 
     return to_rgb(color)
+
+
+def field_word(scenario: Any) -> str:
+    """What the points carry: ``variance`` for the Kalman field (theory §9), else ``field``."""
+    fm = getattr(scenario, "field_model", None)
+    return "variance" if fm is not None and fm.is_kalman else "field"

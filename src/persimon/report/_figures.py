@@ -38,6 +38,7 @@ def standard_figures(
     from matplotlib.figure import Figure
 
     from persimon.plotting import (
+        field_word,
         plot_field_snapshot,
         plot_field_surface,
         plot_max_field,
@@ -47,6 +48,7 @@ def standard_figures(
         robot_states,
     )
 
+    what = field_word(scenario)  # "variance" for the Kalman field (theory §9)
     figures: dict[str, tuple[str, Any]] = {}
     figures["scenario"] = (
         "Scenario: production rate, paths and footprints",
@@ -76,9 +78,10 @@ def standard_figures(
                 pos,
                 ax,
                 zmax=top,
-                title=f"{label}: field at t = {sim.t_start + sim.duration:.0f} s",
+                title=f"{label}: {what} at t = {sim.t_start + sim.duration:.0f} s",
             )
-        figures["surface"] = ("The field as a surface at the end of the run, on one scale", fig)
+        figures["surface"] = (f"The {what} as a surface at the end of the run, on one scale",
+                              fig)
 
         label, sim = sims[0]
         fig = Figure(figsize=(15.0, 4.8), layout="compressed")
@@ -101,12 +104,12 @@ def standard_figures(
                 scenario, field, pos[0], ax, time=t, waiting=waiting[0], reference=ref
             )
             ax.set_title(f"{label}, t = {t:.0f} s")
-        figures["snapshots"] = ("Snapshots: circle area proportional to the field", fig)
+        figures["snapshots"] = (f"Snapshots: circle area proportional to the {what}", fig)
 
         second = sims[1][1] if len(sims) > 1 else None
         labels = (sims[0][0], sims[1][0] if len(sims) > 1 else "")
         figures["max-field"] = (
-            "Largest field value over time",
+            f"Largest {what} value over time",
             plot_max_field(sims[0][1], second, labels=labels).ax.figure,
         )
     figures["slack"] = (

@@ -131,7 +131,8 @@ def _solution_section(solution: Any, cs: Any) -> str:
     if pmf is not None or (cs is not None and cs.predicted_max_field is not None):
         summary_rows.append(
             [
-                "predicted peak field",
+                "certified steady-state peak variance"
+                if getattr(solution, "objective", "") == "variance" else "predicted peak field",
                 _num(pmf),
                 _num(None if cs is None else cs.predicted_max_field),
             ]
@@ -188,7 +189,10 @@ def _simulation_section(
 ) -> str:
     if not simulations:
         return ""
+    from persimon.plotting import field_word
     from persimon.report._runs import run_facts
+
+    what = field_word(scenario)
 
     rows = []
     facts = {}
@@ -216,9 +220,9 @@ def _simulation_section(
         [
             "simulation",
             "duration (s)",
-            "peak field",
-            "final max field",
-            "final mean field",
+            f"peak {what}",
+            f"final max {what}",
+            f"final mean {what}",
             "laps driven",
             "stops (share of time waiting)",
             "min distance (m)",
