@@ -117,3 +117,18 @@ def test_two_robots_solve_synchronised_and_simulate(tmp_path: Path) -> None:
     out = json.loads(sim.read_text())
     assert out["peak_field"] <= peak * (1 + 1e-12)
     assert abs(out["peak_field"] - peak) <= 1e-7 * peak
+
+
+def test_simulate_adaptive_warm_start_cli(tmp_path: Path) -> None:
+    scen = tmp_path / "s.yaml"
+    scen.write_text(yaml.safe_dump(LINEAR))
+    out = tmp_path / "a.json"
+    p = _run("simulate", str(scen), "--adaptive", "--prior", "scale:0.8", "--duration", "400",
+             "--warm-start", "-o", str(out))
+    assert p.returncode == 0, p.stderr
+    md = json.loads(out.read_text())["metadata"]["adaptive"]
+    assert md["warm_start"] is True
+    assert all(r["lp_iterations"] for r in md["replans"][1:])
+    p = _run("simulate", str(scen), "--duration", "400", "--warm-start", "-o", str(out))
+    assert p.returncode == 2
+    assert "--warm-start needs --adaptive" in p.stderr

@@ -192,3 +192,50 @@ def _gap_points_robot(sc, r: int) -> np.ndarray:
     covered = np.bincount(np.repeat(np.arange(sc.n_points), np.diff(ip)),
                           weights=np.asarray(a.end) - np.asarray(a.start), minlength=sc.n_points)
     return np.flatnonzero((covered > 0) & (covered < a.length - 1e-9))
+
+
+def test_warm_replanner_matches_cold_and_the_library() -> None:
+    # The warm model changes only the point rows' bounds; cold rebuilds the same LP; the
+    # library's solve(then="none") is an independent build (its own scaling, dedupe, rows).
+    # The optimum B is unique, so all three agree to the solver tolerance: HiGHS's 1e-7 on
+    # rows of order one, times (1 + κ) ≤ 10 here, times the row scale (theory §11).
+    from persimon.sim._adaptive_lp import MarginReplanner
+
+    sc = scenario_from_dict(_doc())
+    base = ControlProblem.from_scenario(sc)
+    p = base.production
+    rng = np.random.default_rng(1)
+    ests = [p * rng.uniform(0.8, 1.2, p.size) for _ in range(6)]
+    warm, cold = MarginReplanner(base), MarginReplanner(base, warm=False)
+    tol = 1e-6 * max(warm.scale, float(p.max()))
+    for q in ests:
+        sw, bw, prw = warm.solve(q)
+        sc_, bc, _ = cold.solve(q)
+        lib = solve(dataclasses.replace(base, production=q), "margin", then="none")
+        assert sw == sc_ == "optimal"
+        assert bw == pytest.approx(bc, abs=tol)
+        assert bw == pytest.approx(lib.stability_margin, abs=tol)
+        # the margin is recomputed from the speeds returned (theory §2)
+        assert prw is not None
+        slack = point_slack(dataclasses.replace(base, production=q), prw)
+        assert bw == pytest.approx(float(slack.min()), abs=1e-12)
+    # After the first solve the warm basis is reused: far fewer simplex iterations.
+    assert sum(warm.iterations[1:]) < 0.5 * sum(cold.iterations[1:])
+
+
+def test_warm_started_adaptive_run_learns_and_records_replans() -> None:
+    sc = scenario_from_dict(_doc())
+    p = sc.points.production
+    res = simulate_adaptive(sc, 0.8 * p, 3 * 80.0, replan_every=1.0, warm_start=True)
+    md = res.metadata["adaptive"]
+    assert md["warm_start"] is True
+    est = np.asarray(md["estimates"])
+    gap = _gap_points(sc)
+    np.testing.assert_allclose(est[2][gap], p[gap], rtol=1e-9)
+    later = md["replans"][1:]
+    assert later
+    assert all(r["status"] == "optimal" and r["lp_iterations"] for r in later)
+    # The controller planned for the exact estimate has the true margin it was planned with
+    # at every learnt point (the centre keeps 0.8 p, so the true margin can only be lower).
+    assert later[-1]["margin_true"] <= later[-1]["margin_estimated"] + 1e-9
+    assert later[-1]["margin_true"] > 0

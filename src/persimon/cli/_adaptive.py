@@ -30,6 +30,7 @@ def run_adaptive(
     initial_field: str,
     distributed: bool,
     conflicting: dict[str, bool],
+    warm_start: bool = False,
 ) -> None:
     """Validate the adaptive options, run :func:`persimon.sim.simulate_adaptive`, write."""
     from persimon.cli._simulate import parse_per_point, parse_true_production
@@ -38,7 +39,8 @@ def run_adaptive(
     from persimon.sim._adaptive import parse_prior
 
     if not adaptive:
-        what = f"--prior {prior}" if prior is not None else "--distributed"
+        what = (f"--prior {prior}" if prior is not None else
+                "--distributed" if distributed else "--warm-start")
         msg = f"{what} needs --adaptive (only adaptive robots estimate and re-plan)"
         raise InputError(msg)
     if prior is None:
@@ -71,6 +73,7 @@ def run_adaptive(
     res = simulate_adaptive(
         sc, p0, duration, replan_every=replan_every, true_production=p_true, noise=noise,
         forgetting=forgetting, seed=seed, initial_field=z0, distributed=distributed,
+        warm_start=warm_start,
     )
     check_writable(output.parent, "output folder")
     write_simulation(output, res)

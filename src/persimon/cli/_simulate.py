@@ -166,6 +166,10 @@ def simulate_command(
     distributed: Annotated[bool, typer.Option(
         "--distributed", help="--adaptive: every robot estimates from its own observations "
         "and re-plans only its own controller.")] = False,
+    warm_start: Annotated[bool, typer.Option(
+        "--warm-start", help="--adaptive: re-solve the first-stage margin LP on one HiGHS "
+        "model kept between re-plans (only the point rows' bounds change); no second stage.")
+    ] = False,
     allow_out_of_limits: Annotated[bool, typer.Option(
         "--ignore-limits", help="Simulate speeds outside the scenario's speed limits "
                                       "with a warning (refused by default).")] = False,
@@ -216,14 +220,14 @@ def simulate_command(
     check_inputs(inputs)
     check_outputs({"--output": output, "--npz": npz}, inputs)
 
-    if adaptive or prior is not None or distributed:
+    if adaptive or prior is not None or distributed or warm_start:
         from persimon.cli._adaptive import run_adaptive
 
         run_adaptive(
             scenario, solution, duration, output, adaptive=adaptive, prior=prior,
             replan_every=replan_every, noise=observation_noise, forgetting=forgetting,
             seed=seed, true_production=true_production, initial_field=initial_field,
-            distributed=distributed,
+            distributed=distributed, warm_start=warm_start,
             conflicting={"--random-production": random_production is not None,
                          "--avoid-collisions": avoid_collisions, "--snapshots": snapshots > 0,
                          "--npz": npz is not None, "--from-rest": from_rest},

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 from typing import Any
 
 import numpy as np
@@ -11,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from persimon.errors import InputError, SolverError
 from persimon.motion import Trajectory
 from persimon.sim._adaptive import ProductionEstimator, observe_linear
+from persimon.sim._adaptive_lp import MarginReplanner
 from persimon.sim._result import SimulationResult
 from persimon.sim._simulate import field_inputs, simulate_arrays
 
@@ -57,6 +59,7 @@ def simulate_adaptive(
     samples_per_segment: int = 50,
     max_segments: int | None = None,
     distributed: bool = False,
+    warm_start: bool = False,
 ) -> SimulationResult:
     """Exact simulation of robots that estimate ``p`` on line and re-solve the margin LP.
 
@@ -72,6 +75,11 @@ def simulate_adaptive(
     controllers is recomputed and recorded at every re-plan). A robot whose own LP finds no
     stabilising controller keeps its previous one (``kept`` lists them). The field itself is
     the true one (``true_production``, default the scenario's), integrated exactly.
+
+    With ``warm_start`` every re-plan re-solves the first-stage margin LP on one HiGHS model
+    kept between re-plans, changing only the point rows' bounds (:class:`MarginReplanner`;
+    the controller is the LP's vertex, without the second stage ``solve`` adds); each re-plan
+    records its simplex iterations and seconds.
 
     Returns
     -------
@@ -113,7 +121,14 @@ def simulate_adaptive(
     def true_margin(profs: list[Any]) -> float:
         return float(np.min(point_slack(truth, profs)[mask]))
 
+    warm = MarginReplanner(base) if warm_start and not distributed else None
+
     def plan(p_hat: FloatArray) -> tuple[Any, float, float]:
+        if warm is not None:
+            _, m, profs = warm.solve(p_hat)
+            if profs is None or not m > 0:  # no stabilising controller: as solve's INFEASIBLE
+                return None, float("nan"), float("nan")
+            return tuple(profs), m, true_margin(profs)
         sol = solve(dataclasses.replace(base, production=p_hat), "margin")
         if sol.status is not Status.OPTIMAL:
             return None, float("nan"), float("nan")
@@ -124,6 +139,9 @@ def simulate_adaptive(
     contrib = None
     if profiles is not None and distributed:
         contrib = _contributions(base, list(profiles))
+
+    owns = [dataclasses.replace(base, robots=(rob,), waiting=None) for rob in base.robots]
+    warm_own = [MarginReplanner(o) for o in owns] if warm_start and distributed else None
 
     def plan_own(p_hats: list[FloatArray], current: list[Any]) -> tuple[Any, float, float]:
         assert contrib is not None
@@ -138,10 +156,16 @@ def simulate_adaptive(
             # of their re-plans); a floor at its own initial contribution at shared points
             # would make every re-plan infeasible (B <= 0 rows), so there is none: see §10.
             others = contrib.sum(axis=0) - contrib[r]
-            need = np.maximum(p_hats[r] - others, 0.0)
-            own = dataclasses.replace(base, robots=(rob,), production=np.where(mine, need, 0.0),
-                                      waiting=None)
-            sol = solve(own, "margin")
+            need = np.where(mine, np.maximum(p_hats[r] - others, 0.0), 0.0)
+            if warm_own is not None:
+                _, m, profs = warm_own[r].solve(need)
+                if profs is not None and m > 0:
+                    out[r] = profs[0]
+                    margins.append(m)
+                else:
+                    kept.append(rob.name)
+                continue
+            sol = solve(dataclasses.replace(owns[r], production=need), "margin")
             if sol.status is Status.OPTIMAL:
                 out[r] = sol.profiles[0]
                 margins.append(sol.stability_margin)
@@ -206,13 +230,19 @@ def simulate_adaptive(
                          [p.tolist() for p in p_hats])
         if t >= duration * (1 - 1e-12) or (max_segments is not None and segments >= max_segments):
             break
+        t_lp = time.perf_counter()
         if distributed:
             new, m_hat, m_true = plan_own(p_hats, list(profiles))
         else:
             new, m_hat, m_true = plan(p_hats[0])
         replans.append({"t": t, "status": "optimal" if new is not None else "kept previous",
                         "kept": list(kept), "margin_estimated": m_hat, "margin_true": m_true,
-                        "periods": [p.period for p in (new or profiles)]})
+                        "periods": [p.period for p in (new or profiles)],
+                        "seconds": time.perf_counter() - t_lp})
+        if warm_start:
+            its = [w.iterations[-1] for w in ([warm] if warm is not None else warm_own or [])
+                   if w is not None and w.iterations]
+            replans[-1]["lp_iterations"] = its
         if new is not None:
             profiles = new
     all_t = np.concatenate(times)
@@ -235,6 +265,7 @@ def simulate_adaptive(
                 "observation_noise": noise,
                 "forgetting": forgetting,
                 "distributed": distributed,
+                "warm_start": warm_start,
                 "seed": seed,
                 "replans": replans,
                 "estimate_times": est_times,
