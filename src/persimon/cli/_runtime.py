@@ -92,10 +92,23 @@ def agent_command(
                           ] = 0,
     ros_namespace: Annotated[str | None, typer.Option(
         "--ros-namespace", help="ROS namespace (--ros2), default /<robot>.")] = None,
+    adaptive: Annotated[bool, typer.Option(
+        "--adaptive", help="Estimate the production from this robot's own observations and "
+                           "re-plan its own controller (docs/fields.md); needs --prior.")
+    ] = False,
+    prior: Annotated[str | None, typer.Option(
+        "--prior", help="--adaptive: scale:K (K × the scenario's production) or a file with "
+                        "one rate per point.")] = None,
+    replan_every: Annotated[float, typer.Option(
+        "--replan-every", help="--adaptive: laps between re-plans.")] = 2.0,
+    observation_noise: Annotated[float, typer.Option(
+        "--observation-noise", help="--adaptive: standard deviation of each observed field "
+                                    "increment (field units); seeded by --seed.")] = 0.0,
 ) -> None:
     """Run one robot as its own process: its speed controller, its path and the zone table.
 
-    Prints a one-line JSON summary (laps, zone entries, waiting, tracking error) at the end.
+    Prints a one-line JSON summary (laps, zone entries, waiting, tracking error; with
+    --adaptive its re-plans and estimates) at the end.
     """
     _check_rates(speedup, drop, duplicate, delay)
     check_number("--duration", duration, low=0.0, low_open=True, unit="s", allow_inf=True)
@@ -138,12 +151,20 @@ def agent_command(
     a = make_agent(str(scenario), str(solution), robot, config,
                    zones_path=None if zones is None else str(zones), start=start,
                    tracking_margin=tracking_margin, base_port=base_port, pose=where)
+    if adaptive or prior is not None:
+        from persimon.runtime._estimator import attach_estimator
+
+        attach_estimator(a, str(scenario), str(solution), adaptive=adaptive, prior=prior,
+                         replan_every=replan_every, noise=observation_noise, seed=seed)
     if ros2:
         from persimon.ros2 import Ros2Bridge, Ros2Settings
 
         a.io = Ros2Bridge(Ros2Settings(domain=ros_domain, namespace=ros_namespace or f"/{robot}",
                                        node=f"persimon_{robot}"))
-    print(summary_line(a.run()), flush=True)
+    out = a.run()
+    if a.estimator is not None:
+        out["adaptive"] = a.estimator.record()
+    print(summary_line(out), flush=True)
 
 
 @command("run")

@@ -203,6 +203,9 @@ class Agent:
         #: Optional robot I/O hook (e.g. persimon.ros2.Ros2Bridge): ``open(session)`` when the
         #: transport is up, ``on_step(agent, ref, dt)`` before each tracker step, ``close()``.
         self.io: Any = None
+        #: Optional on-line estimator (persimon.runtime._estimator.AgentEstimator):
+        #: ``on_step(agent)`` after each step; it may replace ``profile`` and ``ref``.
+        self.estimator: Any = None
         self._claim_if_inside()
 
     # ------------------------------------------------------------------ zone geometry
@@ -306,6 +309,8 @@ class Agent:
         self._zone_logic(now)
         self.ref.advance(dt)
         self.t += dt
+        if self.estimator is not None:
+            self.estimator.on_step(self)
         lap = int((self.ref.s - self.start) // self.L)
         while len(self.lap_wait) <= lap:
             self.lap_wait.append(0.0)
