@@ -17,6 +17,7 @@ from persimon.sim import (
     simulate,
     simulate_adaptive,
 )
+from persimon.sim._adaptive import observe_run
 
 # A circle of radius 2 through a production hot spot; every grid point except the centre has
 # an uncovered gap in each lap (the centre, 2 m from the whole path, is always covered).
@@ -54,6 +55,25 @@ def test_observing_integrator_equals_simulate() -> None:
     res = simulate(sc, {"r1": tr}, 500.0, initial_field=z0)
     np.testing.assert_allclose(Z, res.final_field, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(peak, res.peak_per_point, rtol=1e-12, atol=1e-12)
+    # The samples the adaptive run takes from the same single integration.
+    ts = np.linspace(0.0, 500.0, 37)
+    run = simulate(sc, {"r1": tr}, 500.0, initial_field=z0, samples=37)
+    *_, smax, n_ev = observe_run(sc.coverage(), c, sc.points.production, [tr], 0.0, 500.0, z0,
+                                 samples=ts)
+    np.testing.assert_allclose(run.times, ts, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(smax, run.max_field, rtol=1e-12, atol=1e-12)
+    assert n_ev == run.n_coverage_events
+
+
+def test_verified_adaptive_run_agrees_with_the_simulator_segment_by_segment() -> None:
+    # verify=True integrates every segment a second time with the simulator and raises on any
+    # difference above 1e-9; the single-integration run must give the same record.
+    sc = scenario_from_dict(_doc())
+    p = sc.points.production
+    one = simulate_adaptive(sc, 0.8 * p, 4 * 80.0, replan_every=1.0)
+    two = simulate_adaptive(sc, 0.8 * p, 4 * 80.0, replan_every=1.0, verify=True)
+    np.testing.assert_array_equal(one.max_field, two.max_field)
+    assert one.peak_field == two.peak_field
 
 
 def test_noise_free_estimate_is_exact_after_one_observed_lap() -> None:

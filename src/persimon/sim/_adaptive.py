@@ -72,18 +72,57 @@ def observe_linear(
     a run in segments (the clipped exit at ``t1`` and entry at ``t0`` meet at the same
     instant, which is no observation).
     """
+    Z, peak, obs, left_out, _, _ = observe_run(arcs, consumption, production, trajectories,
+                                               t0, t1, z0, left)
+    return Z, peak, obs, left_out
+
+
+def observe_run(
+    arcs: Sequence[ArcsLike],
+    consumption: FloatArray,
+    production: FloatArray,
+    trajectories: Sequence[Trajectory],
+    t0: float,
+    t1: float,
+    z0: FloatArray,
+    left: tuple[FloatArray, FloatArray, IntArray] | None = None,
+    samples: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, Observations, tuple[FloatArray, FloatArray, IntArray],
+           FloatArray, int]:
+    """:func:`observe_linear` plus the largest field over points at the ``samples`` times
+    (sorted, in ``[t0, t1]``) and the number of footprint events: a whole segment of the
+    adaptive run from one integration.
+    """
     N = int(arcs[0].n_points)
     # At equal times exits come first: a hand-over is not an observation.
-    p_, t_, dc, n_, r_, _ = point_events(arcs, trajectories, consumption, t0, t1)
+    p_, t_, dc, n_, r_, n_events = point_events(arcs, trajectories, consumption, t0, t1)
     d_ = -dc  # the net rate falls by the consumption of an arriving footprint
+    smp = np.zeros(0) if samples is None else np.asarray(samples, dtype=np.float64)
+    S = smp.size
+    # Sample times are columns of every point that change nothing (K = 0), after the events
+    # at equal times; the stable sort keeps the events' own order (exits first).
+    ev_kind = np.full(p_.size, -1, np.intp)
+    if S:
+        p_ = np.concatenate((p_, np.repeat(np.arange(N), S)))
+        t_ = np.concatenate((t_, np.tile(smp, N)))
+        d_ = np.concatenate((d_, np.zeros(N * S)))
+        n_ = np.concatenate((n_, np.zeros(N * S, np.intp)))
+        r_ = np.concatenate((r_, np.zeros(N * S, np.intp)))
+        ev_kind = np.concatenate((ev_kind, np.tile(np.arange(S), N)))
+        order = np.lexsort((ev_kind >= 0, t_, p_))
+        p_, n_, r_, ev_kind = p_[order], n_[order], r_[order], ev_kind[order]
+        t_, d_ = t_[order], d_[order]
     counts = np.bincount(p_, minlength=N)
     C = int(counts.max(initial=0))
     pos = np.arange(p_.size) - np.repeat(np.cumsum(counts) - counts, counts)
     T = np.full((N, C), t1)
     D = np.zeros((N, C))
-    K = np.zeros((N, C), np.intp)  # +1 entry, -1 exit, 0 padding
+    K = np.zeros((N, C), np.intp)  # +1 entry, -1 exit, 0 padding or sample
     R = np.zeros((N, C), np.intp)
+    Q = np.full((N, C), -1, np.intp)  # sample index, -1 for an event or padding
     T[p_, pos], D[p_, pos], K[p_, pos], R[p_, pos] = t_, d_, n_, r_
+    Q[p_, pos] = ev_kind
+    sample_max = np.zeros(S)
     Z = np.asarray(z0, dtype=np.float64).copy()
     peak = Z.copy()
     p = np.asarray(production, dtype=np.float64)
@@ -106,6 +145,10 @@ def observe_linear(
         Z = np.maximum(0.0, Z + rate * dt)
         peak = np.maximum(peak, Z)
         t_now = np.maximum(t_now, T[:, j])
+        if S:
+            at = Q[:, j] >= 0
+            if at.any():
+                np.maximum.at(sample_max, Q[at, j], Z[at])
         live = K[:, j] != 0
         # an arrival at an uncovered point left a positive time ago (a hand-over at the same
         # instant carries no information)
@@ -135,7 +178,7 @@ def observe_linear(
 
     obs = Observations(cat(o_pt, np.intp), cat(o_t, float), cat(o_gap, float),
                        cat(o_z, float), cat(o_r, np.intp), cat(o_l, np.intp))
-    return Z, peak, obs, (left_at, left_z, left_r)
+    return Z, peak, obs, (left_at, left_z, left_r), sample_max, n_events
 
 
 @dataclass

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from persimon.errors import InputError, SolverError
 from persimon.motion import Trajectory
-from persimon.sim._adaptive import ProductionEstimator, observe_linear
+from persimon.sim._adaptive import ProductionEstimator, observe_run
 from persimon.sim._adaptive_lp import MarginReplanner
 from persimon.sim._result import SimulationResult
 from persimon.sim._simulate import field_inputs, simulate_arrays
@@ -60,6 +60,7 @@ def simulate_adaptive(
     max_segments: int | None = None,
     distributed: bool = False,
     warm_start: bool = False,
+    verify: bool = False,
 ) -> SimulationResult:
     """Exact simulation of robots that estimate ``p`` on line and re-solve the margin LP.
 
@@ -80,6 +81,10 @@ def simulate_adaptive(
     kept between re-plans, changing only the point rows' bounds (:class:`MarginReplanner`;
     the controller is the LP's vertex, without the second stage ``solve`` adds); each re-plan
     records its simplex iterations and seconds.
+
+    Each segment is integrated once, by the observing integrator (:func:`observe_run`, which
+    also samples ``max_field``); with ``verify`` the simulator integrates it again and the
+    final field, per-point peaks and samples must agree to 1e-9 (relative to the field).
 
     Returns
     -------
@@ -201,13 +206,20 @@ def simulate_adaptive(
         segments += 1
         seg = min(replan_every * max(p.period for p in profiles), duration - t)
         trs = [_continue(p, s, seg, t) for p, s in zip(profiles, s_now, strict=True)]
-        res = simulate_arrays(arcs, c, p_true, trs, seg, t_start=t, initial_field=Z,
-                              samples=samples_per_segment, names=names)
-        Z_obs, _, obs, left = observe_linear(arcs, c, p_true, trs, t, t + seg, Z, left)
-        scale = max(1.0, float(np.max(res.final_field, initial=0.0)))
-        if np.max(np.abs(Z_obs - res.final_field), initial=0.0) > 1e-9 * scale:
-            msg = "internal check failed: the observing integrator disagrees with simulate"
-            raise SolverError(msg)
+        # One integration per segment: the observing integrator also samples the field.
+        seg_t = np.linspace(t, t + seg, samples_per_segment)
+        Z_new, seg_peak, obs, left, seg_max, seg_events = observe_run(
+            arcs, c, p_true, trs, t, t + seg, Z, left, seg_t)
+        if verify:
+            res = simulate_arrays(arcs, c, p_true, trs, seg, t_start=t, initial_field=Z,
+                                  samples=samples_per_segment, names=names)
+            scale = max(1.0, float(np.max(res.final_field, initial=0.0)))
+            worst = max(float(np.max(np.abs(a - b), initial=0.0)) for a, b in (
+                (Z_new, res.final_field), (seg_peak, res.peak_per_point),
+                (seg_max, res.max_field)))
+            if worst > 1e-9 * scale:
+                msg = "internal check failed: the observing integrator disagrees with simulate"
+                raise SolverError(msg)
         if noise > 0 and obs.z.size:
             obs = dataclasses.replace(obs, z=obs.z + noise * rng.standard_normal(obs.z.size))
         if distributed:
@@ -215,14 +227,14 @@ def simulate_adaptive(
                 e.update(obs.subset((obs.robot == r) & (obs.left_by == r)))
         else:
             ests[0].update(obs)
-        times.append(res.times)
-        maxf.append(res.max_field)
-        peak = np.maximum(peak, res.peak_per_point)
-        n_events += res.n_coverage_events
-        for k, tr in enumerate(res.trajectories):
+        times.append(seg_t)
+        maxf.append(seg_max)
+        peak = np.maximum(peak, seg_peak)
+        n_events += seg_events
+        for k, tr in enumerate(trs):
             parts[k].append(tr)
-        Z = res.final_field
-        s_now = [float(tr.s[-1]) for tr in res.trajectories]
+        Z = Z_new
+        s_now = [float(tr.s[-1]) for tr in trs]
         t += seg
         p_hats = [e.estimate() for e in ests]
         est_times.append(t)
