@@ -322,7 +322,8 @@ def _step(layout: Layout, ev: _Events, info: FloatArray, problem: ControlProblem
 
 def _linear_starts(problem: ControlProblem, zones: Sequence[Any],
                    gap: float | Mapping[tuple[str, str], float], laps: Sequence[int | None] | None,
-                   time_limit: float, seeds: int) -> dict[str, Solution]:
+                   time_limit: float, seeds: int, zone_options: Mapping[str, Any]
+                   ) -> dict[str, Solution]:
     """The linear field's synchronised plans (minmax where anything is produced, margin)."""
     from persimon.controllers._synchronised import solve_synchronised
 
@@ -331,7 +332,7 @@ def _linear_starts(problem: ControlProblem, zones: Sequence[Any],
     for obj in objectives:
         try:
             sol = solve_synchronised(problem, obj, zones=zones, gap=gap, laps=laps,
-                                     time_limit=time_limit, seeds=seeds)
+                                     time_limit=time_limit, seeds=seeds, **zone_options)
         except InfeasibleError:
             continue
         if sol.status is Status.OPTIMAL or (obj == "margin" and sol.status is Status.INFEASIBLE
@@ -351,6 +352,7 @@ def solve_kalman_synchronised(
     max_iterations: int = 60,
     time_limit: float = 60.0,
     seeds: int = 4,
+    **zone_options: Any,
 ) -> Solution:
     """Synchronised speeds and phases minimising the certified steady-state variance peak.
 
@@ -361,6 +363,9 @@ def solve_kalman_synchronised(
     the certified peak at every accepted step (never rising). ``time_limit`` (s) bounds
     each linear start search (``seeds`` start plans each, as in
     :func:`persimon.controllers._synchronised.solve_synchronised`) and, once more, the SLP.
+    ``zone_options`` go to :func:`~persimon.controllers._synchronised.zone_specs` and
+    ``solve_synchronised`` alike (the same occupancies for the start plans and the SLP's zone
+    rows).
 
     Raises
     ------
@@ -375,9 +380,9 @@ def solve_kalman_synchronised(
     info = 1.0 / V
     from persimon.controllers._synchronised import zone_specs
 
-    specs = zone_specs(problem, zones, gap)
+    specs = zone_specs(problem, zones, gap, **zone_options)
     bases = tuple(build_basis(r) for r in problem.robots)
-    starts_lin = _linear_starts(problem, zones, gap, laps, time_limit, seeds)
+    starts_lin = _linear_starts(problem, zones, gap, laps, time_limit, seeds, zone_options)
     if not starts_lin:
         msg = ("no conflict-free synchronised plan within the speed limits to start the "
                "variance SLP from (see solve --schedule synchronised)")
