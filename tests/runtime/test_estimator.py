@@ -78,8 +78,12 @@ def test_agent_observations_are_the_observing_integrators() -> None:
     assert est_p[2] == 0.8 * sc.points.production[2]
     assert est.replans[0]["status"] == "optimal"
     assert est.replans[0]["margin_estimated"] > 0
-    # Applied while following the plan outside any zone: the agent drives the new controller.
-    assert est.replans[0].get("applied_at") is not None
+    # Switched in within one lap, following the plan outside any zone, where the new plan's
+    # speed is the current one (to one step of braking): the agent drives the new controller.
+    s_r = a.ref.s
+    while "applied_at" not in est.replans[0] and a.ref.s < s_r + a.L:
+        a.step(0.0)
+    assert est.replans[0]["speed_step"] <= a.config.deceleration * a.config.dt
     assert a.profile is not motion
 
 

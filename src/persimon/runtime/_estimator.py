@@ -11,7 +11,8 @@ emulated sensor). Every ``replan_every`` laps it updates a
 own points ask for ``p̂``, the points it shares for ``p̂ − (the others' contributions in the
 shared initial plan)`` (the prior there: it never observes them). A re-plan with a positive
 margin replaces the agent's controller at the next step where it is following its plan
-outside any zone (a speed step; the zones do not depend on the speeds).
+outside any zone and the new plan's speed equals its current speed (within one lap; the zones
+do not depend on the speeds).
 """
 
 from __future__ import annotations
@@ -115,6 +116,7 @@ class AgentEstimator:
         self._next_replan = 0
         self._pending: Any = None
         self.last_batch: Any = None  #: the observations of the last update
+        self._deadline = 0.0  # arc length by which a pending controller is switched in
         self.obs: dict[str, list[Any]] = {k: [] for k in ("point", "time", "gap", "z")}
         self.replans: list[dict[str, Any]] = []
         self.estimates: list[list[float]] = [self.estimator.estimate().tolist()]
@@ -193,6 +195,7 @@ class AgentEstimator:
         if ok:
             assert profiles is not None
             self._pending = profiles[0]
+            self._deadline = self._s + self.L if self._s is not None else 0.0
 
     def _swap(self, agent: Any) -> None:
         """The new controller, as the robot drives it, once it follows its plan in free space."""
@@ -211,12 +214,19 @@ class AgentEstimator:
         bp = np.asarray(prof.breakpoints)
         prof = SpeedProfile(np.append(bp[:-1][keep], bp[-1]), v[keep])
         motion = DrivableProfile(prof, max_accel=b.acceleration, max_decel=b.deceleration)
+        # Switch where the new plan's speed is the current one (to what one step of braking
+        # changes), so the robot sees no speed step; after a whole lap without such a place,
+        # switch anyway (the step is recorded).
+        step = abs(float(motion.speed_at(agent.ref.s % self.L)) - float(agent.ref.sdot))
+        if step > agent.config.deceleration * agent.config.dt and agent.ref.s < self._deadline:
+            return
         lost = agent.ref.delay - agent._lap_delay0  # keep the lap's lost time continuous
         agent.profile = motion
         agent.ref = ReferenceMotion(motion, agent.ref.s, agent.config.deceleration,  # type: ignore[arg-type]
                                     agent.config.acceleration, t0=agent.t)
         agent._lap_delay0 = agent.ref.delay - lost
         self.replans[-1]["applied_at"] = agent.t
+        self.replans[-1]["speed_step"] = step
         self._pending = None
 
     def record(self) -> dict[str, Any]:
