@@ -123,3 +123,6 @@ def test_two_agent_processes_learn_their_own_points(tmp_path: Path) -> None:
         assert len(ad["replans"]) >= 2
         assert all(r["status"] == "optimal" and r["margin_estimated"] > 0 for r in ad["replans"])
         assert summary["laps"] > 2.5
+        # Switched in without a speed step: tracking stays within the zones' margin.
+        assert all(r["speed_step"] <= 1e-2 for r in ad["replans"] if "speed_step" in r)
+        assert summary["max_tracking_error"] < summary["tracking_margin"]
