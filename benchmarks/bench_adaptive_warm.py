@@ -48,8 +48,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
-    cases = [(40, 60, 1), (80, 200, 2)] if args.quick else [(40, 60, 1), (80, 200, 2),
-                                                            (160, 400, 3)]
+    # The cold LP without row generation grows fast: ~7000 points x 900 cells took > 10 min
+    # for its 20 cold re-plans on the shared machine, so the cases stop at 4000 points.
+    cases = [(40, 60, 1)] if args.quick else [(40, 60, 1), (80, 200, 2)]
     replans = 10 if args.quick else 20
     print(f"{'points':>7} {'cells':>6} {'R':>2} | {'cold ms':>8} {'warm ms':>8} {'speed-up':>8}"
           f" | {'cold it':>7} {'warm it':>7} | {'solve(none) ms':>14} | {'max |ΔB|':>9}")
