@@ -94,3 +94,41 @@ def test_simulate_adaptive_cli(tmp_path: Path) -> None:
         assert p.stderr.startswith("persimon: error:")
         assert text in p.stderr, p.stderr
         assert not bad.exists()
+
+
+def test_two_robots_solve_synchronised_and_simulate(tmp_path: Path) -> None:
+    from tests.controllers.test_kalman_sync import _crossing_circles
+
+    scen = tmp_path / "two.yaml"
+    scen.write_text(yaml.safe_dump(_crossing_circles(8)))
+    sol = tmp_path / "sol.json"
+    p = _run("solve", str(scen), "-o", str(sol), "--objective", "variance")
+    assert p.returncode == 0, p.stderr
+    assert "the linear field's minmax controller" in " ".join(p.stdout.split())
+    doc = json.loads(sol.read_text())
+    assert doc["objective"] == "variance"
+    assert doc["schedule"] == "synchronised"
+    peak, T = doc["predicted_max_field"], doc["period"]
+    sim = tmp_path / "sim.json"
+    # From zero variance the run tends to the certified periodic peak from below.
+    p = _run("simulate", str(scen), "--solution", str(sol), "--duration", str(60 * T),
+             "-o", str(sim))
+    assert p.returncode == 0, p.stderr
+    out = json.loads(sim.read_text())
+    assert out["peak_field"] <= peak * (1 + 1e-12)
+    assert abs(out["peak_field"] - peak) <= 1e-7 * peak
+
+
+def test_simulate_adaptive_warm_start_cli(tmp_path: Path) -> None:
+    scen = tmp_path / "s.yaml"
+    scen.write_text(yaml.safe_dump(LINEAR))
+    out = tmp_path / "a.json"
+    p = _run("simulate", str(scen), "--adaptive", "--prior", "scale:0.8", "--duration", "400",
+             "--warm-start", "-o", str(out))
+    assert p.returncode == 0, p.stderr
+    md = json.loads(out.read_text())["metadata"]["adaptive"]
+    assert md["warm_start"] is True
+    assert all(r["lp_iterations"] for r in md["replans"][1:])
+    p = _run("simulate", str(scen), "--duration", "400", "--warm-start", "-o", str(out))
+    assert p.returncode == 2
+    assert "--warm-start needs --adaptive" in p.stderr
