@@ -98,14 +98,7 @@ def test_laps_per_period_choice_and_refusal() -> None:
 LAYOUTS = {"two_loops": two_loops, "three_loops": three_loops, "eight_and_circle": eight_and_circle}
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(
-        strict=True,
-        reason="known shortfall: with the commit lead of braking stop-and-go in the zone gap "
-        "(gaps_of), the local search ends at 0.6903 with no stop, 1.4% above constant max "
-        "speed with 77 stops (0.6808)")) if n == "eight_and_circle" else n
-    for n in sorted(LAYOUTS)
-])
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
 def test_crossing_layouts_conflict_free_and_no_worse(name: str) -> None:
     from persimon.controllers._sync_compare import compare_schedules
 
@@ -121,6 +114,60 @@ def test_crossing_layouts_conflict_free_and_no_worse(name: str) -> None:
     assert sync.peak <= out["margin"].peak + tol
     assert sync.peak <= out["avoid"].peak + tol
     assert sync.peak <= out["constant"].peak + tol
+
+
+def _four_eights() -> object:
+    """The issue's case: four figure-eights (Gerono, a = 3 m, b = 1.5 m) on a cross at
+    ±2.2 m, all sharing one zone that covers 66–68 % of each loop (the issue: 63 %)."""
+    import math
+
+    from persimon.scenario import scenario_from_dict
+
+    robots = []
+    for k, (dx, dy) in enumerate([(-2.2, 0.0), (2.2, 0.0), (0.0, -2.2), (0.0, 2.2)]):
+        w = [[3.0 * math.sin(2 * math.pi * i / 64) + dx,
+              1.5 * math.sin(4 * math.pi * i / 64) + dy] for i in range(64)]
+        robots.append({"name": f"e{k}", "path": {"waypoints": w}, "footprint": {"radius": 0.6},
+                       "consumption": 2.0, "speed": {"min": 0.05, "max": 1.0},
+                       "basis": {"kind": "rectangular", "count": 24}, "body_radius": 0.2})
+    grid = [[x * 0.5, y * 0.5] for x in range(-12, 13) for y in range(-10, 11)]
+    sc = scenario_from_dict({"points": {"xy": grid, "production": 0.05}, "robots": robots})
+    # Only points the footprints cover for >= 0.5 m of path in all (a footprint's fringe
+    # cannot be kept bounded at any production).
+    cov = sc.coverage()
+    keep = [p for i, p in enumerate(grid)
+            if sum(float(a.end[k] - a.start[k]) for a in cov
+                   for k in range(int(a.indptr[i]), int(a.indptr[i + 1]))) >= 0.5]
+    return scenario_from_dict({"points": {"xy": keep, "production": 0.02}, "robots": robots})
+
+
+def test_four_figure_eights_sharing_one_zone() -> None:
+    # The issue's motivating case: with one zone over two thirds of every loop, stop-and-go at
+    # constant maximum speed settles into a round robin at full speed. The synchronised plan
+    # must do at least as well, without a single stop.
+    from persimon.avoidance import find_zones
+    from persimon.controllers._sync_compare import supervised_run
+    from persimon.controllers._sync_lp import ZONE_GUARD
+    from persimon.motion import SpeedProfile
+
+    sc = _four_eights()
+    assert len(find_zones(sc)) == 1
+    sol = solve(sc, "minmax")
+    assert sol.status is Status.OPTIMAL, sol.message
+    moved = with_solution_starts(sc, sol)
+    D = 20.0 * float(sol.period)
+    sync = supervised_run(moved, {r.name: r.profile for r in sol.robots}, D, "synchronised")
+    const = supervised_run(moved, {r.name: SpeedProfile(r.speed.breakpoints, r.speed.v_max)
+                                   for r in sc.robots}, D, "constant")
+    assert sync.stops == 0
+    assert sync.min_distance >= sync.clearance
+    assert const.stops > 0  # the comparison is against real stop-and-go
+    assert float(sol.predicted_max_field) == pytest.approx(sync.peak, rel=1e-3)
+    # When the zone is saturated both are the same cyclic schedule at full speed; the plan's
+    # only extra time is the rounding guard of its 4 hand-overs per period, ZONE_GUARD · T
+    # each (theory §12), during which a point's field grows at most at rate p.
+    guard = 4 * ZONE_GUARD * float(sol.period) * 0.02
+    assert sync.peak <= const.peak + guard
 
 
 def test_solution_file_round_trip_and_starts(tmp_path: Path) -> None:

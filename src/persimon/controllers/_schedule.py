@@ -20,7 +20,7 @@ from persimon.controllers._verify import counted_points, point_slack
 from persimon.errors import InfeasibleError, InputError
 from persimon.motion import SpeedProfile
 
-__all__ = ["SCHEDULES", "gaps_of", "resolve_schedule", "solve_scheduled"]
+__all__ = ["SCHEDULES", "brake_distances", "gaps_of", "resolve_schedule", "solve_scheduled"]
 
 SCHEDULES = ("independent", "synchronised")
 
@@ -39,29 +39,36 @@ def resolve_schedule(objective: str, n_robots: int, schedule: str | None) -> str
 
 
 def gaps_of(scenario: Any) -> dict[tuple[str, str], float]:
-    """Zone time gap per robot pair (s): ``avoidance.min_gap``, else the reaction latency,
-    plus the commit lead of stop-and-go.
+    """Zone time gap per robot pair (s): ``avoidance.min_gap``, else 0.
 
-    The occupancy starts at the stop point, one braking distance before the entry. The
-    supervisor and the runtime commit to a zone earlier, at the braking point
-    ``v²/(2 d)`` before the stop point (they brake from there if it is not granted), which a
-    robot at ``v ≤ v_max`` reaches at most ``v_max / (2 d)`` seconds before the stop point; so
-    the gap adds the larger of the two robots' ``v_max / (2 d)`` (``d`` their braking limit)
-    to the latency, and a conflict-free plan is never stopped (theory §12).
+    Nothing else needs time between two occupancies: the occupancy starts at the braking
+    point where stop-and-go commits (:func:`brake_distances`), the stop point already lies
+    ``v_max · reaction_latency`` further out, and the LP keeps a rounding guard
+    (``_sync_lp.ZONE_GUARD``). ``min_gap`` buys slack for timing disturbances (a late
+    runtime agent) at the price of a longer common period (theory §12).
+    """
+    av = scenario.avoidance
+    given = getattr(av, "min_gap", None)
+    g = 0.0 if given is None else float(given)
+    names = [r.name for r in scenario.robots]
+    return {(a, b): g for i, a in enumerate(names) for b in names[i + 1 :]}
+
+
+def brake_distances(scenario: Any) -> dict[str, float]:
+    """Longest braking distance ``v_max²/(2 d)`` (m) per robot, ``d`` its braking limit.
+
+    The supervisor and the runtime ask for a zone at the braking point ``v²/(2 d)`` before
+    the stop point (``v`` the plan's speed there, at most ``v_max``): a synchronised plan's
+    occupancy starts this far before the stop point, so no robot ever asks while another
+    holds the zone, at any planned speed (theory §12).
     """
     from persimon.avoidance import braking_of
 
-    av = scenario.avoidance
-    given = getattr(av, "min_gap", None)
-    g = float(av.reaction_latency) if given is None else float(given)
     brk = braking_of(scenario)
-    lead = {
-        r.name: float(np.max(r.speed.v_max)) / (2.0 * brk[r.name].deceleration)
+    return {
+        r.name: float(np.max(r.speed.v_max)) ** 2 / (2.0 * brk[r.name].deceleration)
         for r in scenario.robots
     }
-    names = [r.name for r in scenario.robots]
-    return {(a, b): g + max(lead[a], lead[b]) for i, a in enumerate(names)
-            for b in names[i + 1 :]}
 
 
 def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: Any) -> Solution:
@@ -80,6 +87,7 @@ def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: An
             gap = gaps_of(source)
         if laps is None:
             laps = [getattr(r, "laps_per_period", None) for r in source.robots]
+        kw.setdefault("brake", brake_distances(source))
     return solve_synchronised(problem, objective, zones=zones or (), gap=gap, laps=laps, **kw)
 
 

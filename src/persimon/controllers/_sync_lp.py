@@ -24,6 +24,7 @@ from persimon.controllers._basis import Basis
 from persimon.controllers._problem import ControlProblem
 
 __all__ = [
+    "ZONE_GUARD",
     "Layout",
     "OrderState",
     "Plan",
@@ -35,6 +36,11 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
+
+#: Every hand-over of a zone between two robots keeps ``ZONE_GUARD · T`` (s) on top of the gap:
+#: ten times HiGHS's 1e-7 feasibility tolerance relative to the period, the scale the
+#: certificate checks event times to, so rounding never decides who is first (theory §12).
+ZONE_GUARD = 1e-6
 
 
 @dataclass(frozen=True)
@@ -324,10 +330,12 @@ def build_rows(
         rr = np.repeat(np.arange(M), 2)
         ee = np.stack((s_gl[nxt], e_gl), axis=1).ravel()
         vv = np.tile([1.0, -1.0], M)
+        ra, rb = rob[by_rank], rob[by_rank[nxt]]
         tt = np.zeros(M)
         tt[-1] = 1.0
+        # Hand-over between different robots: also ZONE_GUARD · T (rounding, not timing).
+        tt -= np.where(ra != rb, ZONE_GUARD, 0.0)
         zone.add(rr, ee, vv, tt)
-        ra, rb = rob[by_rank], rob[by_rank[nxt]]
         gaps += [0.0 if a == b else z.gap[(min(a, b), max(a, b))] for a, b in zip(ra, rb,
                                                                                  strict=True)]
         n_ev += 2 * M

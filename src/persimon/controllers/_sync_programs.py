@@ -19,7 +19,16 @@ from persimon.controllers._sync_lp import Layout, OrderState, Plan, ZoneSpec, bu
 from persimon.controllers._verify import counted_points
 from persimon.motion import SpeedProfile, Trajectory
 
-__all__ = ["certify", "fast_plan", "margin_plan", "minmax_plan", "seed_plan", "verify_tol"]
+__all__ = [
+    "certify",
+    "fast_plan",
+    "full_speed",
+    "margin_plan",
+    "minmax_plan",
+    "phase_seed",
+    "seed_plan",
+    "verify_tol",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -71,12 +80,7 @@ def seed_plan(layout: Layout, zones: Sequence[ZoneSpec], k: int) -> Plan:
     overlap least with those already placed (each widened by twice the gap). The LPs then
     remove what overlap remains; this only picks the zone orders.
     """
-    per = [float(b.Lambda @ b.lower) for b in layout.bases]
-    T0 = max(m * t for m, t in zip(layout.laps, per, strict=True))
-    alphas = tuple(
-        np.clip(b.lower * T0 / (m * t), b.lower, b.upper)
-        for b, m, t in zip(layout.bases, layout.laps, per, strict=True)
-    )
+    alphas, T0 = full_speed(layout)
     n = len(layout.bases)
     rng = np.random.default_rng(k)
     # Occupancy intervals relative to θ_r = 0: (zone, start, end, gap) per robot.
@@ -110,6 +114,35 @@ def seed_plan(layout: Layout, zones: Sequence[ZoneSpec], k: int) -> Plan:
         thetas[r] = th
         placed += [(zi, (t0 + th) % T0, (t0 + th) % T0 + (t1 - t0)) for zi, t0, t1 in occ[r]]
     thetas -= thetas[0]
+    return Plan(alphas, thetas, T0)
+
+
+def full_speed(layout: Layout) -> tuple[tuple[FloatArray, ...], float]:
+    """Slowness of every robot at full speed scaled to the shortest common period, and it."""
+    per = [float(b.Lambda @ b.lower) for b in layout.bases]
+    T0 = max(m * t for m, t in zip(layout.laps, per, strict=True))
+    alphas = tuple(
+        np.clip(b.lower * T0 / (m * t), b.lower, b.upper)
+        for b, m, t in zip(layout.bases, layout.laps, per, strict=True)
+    )
+    return alphas, T0
+
+
+def phase_seed(layout: Layout, j: int, count: int) -> Plan:
+    """Full speed scaled to one period, phases spread by a Kronecker sequence (start ``j``).
+
+    Robot ``r >= 1`` starts at the fraction ``frac(j a_r + 1/(2 count))`` of its lap, with
+    ``a_r = g^{-r}`` and ``g`` the root of ``g^n = g + 1`` (the R-sequence, well spread in
+    every dimension), so ``count`` starts cover the phase torus evenly for any number of
+    robots; the zone orders they imply are then made conflict-free by the shortest-period LP.
+    """
+    alphas, T0 = full_speed(layout)
+    n = len(layout.bases)
+    g = 2.0
+    for _ in range(60 if n > 1 else 0):  # Newton on g^n = g + 1 (the golden ratio for n = 2)
+        g -= (g**n - g - 1.0) / (n * g ** (n - 1) - 1.0)
+    frac = np.array([(j * g ** (-r) + 0.5 / count) % 1.0 if r else 0.0 for r in range(n)])
+    thetas = frac * np.array([T0 / m for m in layout.laps])
     return Plan(alphas, thetas, T0)
 
 

@@ -29,6 +29,7 @@ from persimon.controllers._sync_programs import (
     fast_plan,
     margin_plan,
     minmax_plan,
+    phase_seed,
     seed_plan,
     verify_tol,
 )
@@ -42,8 +43,16 @@ FloatArray = NDArray[np.float64]
 
 #: A step must lower the certified peak by this much (relative) to count as progress.
 PROGRESS = 1e-6
-#: Vectors of laps per period tried when the scenario does not fix them.
+#: Vectors of laps per period tried by the margin objective when the scenario does not fix them.
 LAP_CANDIDATES = 3
+#: Vectors of laps per period screened by the minmax objective (shortest-period plan each).
+LAP_SCREEN = 12
+#: Screened lap vectors that get the multi-start over phases.
+LAP_FULL = 2
+#: Spread phase vectors tried per lap vector, beside the greedy seeds.
+PHASE_STARTS = 8
+#: Distinct start plans the minmax iteration is run from.
+RUNS = 3
 #: Largest number of zone-order moves tried per lap vector.
 MAX_SWAPS = 8
 #: Largest number of LP solves of one minmax run.
@@ -51,10 +60,22 @@ MAX_LPS = 30
 
 
 def zone_specs(
-    problem: ControlProblem, zones: Sequence[Any], gap: float | Mapping[tuple[str, str], float]
+    problem: ControlProblem, zones: Sequence[Any], gap: float | Mapping[tuple[str, str], float],
+    brake: Mapping[str, float] | None = None,
 ) -> tuple[ZoneSpec, ...]:
-    """Zones of :func:`persimon.avoidance.find_zones` as occupancy stretches (stop to exit)."""
+    """Zones of :func:`persimon.avoidance.find_zones` as occupancy stretches (request to exit).
+
+    Stop-and-go asks for a zone at the braking point ``D' = v²/(2d)`` before the stop point,
+    clamped to the robot's previous exit (``_supervisor._room``). ``brake[name]`` (m) bounds
+    ``D'`` from above (``v_max²/(2d)``), so the occupancy starts there, clamped the same way:
+    at or before the point where the supervisor and the runtime ask, whatever the plan's
+    speeds (theory §12). Without ``brake`` the occupancy starts at the stop point.
+    """
     index = {r.name: k for k, r in enumerate(problem.robots)}
+    exits: dict[str, list[float]] = {}
+    for z in zones:
+        for m in z.members:
+            exits.setdefault(m.name, []).append(float(m.exit))
     out = []
     for z in zones:
         robots, st, en = [], [], []
@@ -64,8 +85,11 @@ def zone_specs(
                 raise InputError(msg)
             k = index[m.name]
             L = problem.robots[k].length
-            s0 = float(m.stop) % L
-            pre = (float(m.entry) - float(m.stop)) % L
+            stop = float(m.stop)
+            room = min(((stop - e) % L for e in exits[m.name]), default=math.inf)
+            ask = min(float((brake or {}).get(m.name, 0.0)), room)
+            s0 = (stop - ask) % L
+            pre = ask + (float(m.entry) - stop) % L
             robots.append(k)
             st.append(s0)
             en.append(s0 + pre + float(m.exit) - float(m.entry))
@@ -108,12 +132,16 @@ def solve_synchronised(
     constant: ConstantSpeedComparison | None = None,
     seeds: int = 4,
     time_limit: float = 120.0,
+    brake: Mapping[str, float] | None = None,
 ) -> Solution:
     """Synchronised plan for ``objective`` ("minmax" or "margin"), certified (theory §12).
 
-    ``time_limit`` (s) bounds the search: once it has passed, no further start plan, lap vector
-    or LP step is begun (the first start plan is always carried through one LP step), and the
-    best certified plan so far is returned (``stats["time_limited"]``).
+    ``brake`` (m per robot name): the longest braking distance before a stop point, where
+    stop-and-go asks for a zone (:func:`zone_specs`).
+
+    ``time_limit`` (s) bounds the search: once it has passed, no further start plan, lap
+    vector or LP step is begun (the first start plan is always carried through one LP step),
+    and the best certified plan so far is returned (``stats["time_limited"]``).
 
     Raises
     ------
@@ -122,11 +150,38 @@ def solve_synchronised(
     """
     t0 = time.perf_counter()
     deadline = t0 + float(time_limit)
-    candidates = lap_candidates(problem, laps, LAP_CANDIDATES)
+    candidates = lap_candidates(problem, laps, LAP_SCREEN)
     bases = tuple(build_basis(r) for r in problem.robots)
     phis = [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
-    specs = zone_specs(problem, zones, gap)
+    specs = zone_specs(problem, zones, gap, brake)
     history: list[dict[str, Any]] = []
+    if objective == "minmax":
+        best = _minmax_search(problem, bases, phis, specs, candidates, min_margin, seeds,
+                              history, deadline)
+    else:
+        best = _margin_search(problem, bases, phis, specs, candidates[:LAP_CANDIDATES], seeds,
+                              history, deadline)
+    stops = _supervised_stops(problem, best[0], zones)
+    return _solution(problem, objective, best[1], best[0], specs, min_margin, constant, history,
+                     time.perf_counter() - t0, stops)
+
+
+def _no_plan(specs: Sequence[ZoneSpec], laps: Sequence[int]) -> InfeasibleError:
+    names = ", ".join(f"{z.id}" for z in specs) or "none"
+    msg = (
+        "no conflict-free synchronised plan found within the speed limits (zones "
+        f"{names}; laps per period {list(laps)}): the zone occupancies do not fit "
+        "one common period; use --schedule independent with --avoid-collisions"
+    )
+    return InfeasibleError(msg)
+
+
+def _margin_search(
+    problem: ControlProblem, bases: Sequence[Any], phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], candidates: Sequence[tuple[int, ...]], seeds: int,
+    history: list[dict[str, Any]], deadline: float,
+) -> tuple[SyncOutcome, Layout]:
+    """The widest margin over the seeds' zone orders, for every lap vector (theory §12)."""
     best: tuple[SyncOutcome, Layout] | None = None
     failure = ""
     for m in candidates:
@@ -135,83 +190,112 @@ def solve_synchronised(
             break
         layout = Layout.of(bases, m)
         history.append({"stage": "laps", "laps_per_period": list(m)})
-        try:
-            out = _for_laps(problem, objective, layout, phis, specs, min_margin, seeds, history,
-                            deadline)
-        except InfeasibleError as e:
-            failure = str(e)
-            continue
-        better = best is None or (
-            out.lp_value > best[0].lp_value if objective == "margin" else out.peak < best[0].peak
-        )
-        if better:
-            best = (out, layout)
-    if best is None:
-        raise InfeasibleError(failure)
-    stops = _supervised_stops(problem, best[0], zones)
-    return _solution(problem, objective, best[1], best[0], specs, min_margin, constant, history,
-                     time.perf_counter() - t0, stops)
-
-
-def _for_laps(
-    problem: ControlProblem, objective: str, layout: Layout, phis: Sequence[sps.csr_array],
-    specs: Sequence[ZoneSpec], min_margin: float, seeds: int, history: list[dict[str, Any]],
-    deadline: float,
-) -> SyncOutcome:
-    """The best certified plan for one vector of laps per period."""
-    start_plans: list[tuple[float, Plan]] = []
-    fast_plans: list[tuple[float, Plan]] = []
-    for k in range(seeds):
-        if start_plans and time.perf_counter() > deadline:
-            history.append({"stage": "time-limit"})
-            break
-        sd = seed_plan(layout, specs, k)
-        _, _, plan, B, iters = margin_plan(problem, layout, phis, specs, sd)
-        if plan is not None:
-            start_plans.append((B, plan))
-            history.append({"stage": "start", "seed": k, "margin": B, "lp_iterations": iters})
-        if objective == "minmax":
-            _, _, fplan, T, iters = fast_plan(problem, layout, phis, specs, sd, min_margin)
-            if fplan is not None:
-                fast_plans.append((T, fplan))
-                history.append({"stage": "start-fast", "seed": k, "period": T,
+        start_plans: list[tuple[float, Plan]] = []
+        for k in range(seeds):
+            if start_plans and time.perf_counter() > deadline:
+                history.append({"stage": "time-limit"})
+                break
+            sd = seed_plan(layout, specs, k)
+            _, _, plan, B, iters = margin_plan(problem, layout, phis, specs, sd)
+            if plan is not None:
+                start_plans.append((B, plan))
+                history.append({"stage": "start", "seed": k, "margin": B,
                                 "lp_iterations": iters})
-    if not start_plans and not (objective == "minmax" and fast_plans):
-        names = ", ".join(f"{z.id}" for z in specs) or "none"
-        msg = (
-            "no conflict-free synchronised plan found within the speed limits (zones "
-            f"{names}; laps per period {list(layout.laps)}): the zone occupancies do not fit "
-            "one common period; use --schedule independent with --avoid-collisions"
-        )
-        raise InfeasibleError(msg)
-    if objective == "margin":
+        if not start_plans:
+            failure = str(_no_plan(specs, m))
+            continue
         B, plan = max(start_plans, key=lambda bp: bp[0])
         profiles, starts, peak = certify(problem, layout, plan)
-        return SyncOutcome(plan, profiles, starts, peak, B)
-    best: SyncOutcome | None = None
-    # Distinct starts only (seeds often agree): the fastest plans, then the widest margin.
-    tried: set[float] = set()
-    # (A zero minimum speed can leave the margin LP without a finite period: fast plans only.)
-    widest = [max(start_plans, key=lambda bp: bp[0])] if start_plans else []
-    starts_in = [*sorted(fast_plans, key=lambda tp: tp[0]), *widest]
-    for key, plan in starts_in:
-        if best is not None and time.perf_counter() > deadline:
+        if best is None or best[0].lp_value < B:
+            best = (SyncOutcome(plan, profiles, starts, peak, B), layout)
+    if best is None:
+        raise InfeasibleError(failure)
+    return best
+
+
+def _minmax_search(
+    problem: ControlProblem, bases: Sequence[Any], phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], candidates: Sequence[tuple[int, ...]], min_margin: float,
+    seeds: int, history: list[dict[str, Any]], deadline: float,
+) -> tuple[SyncOutcome, Layout]:
+    """Multi-start local search for the lowest certified peak (theory §12, "Iteration").
+
+    1. *Screen* every candidate lap vector: the shortest-period plan for the zone orders of the
+       greedy seed, certified. 2. *Multi-start over phases* on the :data:`LAP_FULL` best lap
+       vectors: the other greedy seeds and :data:`PHASE_STARTS` spread phase vectors, each
+       made conflict-free by the shortest-period LP and certified. 3. The minmax iteration
+       from the :data:`RUNS` best distinct start plans, then from the widest-margin plan of
+       the best lap vector. 4. Zone-order moves on the best. Every plan compared is certified
+       by exact simulation; the result is the lowest certified peak met.
+    """
+    starts: list[tuple[float, int, Layout, Plan]] = []
+    for i, m in enumerate(candidates):
+        if starts and time.perf_counter() > deadline:
             history.append({"stage": "time-limit"})
             break
-        tag = round(key, 9)
+        layout = Layout.of(bases, m)
+        plan, pk = _fast_start(problem, layout, phis, specs, seed_plan(layout, specs, 0),
+                               min_margin)
+        history.append({"stage": "screen", "laps_per_period": list(m), "peak": pk})
+        if plan is not None:
+            starts.append((pk, i, layout, plan))
+    if not starts:
+        raise _no_plan(specs, candidates[0])
+    starts.sort(key=lambda s: (s[0], s[1]))
+    for _, i, layout, _ in list(starts[:LAP_FULL]):
+        for k in range(1, seeds + PHASE_STARTS):
+            if time.perf_counter() > deadline:
+                break
+            sd = (seed_plan(layout, specs, k) if k < seeds
+                  else phase_seed(layout, k - seeds, PHASE_STARTS))
+            plan, pk = _fast_start(problem, layout, phis, specs, sd, min_margin)
+            history.append({"stage": "start-fast", "laps_per_period": list(layout.laps),
+                            "seed": k, "peak": pk})
+            if plan is not None:
+                starts.append((pk, i, layout, plan))
+    starts.sort(key=lambda s: (s[0], s[1]))
+    best: tuple[SyncOutcome, Layout] | None = None
+    tried: set[tuple[int, float]] = set()
+    for pk, i, layout, plan in starts:
+        if best is not None and (len(tried) >= RUNS or time.perf_counter() > deadline):
+            break
+        # Distinct starts only: seeds often agree (same lap vector, same certified peak).
+        tag = (i, round(pk, 9))
         if tag in tried:
             continue
         tried.add(tag)
+        history.append({"stage": "laps", "laps_per_period": list(layout.laps)})
         out = _minmax_run(problem, layout, phis, specs, plan, min_margin, history, deadline)
-        if out is not None and (best is None or out.peak < best.peak):
-            best = out
+        if out is not None and (best is None or out.peak < best[0].peak):
+            best = (out, layout)
     if best is None:
         msg = (
             f"no synchronised plan keeps the stability margin >= {min_margin:g} field "
             "units/s (--min-margin) with conflict-free zones; lower --min-margin"
         )
         raise InfeasibleError(msg)
-    return _swap_moves(problem, layout, phis, specs, best, min_margin, history, deadline)
+    layout = best[1]
+    if time.perf_counter() <= deadline:
+        # The widest-margin plan of the best lap vector: slower robots, other orders.
+        _, _, wide, _, _ = margin_plan(problem, layout, phis, specs,
+                                       seed_plan(layout, specs, 0))
+        if wide is not None:
+            out = _minmax_run(problem, layout, phis, specs, wide, min_margin, history, deadline)
+            if out is not None and out.peak < best[0].peak:
+                best = (out, layout)
+    return _swap_moves(problem, layout, phis, specs, best[0], min_margin, history,
+                       deadline), layout
+
+
+def _fast_start(
+    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], seed: Plan, min_margin: float,
+) -> tuple[Plan | None, float]:
+    """The shortest-period conflict-free plan for the zone orders of ``seed``, certified."""
+    _, _, plan, _, _ = fast_plan(problem, layout, phis, specs, seed, min_margin)
+    if plan is None:
+        return None, float("nan")
+    return plan, certify(problem, layout, plan)[2]
 
 
 def _occupancies(layout: Layout, plan: Plan, z: ZoneSpec) -> list[tuple[int, float, float]]:

@@ -123,7 +123,7 @@ class AvoidanceSettings:
         Time between deciding to stop and starting to brake, seconds (default 0.1).
     min_gap : float or None
         Time gap (s) a synchronised plan keeps between two robots' zone occupancies (from
-        stop point to exit); None: ``reaction_latency`` (theory §12).
+        braking point to exit); None: 0 (theory §12).
     """
 
     safety_distance: float = 0.1
