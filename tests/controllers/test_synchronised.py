@@ -224,12 +224,45 @@ def test_scenario_laps_per_period_and_time_limit() -> None:
     assert sol.stats["supervised_stop_seconds"] == {"a": 0.0, "b": 0.0}
 
 
-def test_acceleration_limits_are_refused_not_ignored() -> None:
-    from persimon.errors import InputError
-
+def test_acceleration_limits_give_one_constant_speed_per_robot() -> None:
+    # Ring L = 10 m, one point covered on [2, 3], p = 0.2, c = 2, v in [0.25, 1], accel
+    # limits 0.5 m/s². Constant speed v for both robots, half a period T = 10/v apart: each
+    # covering lasts 1/v s, the gaps 4/v s; the field rises by p·4/v = 0.8/v and the next
+    # covering removes up to (c − p)/v = 1.8/v, so the peak is 0.8/v, lowest at v = 1: 0.8.
+    # (Robot b twice per period instead needs T in [20, 40]: gaps of about 16/3 s, worse.)
     a = arcs(10.0, [[(2.0, 3.0)]])
     lim = {"max_accel": np.array([0.5]), "max_decel": np.array([0.5])}
     pb = problem(0.2, [robot("a", a, 2.0, 0.25, 1.0, **lim),
                        robot("b", a, 2.0, 0.25, 1.0, index=1, **lim)])
-    with pytest.raises(InputError, match="does not model acceleration limits"):
-        solve(pb, "minmax")
+    sol = solve(pb, "minmax")
+    assert sol.status is Status.OPTIMAL, sol.message
+    assert sol.schedule == "synchronised"
+    assert sol.predicted_max_field == pytest.approx(0.8, rel=1e-7)
+    assert sol.period == pytest.approx(10.0, rel=1e-7)
+    for r in sol.robots:
+        assert r.limited  # the limits travel with the plan
+        assert np.ptp(r.profile.speed) == 0.0  # one speed along the whole loop
+        assert r.motion.peak_accel == 0.0
+        assert r.motion.peak_decel == 0.0
+    assert "constant speed" in sol.message
+
+
+def test_acceleration_limits_on_a_crossing_layout_drive_without_a_stop() -> None:
+    # Two circles crossing twice, with 0.5 m/s² limits: the plan's drivable motions (what
+    # the robots drive, ramps and all) run under braking stop-and-go from the written starts
+    # without a stop, and the exact simulation of that run reaches the certified peak.
+    from persimon.controllers._sync_compare import supervised_run
+    from persimon.scenario import scenario_from_dict, scenario_to_dict
+
+    doc = scenario_to_dict(two_loops())
+    for r in doc["robots"]:
+        r["speed"] |= {"max_accel": 0.5, "max_decel": 0.5}
+    sc = scenario_from_dict(doc)
+    sol = solve(sc, "minmax")
+    assert sol.status is Status.OPTIMAL, sol.message
+    assert all(r.limited for r in sol.robots)
+    run = supervised_run(with_solution_starts(sc, sol), {r.name: r.motion for r in sol.robots},
+                         20.0 * float(sol.period), "synchronised")
+    assert run.stops == 0
+    assert run.min_distance >= run.clearance
+    assert run.peak == pytest.approx(float(sol.predicted_max_field), rel=1e-3)

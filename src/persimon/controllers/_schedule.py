@@ -20,7 +20,14 @@ from persimon.controllers._verify import counted_points, point_slack
 from persimon.errors import InfeasibleError, InputError
 from persimon.motion import SpeedProfile
 
-__all__ = ["SCHEDULES", "brake_distances", "gaps_of", "resolve_schedule", "solve_scheduled"]
+__all__ = [
+    "SCHEDULES",
+    "brake_distances",
+    "constant_speeds",
+    "gaps_of",
+    "resolve_schedule",
+    "solve_scheduled",
+]
 
 SCHEDULES = ("independent", "synchronised")
 
@@ -71,9 +78,25 @@ def brake_distances(scenario: Any) -> dict[str, float]:
     }
 
 
+def constant_speeds(problem: ControlProblem) -> ControlProblem:
+    """``problem`` with one slowness cell per robot: one constant speed along the whole loop.
+
+    With acceleration limits a synchronised plan keeps every robot at one constant speed: a
+    periodic motion at constant speed needs no acceleration at all, so the cell profile *is*
+    the drivable motion under any limits and every event time stays linear (theory §12).
+    """
+    import dataclasses
+
+    robots = tuple(dataclasses.replace(r, basis="rectangular", count=1) for r in problem.robots)
+    return dataclasses.replace(problem, robots=robots)
+
+
 def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: Any) -> Solution:
+    from persimon.controllers._accel import accel_limited
     from persimon.controllers._synchronised import solve_synchronised
 
+    if accel_limited(problem):
+        problem = constant_speeds(problem)
     zones = kw.pop("zones", None)
     min_gap = kw.pop("min_gap", None)
     laps = kw.pop("laps", None)

@@ -179,13 +179,6 @@ def solve(
             raise InputError(msg)
         if objective == "margin":
             strategy.check(problem, options)  # v_min > 0, no --min-margin: as independent
-        if accel_limited(problem):
-            msg = (
-                "--schedule synchronised does not model acceleration limits yet (its event "
-                "times assume the cell speeds); drop speed.max_accel / max_decel or use "
-                "--schedule independent"
-            )
-            raise InputError(msg)
         return solve_scheduled(source, problem, objective, sched, min_margin=min_margin,
                                constant=_constant_comparison(problem), **schedule_options)
     if schedule_options:

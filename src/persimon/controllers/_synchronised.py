@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon.controllers._accel import accel_limited, cell_limits
 from persimon.controllers._basis import build_basis
 from persimon.controllers._highs import Status
 from persimon.controllers._laps import lap_candidates
@@ -435,8 +436,12 @@ def _solution(
         info = {"kind": r.basis, "count": b.size, "degree": b.degree,
                 "merge_tolerance": r.merge_tolerance}
         coef, knots = (None, None) if b.is_cells else (a, b.knots)
+        # With limits (one constant speed per robot, _schedule.constant_speeds) the drivable
+        # motion is the cell profile itself; the limits go with it so tools drive it so.
+        acc, dec = (cell_limits(r, prof.breakpoints) if r.max_accel is not None
+                    or r.max_decel is not None else (None, None))
         robots.append(RobotSolution(r.name, r.length, prof, prof.period, info, coef, knots,
-                                    start=float(s0), laps_per_period=int(mr)))
+                                    acc, dec, start=float(s0), laps_per_period=int(mr)))
     minmax = [h for h in history if h.get("stage") == "minmax" and "peak" in h]
     stats = {
         "schedule": "synchronised",
@@ -452,6 +457,16 @@ def _solution(
         "time_limited": any(h.get("stage") == "time-limit" for h in history),
     }
     status, message = Status.OPTIMAL, "verified (synchronised: certified by exact simulation)"
+    if accel_limited(problem):
+        stats["acceleration_limits"] = "one constant speed per robot (no acceleration needed)"
+        message = ("verified (synchronised, one constant speed per robot under the acceleration "
+                   "limits: certified by exact simulation)")
+        for rs in robots:
+            # A constant-speed loop has no ramp: the drivable motion is the cell profile.
+            if rs.motion.peak_accel > 0 or rs.motion.peak_decel > 0:
+                status, message = Status.ERROR, (
+                    f"verification failed: {rs.name}'s synchronised motion needs acceleration "
+                    "ramps, so its event times are not the planned ones")
     if any(v > 0 for v in stops.values()):
         status, message = Status.ERROR, (
             "verification failed: the stop-and-go supervisor stops robots on the synchronised "
