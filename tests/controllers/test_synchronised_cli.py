@@ -48,3 +48,25 @@ def test_independent_minmax_and_avoid_collisions_refusals(tmp_path: Path) -> Non
     assert res.exit_code == 2
     assert "--schedule must be one of independent, synchronised (got 'sometimes')" in res.output
     assert not out.exists()
+
+
+def test_acceleration_limits_where_no_constant_speeds_stabilise_exit_3(tmp_path: Path) -> None:
+    # Two circles of radius 2 m (L = 4π = 12.57 m); each point lies on one circle and is
+    # covered over about two footprint radii, 1.2 m, so at ANY constant speed for about
+    # 1.2/12.57 = 9.5 % of the time, removing c · 0.095 = 0.19 < p = 0.5 per second:
+    # unbounded. (Slowing to v_min = 0.2 over it covers 6/(6 + 11.4) = 34 % of the time,
+    # 0.69 > 0.5, so cell speeds would do.) With acceleration limits the synchronised plan
+    # is constant-speed, so it must refuse, exit 3, naming why.
+    from persimon.scenario import scenario_from_dict, scenario_to_dict
+
+    doc = scenario_to_dict(two_loops())
+    for r in doc["robots"]:
+        r["speed"] |= {"max_accel": 0.5, "max_decel": 0.5}
+    doc["points"]["production"] = 0.5
+    scen = dump_scenario(scenario_from_dict(doc), tmp_path / "acc.yaml")
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(scen), "-o", str(out), "--objective", "minmax"])
+    assert res.exit_code == 3, res.output
+    assert "keeps every robot at one constant speed" in res.output
+    assert "use --objective margin" in res.output
+    assert not out.exists()

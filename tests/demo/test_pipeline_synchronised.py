@@ -28,3 +28,29 @@ def test_synchronised_column_is_conflict_free_with_its_certified_peak(tmp_path: 
     assert rows[1][3] == f"{sim.peak_field:.4g}"
     assert (tmp_path / "solution_synchronised.json").is_file()
     assert np.isfinite(float(rows[0][3]))
+    # At least a quarter of the optimal margin is kept (run_demo's synchronised_margin_share).
+    assert sync.stability_margin >= 0.25 * res.solution.stability_margin * (1 - 1e-6)
+    # The report has the third column with the plan's certified peak, and its run's row.
+    html = (tmp_path / "report.html").read_text(encoding="utf-8")
+    assert "<th>synchronised</th>" in html
+    assert f"<td>{sync.predicted_max_field:.4g}</td>" in html
+    assert "<tr><td>synchronised</td>" in html
+
+
+def test_without_a_certified_plan_the_column_says_why(tmp_path: Path) -> None:
+    # Acceleration limits on the demo: a synchronised plan is then constant-speed, and at
+    # constant speeds the demo's hot spots are not kept bounded (margin -0.107 at any speed).
+    from persimon.demo._pipeline import _synchronised_column, demo_scenario
+    from persimon.scenario import scenario_from_dict, scenario_to_dict
+
+    doc = scenario_to_dict(demo_scenario())
+    for r in doc["robots"]:
+        r["speed"] |= {"max_accel": 0.5, "max_decel": 0.5}
+    files: dict[str, Path] = {}
+    sync, sim, stops, note = _synchronised_column(scenario_from_dict(doc), (), 10.0, 5.0, 0.0,
+                                                  tmp_path, files)
+    assert sync is None
+    assert sim is None
+    assert stops == {}
+    assert note.startswith("synchronised: not available (with acceleration limits")
+    assert files == {}

@@ -26,14 +26,17 @@ def demo_command(
     ] = True,
     synchronised: Annotated[
         bool,
-        typer.Option("--synchronised", help="Also plan the synchronised minmax schedule (one "
-                     "common period, conflict-free zones) and add it as a third column."),
-    ] = False,
+        typer.Option("--synchronised/--no-synchronised",
+                     help="Also plan the synchronised minmax schedule (one common period, "
+                     "planned phases, conflict-free zones, at least a quarter of the optimal "
+                     "margin) and add it as a third column of the summary and the report."),
+    ] = True,
 ) -> None:
     """Run the demo: three robots with heterogeneous footprints over a production map with
     hot spots, solved for the maximum stability margin and simulated at the optimal and at
-    constant maximum speed; writes the scenario, solution, simulations, figures, animation
-    (GIF, MP4) and report.html into OUT and prints a summary."""
+    constant maximum speed, and (unless --no-synchronised) planned as one synchronised
+    schedule with the lowest peak; writes the scenario, solutions, simulations, figures,
+    animation (GIF, MP4) and report.html into OUT and prints a summary."""
     from persimon._io import check_writable
 
     if out.exists() and not out.is_dir():
@@ -46,5 +49,6 @@ def demo_command(
 
     from persimon.demo import run_demo
 
-    result = run_demo(out, quick=quick, progress=progress, synchronised=synchronised)
+    result = run_demo(out, quick=quick, progress=progress, synchronised=synchronised,
+                      synchronised_time_limit=20.0 if quick else 60.0)
     Console(width=max(100, Console().width)).print(result.summary_table())

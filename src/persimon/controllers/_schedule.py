@@ -91,12 +91,37 @@ def constant_speeds(problem: ControlProblem) -> ControlProblem:
     return dataclasses.replace(problem, robots=robots)
 
 
+def _constant_speeds_can_stabilise(problem: ControlProblem, min_margin: float) -> None:
+    """Refuse early when no constant speeds keep the field bounded.
+
+    At one constant speed a robot covers point ``q`` for the fraction ``ℓ_r(q)/L_r`` of every
+    lap whatever the speed, so the margin ``min_q Σ_r c_r ℓ_r(q)/L_r − p(q)`` (theory §2) is
+    the same for every synchronised constant-speed plan: that of constant maximum speed.
+    """
+    profiles = [SpeedProfile(r.limit_breakpoints, r.v_max) for r in problem.robots]
+    slack = point_slack(problem, profiles)
+    mask = counted_points(problem)
+    bad = np.flatnonzero(mask & (slack <= min_margin))
+    if bad.size:
+        shown = ", ".join(str(int(i)) for i in bad[:5]) + (" ..." if bad.size > 5 else "")
+        msg = (
+            "with acceleration limits a synchronised plan keeps every robot at one constant "
+            "speed (theory §12), and at constant speeds points "
+            f"{shown} ({bad.size} in all) are not kept bounded with margin > {min_margin:g} "
+            f"(best margin {float(np.min(slack[mask])):.4g} field units/s at any constant "
+            "speeds); use --objective margin (independent, drivable with the limits) or drop "
+            "speed.max_accel / max_decel"
+        )
+        raise InfeasibleError(msg, tuple(int(i) for i in bad))
+
+
 def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: Any) -> Solution:
     from persimon.controllers._accel import accel_limited
     from persimon.controllers._synchronised import solve_synchronised
 
     if accel_limited(problem):
         problem = constant_speeds(problem)
+        _constant_speeds_can_stabilise(problem, float(kw.get("min_margin", 0.0)))
     zones = kw.pop("zones", None)
     min_gap = kw.pop("min_gap", None)
     laps = kw.pop("laps", None)

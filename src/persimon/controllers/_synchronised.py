@@ -225,9 +225,9 @@ def _minmax_search(
        greedy seed, certified. 2. *Multi-start over phases* on the :data:`LAP_FULL` best lap
        vectors: the other greedy seeds and :data:`PHASE_STARTS` spread phase vectors, each
        made conflict-free by the shortest-period LP and certified. 3. The minmax iteration
-       from the :data:`RUNS` best distinct start plans, then from the widest-margin plan of
-       the best lap vector. 4. Zone-order moves on the best. Every plan compared is certified
-       by exact simulation; the result is the lowest certified peak met.
+       from the :data:`RUNS` best distinct start plans. 4. Zone-order moves on the best.
+       Every plan compared is certified by exact simulation; the result is the lowest
+       certified peak met.
     """
     starts: list[tuple[float, int, Layout, Plan]] = []
     for i, m in enumerate(candidates):
@@ -242,7 +242,7 @@ def _minmax_search(
             starts.append((pk, i, layout, plan))
     if not starts:
         raise _no_plan(specs, candidates[0])
-    starts.sort(key=lambda s: (s[0], s[1]))
+    starts.sort(key=_rank)
     for _, i, layout, _ in list(starts[:LAP_FULL]):
         for k in range(1, seeds + PHASE_STARTS):
             if time.perf_counter() > deadline:
@@ -254,20 +254,20 @@ def _minmax_search(
                             "seed": k, "peak": pk})
             if plan is not None:
                 starts.append((pk, i, layout, plan))
-    starts.sort(key=lambda s: (s[0], s[1]))
+    starts.sort(key=_rank)
     best: tuple[SyncOutcome, Layout] | None = None
     tried: set[tuple[int, float]] = set()
     for pk, i, layout, plan in starts:
         if best is not None and (len(tried) >= RUNS or time.perf_counter() > deadline):
             break
         # Distinct starts only: seeds often agree (same lap vector, same certified peak).
-        tag = (i, round(pk, 9))
+        tag = (i, float(f"{pk:.9g}"))
         if tag in tried:
             continue
         tried.add(tag)
         history.append({"stage": "laps", "laps_per_period": list(layout.laps)})
         out = _minmax_run(problem, layout, phis, specs, plan, min_margin, history, deadline)
-        if out is not None and (best is None or out.peak < best[0].peak):
+        if out is not None and (best is None or out.peak < best[0].peak * (1 - PROGRESS)):
             best = (out, layout)
     if best is None:
         msg = (
@@ -276,16 +276,14 @@ def _minmax_search(
         )
         raise InfeasibleError(msg)
     layout = best[1]
-    if time.perf_counter() <= deadline:
-        # The widest-margin plan of the best lap vector: slower robots, other orders.
-        _, _, wide, _, _ = margin_plan(problem, layout, phis, specs,
-                                       seed_plan(layout, specs, 0))
-        if wide is not None:
-            out = _minmax_run(problem, layout, phis, specs, wide, min_margin, history, deadline)
-            if out is not None and out.peak < best[0].peak:
-                best = (out, layout)
     return _swap_moves(problem, layout, phis, specs, best[0], min_margin, history,
                        deadline), layout
+
+
+def _rank(start: tuple[float, int, Layout, Plan]) -> tuple[float, int]:
+    """Certified peak to 9 significant digits (ties are rounding), then the lap vector's rank
+    (fewer laps, fewer rows)."""
+    return float(f"{start[0]:.9g}"), start[1]
 
 
 def _fast_start(

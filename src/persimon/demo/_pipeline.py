@@ -73,6 +73,8 @@ class DemoResult:
         Its supervised exact run from its own start positions.
     stops_synchronised : dict of str to tuple of Stop
         The supervisor's waits in that run (none for a conflict-free plan).
+    synchronised_note : str
+        Why there is no synchronised column, if it was asked for and none was certified.
     """
 
     out_dir: Path
@@ -87,6 +89,7 @@ class DemoResult:
     synchronised: Any = None
     sim_synchronised: Any = None
     stops_synchronised: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    synchronised_note: str = ""
 
     @property
     def margin_optimal(self) -> float:
@@ -170,6 +173,8 @@ class DemoResult:
             pad = ("", "")
         for row in self.summary_rows():
             t.add_row(*row)
+        if self.synchronised_note:
+            t.caption = self.synchronised_note
         t.add_section()
         for role, path in self.files.items():
             t.add_row(f"wrote {role}", str(path), *pad)
@@ -210,14 +215,50 @@ def constant_max_speed_profiles(scenario: Any) -> list[Any]:
     return [SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in scenario.robots]
 
 
+def _synchronised_column(
+    scenario: Any, zones: Any, duration: float, time_limit: float, min_margin: float,
+    out: Path, files: dict[str, Path],
+) -> tuple[Any, Any, dict[str, tuple[Any, ...]], str]:
+    """The synchronised minmax plan, run under the supervisor from its own starts."""
+    from persimon.avoidance import supervise
+    from persimon.controllers import Status, solve, with_solution_starts, write_solution
+    from persimon.sim import simulate, write_simulation
+
+    sync = solve(scenario, "minmax", schedule="synchronised", time_limit=time_limit,
+                 min_margin=min_margin)
+    if sync.status is not Status.OPTIMAL:
+        # No certified synchronised plan (e.g. acceleration limits where constant speeds
+        # cannot stabilise): the column says why instead of showing numbers of no motion.
+        return None, None, {}, f"synchronised: not available ({sync.message})"
+    files["solution (synchronised)"] = Path(
+        write_solution(sync, out / "solution_synchronised.json")
+    )
+    moved = with_solution_starts(scenario, sync)
+    # The motion the robots drive (with acceleration limits: one constant speed each, which
+    # is its own drivable motion).
+    driven = {r.name: r.motion if r.limited else r.profile for r in sync.robots}
+    motion: Any = sync
+    stops: dict[str, tuple[Any, ...]] = {}
+    if zones:
+        run = supervise(moved, driven, duration, zones=zones)
+        motion, stops = run.trajectories, dict(run.stops)
+    sim = simulate(moved, motion, duration, samples=600)
+    files["simulation (synchronised)"] = write_simulation(
+        out / "simulation_synchronised.json", sim,
+        robot_extra=_robot_extra(moved, sim, stops),
+    )
+    return sync, sim, stops, ""
+
+
 def run_demo(
     out_dir: str | os.PathLike[str] = "persimon-demo",
     *,
     quick: bool = False,
     progress: bool = True,
     laps: float = 8.0,
-    synchronised: bool = False,
+    synchronised: bool = True,
     synchronised_time_limit: float = 60.0,
+    synchronised_margin_share: float = 0.25,
 ) -> DemoResult:
     """Run the whole demo and write every output into ``out_dir``.
 
@@ -242,9 +283,13 @@ def run_demo(
     synchronised : bool
         Also plan the synchronised minmax schedule (one common period, planned phases,
         conflict-free zones; theory §12), run it under the supervisor from its own start
-        positions for the same time, and add it as a third column of the summary.
+        positions for the same time, and add it as a third column of the summary and the
+        report. Without a certified plan the column says why (``synchronised_note``).
     synchronised_time_limit : float
         Search time limit of that plan (s).
+    synchronised_margin_share : float
+        The synchronised plan keeps at least this share of the optimal stability margin
+        (``--min-margin``): the lowest peak that still tolerates a production error.
 
     Returns
     -------
@@ -352,8 +397,20 @@ def run_demo(
     )
     lap("simulate")
 
+    sync = sim_sync = None
+    stops_sync: dict[str, tuple[Any, ...]] = {}
+    note = ""
+    if synchronised:
+        keep = max(float(synchronised_margin_share) * float(solution.stability_margin), 0.0)
+        sync, sim_sync, stops_sync, note = _synchronised_column(
+            scenario, zones, duration, synchronised_time_limit, keep, out, files)
+        lap("synchronised")
+
     dpi = 70 if quick else 90
     sims = {"optimal speeds": sim_opt, "constant max speed": sim_const}
+    if sim_sync is not None:
+        # Third in the simulation table (its waits and peak); the figures show the first two.
+        sims["synchronised"] = sim_sync
     figures = standard_figures(scenario, solution, sims, zones=zones)
     # Render each figure once: the same PNG goes to its file and into the report.
     pngs = {key: (caption, figure_to_png(f, dpi=dpi)) for key, (caption, f) in figures.items()}
@@ -385,36 +442,10 @@ def run_demo(
         frame_times=frames.times,
         fps=frames.fps,
         title="persimon demo report",
+        synchronised=sync,
     )
     lap("report")
-    sync = sim_sync = None
-    stops_sync: dict[str, tuple[Any, ...]] = {}
-    if synchronised:
-        from persimon.controllers import with_solution_starts
-
-        sync = solve(scenario, "minmax", schedule="synchronised",
-                     time_limit=synchronised_time_limit)
-        if sync.status is not Status.OPTIMAL:
-            msg = (
-                f"the demo's synchronised plan ended with status {sync.status.value} "
-                f"({sync.message}); expected a certified plan"
-            )
-            raise SolverError(msg)
-        files["solution (synchronised)"] = Path(
-            write_solution(sync, out / "solution_synchronised.json")
-        )
-        moved = with_solution_starts(scenario, sync)
-        sprof = {r.name: r.profile for r in sync.robots}
-        motion_sync: Any = sync
-        if zones:
-            run_sync = supervise(moved, sprof, duration, zones=zones)
-            motion_sync, stops_sync = run_sync.trajectories, dict(run_sync.stops)
-        sim_sync = simulate(moved, motion_sync, duration, samples=600)
-        files["simulation (synchronised)"] = write_simulation(
-            out / "simulation_synchronised.json", sim_sync
-        )
-        lap("synchronised")
     return DemoResult(
         out, scenario, solution, sim_opt, sim_const, stops_opt, stops_const, files, seconds,
-        sync, sim_sync, stops_sync,
+        sync, sim_sync, stops_sync, note,
     )

@@ -106,7 +106,7 @@ def _scenario_section(scenario: Any) -> str:
     return f'<section id="scenario"><h2>Scenario</h2>{facts}{robots}</section>'
 
 
-def _solution_section(solution: Any, cs: Any) -> str:
+def _solution_section(solution: Any, cs: Any, sync: Any = None) -> str:
     from persimon.report._runs import planned_waiting
 
     status = getattr(solution, "status", None)
@@ -128,7 +128,8 @@ def _solution_section(solution: Any, cs: Any) -> str:
             "its own",
         ])
     pmf = getattr(solution, "predicted_max_field", None)
-    if pmf is not None or (cs is not None and cs.predicted_max_field is not None):
+    if (pmf is not None or (cs is not None and cs.predicted_max_field is not None)
+            or sync is not None):
         summary_rows.append(
             [
                 "predicted peak field",
@@ -141,7 +142,23 @@ def _solution_section(solution: Any, cs: Any) -> str:
     summary_rows.append(
         ["slack range (field units/s)", f"{_num(slack.min())}..{_num(slack.max())}", ""]
     )
-    summary = _table(["", "optimal", "constant max speed"], summary_rows, html_id="solution-table")
+    head = ["", "optimal", "constant max speed"]
+    if sync is not None:
+        # The synchronised plan (theory §12): its own objective, status and certified peak.
+        head.append("synchronised")
+        ss = np.asarray(sync.slack, dtype=np.float64)
+        third = [
+            getattr(sync, "objective", "minmax"),
+            str(getattr(sync.status, "value", sync.status)),
+            _num(sync.stability_margin),
+            *(["none (conflict-free)"] if waiting else []),
+            _num(getattr(sync, "predicted_max_field", None)),
+            str(len(np.asarray(sync.binding).ravel())),
+            f"{_num(ss.min())}..{_num(ss.max())}",
+        ]
+        summary_rows = [[*row, x] for row, x in zip(summary_rows, third, strict=True)]
+        summary_rows.append(["common period (s)", "", "", _num(sync.period)])
+    summary = _table(head, summary_rows, html_id="solution-table")
     rows = []
     for r, rob in enumerate(solution.robots):
         prof = rob.profile
@@ -156,6 +173,9 @@ def _solution_section(solution: Any, cs: Any) -> str:
                 str(len(prof.speed)),
             ]
         )
+        if sync is not None:
+            sr = sync.robots[r]
+            rows[-1].append(f"{_num(sr.period)} ({sr.laps_per_period} per {_num(sync.period)} s)")
     robots = _table(
         [
             "robot",
@@ -164,6 +184,7 @@ def _solution_section(solution: Any, cs: Any) -> str:
             "min speed (m/s)",
             "max speed (m/s)",
             "cells",
+            *(["synchronised period (s)"] if sync is not None else []),
         ],
         rows,
         html_id="periods-table",
@@ -290,6 +311,7 @@ def render_report(
     fps: float = 10.0,
     title: str = "persimon report",
     subtitle: str = "",
+    synchronised: Any = None,
 ) -> str:
     """The report as one HTML string (see :func:`write_report` for the parameters)."""
     if len(solution.robots) != len(scenario.robots):
@@ -300,6 +322,12 @@ def render_report(
         raise InputError(msg)
     if len(frame_times) and len(frame_times) != len(frames):
         msg = f"frame_times must have one time per frame, {len(frames)} (got {len(frame_times)})"
+        raise InputError(msg)
+    if synchronised is not None and len(synchronised.robots) != len(scenario.robots):
+        msg = (
+            f"the synchronised solution has {len(synchronised.robots)} robots but the scenario "
+            f"has {len(scenario.robots)}; pass the solution of the same scenario"
+        )
         raise InputError(msg)
     sims = dict(simulations or {})
     figs = _as_figures(figures)
@@ -313,6 +341,8 @@ def render_report(
         "margin": {
             "optimal": float(solution.stability_margin),
             "constant": None if cs is None else float(cs.stability_margin),
+            "synchronised": (None if synchronised is None
+                             else float(synchronised.stability_margin)),
             "unit": MARGIN_UNIT,
         },
         "periods": {r.name: float(r.period) for r in solution.robots},
@@ -328,7 +358,7 @@ def render_report(
         s
         for s in (
             _scenario_section(scenario),
-            _solution_section(solution, cs),
+            _solution_section(solution, cs, synchronised),
             _simulation_section(scenario, sims, [r.profile for r in solution.robots]),
             _figures_section(figs),
             _animation_section(frames),
@@ -368,6 +398,7 @@ def write_report(
     fps: float = 10.0,
     title: str = "persimon report",
     subtitle: str = "",
+    synchronised: Any = None,
 ) -> Path:
     """Write the self-contained HTML report atomically.
 
@@ -391,6 +422,11 @@ def write_report(
     fps : float
         Playback rate of the player.
     title, subtitle : str
+    synchronised : Solution, optional
+        A synchronised plan of the same scenario (theory §12), shown as a third column
+        "synchronised" beside the optimal and the constant-speed figures (its margin,
+        certified peak, common period and laps per period); its run goes into
+        ``simulations`` like any other, so its waits and peak are in the simulation table.
 
     Returns
     -------
@@ -407,6 +443,7 @@ def write_report(
         fps=fps,
         title=title,
         subtitle=subtitle,
+        synchronised=synchronised,
     )
 
     def write(tmp: Path) -> None:

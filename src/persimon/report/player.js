@@ -28,6 +28,9 @@
     if (m.constant !== null && m.constant !== undefined) {
       bars.push({label: "constant max speed", v: m.constant, color: "#d62728"});
     }
+    if (m.synchronised !== null && m.synchronised !== undefined) {
+      bars.push({label: "synchronised", v: m.synchronised, color: "#2ca02c"});
+    }
     // Columns: bar label | value label | bars (zero in the middle if any bar is negative) |
     // value label, so no text overlaps a bar whatever the signs.
     var W = 560, rowH = 34, labelW = 150, valueW = 60, H = rowH * bars.length + 26;
