@@ -135,7 +135,10 @@ def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: An
             gap = gaps_of(source)
         if laps is None:
             laps = [getattr(r, "laps_per_period", None) for r in source.robots]
+        from persimon.avoidance import braking_of
+
         kw.setdefault("brake", brake_distances(source))
+        kw.setdefault("braking", braking_of(source))
     return solve_synchronised(problem, objective, zones=zones or (), gap=gap, laps=laps, **kw)
 
 

@@ -134,11 +134,13 @@ def solve_synchronised(
     seeds: int = 4,
     time_limit: float = 120.0,
     brake: Mapping[str, float] | None = None,
+    braking: Any = None,
 ) -> Solution:
     """Synchronised plan for ``objective`` ("minmax" or "margin"), certified (theory §12).
 
     ``brake`` (m per robot name): the longest braking distance before a stop point, where
-    stop-and-go asks for a zone (:func:`zone_specs`).
+    stop-and-go asks for a zone (:func:`zone_specs`); ``braking``: the limits the final
+    supervised check uses (``persimon.avoidance.braking_of``; None: instant stops).
 
     ``time_limit`` (s) bounds the search: once it has passed, no further start plan, lap
     vector or LP step is begun (the first start plan is always carried through one LP step),
@@ -162,7 +164,7 @@ def solve_synchronised(
     else:
         best = _margin_search(problem, bases, phis, specs, candidates[:LAP_CANDIDATES], seeds,
                               history, deadline)
-    stops = _supervised_stops(problem, best[0], zones)
+    stops = _supervised_stops(problem, best[0], zones, braking)
     return _solution(problem, objective, best[1], best[0], specs, min_margin, constant, history,
                      time.perf_counter() - t0, stops)
 
@@ -360,19 +362,21 @@ def _swap_moves(
     return best
 
 
-def _supervised_stops(problem: ControlProblem, out: SyncOutcome, zones: Sequence[Any]
-                      ) -> dict[str, float]:
+def _supervised_stops(problem: ControlProblem, out: SyncOutcome, zones: Sequence[Any],
+                      braking: Any = None) -> dict[str, float]:
     """Stop time (s) per robot when the stop-and-go supervisor runs the plan for 2 periods.
 
-    An independent check of the zone rows: a conflict-free plan is never stopped.
+    An independent check of the zone rows: a conflict-free plan is never stopped. With
+    ``braking`` (:func:`persimon.avoidance.braking_of`) the supervisor asks at the braking
+    point, as ``supervise`` and the runtime do.
     """
     if not zones:
         return {r.name: 0.0 for r in problem.robots}
     from persimon.avoidance import Supervisor
 
     names = [r.name for r in problem.robots]
-    run = Supervisor(zones).run(names, list(out.profiles), [float(s) for s in out.starts],
-                                2.0 * out.plan.period)
+    run = Supervisor(zones, braking=braking).run(
+        names, list(out.profiles), [float(s) for s in out.starts], 2.0 * out.plan.period)
     return {n: run.stop_time(n) for n in names}
 
 
