@@ -224,12 +224,14 @@ def test_scenario_laps_per_period_and_time_limit() -> None:
     assert sol.stats["supervised_stop_seconds"] == {"a": 0.0, "b": 0.0}
 
 
-def test_acceleration_limits_give_one_constant_speed_per_robot() -> None:
+def test_acceleration_limits_drive_the_cells_with_their_ramps() -> None:
     # Ring L = 10 m, one point covered on [2, 3], p = 0.2, c = 2, v in [0.25, 1], accel
-    # limits 0.5 m/s². Constant speed v for both robots, half a period T = 10/v apart: each
-    # covering lasts 1/v s, the gaps 4/v s; the field rises by p·4/v = 0.8/v and the next
-    # covering removes up to (c − p)/v = 1.8/v, so the peak is 0.8/v, lowest at v = 1: 0.8.
-    # (Robot b twice per period instead needs T in [20, 40]: gaps of about 16/3 s, worse.)
+    # limits 0.5 m/s². Bounds, hand-derived: (i) without limits two robots half a period
+    # apart reach 0.5 at best (test above); the drivable motion lies below those cells, so a
+    # drivable plan cannot cover more per second of period: >= 0.5. (ii) One constant speed
+    # v for both, half a period T = 10/v apart, needs no ramp: each covering lasts 1/v s, the
+    # gaps 4/v s, the field rises by p·4/v = 0.8/v and the next covering removes up to
+    # (c − p)/v = 1.8/v, so 0.8/v, best 0.8 at v = 1. The plan must beat that constant plan.
     a = arcs(10.0, [[(2.0, 3.0)]])
     lim = {"max_accel": np.array([0.5]), "max_decel": np.array([0.5])}
     pb = problem(0.2, [robot("a", a, 2.0, 0.25, 1.0, **lim),
@@ -237,14 +239,13 @@ def test_acceleration_limits_give_one_constant_speed_per_robot() -> None:
     sol = solve(pb, "minmax")
     assert sol.status is Status.OPTIMAL, sol.message
     assert sol.schedule == "synchronised"
-    assert sol.predicted_max_field == pytest.approx(0.8, rel=1e-7)
-    assert sol.period == pytest.approx(10.0, rel=1e-7)
+    assert 0.5 - 1e-9 <= sol.predicted_max_field < 0.8
+    assert "drivable with the acceleration limits" in sol.message
     for r in sol.robots:
-        assert r.limited  # the limits travel with the plan
-        assert np.ptp(r.profile.speed) == 0.0  # one speed along the whole loop
-        assert r.motion.peak_accel == 0.0
-        assert r.motion.peak_decel == 0.0
-    assert "constant speed" in sol.message
+        assert r.limited  # the limits travel with the plan: tools drive r.motion
+        assert 0.0 < r.motion.peak_accel <= 0.5 + 1e-12  # real ramps, within the limit
+        assert r.motion.peak_decel <= 0.5 + 1e-12
+        assert r.laps_per_period * r.motion.period == pytest.approx(sol.period, rel=1e-9)
 
 
 def test_acceleration_limits_on_a_crossing_layout_drive_without_a_stop() -> None:

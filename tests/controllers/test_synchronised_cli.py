@@ -55,8 +55,8 @@ def test_acceleration_limits_where_no_constant_speeds_stabilise_exit_3(tmp_path:
     # covered over about two footprint radii, 1.2 m, so at ANY constant speed for about
     # 1.2/12.57 = 9.5 % of the time, removing c · 0.095 = 0.19 < p = 0.5 per second:
     # unbounded. (Slowing to v_min = 0.2 over it covers 6/(6 + 11.4) = 34 % of the time,
-    # 0.69 > 0.5, so cell speeds would do.) With acceleration limits the synchronised plan
-    # is constant-speed, so it must refuse, exit 3, naming why.
+    # 0.69 > 0.5, so cell speeds could, but only by braking hard: the drivable version of
+    # the cell plan loses it.) Where neither works the refusal says both, exit 3.
     from persimon.scenario import scenario_from_dict, scenario_to_dict
 
     doc = scenario_to_dict(two_loops())
@@ -67,6 +67,7 @@ def test_acceleration_limits_where_no_constant_speeds_stabilise_exit_3(tmp_path:
     out = tmp_path / "sol.json"
     res = CliRunner().invoke(app, ["solve", str(scen), "-o", str(out), "--objective", "minmax"])
     assert res.exit_code == 3, res.output
-    assert "keeps every robot at one constant speed" in res.output
+    assert "could not be driven conflict-free" in res.output
+    assert "at one constant speed per robot" in res.output
     assert "use --objective margin" in res.output
     assert not out.exists()

@@ -37,20 +37,39 @@ def test_synchronised_column_is_conflict_free_with_its_certified_peak(tmp_path: 
     assert "<tr><td>synchronised</td>" in html
 
 
-def test_without_a_certified_plan_the_column_says_why(tmp_path: Path) -> None:
-    # Acceleration limits on the demo: a synchronised plan is then constant-speed, and at
-    # constant speeds the demo's hot spots are not kept bounded (margin -0.107 at any speed).
+def test_with_acceleration_limits_the_column_is_drivable(tmp_path: Path) -> None:
+    # Engineer R's demo: max_accel = max_decel = 0.5 m/s² on every robot. The column's plan
+    # carries the limits, its supervised run (ramps driven) never stops, and the exact
+    # simulation of that run reaches the certified peak.
     from persimon.demo._pipeline import _synchronised_column, demo_scenario
     from persimon.scenario import scenario_from_dict, scenario_to_dict
 
     doc = scenario_to_dict(demo_scenario())
     for r in doc["robots"]:
         r["speed"] |= {"max_accel": 0.5, "max_decel": 0.5}
+    sc = scenario_from_dict(doc)
+    from persimon.avoidance import find_zones
+
     files: dict[str, Path] = {}
-    sync, sim, stops, note = _synchronised_column(scenario_from_dict(doc), (), 10.0, 5.0, 0.0,
+    sync, sim, stops, note = _synchronised_column(sc, find_zones(sc), 200.0, 30.0, 0.0,
+                                                  tmp_path, files)
+    assert note == ""
+    assert sync is not None
+    assert all(r.limited for r in sync.robots)
+    assert sum(len(w) for w in stops.values()) == 0
+    assert sim.duration >= 2 * sync.period
+    assert sim.peak_field == pytest.approx(sync.predicted_max_field, rel=1e-3)
+
+
+def test_without_a_certified_plan_the_column_says_why(tmp_path: Path) -> None:
+    # A margin floor above the best margin (0.0988, the margin LP's optimum): no plan.
+    from persimon.demo._pipeline import _synchronised_column, demo_scenario
+
+    files: dict[str, Path] = {}
+    sync, sim, stops, note = _synchronised_column(demo_scenario(), (), 10.0, 5.0, 0.2,
                                                   tmp_path, files)
     assert sync is None
     assert sim is None
     assert stops == {}
-    assert note.startswith("synchronised: not available (with acceleration limits")
+    assert note.startswith("synchronised: not available (no synchronised plan keeps")
     assert files == {}

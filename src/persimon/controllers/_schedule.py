@@ -81,7 +81,7 @@ def brake_distances(scenario: Any) -> dict[str, float]:
 def constant_speeds(problem: ControlProblem) -> ControlProblem:
     """``problem`` with one slowness cell per robot: one constant speed along the whole loop.
 
-    With acceleration limits a synchronised plan keeps every robot at one constant speed: a
+    The fallback under acceleration limits when the cell plan cannot be made drivable: a
     periodic motion at constant speed needs no acceleration at all, so the cell profile *is*
     the drivable motion under any limits and every event time stays linear (theory §12).
     """
@@ -105,8 +105,8 @@ def _constant_speeds_can_stabilise(problem: ControlProblem, min_margin: float) -
     if bad.size:
         shown = ", ".join(str(int(i)) for i in bad[:5]) + (" ..." if bad.size > 5 else "")
         msg = (
-            "with acceleration limits a synchronised plan keeps every robot at one constant "
-            "speed (theory §12), and at constant speeds points "
+            "with acceleration limits the synchronised cell plan could not be driven "
+            "conflict-free, and at one constant speed per robot (theory §12) points "
             f"{shown} ({bad.size} in all) are not kept bounded with margin > {min_margin:g} "
             f"(best margin {float(np.min(slack[mask])):.4g} field units/s at any constant "
             "speeds); use --objective margin (independent, drivable with the limits) or drop "
@@ -116,12 +116,8 @@ def _constant_speeds_can_stabilise(problem: ControlProblem, min_margin: float) -
 
 
 def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: Any) -> Solution:
-    from persimon.controllers._accel import accel_limited
-    from persimon.controllers._synchronised import solve_synchronised
+    from persimon.controllers._synchronised import NotDrivableError, solve_synchronised
 
-    if accel_limited(problem):
-        problem = constant_speeds(problem)
-        _constant_speeds_can_stabilise(problem, float(kw.get("min_margin", 0.0)))
     zones = kw.pop("zones", None)
     min_gap = kw.pop("min_gap", None)
     laps = kw.pop("laps", None)
@@ -139,7 +135,16 @@ def _synchronised(source: Any, problem: ControlProblem, objective: str, **kw: An
 
         kw.setdefault("brake", brake_distances(source))
         kw.setdefault("braking", braking_of(source))
-    return solve_synchronised(problem, objective, zones=zones or (), gap=gap, laps=laps, **kw)
+    try:
+        return solve_synchronised(problem, objective, zones=zones or (), gap=gap, laps=laps,
+                                  **kw)
+    except NotDrivableError:
+        # Acceleration limits and the cell plan could not be driven conflict-free: one
+        # constant speed per robot needs no acceleration at all (theory §12).
+        fixed = constant_speeds(problem)
+        _constant_speeds_can_stabilise(fixed, float(kw.get("min_margin", 0.0)))
+        return solve_synchronised(fixed, objective, zones=zones or (), gap=gap, laps=laps,
+                                  **kw)
 
 
 _TABLE: dict[str, Callable[..., Solution]] = {"synchronised": _synchronised}

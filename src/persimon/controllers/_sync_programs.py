@@ -17,10 +17,11 @@ from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._sync_lp import Layout, OrderState, Plan, ZoneSpec, build_rows
 from persimon.controllers._verify import counted_points
-from persimon.motion import SpeedProfile, Trajectory
+from persimon.motion import DrivableProfile, SpeedProfile, Trajectory
 
 __all__ = [
     "certify",
+    "certify_motions",
     "fast_plan",
     "full_speed",
     "margin_plan",
@@ -42,13 +43,7 @@ def _profiles(layout: Layout, plan: Plan) -> tuple[SpeedProfile, ...]:
 def certify(
     problem: ControlProblem, layout: Layout, plan: Plan
 ) -> tuple[tuple[SpeedProfile, ...], FloatArray, float]:
-    """Profiles, start arc lengths (m) and the exact steady-state peak of ``plan``.
-
-    One period from ``Z = 0`` reaches the periodic state (windows longer than ``T`` never win,
-    theory §12), so the peak over the following period, simulated exactly, is the peak.
-    """
-    from persimon.sim._events import integrate
-
+    """Profiles, start arc lengths (m) and the exact steady-state peak of ``plan``."""
     profiles = _profiles(layout, plan)
     T = plan.period
     starts = np.array(
@@ -57,8 +52,20 @@ def certify(
             for pr, th in zip(profiles, plan.thetas, strict=True)
         ]
     )
-    trajs = [Trajectory.from_profile(pr, s0, 2.0 * T) for pr, s0 in zip(profiles, starts,
-                                                                       strict=True)]
+    return profiles, starts, certify_motions(problem, profiles, starts, T)
+
+
+def certify_motions(problem: ControlProblem, motions: Sequence[SpeedProfile | DrivableProfile],
+                    starts: FloatArray, T: float) -> float:
+    """Exact steady-state peak (counted points) of ``motions`` from ``starts`` on period ``T``.
+
+    One period from ``Z = 0`` reaches the periodic state (windows longer than ``T`` never win,
+    theory §12), so the peak over the following period, simulated exactly, is the peak.
+    """
+    from persimon.sim._events import integrate
+
+    trajs = [Trajectory.from_profile(pr, float(s0), 2.0 * T)
+             for pr, s0 in zip(motions, starts, strict=True)]
     arcs = [r.arcs for r in problem.robots]
     c = np.stack([r.consumption for r in problem.robots])
     N = problem.n_points
@@ -68,8 +75,7 @@ def certify(
     two = integrate(arcs, c, p.copy(), trajs, T, 2.0 * T, one.final, np.array([T, 2.0 * T]),
                     chunk_duration=T)
     mask = counted_points(problem)
-    peak = float(np.max(two.peak[mask], initial=0.0))
-    return profiles, starts, peak
+    return float(np.max(two.peak[mask], initial=0.0))
 
 
 def seed_plan(layout: Layout, zones: Sequence[ZoneSpec], k: int) -> Plan:

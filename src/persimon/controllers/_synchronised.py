@@ -24,6 +24,7 @@ from persimon.controllers._highs import Status
 from persimon.controllers._laps import lap_candidates
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
+from persimon.controllers._sync_drivable import make_drivable
 from persimon.controllers._sync_lp import Layout, OrderState, Plan, ZoneSpec
 from persimon.controllers._sync_programs import (
     certify,
@@ -36,9 +37,9 @@ from persimon.controllers._sync_programs import (
 )
 from persimon.controllers._verify import counted_points, point_slack
 from persimon.errors import InfeasibleError, InputError
-from persimon.motion import SpeedProfile
+from persimon.motion import DrivableProfile, SpeedProfile
 
-__all__ = ["SyncOutcome", "certify", "solve_synchronised", "zone_specs"]
+__all__ = ["NotDrivableError", "SyncOutcome", "certify", "solve_synchronised", "zone_specs"]
 
 FloatArray = NDArray[np.float64]
 
@@ -56,6 +57,8 @@ PHASE_STARTS = 8
 RUNS = 3
 #: Largest number of zone-order moves tried per lap vector.
 MAX_SWAPS = 8
+#: Plans made drivable under acceleration limits, each with a wider zone gap than the last.
+DRIVABLE_ATTEMPTS = 3
 #: Largest number of LP solves of one minmax run.
 MAX_LPS = 30
 
@@ -114,7 +117,7 @@ class SyncOutcome:
     """A certified synchronised plan."""
 
     plan: Plan
-    profiles: tuple[SpeedProfile, ...]
+    profiles: tuple[SpeedProfile | DrivableProfile, ...]
     starts: FloatArray
     peak: float
     lp_value: float
@@ -156,17 +159,69 @@ def solve_synchronised(
     candidates = lap_candidates(problem, laps, LAP_SCREEN)
     bases = tuple(build_basis(r) for r in problem.robots)
     phis = [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
-    specs = zone_specs(problem, zones, gap, brake)
     history: list[dict[str, Any]] = []
-    if objective == "minmax":
-        best = _minmax_search(problem, bases, phis, specs, candidates, min_margin, seeds,
-                              history, deadline)
+    limited = accel_limited(problem)
+    extra = 0.0
+    floor = min_margin
+    for attempt in range(DRIVABLE_ATTEMPTS if limited else 1):
+        specs = zone_specs(problem, zones, _widened(gap, extra), brake)
+        try:
+            if objective == "minmax":
+                best = _minmax_search(problem, bases, phis, specs, candidates, floor, seeds,
+                                      history, deadline)
+            else:
+                best = _margin_search(problem, bases, phis, specs, candidates[:LAP_CANDIDATES],
+                                      seeds, history, deadline)
+        except InfeasibleError as e:
+            if attempt == 0:
+                raise
+            # The wider gap or higher margin floor a drivable plan needed does not fit.
+            raise NotDrivableError(str(e)) from e
+        if not limited or all(b.size == 1 for b in bases):
+            break
+        # Acceleration limits: drive the cells with their ramps on one common period and
+        # check the result from scratch (_sync_drivable); a shifted zone passage widens the
+        # gap by twice the largest shift and plans again.
+        dp = make_drivable(problem, best[1], best[0].plan, specs)
+        if dp is None:
+            history.append({"stage": "drivable", "attempt": attempt, "status": "no period"})
+            raise NotDrivableError("no common period for the drivable motions")
+        out = SyncOutcome(dp.plan, dp.motions, dp.starts, dp.peak, dp.peak)
+        stops = _supervised_stops(problem, out, zones, braking)
+        mask = counted_points(problem)
+        slack = point_slack(problem, list(dp.motions))
+        margin = float(np.min(slack[mask])) if mask.any() else math.inf
+        history.append({"stage": "drivable", "attempt": attempt, "gap_added": extra,
+                        "margin_floor": floor, "peak": dp.peak, "drift": dp.drift,
+                        "margin": margin, "stop_seconds": float(sum(stops.values()))})
+        # The peak certificate needs a net loss per period at every point (margin >= 0).
+        short = (min_margin if objective == "minmax" else 0.0) - margin
+        tol = verify_tol(problem, 1.0)
+        if short <= tol and not any(v > 0 for v in stops.values()):
+            return _solution(problem, objective, best[1], out, specs, min_margin, constant,
+                             history, time.perf_counter() - t0, stops, "drivable")
+        if short > tol:
+            floor += 2.0 * short
+        if any(v > 0 for v in stops.values()):
+            extra += 2.0 * dp.drift + 1e-3 * dp.plan.period
     else:
-        best = _margin_search(problem, bases, phis, specs, candidates[:LAP_CANDIDATES], seeds,
-                              history, deadline)
+        raise NotDrivableError("the drivable motions still meet in a zone")
     stops = _supervised_stops(problem, best[0], zones, braking)
     return _solution(problem, objective, best[1], best[0], specs, min_margin, constant, history,
-                     time.perf_counter() - t0, stops)
+                     time.perf_counter() - t0, stops, "constant" if limited else "")
+
+
+class NotDrivableError(InfeasibleError):
+    """The cell plan could not be made drivable (``_schedule`` then tries constant speeds)."""
+
+
+def _widened(gap: float | Mapping[tuple[str, str], float], extra: float
+             ) -> float | Mapping[tuple[str, str], float]:
+    if not extra:
+        return gap
+    if isinstance(gap, Mapping):
+        return {k: float(v) + extra for k, v in gap.items()}
+    return float(gap) + extra
 
 
 def _no_plan(specs: Sequence[ZoneSpec], laps: Sequence[int]) -> InfeasibleError:
@@ -216,6 +271,13 @@ def _margin_search(
     return best
 
 
+def _margin_msg(min_margin: float) -> str:
+    return (
+        f"no synchronised plan keeps the stability margin >= {min_margin:g} field units/s "
+        "(--min-margin) with conflict-free zones; lower --min-margin"
+    )
+
+
 def _minmax_search(
     problem: ControlProblem, bases: Sequence[Any], phis: Sequence[sps.csr_array],
     specs: Sequence[ZoneSpec], candidates: Sequence[tuple[int, ...]], min_margin: float,
@@ -243,6 +305,11 @@ def _minmax_search(
         if plan is not None:
             starts.append((pk, i, layout, plan))
     if not starts:
+        layout = Layout.of(bases, candidates[0])
+        alone, _ = _fast_start(problem, layout, phis, (), seed_plan(layout, (), 0), min_margin)
+        if alone is None:
+            # Not the zones: the coverage rows alone (margin >= min_margin) cannot be met.
+            raise InfeasibleError(_margin_msg(min_margin))
         raise _no_plan(specs, candidates[0])
     starts.sort(key=_rank)
     for _, i, layout, _ in list(starts[:LAP_FULL]):
@@ -272,11 +339,7 @@ def _minmax_search(
         if out is not None and (best is None or out.peak < best[0].peak * (1 - PROGRESS)):
             best = (out, layout)
     if best is None:
-        msg = (
-            f"no synchronised plan keeps the stability margin >= {min_margin:g} field "
-            "units/s (--min-margin) with conflict-free zones; lower --min-margin"
-        )
-        raise InfeasibleError(msg)
+        raise InfeasibleError(_margin_msg(min_margin))
     layout = best[1]
     return _swap_moves(problem, layout, phis, specs, best[0], min_margin, history,
                        deadline), layout
@@ -375,8 +438,9 @@ def _supervised_stops(problem: ControlProblem, out: SyncOutcome, zones: Sequence
     from persimon.avoidance import Supervisor
 
     names = [r.name for r in problem.robots]
+    motions: list[Any] = list(out.profiles)  # cell profiles or drivable motions
     run = Supervisor(zones, braking=braking).run(
-        names, list(out.profiles), [float(s) for s in out.starts], 2.0 * out.plan.period)
+        names, motions, [float(s) for s in out.starts], 2.0 * out.plan.period)
     return {n: run.stop_time(n) for n in names}
 
 
@@ -426,6 +490,7 @@ def _solution(
     problem: ControlProblem, objective: str, layout: Layout, out: SyncOutcome,
     specs: Sequence[ZoneSpec], min_margin: float, constant: ConstantSpeedComparison | None,
     history: list[dict[str, Any]], seconds: float, stops: dict[str, float],
+    ramps: str = "",
 ) -> Solution:
     slack = point_slack(problem, list(out.profiles))
     mask = counted_points(problem)
@@ -440,8 +505,8 @@ def _solution(
         coef, knots = (None, None) if b.is_cells else (a, b.knots)
         # With limits (one constant speed per robot, _schedule.constant_speeds) the drivable
         # motion is the cell profile itself; the limits go with it so tools drive it so.
-        acc, dec = (cell_limits(r, prof.breakpoints) if r.max_accel is not None
-                    or r.max_decel is not None else (None, None))
+        acc, dec = (cell_limits(r, prof.breakpoints) if not isinstance(prof, DrivableProfile)
+                    and (r.max_accel is not None or r.max_decel is not None) else (None, None))
         robots.append(RobotSolution(r.name, r.length, prof, prof.period, info, coef, knots,
                                     acc, dec, start=float(s0), laps_per_period=int(mr)))
     minmax = [h for h in history if h.get("stage") == "minmax" and "peak" in h]
@@ -459,7 +524,12 @@ def _solution(
         "time_limited": any(h.get("stage") == "time-limit" for h in history),
     }
     status, message = Status.OPTIMAL, "verified (synchronised: certified by exact simulation)"
-    if accel_limited(problem):
+    if ramps == "drivable":
+        stats["acceleration_limits"] = (
+            "cells driven with their ramps on one common period, re-certified (theory §12)")
+        message = ("verified (synchronised, drivable with the acceleration limits: certified "
+                   "by exact simulation of the motions with their ramps)")
+    if ramps == "constant":
         stats["acceleration_limits"] = "one constant speed per robot (no acceleration needed)"
         message = ("verified (synchronised, one constant speed per robot under the acceleration "
                    "limits: certified by exact simulation)")
