@@ -71,3 +71,27 @@ def test_acceleration_limits_where_no_constant_speeds_stabilise_exit_3(tmp_path:
     assert "at one constant speed per robot" in res.output
     assert "use --objective margin" in res.output
     assert not out.exists()
+
+
+def test_report_takes_the_synchronised_plan_as_a_third_column(tmp_path: Path) -> None:
+    scen = dump_scenario(two_loops(), tmp_path / "two.yaml")
+    indep, sync = tmp_path / "indep.json", tmp_path / "sync.json"
+    runner = CliRunner()
+    for out, extra in ((indep, []), (sync, ["--objective", "minmax"])):
+        res = runner.invoke(app, ["solve", str(scen), "-o", str(out), *extra])
+        assert res.exit_code == 0, res.output
+    html = tmp_path / "r.html"
+    res = runner.invoke(app, ["report", str(scen), "--solution", str(indep), "--synchronised",
+                              str(sync), "-o", str(html), "--no-progress"])
+    assert res.exit_code == 0, res.output
+    text = html.read_text(encoding="utf-8")
+    peak = json.loads(sync.read_text())["predicted_max_field"]
+    assert "<th>synchronised</th>" in text
+    assert f"<td>{peak:.4g}</td>" in text
+    # An independent plan is not a synchronised one: exit 2, nothing written.
+    html2 = tmp_path / "r2.html"
+    res = runner.invoke(app, ["report", str(scen), "--solution", str(indep), "--synchronised",
+                              str(indep), "-o", str(html2), "--no-progress"])
+    assert res.exit_code == 2
+    assert "expected a synchronised solution file" in res.output
+    assert not html2.exists()

@@ -45,9 +45,11 @@ def _check_frames(option: str, frames: int, dpi: float) -> None:
 
 
 def _check_inputs_outputs(
-    outputs: dict[str, Any], scenario: Path, solution: Path | None, simulations: list[Path]
+    outputs: dict[str, Any], scenario: Path, solution: Path | None, simulations: list[Path],
+    extra: dict[str, Any] | None = None,
 ) -> None:
-    inputs = {"scenario file": scenario, "--solution": solution, "--simulation": simulations}
+    inputs = {"scenario file": scenario, "--solution": solution, "--simulation": simulations,
+              **(extra or {})}
     check_inputs(inputs)
     check_outputs(outputs, inputs)
 
@@ -332,17 +334,35 @@ def report_command(
     progress: Annotated[
         bool, typer.Option("--progress/--no-progress", help="Progress bar on stderr.")
     ] = True,
+    synchronised: Annotated[
+        Path | None,
+        typer.Option("--synchronised", help="A synchronised solution file of the same "
+                     "scenario (solve --schedule synchronised): a third column."),
+    ] = None,
 ) -> None:
     """Write one self-contained HTML report (opens offline): scenario, solution table,
     figures and an animation player."""
     _check_output(output, (".html", ".htm"))
     sims_in = list(simulation or [])
     _check_frames("--frames", frames, 80.0)
-    _check_inputs_outputs({"--output": output}, scenario, solution, sims_in)
+    _check_inputs_outputs({"--output": output}, scenario, solution, sims_in,
+                          {"--synchronised": synchronised})
 
     from persimon.plotting import figure_to_png, render_frames
     from persimon.report import standard_figures, write_report
     sc, sol, sims = _load_inputs(scenario, solution, sims_in)
+    sync = None
+    if synchronised is not None:
+        from persimon.controllers import load_solution
+
+        sync = load_solution(synchronised, sc)
+        if sync.schedule != "synchronised":
+            msg = (
+                f"--synchronised {synchronised}: expected a synchronised solution file "
+                f'("schedule": "synchronised"), got {sync.schedule!r}; pass the output of '
+                "persimon solve --schedule synchronised"
+            )
+            raise InputError(msg)
     named = {}
     for p, s in zip(sims_in, sims, strict=True):
         key = p.stem
@@ -362,6 +382,7 @@ def report_command(
         fr = render_frames(sc, sims[0], n_frames=frames, progress=progress)
         pngs_frames, times = fr.pngs(), fr.times
     write_report(
-        output, sc, sol, named, figures=pngs, frames=pngs_frames, frame_times=times, title=title
+        output, sc, sol, named, figures=pngs, frames=pngs_frames, frame_times=times, title=title,
+        synchronised=sync,
     )
     typer.echo(f"wrote {output}")
