@@ -98,14 +98,7 @@ def test_laps_per_period_choice_and_refusal() -> None:
 LAYOUTS = {"two_loops": two_loops, "three_loops": three_loops, "eight_and_circle": eight_and_circle}
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(
-        strict=True,
-        reason="known shortfall: with the commit lead of braking stop-and-go in the zone gap "
-        "(gaps_of), the local search ends at 0.6903 with no stop, 1.4% above constant max "
-        "speed with 77 stops (0.6808)")) if n == "eight_and_circle" else n
-    for n in sorted(LAYOUTS)
-])
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
 def test_crossing_layouts_conflict_free_and_no_worse(name: str) -> None:
     from persimon.controllers._sync_compare import compare_schedules
 
@@ -121,6 +114,60 @@ def test_crossing_layouts_conflict_free_and_no_worse(name: str) -> None:
     assert sync.peak <= out["margin"].peak + tol
     assert sync.peak <= out["avoid"].peak + tol
     assert sync.peak <= out["constant"].peak + tol
+
+
+def _four_eights() -> object:
+    """The issue's case: four figure-eights (Gerono, a = 3 m, b = 1.5 m) on a cross at
+    ±2.2 m, all sharing one zone that covers 66–68 % of each loop (the issue: 63 %)."""
+    import math
+
+    from persimon.scenario import scenario_from_dict
+
+    robots = []
+    for k, (dx, dy) in enumerate([(-2.2, 0.0), (2.2, 0.0), (0.0, -2.2), (0.0, 2.2)]):
+        w = [[3.0 * math.sin(2 * math.pi * i / 64) + dx,
+              1.5 * math.sin(4 * math.pi * i / 64) + dy] for i in range(64)]
+        robots.append({"name": f"e{k}", "path": {"waypoints": w}, "footprint": {"radius": 0.6},
+                       "consumption": 2.0, "speed": {"min": 0.05, "max": 1.0},
+                       "basis": {"kind": "rectangular", "count": 24}, "body_radius": 0.2})
+    grid = [[x * 0.5, y * 0.5] for x in range(-12, 13) for y in range(-10, 11)]
+    sc = scenario_from_dict({"points": {"xy": grid, "production": 0.05}, "robots": robots})
+    # Only points the footprints cover for >= 0.5 m of path in all (a footprint's fringe
+    # cannot be kept bounded at any production).
+    cov = sc.coverage()
+    keep = [p for i, p in enumerate(grid)
+            if sum(float(a.end[k] - a.start[k]) for a in cov
+                   for k in range(int(a.indptr[i]), int(a.indptr[i + 1]))) >= 0.5]
+    return scenario_from_dict({"points": {"xy": keep, "production": 0.02}, "robots": robots})
+
+
+def test_four_figure_eights_sharing_one_zone() -> None:
+    # The issue's motivating case: with one zone over two thirds of every loop, stop-and-go at
+    # constant maximum speed settles into a round robin at full speed. The synchronised plan
+    # must do at least as well, without a single stop.
+    from persimon.avoidance import find_zones
+    from persimon.controllers._sync_compare import supervised_run
+    from persimon.controllers._sync_lp import ZONE_GUARD
+    from persimon.motion import SpeedProfile
+
+    sc = _four_eights()
+    assert len(find_zones(sc)) == 1
+    sol = solve(sc, "minmax")
+    assert sol.status is Status.OPTIMAL, sol.message
+    moved = with_solution_starts(sc, sol)
+    D = 20.0 * float(sol.period)
+    sync = supervised_run(moved, {r.name: r.profile for r in sol.robots}, D, "synchronised")
+    const = supervised_run(moved, {r.name: SpeedProfile(r.speed.breakpoints, r.speed.v_max)
+                                   for r in sc.robots}, D, "constant")
+    assert sync.stops == 0
+    assert sync.min_distance >= sync.clearance
+    assert const.stops > 0  # the comparison is against real stop-and-go
+    assert float(sol.predicted_max_field) == pytest.approx(sync.peak, rel=1e-3)
+    # When the zone is saturated both are the same cyclic schedule at full speed; the plan's
+    # only extra time is the rounding guard of its 4 hand-overs per period, ZONE_GUARD · T
+    # each (theory §12), during which a point's field grows at most at rate p.
+    guard = 4 * ZONE_GUARD * float(sol.period) * 0.02
+    assert sync.peak <= const.peak + guard
 
 
 def test_solution_file_round_trip_and_starts(tmp_path: Path) -> None:
@@ -177,12 +224,46 @@ def test_scenario_laps_per_period_and_time_limit() -> None:
     assert sol.stats["supervised_stop_seconds"] == {"a": 0.0, "b": 0.0}
 
 
-def test_acceleration_limits_are_refused_not_ignored() -> None:
-    from persimon.errors import InputError
-
+def test_acceleration_limits_drive_the_cells_with_their_ramps() -> None:
+    # Ring L = 10 m, one point covered on [2, 3], p = 0.2, c = 2, v in [0.25, 1], accel
+    # limits 0.5 m/s². Bounds, hand-derived: (i) without limits two robots half a period
+    # apart reach 0.5 at best (test above); the drivable motion lies below those cells, so a
+    # drivable plan cannot cover more per second of period: >= 0.5. (ii) One constant speed
+    # v for both, half a period T = 10/v apart, needs no ramp: each covering lasts 1/v s, the
+    # gaps 4/v s, the field rises by p·4/v = 0.8/v and the next covering removes up to
+    # (c − p)/v = 1.8/v, so 0.8/v, best 0.8 at v = 1. The plan must beat that constant plan.
     a = arcs(10.0, [[(2.0, 3.0)]])
     lim = {"max_accel": np.array([0.5]), "max_decel": np.array([0.5])}
     pb = problem(0.2, [robot("a", a, 2.0, 0.25, 1.0, **lim),
                        robot("b", a, 2.0, 0.25, 1.0, index=1, **lim)])
-    with pytest.raises(InputError, match="does not model acceleration limits"):
-        solve(pb, "minmax")
+    sol = solve(pb, "minmax")
+    assert sol.status is Status.OPTIMAL, sol.message
+    assert sol.schedule == "synchronised"
+    assert 0.5 - 1e-9 <= sol.predicted_max_field < 0.8
+    assert "drivable with the acceleration limits" in sol.message
+    for r in sol.robots:
+        assert r.limited  # the limits travel with the plan: tools drive r.motion
+        assert 0.0 < r.motion.peak_accel <= 0.5 + 1e-12  # real ramps, within the limit
+        assert r.motion.peak_decel <= 0.5 + 1e-12
+        assert r.laps_per_period * r.motion.period == pytest.approx(sol.period, rel=1e-9)
+
+
+def test_acceleration_limits_on_a_crossing_layout_drive_without_a_stop() -> None:
+    # Two circles crossing twice, with 0.5 m/s² limits: the plan's drivable motions (what
+    # the robots drive, ramps and all) run under braking stop-and-go from the written starts
+    # without a stop, and the exact simulation of that run reaches the certified peak.
+    from persimon.controllers._sync_compare import supervised_run
+    from persimon.scenario import scenario_from_dict, scenario_to_dict
+
+    doc = scenario_to_dict(two_loops())
+    for r in doc["robots"]:
+        r["speed"] |= {"max_accel": 0.5, "max_decel": 0.5}
+    sc = scenario_from_dict(doc)
+    sol = solve(sc, "minmax")
+    assert sol.status is Status.OPTIMAL, sol.message
+    assert all(r.limited for r in sol.robots)
+    run = supervised_run(with_solution_starts(sc, sol), {r.name: r.motion for r in sol.robots},
+                         20.0 * float(sol.period), "synchronised")
+    assert run.stops == 0
+    assert run.min_distance >= run.clearance
+    assert run.peak == pytest.approx(float(sol.predicted_max_field), rel=1e-3)

@@ -48,3 +48,50 @@ def test_independent_minmax_and_avoid_collisions_refusals(tmp_path: Path) -> Non
     assert res.exit_code == 2
     assert "--schedule must be one of independent, synchronised (got 'sometimes')" in res.output
     assert not out.exists()
+
+
+def test_acceleration_limits_where_no_constant_speeds_stabilise_exit_3(tmp_path: Path) -> None:
+    # Two circles of radius 2 m (L = 4π = 12.57 m); each point lies on one circle and is
+    # covered over about two footprint radii, 1.2 m, so at ANY constant speed for about
+    # 1.2/12.57 = 9.5 % of the time, removing c · 0.095 = 0.19 < p = 0.5 per second:
+    # unbounded. (Slowing to v_min = 0.2 over it covers 6/(6 + 11.4) = 34 % of the time,
+    # 0.69 > 0.5, so cell speeds could, but only by braking hard: the drivable version of
+    # the cell plan loses it.) Where neither works the refusal says both, exit 3.
+    from persimon.scenario import scenario_from_dict, scenario_to_dict
+
+    doc = scenario_to_dict(two_loops())
+    for r in doc["robots"]:
+        r["speed"] |= {"max_accel": 0.5, "max_decel": 0.5}
+    doc["points"]["production"] = 0.5
+    scen = dump_scenario(scenario_from_dict(doc), tmp_path / "acc.yaml")
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(scen), "-o", str(out), "--objective", "minmax"])
+    assert res.exit_code == 3, res.output
+    assert "could not be driven conflict-free" in res.output
+    assert "at one constant speed per robot" in res.output
+    assert "use --objective margin" in res.output
+    assert not out.exists()
+
+
+def test_report_takes_the_synchronised_plan_as_a_third_column(tmp_path: Path) -> None:
+    scen = dump_scenario(two_loops(), tmp_path / "two.yaml")
+    indep, sync = tmp_path / "indep.json", tmp_path / "sync.json"
+    runner = CliRunner()
+    for out, extra in ((indep, []), (sync, ["--objective", "minmax"])):
+        res = runner.invoke(app, ["solve", str(scen), "-o", str(out), *extra])
+        assert res.exit_code == 0, res.output
+    html = tmp_path / "r.html"
+    res = runner.invoke(app, ["report", str(scen), "--solution", str(indep), "--synchronised",
+                              str(sync), "-o", str(html), "--no-progress"])
+    assert res.exit_code == 0, res.output
+    text = html.read_text(encoding="utf-8")
+    peak = json.loads(sync.read_text())["predicted_max_field"]
+    assert "<th>synchronised</th>" in text
+    assert f"<td>{peak:.4g}</td>" in text
+    # An independent plan is not a synchronised one: exit 2, nothing written.
+    html2 = tmp_path / "r2.html"
+    res = runner.invoke(app, ["report", str(scen), "--solution", str(indep), "--synchronised",
+                              str(indep), "-o", str(html2), "--no-progress"])
+    assert res.exit_code == 2
+    assert "expected a synchronised solution file" in res.output
+    assert not html2.exists()

@@ -18,43 +18,68 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon.controllers._accel import accel_limited, cell_limits
 from persimon.controllers._basis import build_basis
-from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
+from persimon.controllers._highs import Status
 from persimon.controllers._laps import lap_candidates
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
-from persimon.controllers._sync_lp import (
-    Layout,
-    OrderState,
-    Plan,
-    ZoneSpec,
-    build_rows,
+from persimon.controllers._sync_drivable import make_drivable
+from persimon.controllers._sync_lp import Layout, OrderState, Plan, ZoneSpec
+from persimon.controllers._sync_programs import (
+    certify,
+    fast_plan,
+    margin_plan,
+    minmax_plan,
+    phase_seed,
+    seed_plan,
+    verify_tol,
 )
 from persimon.controllers._verify import counted_points, point_slack
 from persimon.errors import InfeasibleError, InputError
-from persimon.motion import SpeedProfile, Trajectory
+from persimon.motion import DrivableProfile, SpeedProfile
 
-__all__ = ["SyncOutcome", "certify", "solve_synchronised", "zone_specs"]
+__all__ = ["NotDrivableError", "SyncOutcome", "certify", "solve_synchronised", "zone_specs"]
 
 FloatArray = NDArray[np.float64]
 
 #: A step must lower the certified peak by this much (relative) to count as progress.
 PROGRESS = 1e-6
-#: Vectors of laps per period tried when the scenario does not fix them.
+#: Vectors of laps per period tried by the margin objective when the scenario does not fix them.
 LAP_CANDIDATES = 3
-#: Phases tried per robot by the greedy start.
-PHASE_GRID = 240
+#: Vectors of laps per period screened by the minmax objective (shortest-period plan each).
+LAP_SCREEN = 12
+#: Screened lap vectors that get the multi-start over phases.
+LAP_FULL = 2
+#: Spread phase vectors tried per lap vector, beside the greedy seeds.
+PHASE_STARTS = 8
+#: Distinct start plans the minmax iteration is run from.
+RUNS = 3
 #: Largest number of zone-order moves tried per lap vector.
 MAX_SWAPS = 8
+#: Plans made drivable under acceleration limits, each with a wider zone gap than the last.
+DRIVABLE_ATTEMPTS = 3
 #: Largest number of LP solves of one minmax run.
 MAX_LPS = 30
 
 
 def zone_specs(
-    problem: ControlProblem, zones: Sequence[Any], gap: float | Mapping[tuple[str, str], float]
+    problem: ControlProblem, zones: Sequence[Any], gap: float | Mapping[tuple[str, str], float],
+    brake: Mapping[str, float] | None = None,
 ) -> tuple[ZoneSpec, ...]:
-    """Zones of :func:`persimon.avoidance.find_zones` as occupancy stretches (stop to exit)."""
+    """Zones of :func:`persimon.avoidance.find_zones` as occupancy stretches (request to exit).
+
+    Stop-and-go asks for a zone at the braking point ``D' = v²/(2d)`` before the stop point,
+    clamped to the robot's previous exit (``_supervisor._room``). ``brake[name]`` (m) bounds
+    ``D'`` from above (``v_max²/(2d)``), so the occupancy starts there, clamped the same way:
+    at or before the point where the supervisor and the runtime ask, whatever the plan's
+    speeds (theory §12). Without ``brake`` the occupancy starts at the stop point.
+    """
     index = {r.name: k for k, r in enumerate(problem.robots)}
+    exits: dict[str, list[float]] = {}
+    for z in zones:
+        for m in z.members:
+            exits.setdefault(m.name, []).append(float(m.exit))
     out = []
     for z in zones:
         robots, st, en = [], [], []
@@ -64,8 +89,11 @@ def zone_specs(
                 raise InputError(msg)
             k = index[m.name]
             L = problem.robots[k].length
-            s0 = float(m.stop) % L
-            pre = (float(m.entry) - float(m.stop)) % L
+            stop = float(m.stop)
+            room = min(((stop - e) % L for e in exits[m.name]), default=math.inf)
+            ask = min(float((brake or {}).get(m.name, 0.0)), room)
+            s0 = (stop - ask) % L
+            pre = ask + (float(m.entry) - stop) % L
             robots.append(k)
             st.append(s0)
             en.append(s0 + pre + float(m.exit) - float(m.entry))
@@ -89,266 +117,12 @@ class SyncOutcome:
     """A certified synchronised plan."""
 
     plan: Plan
-    profiles: tuple[SpeedProfile, ...]
+    profiles: tuple[SpeedProfile | DrivableProfile, ...]
     starts: FloatArray
     peak: float
     lp_value: float
 
 
-def _profiles(layout: Layout, plan: Plan) -> tuple[SpeedProfile, ...]:
-    return tuple(b.render(a) for b, a in zip(layout.bases, plan.alphas, strict=True))
-
-
-def certify(
-    problem: ControlProblem, layout: Layout, plan: Plan
-) -> tuple[tuple[SpeedProfile, ...], FloatArray, float]:
-    """Profiles, start arc lengths (m) and the exact steady-state peak of ``plan``.
-
-    One period from ``Z = 0`` reaches the periodic state (windows longer than ``T`` never win,
-    theory §12), so the peak over the following period, simulated exactly, is the peak.
-    """
-    from persimon.sim._events import integrate
-
-    profiles = _profiles(layout, plan)
-    T = plan.period
-    starts = np.array(
-        [
-            float(pr.position_after(float((-th) % pr.period), 0.0)) % pr.length
-            for pr, th in zip(profiles, plan.thetas, strict=True)
-        ]
-    )
-    trajs = [Trajectory.from_profile(pr, s0, 2.0 * T) for pr, s0 in zip(profiles, starts,
-                                                                       strict=True)]
-    arcs = [r.arcs for r in problem.robots]
-    c = np.stack([r.consumption for r in problem.robots])
-    N = problem.n_points
-    p = np.asarray(problem.production, dtype=np.float64)
-    one = integrate(arcs, c, p.copy(), trajs, 0.0, T, np.zeros(N), np.array([0.0, T]),
-                    chunk_duration=T)
-    two = integrate(arcs, c, p.copy(), trajs, T, 2.0 * T, one.final, np.array([T, 2.0 * T]),
-                    chunk_duration=T)
-    mask = counted_points(problem)
-    peak = float(np.max(two.peak[mask], initial=0.0))
-    return profiles, starts, peak
-
-
-def _seed(layout: Layout, zones: Sequence[ZoneSpec], k: int) -> Plan:
-    """Full speed scaled to one period; phases placed greedily (seed ``k``).
-
-    Robots are placed one after the other (scenario order for seed 0, a drawn order after);
-    each takes the phase, on a grid of :data:`PHASE_GRID` over its lap, whose zone occupancies
-    overlap least with those already placed (each widened by twice the gap). The LPs then
-    remove what overlap remains; this only picks the zone orders.
-    """
-    per = [float(b.Lambda @ b.lower) for b in layout.bases]
-    T0 = max(m * t for m, t in zip(layout.laps, per, strict=True))
-    alphas = tuple(
-        np.clip(b.lower * T0 / (m * t), b.lower, b.upper)
-        for b, m, t in zip(layout.bases, layout.laps, per, strict=True)
-    )
-    n = len(layout.bases)
-    rng = np.random.default_rng(k)
-    # Occupancy intervals relative to θ_r = 0: (zone, start, end, gap) per robot.
-    occ: list[list[tuple[int, float, float]]] = [[] for _ in range(n)]
-    for zi, z in enumerate(zones):
-        for r, s0, s1 in zip(z.robots, z.start, z.end, strict=True):
-            b, a, m = layout.bases[r], alphas[r], layout.laps[r]
-            t0 = float((b.integrate([0.0], [s0]) @ a)[0])
-            t1 = t0 + float((b.integrate([s0], [s1]) @ a)[0])
-            for i in range(m):
-                occ[r].append((zi, t0 + i * T0 / m, t1 + i * T0 / m))
-    gap = max((g for z in zones for g in z.gap.values()), default=0.0)
-    order = list(range(n)) if k == 0 else list(rng.permutation(n))
-    thetas = np.zeros(n)
-    placed: list[tuple[int, float, float]] = []
-    for r in order:
-        lap = T0 / layout.laps[r]
-        cand = np.linspace(0.0, lap, PHASE_GRID, endpoint=False)
-        cost = np.zeros(cand.size)
-        for zi, t0, t1 in occ[r]:
-            for zj, u0, u1 in placed:
-                if zj != zi:
-                    continue
-                for sh in (-T0, 0.0, T0):
-                    lo = np.maximum(cand + t0 - 2 * gap, u0 + sh)
-                    hi = np.minimum(cand + t1 + 2 * gap, u1 + sh)
-                    cost += np.maximum(hi - lo, 0.0)
-        best = np.flatnonzero(cost <= cost.min() + 1e-12 * T0)
-        # Among the best phases take the middle of a run of them (the most room either side).
-        th = float(cand[best[best.size // 2]]) if k == 0 else float(cand[rng.choice(best)])
-        thetas[r] = th
-        placed += [(zi, (t0 + th) % T0, (t0 + th) % T0 + (t1 - t0)) for zi, t0, t1 in occ[r]]
-    thetas -= thetas[0]
-    return Plan(alphas, thetas, T0)
-
-
-def _plan_of(layout: Layout, x: FloatArray, scale: float = 1.0) -> Plan:
-    n = len(layout.bases)
-    alphas = tuple(
-        np.clip(x[o : o + b.size] / scale, b.lower, b.upper)
-        for o, b in zip(layout.offsets, layout.bases, strict=True)
-    )
-    # One period for all: the mean of m_r Λ_r α_r (they agree to the solver tolerance).
-    T = float(np.mean([m * float(b.Lambda @ a) for m, b, a in zip(layout.laps, layout.bases,
-                                                                     alphas, strict=True)]))
-    return Plan(alphas, x[layout.theta : layout.theta + n] / scale, T)
-
-
-def _period_rows(layout: Layout, t_weight: float) -> sps.csr_array:
-    """``m_r Λ_r α_r − t_weight · T = 0`` for every robot (``t_weight = 0``: Charnes–Cooper)."""
-    rows, cols, vals = [], [], []
-    for r, (o, b, m) in enumerate(zip(layout.offsets, layout.bases, layout.laps, strict=True)):
-        rows += [r] * b.size
-        cols += list(range(o, o + b.size))
-        vals += list(m * b.Lambda)
-        if t_weight:
-            rows.append(r)
-            cols.append(layout.t_col)
-            vals.append(-t_weight)
-    return sps.csr_array((vals, (rows, cols)), shape=(len(layout.bases), layout.n_cols))
-
-
-def _coverage_rows(problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
-                   idx: NDArray[np.intp]) -> sps.csr_array:
-    """``Σ_r m_r c_r Φ_r(q) α_r`` for the points ``idx``, in the LP columns."""
-    blocks = []
-    for r, ph, m in zip(problem.robots, phis, layout.laps, strict=True):
-        blocks.append(sps.csr_array(sps.diags_array(m * r.consumption[idx]) @ ph[idx]))
-    n = len(layout.bases)
-    blocks.append(sps.csr_array((idx.size, n + 2)))
-    return sps.csr_array(sps.hstack(blocks, format="csr"))
-
-
-def _with_col(M: sps.csr_array, col: int, values: FloatArray, *, add: bool = False
-              ) -> sps.csr_array:
-    """``M`` with column ``col`` replaced by (or, with ``add``, increased by) ``values``."""
-    M = sps.csr_array(M)
-    n = M.shape[0]
-    V = sps.csr_array((np.asarray(values, dtype=np.float64), (np.arange(n), np.full(n, col))),
-                      shape=M.shape)
-    if not add:
-        keep = np.ones(M.shape[1])
-        keep[col] = 0.0
-        M = sps.csr_array(M @ sps.diags_array(keep))
-    return sps.csr_array(M + V)
-
-
-def _solve(lp: LinearProgram) -> tuple[Status, str, FloatArray, int]:
-    rg = solve_with_rows(
-        lp, 0, lambda i: (sps.csr_array((0, lp.cost.size)), np.zeros(0), np.zeros(0)),
-        lambda x: np.zeros(0), None, tolerance=0.0, batch=1,
-    )
-    return rg.status, rg.message, rg.x, rg.iterations
-
-
-def _col_bounds(layout: Layout) -> tuple[FloatArray, FloatArray]:
-    n = len(layout.bases)
-    lo = np.concatenate([b.lower for b in layout.bases] + [np.full(n, -np.inf), [0.0, 0.0]])
-    hi = np.concatenate([b.upper for b in layout.bases] + [np.full(n, np.inf), [np.inf] * 2])
-    lo[layout.theta] = hi[layout.theta] = 0.0  # the time origin: θ_1 = 0
-    return lo, hi
-
-
-def margin_plan(
-    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
-    zones: Sequence[ZoneSpec], seed: Plan,
-) -> tuple[Status, str, Plan | None, float, int]:
-    """Largest margin over plans with the zone orders of ``seed`` (Charnes–Cooper, §12)."""
-    rows, _ = build_rows(problem, layout, seed, zones, np.zeros(0, dtype=np.intp), None,
-                         with_points=False)
-    const = rows.zone[:, [layout.t_col]].toarray().ravel()
-    Z = _with_col(rows.zone, layout.t_col, -rows.zone_gap)
-    J = layout.theta
-    # Speed bounds as rows: w · lower <= y <= w · upper.
-    eye = sps.eye_array(J, layout.n_cols, format="csr")
-    lower = np.concatenate([b.lower for b in layout.bases])
-    upper = np.concatenate([b.upper for b in layout.bases])
-    w_lo = sps.csr_array((-lower, (np.arange(J), np.full(J, layout.t_col))), shape=eye.shape)
-    fin = np.flatnonzero(np.isfinite(upper))
-    w_hi = sps.csr_array((-upper[fin], (np.arange(fin.size), np.full(fin.size, layout.t_col))),
-                         shape=(fin.size, layout.n_cols))
-    idx = np.flatnonzero(counted_points(problem))
-    cov = _with_col(_coverage_rows(problem, layout, phis, idx), layout.z_col,
-                    -np.ones(idx.size))
-    A = sps.csr_array(sps.vstack([_period_rows(layout, 0.0), sps.csr_array(Z), eye + w_lo,
-                                  sps.csr_array(eye[fin]) + w_hi, sps.csr_array(cov)],
-                                 format="csr"))
-    n = len(layout.bases)
-    lo = np.concatenate((np.ones(n), -const, np.zeros(J), np.full(fin.size, -np.inf),
-                         problem.production[idx]))
-    hi = np.concatenate((np.ones(n), np.full(const.size, np.inf), np.full(J, np.inf),
-                         np.zeros(fin.size), np.full(idx.size, np.inf)))
-    c_lo, c_hi = _col_bounds(layout)
-    c_lo[:J], c_hi[:J] = 0.0, np.inf
-    c_lo[layout.z_col] = -np.inf
-    cost = np.zeros(layout.n_cols)
-    cost[layout.z_col] = -1.0
-    status, text, x, iters = _solve(LinearProgram(cost, c_lo, c_hi, A, lo, hi))
-    if status is not Status.OPTIMAL or x[layout.t_col] <= 0:
-        return status, text, None, float("nan"), iters
-    return status, text, _plan_of(layout, x, float(x[layout.t_col])), float(x[layout.z_col]), iters
-
-
-def fast_plan(
-    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
-    zones: Sequence[ZoneSpec], seed: Plan, min_margin: float,
-) -> tuple[Status, str, Plan | None, float, int]:
-    """Shortest common period with the zone orders of ``seed`` (robots as fast as the zones
-    allow: close to constant maximum speed, a start plan for minmax)."""
-    rows, _ = build_rows(problem, layout, seed, zones, np.zeros(0, dtype=np.intp), None,
-                         with_points=False)
-    mask = counted_points(problem)
-    stab = np.flatnonzero(mask & (problem.production + min_margin > 0))
-    cov = _with_col(_coverage_rows(problem, layout, phis, stab), layout.t_col,
-                    -(problem.production[stab] + min_margin))
-    A = sps.csr_array(sps.vstack([_period_rows(layout, 1.0), cov, rows.zone], format="csr"))
-    n = len(layout.bases)
-    lo = np.concatenate((np.zeros(n), np.zeros(stab.size), rows.zone_gap))
-    hi = np.concatenate((np.zeros(n), np.full(stab.size + rows.zone.shape[0], np.inf)))
-    c_lo, c_hi = _col_bounds(layout)
-    c_hi[layout.z_col] = 0.0
-    cost = np.zeros(layout.n_cols)
-    cost[layout.t_col] = 1.0
-    status, text, x, iters = _solve(LinearProgram(cost, c_lo, c_hi, A, lo, hi))
-    if status is not Status.OPTIMAL:
-        return status, text, None, float("nan"), iters
-    return status, text, _plan_of(layout, x), float(x[layout.t_col]), iters
-
-
-def minmax_plan(
-    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
-    zones: Sequence[ZoneSpec], ref: Plan, state: OrderState | None, min_margin: float,
-) -> tuple[Status, str, Plan | None, float, OrderState, int, int]:
-    """The minmax LP for the point and zone orders of ``ref`` (theory §12)."""
-    mask = counted_points(problem)
-    pts = np.flatnonzero(mask & (problem.production > 0))
-    rows, new_state = build_rows(problem, layout, ref, zones, pts, state)
-    stab = np.flatnonzero(mask & (problem.production + min_margin > 0))
-    cov = _with_col(_coverage_rows(problem, layout, phis, stab), layout.t_col,
-                    -(problem.production[stab] + min_margin))
-    W = _with_col(rows.window, layout.z_col, -np.ones(rows.window.shape[0]), add=True)
-    A = sps.csr_array(sps.vstack([_period_rows(layout, 1.0), sps.csr_array(cov), rows.order,
-                                  rows.zone, sps.csr_array(W)], format="csr"))
-    n = len(layout.bases)
-    no, nz, nw = rows.order.shape[0], rows.zone.shape[0], W.shape[0]
-    lo = np.concatenate((np.zeros(n), np.zeros(stab.size), np.zeros(no), rows.zone_gap,
-                         np.full(nw, -np.inf)))
-    hi = np.concatenate((np.zeros(n), np.full(stab.size + no + nz, np.inf), np.zeros(nw)))
-    c_lo, c_hi = _col_bounds(layout)
-    cost = np.zeros(layout.n_cols)
-    cost[layout.z_col] = 1.0
-    status, text, x, iters = _solve(LinearProgram(cost, c_lo, c_hi, A, lo, hi))
-    if status is not Status.OPTIMAL:
-        return status, text, None, float("nan"), new_state, rows.changed, iters
-    return (status, text, _plan_of(layout, x), float(x[layout.z_col]), new_state, rows.changed,
-            iters)
-
-
-def _verify_tol(problem: ControlProblem, T: float) -> float:
-    """Peak agreement: HiGHS's 1e-7 feasibility on rows in seconds, times the largest rate."""
-    scale = max(float(np.max(problem.production, initial=0.0)),
-                max(float(np.max(r.consumption)) for r in problem.robots))
-    return 1e-6 * scale * max(T, 1.0)
 
 
 def solve_synchronised(
@@ -362,12 +136,18 @@ def solve_synchronised(
     constant: ConstantSpeedComparison | None = None,
     seeds: int = 4,
     time_limit: float = 120.0,
+    brake: Mapping[str, float] | None = None,
+    braking: Any = None,
 ) -> Solution:
     """Synchronised plan for ``objective`` ("minmax" or "margin"), certified (theory §12).
 
-    ``time_limit`` (s) bounds the search: once it has passed, no further start plan, lap vector
-    or LP step is begun (the first start plan is always carried through one LP step), and the
-    best certified plan so far is returned (``stats["time_limited"]``).
+    ``brake`` (m per robot name): the longest braking distance before a stop point, where
+    stop-and-go asks for a zone (:func:`zone_specs`); ``braking``: the limits the final
+    supervised check uses (``persimon.avoidance.braking_of``; None: instant stops).
+
+    ``time_limit`` (s) bounds the search: once it has passed, no further start plan, lap
+    vector or LP step is begun (the first start plan is always carried through one LP step),
+    and the best certified plan so far is returned (``stats["time_limited"]``).
 
     Raises
     ------
@@ -376,11 +156,90 @@ def solve_synchronised(
     """
     t0 = time.perf_counter()
     deadline = t0 + float(time_limit)
-    candidates = lap_candidates(problem, laps, LAP_CANDIDATES)
+    candidates = lap_candidates(problem, laps, LAP_SCREEN)
     bases = tuple(build_basis(r) for r in problem.robots)
     phis = [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
-    specs = zone_specs(problem, zones, gap)
     history: list[dict[str, Any]] = []
+    limited = accel_limited(problem)
+    extra = 0.0
+    floor = min_margin
+    for attempt in range(DRIVABLE_ATTEMPTS if limited else 1):
+        specs = zone_specs(problem, zones, _widened(gap, extra), brake)
+        try:
+            if objective == "minmax":
+                best = _minmax_search(problem, bases, phis, specs, candidates, floor, seeds,
+                                      history, deadline)
+            else:
+                best = _margin_search(problem, bases, phis, specs, candidates[:LAP_CANDIDATES],
+                                      seeds, history, deadline)
+        except InfeasibleError as e:
+            if attempt == 0:
+                raise
+            # The wider gap or higher margin floor a drivable plan needed does not fit.
+            raise NotDrivableError(str(e)) from e
+        if not limited or all(b.size == 1 for b in bases):
+            break
+        # Acceleration limits: drive the cells with their ramps on one common period and
+        # check the result from scratch (_sync_drivable); a shifted zone passage widens the
+        # gap by twice the largest shift and plans again.
+        dp = make_drivable(problem, best[1], best[0].plan, specs)
+        if dp is None:
+            history.append({"stage": "drivable", "attempt": attempt, "status": "no period"})
+            raise NotDrivableError("no common period for the drivable motions")
+        out = SyncOutcome(dp.plan, dp.motions, dp.starts, dp.peak, dp.peak)
+        stops = _supervised_stops(problem, out, zones, braking)
+        mask = counted_points(problem)
+        slack = point_slack(problem, list(dp.motions))
+        margin = float(np.min(slack[mask])) if mask.any() else math.inf
+        history.append({"stage": "drivable", "attempt": attempt, "gap_added": extra,
+                        "margin_floor": floor, "peak": dp.peak, "drift": dp.drift,
+                        "margin": margin, "stop_seconds": float(sum(stops.values()))})
+        # The peak certificate needs a net loss per period at every point (margin >= 0).
+        short = (min_margin if objective == "minmax" else 0.0) - margin
+        tol = verify_tol(problem, 1.0)
+        if short <= tol and not any(v > 0 for v in stops.values()):
+            return _solution(problem, objective, best[1], out, specs, min_margin, constant,
+                             history, time.perf_counter() - t0, stops, "drivable")
+        if short > tol:
+            floor += 2.0 * short
+        if any(v > 0 for v in stops.values()):
+            extra += 2.0 * dp.drift + 1e-3 * dp.plan.period
+    else:
+        raise NotDrivableError("the drivable motions still meet in a zone")
+    stops = _supervised_stops(problem, best[0], zones, braking)
+    return _solution(problem, objective, best[1], best[0], specs, min_margin, constant, history,
+                     time.perf_counter() - t0, stops, "constant" if limited else "")
+
+
+class NotDrivableError(InfeasibleError):
+    """The cell plan could not be made drivable (``_schedule`` then tries constant speeds)."""
+
+
+def _widened(gap: float | Mapping[tuple[str, str], float], extra: float
+             ) -> float | Mapping[tuple[str, str], float]:
+    if not extra:
+        return gap
+    if isinstance(gap, Mapping):
+        return {k: float(v) + extra for k, v in gap.items()}
+    return float(gap) + extra
+
+
+def _no_plan(specs: Sequence[ZoneSpec], laps: Sequence[int]) -> InfeasibleError:
+    names = ", ".join(f"{z.id}" for z in specs) or "none"
+    msg = (
+        "no conflict-free synchronised plan found within the speed limits (zones "
+        f"{names}; laps per period {list(laps)}): the zone occupancies do not fit "
+        "one common period; use --schedule independent with --avoid-collisions"
+    )
+    return InfeasibleError(msg)
+
+
+def _margin_search(
+    problem: ControlProblem, bases: Sequence[Any], phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], candidates: Sequence[tuple[int, ...]], seeds: int,
+    history: list[dict[str, Any]], deadline: float,
+) -> tuple[SyncOutcome, Layout]:
+    """The widest margin over the seeds' zone orders, for every lap vector (theory §12)."""
     best: tuple[SyncOutcome, Layout] | None = None
     failure = ""
     for m in candidates:
@@ -389,83 +248,118 @@ def solve_synchronised(
             break
         layout = Layout.of(bases, m)
         history.append({"stage": "laps", "laps_per_period": list(m)})
-        try:
-            out = _for_laps(problem, objective, layout, phis, specs, min_margin, seeds, history,
-                            deadline)
-        except InfeasibleError as e:
-            failure = str(e)
-            continue
-        better = best is None or (
-            out.lp_value > best[0].lp_value if objective == "margin" else out.peak < best[0].peak
-        )
-        if better:
-            best = (out, layout)
-    if best is None:
-        raise InfeasibleError(failure)
-    stops = _supervised_stops(problem, best[0], zones)
-    return _solution(problem, objective, best[1], best[0], specs, min_margin, constant, history,
-                     time.perf_counter() - t0, stops)
-
-
-def _for_laps(
-    problem: ControlProblem, objective: str, layout: Layout, phis: Sequence[sps.csr_array],
-    specs: Sequence[ZoneSpec], min_margin: float, seeds: int, history: list[dict[str, Any]],
-    deadline: float,
-) -> SyncOutcome:
-    """The best certified plan for one vector of laps per period."""
-    start_plans: list[tuple[float, Plan]] = []
-    fast_plans: list[tuple[float, Plan]] = []
-    for k in range(seeds):
-        if start_plans and time.perf_counter() > deadline:
-            history.append({"stage": "time-limit"})
-            break
-        sd = _seed(layout, specs, k)
-        _, _, plan, B, iters = margin_plan(problem, layout, phis, specs, sd)
-        if plan is not None:
-            start_plans.append((B, plan))
-            history.append({"stage": "start", "seed": k, "margin": B, "lp_iterations": iters})
-        if objective == "minmax":
-            _, _, fplan, T, iters = fast_plan(problem, layout, phis, specs, sd, min_margin)
-            if fplan is not None:
-                fast_plans.append((T, fplan))
-                history.append({"stage": "start-fast", "seed": k, "period": T,
+        start_plans: list[tuple[float, Plan]] = []
+        for k in range(seeds):
+            if start_plans and time.perf_counter() > deadline:
+                history.append({"stage": "time-limit"})
+                break
+            sd = seed_plan(layout, specs, k)
+            _, _, plan, B, iters = margin_plan(problem, layout, phis, specs, sd)
+            if plan is not None:
+                start_plans.append((B, plan))
+                history.append({"stage": "start", "seed": k, "margin": B,
                                 "lp_iterations": iters})
-    if not start_plans and not (objective == "minmax" and fast_plans):
-        names = ", ".join(f"{z.id}" for z in specs) or "none"
-        msg = (
-            "no conflict-free synchronised plan found within the speed limits (zones "
-            f"{names}; laps per period {list(layout.laps)}): the zone occupancies do not fit "
-            "one common period; use --schedule independent with --avoid-collisions"
-        )
-        raise InfeasibleError(msg)
-    if objective == "margin":
+        if not start_plans:
+            failure = str(_no_plan(specs, m))
+            continue
         B, plan = max(start_plans, key=lambda bp: bp[0])
         profiles, starts, peak = certify(problem, layout, plan)
-        return SyncOutcome(plan, profiles, starts, peak, B)
-    best: SyncOutcome | None = None
-    # Distinct starts only (seeds often agree): the fastest plans, then the widest margin.
-    tried: set[float] = set()
-    # (A zero minimum speed can leave the margin LP without a finite period: fast plans only.)
-    widest = [max(start_plans, key=lambda bp: bp[0])] if start_plans else []
-    starts_in = [*sorted(fast_plans, key=lambda tp: tp[0]), *widest]
-    for key, plan in starts_in:
-        if best is not None and time.perf_counter() > deadline:
+        if best is None or best[0].lp_value < B:
+            best = (SyncOutcome(plan, profiles, starts, peak, B), layout)
+    if best is None:
+        raise InfeasibleError(failure)
+    return best
+
+
+def _margin_msg(min_margin: float) -> str:
+    return (
+        f"no synchronised plan keeps the stability margin >= {min_margin:g} field units/s "
+        "(--min-margin) with conflict-free zones; lower --min-margin"
+    )
+
+
+def _minmax_search(
+    problem: ControlProblem, bases: Sequence[Any], phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], candidates: Sequence[tuple[int, ...]], min_margin: float,
+    seeds: int, history: list[dict[str, Any]], deadline: float,
+) -> tuple[SyncOutcome, Layout]:
+    """Multi-start local search for the lowest certified peak (theory §12, "Iteration").
+
+    1. *Screen* every candidate lap vector: the shortest-period plan for the zone orders of the
+       greedy seed, certified. 2. *Multi-start over phases* on the :data:`LAP_FULL` best lap
+       vectors: the other greedy seeds and :data:`PHASE_STARTS` spread phase vectors, each
+       made conflict-free by the shortest-period LP and certified. 3. The minmax iteration
+       from the :data:`RUNS` best distinct start plans. 4. Zone-order moves on the best.
+       Every plan compared is certified by exact simulation; the result is the lowest
+       certified peak met.
+    """
+    starts: list[tuple[float, int, Layout, Plan]] = []
+    for i, m in enumerate(candidates):
+        if starts and time.perf_counter() > deadline:
             history.append({"stage": "time-limit"})
             break
-        tag = round(key, 9)
+        layout = Layout.of(bases, m)
+        plan, pk = _fast_start(problem, layout, phis, specs, seed_plan(layout, specs, 0),
+                               min_margin)
+        history.append({"stage": "screen", "laps_per_period": list(m), "peak": pk})
+        if plan is not None:
+            starts.append((pk, i, layout, plan))
+    if not starts:
+        layout = Layout.of(bases, candidates[0])
+        alone, _ = _fast_start(problem, layout, phis, (), seed_plan(layout, (), 0), min_margin)
+        if alone is None:
+            # Not the zones: the coverage rows alone (margin >= min_margin) cannot be met.
+            raise InfeasibleError(_margin_msg(min_margin))
+        raise _no_plan(specs, candidates[0])
+    starts.sort(key=_rank)
+    for _, i, layout, _ in list(starts[:LAP_FULL]):
+        for k in range(1, seeds + PHASE_STARTS):
+            if time.perf_counter() > deadline:
+                break
+            sd = (seed_plan(layout, specs, k) if k < seeds
+                  else phase_seed(layout, k - seeds, PHASE_STARTS))
+            plan, pk = _fast_start(problem, layout, phis, specs, sd, min_margin)
+            history.append({"stage": "start-fast", "laps_per_period": list(layout.laps),
+                            "seed": k, "peak": pk})
+            if plan is not None:
+                starts.append((pk, i, layout, plan))
+    starts.sort(key=_rank)
+    best: tuple[SyncOutcome, Layout] | None = None
+    tried: set[tuple[int, float]] = set()
+    for pk, i, layout, plan in starts:
+        if best is not None and (len(tried) >= RUNS or time.perf_counter() > deadline):
+            break
+        # Distinct starts only: seeds often agree (same lap vector, same certified peak).
+        tag = (i, float(f"{pk:.9g}"))
         if tag in tried:
             continue
         tried.add(tag)
+        history.append({"stage": "laps", "laps_per_period": list(layout.laps)})
         out = _minmax_run(problem, layout, phis, specs, plan, min_margin, history, deadline)
-        if out is not None and (best is None or out.peak < best.peak):
-            best = out
+        if out is not None and (best is None or out.peak < best[0].peak * (1 - PROGRESS)):
+            best = (out, layout)
     if best is None:
-        msg = (
-            f"no synchronised plan keeps the stability margin >= {min_margin:g} field "
-            "units/s (--min-margin) with conflict-free zones; lower --min-margin"
-        )
-        raise InfeasibleError(msg)
-    return _swap_moves(problem, layout, phis, specs, best, min_margin, history, deadline)
+        raise InfeasibleError(_margin_msg(min_margin))
+    layout = best[1]
+    return _swap_moves(problem, layout, phis, specs, best[0], min_margin, history,
+                       deadline), layout
+
+
+def _rank(start: tuple[float, int, Layout, Plan]) -> tuple[float, int]:
+    """Certified peak to 9 significant digits (ties are rounding), then the lap vector's rank
+    (fewer laps, fewer rows)."""
+    return float(f"{start[0]:.9g}"), start[1]
+
+
+def _fast_start(
+    problem: ControlProblem, layout: Layout, phis: Sequence[sps.csr_array],
+    specs: Sequence[ZoneSpec], seed: Plan, min_margin: float,
+) -> tuple[Plan | None, float]:
+    """The shortest-period conflict-free plan for the zone orders of ``seed``, certified."""
+    _, _, plan, _, _ = fast_plan(problem, layout, phis, specs, seed, min_margin)
+    if plan is None:
+        return None, float("nan")
+    return plan, certify(problem, layout, plan)[2]
 
 
 def _occupancies(layout: Layout, plan: Plan, z: ZoneSpec) -> list[tuple[int, float, float]]:
@@ -531,19 +425,22 @@ def _swap_moves(
     return best
 
 
-def _supervised_stops(problem: ControlProblem, out: SyncOutcome, zones: Sequence[Any]
-                      ) -> dict[str, float]:
+def _supervised_stops(problem: ControlProblem, out: SyncOutcome, zones: Sequence[Any],
+                      braking: Any = None) -> dict[str, float]:
     """Stop time (s) per robot when the stop-and-go supervisor runs the plan for 2 periods.
 
-    An independent check of the zone rows: a conflict-free plan is never stopped.
+    An independent check of the zone rows: a conflict-free plan is never stopped. With
+    ``braking`` (:func:`persimon.avoidance.braking_of`) the supervisor asks at the braking
+    point, as ``supervise`` and the runtime do.
     """
     if not zones:
         return {r.name: 0.0 for r in problem.robots}
     from persimon.avoidance import Supervisor
 
     names = [r.name for r in problem.robots]
-    run = Supervisor(zones).run(names, list(out.profiles), [float(s) for s in out.starts],
-                                2.0 * out.plan.period)
+    motions: list[Any] = list(out.profiles)  # cell profiles or drivable motions
+    run = Supervisor(zones, braking=braking).run(
+        names, motions, [float(s) for s in out.starts], 2.0 * out.plan.period)
     return {n: run.stop_time(n) for n in names}
 
 
@@ -574,10 +471,10 @@ def _minmax_run(
         prof, s0, pk = certify(problem, layout, plan)
         history.append({"stage": "minmax", "lp_peak": z, "peak": pk, "orders_changed": changed,
                         "lp_iterations": iters, "seconds": time.perf_counter() - t1})
-        if abs(pk - z) > _verify_tol(problem, plan.period):
+        if abs(pk - z) > verify_tol(problem, plan.period):
             history[-1]["rejected"] = "certified peak differs from the LP"
             break
-        if pk > cur.peak + _verify_tol(problem, plan.period):
+        if pk > cur.peak + verify_tol(problem, plan.period):
             history[-1]["rejected"] = "certified peak rose"
             break
         # Equal peaks are kept too: the new plan's ties let the next reading flip orders.
@@ -593,11 +490,12 @@ def _solution(
     problem: ControlProblem, objective: str, layout: Layout, out: SyncOutcome,
     specs: Sequence[ZoneSpec], min_margin: float, constant: ConstantSpeedComparison | None,
     history: list[dict[str, Any]], seconds: float, stops: dict[str, float],
+    ramps: str = "",
 ) -> Solution:
     slack = point_slack(problem, list(out.profiles))
     mask = counted_points(problem)
     margin = float(np.min(slack[mask])) if mask.any() else float("inf")
-    tol = _verify_tol(problem, out.plan.period)
+    tol = verify_tol(problem, out.plan.period)
     binding = np.flatnonzero(mask & (slack <= margin + tol))
     robots = []
     for r, b, a, prof, s0, mr in zip(problem.robots, layout.bases, out.plan.alphas, out.profiles,
@@ -605,8 +503,12 @@ def _solution(
         info = {"kind": r.basis, "count": b.size, "degree": b.degree,
                 "merge_tolerance": r.merge_tolerance}
         coef, knots = (None, None) if b.is_cells else (a, b.knots)
+        # With limits (one constant speed per robot, _schedule.constant_speeds) the drivable
+        # motion is the cell profile itself; the limits go with it so tools drive it so.
+        acc, dec = (cell_limits(r, prof.breakpoints) if not isinstance(prof, DrivableProfile)
+                    and (r.max_accel is not None or r.max_decel is not None) else (None, None))
         robots.append(RobotSolution(r.name, r.length, prof, prof.period, info, coef, knots,
-                                    start=float(s0), laps_per_period=int(mr)))
+                                    acc, dec, start=float(s0), laps_per_period=int(mr)))
     minmax = [h for h in history if h.get("stage") == "minmax" and "peak" in h]
     stats = {
         "schedule": "synchronised",
@@ -622,6 +524,21 @@ def _solution(
         "time_limited": any(h.get("stage") == "time-limit" for h in history),
     }
     status, message = Status.OPTIMAL, "verified (synchronised: certified by exact simulation)"
+    if ramps == "drivable":
+        stats["acceleration_limits"] = (
+            "cells driven with their ramps on one common period, re-certified (theory §12)")
+        message = ("verified (synchronised, drivable with the acceleration limits: certified "
+                   "by exact simulation of the motions with their ramps)")
+    if ramps == "constant":
+        stats["acceleration_limits"] = "one constant speed per robot (no acceleration needed)"
+        message = ("verified (synchronised, one constant speed per robot under the acceleration "
+                   "limits: certified by exact simulation)")
+        for rs in robots:
+            # A constant-speed loop has no ramp: the drivable motion is the cell profile.
+            if rs.motion.peak_accel > 0 or rs.motion.peak_decel > 0:
+                status, message = Status.ERROR, (
+                    f"verification failed: {rs.name}'s synchronised motion needs acceleration "
+                    "ramps, so its event times are not the planned ones")
     if any(v > 0 for v in stops.values()):
         status, message = Status.ERROR, (
             "verification failed: the stop-and-go supervisor stops robots on the synchronised "
