@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import numpy as np
@@ -151,8 +152,10 @@ def _rate_section(args: argparse.Namespace, n_rate: int) -> None:
     for be in ("numpy", "numba"):
         r = rate[be]
         print(f"  {be:5s} scan: {r['wall_s']:.3f} s wall ({r['events_per_s']:.3g} events/s), "
-              f"{r['cpu_s']:.3f} s CPU ({r['events_per_cpu_s']:.3g} events/CPU-s); fixed setup "
-              f"{r['setup_s']:.3f} s (first call in the process {r['first_s']:.3f} s)")
+              f"{r['cpu_s']:.3f} s CPU ({r['events_per_cpu_s']:.3g} events/CPU-s); empty "
+              f"horizon {r['setup_s']:.3f} s (first call in the process {r['first_s']:.3f} s)")
+    print(f"  numba run outside the compiled chunks (its fixed setup): "
+          f"{rate['numba']['outside_kernel_s']:.3f} s; load average {os.getloadavg()[0]:.1f}")
     print(f"  numba / numpy: {rate['speedup_wall']:.1f}x (wall), {rate['speedup_cpu']:.1f}x "
           f"(CPU); largest difference {rate['max_diff']:.2g} (relative to the peak)")
     if args.json:
@@ -164,12 +167,29 @@ def _rate_section(args: argparse.Namespace, n_rate: int) -> None:
 def event_rate(n_points: int) -> dict:
     """The library's simulate on a scenario (coverage cached), numpy scan vs numba scan.
 
-    The fixed setup is the same call over a horizon too short for any event (validation,
-    trajectories, chunk planning); ``first_s`` is the first call of the process, which for
-    numba also loads the compiled code.
+    ``setup_s`` is the same call over a horizon too short for any event (validation,
+    trajectories, chunk planning, and a pass over every point's arcs per chunk);
+    ``outside_kernel_s`` the full run's wall time outside the compiled chunks (its fixed
+    part); ``first_s`` the first call of the process, which for numba also imports numba and
+    loads the compiled code.
     """
     import persimon.sim._simulate as sm
     from persimon.sim._events import integrate
+    from persimon.sim._scan import FusedScan
+
+    # Time inside the compiled kernel's chunks: the rest of a call is its fixed part
+    # (validation, trajectories clipped to the run, arrays laid out, chunk planning).
+    in_chunks = [0.0]
+    chunk = FusedScan.chunk
+
+    def timed_chunk(self, *a, **k):  # type: ignore[no-untyped-def]
+        t = time.perf_counter()
+        try:
+            return chunk(self, *a, **k)
+        finally:
+            in_chunks[0] += time.perf_counter() - t
+
+    FusedScan.chunk = timed_chunk  # type: ignore[method-assign]
 
     w = build(n_points, seed=1)
     out: dict = {"points": n_points}
@@ -182,17 +202,23 @@ def event_rate(n_points: int) -> dict:
         first = time.perf_counter() - t0
         _, setup = timed(lambda: simulate_arrays(w["arcs"], w["cons"], w["prod"], w["trs"],
                                                  1e-9), repeat=3)
-        best_wall = best_cpu = np.inf
+        best_wall = best_cpu = outside = np.inf
         for _ in range(3):
+            in_chunks[0] = 0.0
             t0, c0 = time.perf_counter(), time.process_time()
             r = simulate_arrays(w["arcs"], w["cons"], w["prod"], w["trs"], w["duration"])
-            best_wall = min(best_wall, time.perf_counter() - t0)
+            wall = time.perf_counter() - t0
+            best_wall = min(best_wall, wall)
             best_cpu = min(best_cpu, time.process_time() - c0)
+            if be == "numba":
+                outside = min(outside, wall - in_chunks[0])
         res[be] = r
         out[be] = {"wall_s": best_wall, "cpu_s": best_cpu, "setup_s": setup, "first_s": first,
+                   "outside_kernel_s": None if be == "numpy" else outside,
                    "events_per_s": r.n_events / best_wall,
                    "events_per_cpu_s": r.n_events / best_cpu}
     sm.integrate = integrate  # type: ignore[assignment]
+    FusedScan.chunk = chunk  # type: ignore[method-assign]
     a, b = res["numba"], res["numpy"]
     assert a.n_events == b.n_events
     out["events"] = a.n_events

@@ -8,7 +8,7 @@ import pytest
 from persimon.geometry import ClosedPath, disk_coverage
 from persimon.motion import SpeedProfile, Trajectory
 from persimon.sim import _events, simulate_arrays
-from persimon.sim._events import DepositSource, arc_points, coverage_intervals, integrate
+from persimon.sim._events import DepositSource, integrate
 from persimon.sim._scan import HAVE_NUMBA
 
 from ._cases import arcs
@@ -93,25 +93,37 @@ def test_peak_times_of_the_compiled_scan_hold_the_peak() -> None:
     np.testing.assert_allclose(got, a.peak[pick], rtol=1e-12)
 
 
-def test_compiled_events_equal_coverage_intervals() -> None:
-    from persimon.sim._scan import chunk_events
-
-    cov, cons, _, trs, duration = _field(300, 7, True)
-    ta, tb = 0.3 * duration, 0.55 * duration
-    P, T, D, n = chunk_events(cov, trs, cons, [arc_points(a) for a in cov], ta, tb)
-    want_p, want_t, want_d, want_n = [], [], [], 0
-    for r, (a, tr) in enumerate(zip(cov, trs, strict=True)):
-        p, e, x, k = coverage_intervals(a, tr, ta, tb)
-        want_p += [p, p]
-        want_t += [e, x]
-        want_d += [-cons[r, p], cons[r, p]]
-        want_n += k
-    wp, wt, wd = np.concatenate(want_p), np.concatenate(want_t), np.concatenate(want_d)
-    o1, o2 = np.lexsort((D, T, P)), np.lexsort((wd, wt, wp))
-    np.testing.assert_array_equal(P[o1], wp[o2])
-    np.testing.assert_array_equal(T[o1], wt[o2])  # the same inverse of s(t), bit for bit
-    np.testing.assert_array_equal(D[o1], wd[o2])
-    assert n == want_n
+@pytest.mark.parametrize("chunk", [None, 1e9])
+def test_many_laps_in_one_chunk_and_full_lap_arcs(chunk: float | None) -> None:
+    # One chunk over the whole run (every lap's events of a point in one buffer, arriving
+    # lap after lap per arc, not in time order) and arcs of exactly one lap (covered all
+    # the time: no event at all) must give the numpy scan's field.
+    cov, cons, prod, trs, duration = _field(500, 11, True)
+    times = np.linspace(0.0, duration, 50)
+    a, b = (integrate(cov, cons, prod, trs, 0.0, duration, np.zeros(prod.size), times,
+                      chunk_duration=chunk, backend=be) for be in ("numba", "numpy"))
+    scale = float(b.peak.max())
+    for name in ("final", "peak", "sample_max"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0,
+                                   atol=1e-12 * scale, err_msg=name)
+    assert a.n_coverage_events == b.n_coverage_events
+    # Arc [0, 10] on L = 10 (the whole loop), v = 1, 30 s: point 0 always covered, field
+    # 5 − (c − p)·t = 5 − t, empty at 5 s. Point 1 (arc [2, 3]): +1/s, −1/s on [2, 3] of
+    # each lap: +2 − 1 + 7 = +8 per lap, 24 at 30 s (the peak).
+    whole = arcs(10.0, [[(0.0, 10.0)], [(2.0, 3.0)]])
+    tr = Trajectory.from_profile(SpeedProfile.constant(10.0, 1.0), 0.0, 30.0)
+    for be in ("numba", "numpy"):
+        out = integrate([whole], np.array([[2.0, 2.0]]), np.array([1.0, 1.0]), [tr], 0.0,
+                        30.0, np.array([5.0, 0.0]), np.linspace(0, 30, 7),
+                        chunk_duration=chunk, backend=be)
+        assert out.final[0] == 0.0
+        assert out.peak[0] == 5.0
+        assert out.final[1] == pytest.approx(24.0)
+        assert out.peak[1] == pytest.approx(24.0)
+        # Events as coverage_intervals defines them: point 1 enters at 2, 12, 22 and leaves
+        # at 3, 13, 23 (6); point 0's lap intervals [0, 10], [10, 20], [20, 30] meet at the
+        # lap boundaries: exits at 10, 20 and entries at 10, 20 (4); t = 0 and 30 are clipping.
+        assert out.n_coverage_events == 10
 
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])

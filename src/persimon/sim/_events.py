@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from persimon.motion import Trajectory
-from persimon.sim._scan import HAVE_NUMBA, chunk_events, lap_window, scan_chunk
+from persimon.sim._scan import HAVE_NUMBA, FusedScan, lap_window
 
 __all__ = [
     "ArcsLike",
@@ -42,8 +42,9 @@ _CELL_BUDGET = 1 << 20
 _EVENTS_PER_CHUNK = 24.0
 #: Expected point-events from which the compiled scan is used by default.
 _NUMBA_MIN_EVENTS = 200_000
-#: Events per time chunk of the compiled scan (~130 MB of event arrays).
-_NUMBA_CHUNK_EVENTS = float(1 << 22)
+#: Mean events per point and sample times in one time chunk of the compiled scan.
+_FUSED_EVENTS_PER_CHUNK = 24.0
+_FUSED_SAMPLES_PER_CHUNK = 64
 #: Target number of sample times in one time chunk.
 _SAMPLES_PER_CHUNK = 32
 
@@ -276,14 +277,16 @@ def integrate(
         per_point = rate / max(N, 1)
         # Few points: longer chunks (the per-chunk overhead would dominate otherwise).
         target = max(_EVENTS_PER_CHUNK, _CELL_BUDGET / 4 / max(N, 1))
+        per_chunk = _SAMPLES_PER_CHUNK
         if backend == "numba":
-            # No matrix: bound the chunk's event arrays instead (about 32 bytes per event),
-            # with a few events per point so that the pass over the points stays cheap.
-            target = max(_NUMBA_CHUNK_EVENTS / max(N, 1), 2.0)
+            # No matrix and no chunk-wide arrays: the chunk trades the pass over every
+            # point's arcs (paid per chunk) against the insertion of its events (quadratic
+            # in the events per point); samples per chunk matter less (measured).
+            target, per_chunk = _FUSED_EVENTS_PER_CHUNK, _FUSED_SAMPLES_PER_CHUNK
         chunk_duration = (t_end - t_start) if per_point <= 0 else target / per_point
         # Few samples per chunk keep the evaluation at samples cheap: rows that cannot hold
         # the maximum are skipped against a bound that is tighter over a short chunk.
-        span = (t_end - t_start) * _SAMPLES_PER_CHUNK / max(sample_times.size, 1)
+        span = (t_end - t_start) * per_chunk / max(sample_times.size, 1)
         chunk_duration = min(chunk_duration, span)
     n_chunks = max(1, int(np.ceil((t_end - t_start) / chunk_duration - 1e-9)))
     edges = np.linspace(t_start, t_end, n_chunks + 1)
@@ -299,6 +302,11 @@ def integrate(
     snapshots = None if snap_rows is None else np.zeros((snap_rows.size, N))
     n_cov = 0
     n_dep = 0
+    fused = None
+    if backend == "numba":
+        fused = FusedScan(arcs, trajectories, consumption)
+        # The field at the start is z0: exact at samples there, before any chunk.
+        sample_max[sample_times <= t_start] = float(z.max(initial=0.0))
 
     for c in range(n_chunks):
         ta, tb = float(edges[c]), float(edges[c + 1])
@@ -306,13 +314,19 @@ def integrate(
         js = int(np.searchsorted(sample_times, ta, side="left"))
         je = int(np.searchsorted(sample_times, tb, side="right" if last else "left"))
         ts = sample_times[js:je]
+        if fused is not None:
+            dep = None
+            if deposits is not None:
+                dep = deposits.between(ta, tb)
+                n_dep += dep[0].size
+            n_cov += fused.chunk(ta, tb, production, z, peak, peak_time, first_zero, trough,
+                                 track_zero, ts, js, sample_max, snap_rows, snapshots, dep,
+                                 t_exact=t_start)
+            if progress is not None:
+                progress((tb - t_start) / (t_end - t_start))
+            continue
         ev_p, ev_t, ev_d, ev_j = [], [], [], []
-        if backend == "numba":
-            p_c, t_c, d_c, n_ev = chunk_events(arcs, trajectories, consumption, pts, ta, tb)
-            n_cov += n_ev
-            ev_p, ev_t, ev_d = [p_c], [t_c], [d_c]
-            ev_j = [np.zeros(p_c.size)] if deposits is not None else []
-        for r in range(R if backend == "numpy" else 0):
+        for r in range(R):
             p_i, t_in, t_out, n_ev = coverage_intervals(arcs[r], trajectories[r], ta, tb, pts[r])
             n_cov += n_ev
             cr = consumption[r, p_i]
@@ -329,15 +343,6 @@ def integrate(
             ev_j.append(d_s)
         P = _joined(ev_p, np.intp)
         Tm, D, Jm = _joined(ev_t), _joined(ev_d), _joined(ev_j)
-        if backend == "numba":
-            scan_chunk(
-                P, Tm, D, Jm if deposits is not None else None, ta, tb, production, z, peak,
-                peak_time, first_zero, trough, track_zero, ts, js, sample_max, snap_rows,
-                snapshots,
-            )
-            if progress is not None:
-                progress((tb - t_start) / (t_end - t_start))
-            continue
         # Group by point only: the events arrive as 2R (or 2R + 1) runs already sorted by
         # point, which a stable merge sort exploits; times are sorted per row later.
         order = np.argsort(P, kind="stable")

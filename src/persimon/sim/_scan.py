@@ -1,14 +1,17 @@
-"""The per-point Lindley scan of one time chunk, compiled with numba when it is installed.
+"""The exact integrator of one time chunk, point by point, compiled with numba.
 
-Same arithmetic as the padded-matrix scan of :mod:`persimon.sim._events` (the numpy
-fallback), one point at a time: the events of a point are ordered by time and walked once,
+The twin of :mod:`persimon.sim._events`' numpy path (``coverage_intervals`` + the
+padded-matrix scan), fused: for each point in turn the chunk's footprint entries and exits
+(the same inverse of ``s(t)``, bit for bit) and deposits go into a small buffer in time
+order, and the Lindley recursion
 
     Z_{k+1} = max(0, Z_k + J_k + R_k Δ_k)
 
-(``J_k`` a deposit at the start of stretch ``k``, ``R_k`` the net rate on it), which is the
-recursion whose closed form the matrix scan evaluates; only the rounding differs (tested to
-1e-12). No (points x events) matrix is built, so the work is one pass over the events plus
-the sample times of the rows that can hold a sample maximum.
+(``J_k`` a deposit at the start of stretch ``k``, ``R_k`` the net rate on it) is walked
+once, the recursion whose closed form the matrix scan evaluates; only the rounding differs
+(tested to 1e-12). Nothing of the size of the chunk's events is built, sorted or gathered,
+so the work is the pass over each point's arcs, its events, and the sample times of the
+points that can hold a sample maximum.
 
 ``numba`` is optional (the ``fast`` extra); without it :data:`HAVE_NUMBA` is False and the
 simulator uses the numpy scan.
@@ -23,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["HAVE_NUMBA", "chunk_events", "lap_window", "scan_chunk"]
+__all__ = ["HAVE_NUMBA", "FusedScan", "lap_window"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -33,154 +36,21 @@ IntArray = NDArray[np.intp]
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 
-def _scan_chunk(
-    P: Any, Tm: Any, D: Any, Jm: Any, N: int, ta: float, tb: float, p: Any, z: Any,
-    peak: Any, peak_time: Any, first_zero: Any, trough: Any, track: bool, ts: Any, js: int,
-    sample_max: Any, snap_cols: Any, snap_rows: Any, snapshots: Any,
-) -> None:  # pragma: no cover - compiled; the numpy twin is _events._block
-    M = P.size
-    counts = np.zeros(N + 1, dtype=np.int64)
-    for e in range(M):
-        counts[P[e] + 1] += 1
-    for i in range(N):
-        counts[i + 1] += counts[i]
-    order = np.empty(M, dtype=np.int64)
-    fill = counts[:N].copy()
-    for e in range(M):
-        q = P[e]
-        order[fill[q]] = e
-        fill[q] += 1
-    width = 0
-    for i in range(N):
-        w = counts[i + 1] - counts[i]
-        if w > width:
-            width = w
-    width += 2
-    tt = np.empty(width)
-    dd = np.empty(width)
-    jj = np.empty(width)
-    zc = np.empty(width)
-    rc = np.empty(width)
-    nS = ts.size
-    all_rows = snap_cols.size > 0
-    thresh = np.inf
-    if nS > 0:
-        thresh = sample_max[js]
-        for j in range(1, nS):
-            thresh = min(thresh, sample_max[js + j])
-    has_j = Jm.size > 0
-    for i in range(N):
-        a = counts[i]
-        n = counts[i + 1] - a
-        # Gather this point's events and order them by time (insertion sort: ~24 per chunk).
-        for k in range(n):
-            e = order[a + k]
-            t = Tm[e]
-            d = D[e]
-            jv = Jm[e] if has_j else 0.0
-            m = k
-            while m > 0 and tt[m - 1] > t:
-                tt[m] = tt[m - 1]
-                dd[m] = dd[m - 1]
-                jj[m] = jj[m - 1]
-                m -= 1
-            tt[m] = t
-            dd[m] = d
-            jj[m] = jv
-        # Columns: ta, the events, tb (as in the matrix scan: rate and value after each).
-        zpre = z[i]
-        rate = p[i]
-        zpost = zpre
-        tprev = ta
-        pk = peak[i]
-        pkt = peak_time[i]
-        tro = trough[i]
-        if zpre < tro:
-            tro = zpre
-        fz = first_zero[i]
-        zc[0] = zpost
-        rc[0] = rate
-        tcol0 = ta
-        for k in range(n + 1):
-            tk = tt[k] if k < n else tb
-            znew = zpost + rate * (tk - tprev)
-            if znew < 0.0:
-                znew = 0.0
-            if track and znew == 0.0 and not np.isfinite(fz):
-                fz = tprev if zpost == 0.0 else tprev + zpost / (-rate if rate < 0 else 1.0)
-            zpre = znew
-            if zpre < tro:
-                tro = zpre
-            if k < n:
-                rate += dd[k]
-                zpost = zpre + jj[k]
-            else:
-                zpost = zpre
-            if zpost > pk:
-                pk = zpost
-                pkt = tk
-            tprev = tk
-            zc[k + 1] = zpost
-            rc[k + 1] = rate
-        z[i] = zpre
-        # A row whose largest value over the chunk is below every sample's current maximum
-        # cannot raise any of them (exact pruning); snapshot chunks evaluate every row.
-        chunk_peak = zc[0]
-        for k in range(1, n + 2):
-            if zc[k] > chunk_peak:
-                chunk_peak = zc[k]
-        peak[i] = pk
-        peak_time[i] = pkt
-        trough[i] = tro
-        first_zero[i] = fz
-        if nS == 0 or (not all_rows and chunk_peak < thresh):
-            continue
-        # Sample j uses the last column at or before it (columns 0..n; the final column tb is
-        # reached only by a sample at tb itself, with the same value).
-        c = 0
-        raised = False
-        for j in range(nS):
-            s = ts[j]
-            while c < n and tt[c] <= s:
-                c += 1
-            tc = tcol0 if c == 0 else tt[c - 1]
-            v = zc[c] + rc[c] * (s - tc)
-            if v < 0.0:
-                v = 0.0
-            if v > sample_max[js + j]:
-                sample_max[js + j] = v
-                raised = True
-            if all_rows:
-                for u in range(snap_cols.size):
-                    if snap_cols[u] == j:
-                        snapshots[snap_rows[u], i] = v
-        if raised:
-            thresh = sample_max[js]
-            for j in range(1, nS):
-                thresh = min(thresh, sample_max[js + j])
-
-
-def _invert(
-    q: float, t: Any, s: Any, v: Any, acc: Any, left: bool, lo: int, hi: int
+def _piece_time(
+    q: float, i: int, t: Any, s: Any, v: Any, acc: Any, left: bool, k0: int, k1: int
 ) -> float:  # pragma: no cover
-    """``Trajectory.time_at`` (``left``) / ``last_time_at`` for one query, same arithmetic.
+    """``Trajectory.time_at`` (``left``) / ``last_time_at`` of ``q`` on the knots ``k0:k1``.
 
-    The insertion point is known to lie in ``[lo, hi]`` (the chunk's stretch of knots), so
-    the bisection runs on that stretch only.
+    ``i`` is the insertion point of ``q`` in the knots' ``s`` (``searchsorted`` side left /
+    right); the arithmetic is the trajectory's, so the times are the same bit for bit.
     """
-    K = t.size
-    sub = s[lo:hi]
-    if left:
-        i = lo + np.searchsorted(sub, q, side="left")
-    else:
-        i = lo + np.searchsorted(sub, q, side="right")
-    if i <= 0:
-        return t[0] if left else -np.inf
-    if i >= K:
-        return np.inf if left else t[K - 1]
+    if i <= k0:
+        return t[k0] if left else -np.inf
+    if i >= k1:
+        return np.inf if left else t[k1 - 1]
     k = i - 1
-    if k > K - 2:
-        k = K - 2
+    if k > k1 - 2:
+        k = k1 - 2
     # motion._pieces.time_to_cover: the stable root of v τ + a τ²/2 = d.
     d = q - s[k]
     if d < 0.0:
@@ -198,60 +68,192 @@ def _invert(
     return float(t[k] + tau)
 
 
-def _cover_chunk(
-    a: Any, b: Any, pt: Any, cons: Any, L: float, t: Any, s: Any, v: Any, acc: Any,
-    ta: float, tb: float, s_lo: float, s_hi: float, lo: int, hi: int, P: Any, Tm: Any, D: Any,
-    off: int,
-) -> Any:  # pragma: no cover - compiled; the numpy twin is _events.coverage_intervals
-    """Entry and exit events of one robot in ``[ta, tb]`` written from ``off`` on.
+def _fused_chunk(
+    indptr: Any, a_all: Any, b_all: Any, a_off: Any, cons: Any, Ls: Any, t: Any, s: Any,
+    v: Any, acc: Any, k_off: Any, s_lo: Any, s_hi: Any, lo: Any, hi: Any, dep_ptr: Any,
+    dep_t: Any, dep_j: Any, ta: float, tb: float, p: Any, z: Any, peak: Any,
+    peak_time: Any, first_zero: Any, trough: Any, track: bool, ts: Any, js: int,
+    sample_max: Any, snap_cols: Any, snap_rows: Any, snapshots: Any, width: int,
+    t_exact: float,
+) -> int:  # pragma: no cover - compiled; the numpy twin is coverage_intervals + _block
+    """Every point's events of ``[ta, tb]`` made and integrated point by point.
 
-    Returns ``(new offset, real footprint events)``; with ``P`` empty only counts the slots.
+    Robot ``r``'s arcs of point ``i`` are ``a_off[r] + indptr[r, i] : a_off[r] +
+    indptr[r, i + 1]``, its knots ``k_off[r]:k_off[r + 1]``, and the chunk's inverse
+    ``s → t`` searches ``lo[r]:hi[r]``; the point's deposits are
+    ``dep_ptr[i]:dep_ptr[i + 1]``. Its events (robot, arc, lap; entry before exit; then
+    deposits) go into a buffer of ``width`` slots, ordered by time as they come (a stable
+    insertion), so nothing chunk-sized is built, sorted or gathered. Then the Lindley walk
+    over the columns ``ta``, events, ``tb`` and the samples, as in the module docstring.
+    Returns the number of real footprint events.
     """
-    count_only = P.size == 0
-    o = off
+    R = Ls.size
+    N = p.size
+    inv_L = 1.0 / Ls
+    tt = np.empty(width)
+    dd = np.empty(width)
+    jj = np.empty(width)
+    zc = np.empty(width + 2)
+    rc = np.empty(width + 2)
+    nS = ts.size
+    all_rows = snap_cols.size > 0
+    # Samples at or before t_exact (the run's start) are exact already: not a bound.
+    j0 = 0
+    while j0 < nS and ts[j0] <= t_exact:
+        j0 += 1
+    thresh = np.inf
+    for j in range(j0, nS):
+        thresh = min(thresh, sample_max[js + j])
     n_ev = 0
-    for r in range(a.size):
-        k_min = np.ceil((s_lo - b[r]) / L - 1e-9)
-        k_max = np.floor((s_hi - a[r]) / L + 1e-9)
-        kk = k_min
-        while kk <= k_max:
-            if count_only:
-                o += 2
-                kk += 1.0
-                continue
-            e_raw = _invert(a[r] + kk * L, t, s, v, acc, True, lo, hi)
-            x_raw = _invert(b[r] + kk * L, t, s, v, acc, False, lo, hi)
-            kk += 1.0
-            e = e_raw if e_raw > ta else ta
-            x = x_raw if x_raw < tb else tb
-            if not x > e:
-                continue
-            # Ends at the trajectory's first or last knot are clipping, not footprint events.
-            if e_raw >= ta and e_raw > t[0]:
-                n_ev += 1
-            if x_raw <= tb and x_raw < t[t.size - 1]:
-                n_ev += 1
-            c = cons[pt[r]]
-            P[o] = pt[r]
-            Tm[o] = e
-            D[o] = -c
-            P[o + 1] = pt[r]
-            Tm[o + 1] = x
-            D[o + 1] = c
-            o += 2
-    return o, n_ev
+    for i in range(N):
+        n = 0
+        for r in range(R):
+            L = Ls[r]
+            k0 = k_off[r]
+            k1 = k_off[r + 1]
+            c = cons[r, i]
+            for q in range(a_off[r] + indptr[r, i], a_off[r] + indptr[r, i + 1]):
+                a = a_all[q]
+                b = b_all[q]
+                # A superset of the laps coverage_intervals takes (its slack is 1e-9): a
+                # lap outside the chunk gives an empty interval, dropped below.
+                kk = np.ceil((s_lo[r] - b) * inv_L[r] - 1e-6)
+                k_max = np.floor((s_hi[r] - a) * inv_L[r] + 1e-6)
+                low = lo[r]
+                while kk <= k_max:
+                    qa = a + kk * L
+                    qb = b + kk * L
+                    kk += 1.0
+                    # searchsorted(s[lo:hi], qa, "left"), then (qb >= qa) "right" from there:
+                    # the exit's insertion point is a few knots past the entry's. Same
+                    # indices as _invert's, so the same times bit for bit.
+                    u, w = low, hi[r]
+                    while u < w:
+                        m = (u + w) >> 1
+                        if s[m] < qa:
+                            u = m + 1
+                        else:
+                            w = m
+                    ie = u
+                    ix = ie
+                    while ix < hi[r] and s[ix] <= qb:
+                        ix += 1
+                    low = ie  # the next lap's entry lies past this one
+                    e_raw = _piece_time(qa, ie, t, s, v, acc, True, k0, k1)
+                    x_raw = _piece_time(qb, ix, t, s, v, acc, False, k0, k1)
+                    e = e_raw if e_raw > ta else ta
+                    x = x_raw if x_raw < tb else tb
+                    if not x > e:
+                        continue
+                    # Ends at a trajectory's first or last knot are clipping, not events.
+                    if e_raw >= ta and e_raw > t[k0]:
+                        n_ev += 1
+                    if x_raw <= tb and x_raw < t[k1 - 1]:
+                        n_ev += 1
+                    for tv, dv in ((e, -c), (x, c)):
+                        m = n
+                        while m > 0 and tt[m - 1] > tv:
+                            tt[m] = tt[m - 1]
+                            dd[m] = dd[m - 1]
+                            m -= 1
+                        tt[m] = tv
+                        dd[m] = dv
+                        n += 1
+        n_cov = n
+        if dep_ptr[i + 1] > dep_ptr[i]:
+            jj[:n] = 0.0
+        for u in range(dep_ptr[i], dep_ptr[i + 1]):
+            tv = dep_t[u]
+            m = n
+            while m > 0 and tt[m - 1] > tv:
+                tt[m] = tt[m - 1]
+                dd[m] = dd[m - 1]
+                jj[m] = jj[m - 1]
+                m -= 1
+            tt[m] = tv
+            dd[m] = 0.0
+            jj[m] = dep_j[u]
+            n += 1
+        # The walk: value and rate just after each column (ta, the events, tb).
+        zpre = z[i]
+        rate = p[i]
+        zpost = zpre
+        tprev = ta
+        pk = peak[i]
+        pkt = peak_time[i]
+        tro = trough[i]
+        if zpre < tro:
+            tro = zpre
+        fz = first_zero[i]
+        zc[0] = zpost
+        rc[0] = rate
+        chunk_peak = zpost
+        for k in range(n + 1):
+            tk = tt[k] if k < n else tb
+            znew = zpost + rate * (tk - tprev)
+            if znew < 0.0:
+                znew = 0.0
+            if track and znew == 0.0 and not np.isfinite(fz):
+                fz = tprev if zpost == 0.0 else tprev + zpost / (-rate if rate < 0 else 1.0)
+            zpre = znew
+            if zpre < tro:
+                tro = zpre
+            if k < n:
+                rate += dd[k]
+                zpost = zpre + jj[k] if n > n_cov else zpre
+            else:
+                zpost = zpre
+            if zpost > pk:
+                pk = zpost
+                pkt = tk
+            if zpost > chunk_peak:
+                chunk_peak = zpost
+            tprev = tk
+            zc[k + 1] = zpost
+            rc[k + 1] = rate
+        z[i] = zpre
+        peak[i] = pk
+        peak_time[i] = pkt
+        trough[i] = tro
+        first_zero[i] = fz
+        # A row whose largest value over the chunk is below every sample's current maximum
+        # cannot raise any of them (exact pruning); snapshot chunks evaluate every row.
+        if nS == 0 or (not all_rows and chunk_peak < thresh):
+            continue
+        # Sample j uses the last column at or before it (columns 0..n; the final column tb
+        # is reached only by a sample at tb itself, with the same value).
+        c = 0
+        raised = False
+        for j in range(nS):
+            sj = ts[j]
+            while c < n and tt[c] <= sj:
+                c += 1
+            tc = ta if c == 0 else tt[c - 1]
+            val = zc[c] + rc[c] * (sj - tc)
+            if val < 0.0:
+                val = 0.0
+            if val > sample_max[js + j]:
+                sample_max[js + j] = val
+                raised = True
+            if all_rows:
+                for u in range(snap_cols.size):
+                    if snap_cols[u] == j:
+                        snapshots[snap_rows[u], i] = val
+        if raised:
+            thresh = np.inf
+            for j in range(j0, nS):
+                thresh = min(thresh, sample_max[js + j])
+    return n_ev
 
 
 @lru_cache(maxsize=1)
-def _kernels() -> tuple[Any, Any]:
-    """The compiled scan and event kernels (compiled once, cached on disk by numba)."""
+def _kernels() -> Any:
+    """The compiled kernel (compiled once, cached on disk by numba)."""
     import numba  # optional and heavy: imported on first use
 
-    global _invert  # the kernels call the compiled inverse
-    _invert = numba.njit(cache=True, nogil=True, inline="always")(_invert)
-    scan = numba.njit(cache=True, nogil=True)(_scan_chunk)
-    cover = numba.njit(cache=True, nogil=True)(_cover_chunk)
-    return scan, cover
+    global _piece_time  # the kernel calls it compiled (a call: inlined, it was slower)
+    _piece_time = numba.njit(cache=True, nogil=True)(_piece_time)
+    return numba.njit(cache=True, nogil=True)(_fused_chunk)
 
 
 def lap_window(traj: Any, ta: float, tb: float) -> tuple[float, float]:
@@ -264,71 +266,88 @@ def lap_window(traj: Any, ta: float, tb: float) -> tuple[float, float]:
     return s_lo, s_hi
 
 
-def chunk_events(
-    arcs: Any, trajectories: Any, consumption: FloatArray, points: Any, ta: float, tb: float
-) -> tuple[IntArray, FloatArray, FloatArray, int]:
-    """All robots' coverage events in ``[ta, tb]``: point, time, rate change; real events.
+class FusedScan:
+    """The run's arcs and trajectories laid out once for :func:`_fused_chunk`.
 
-    The compiled twin of :func:`persimon.sim._events.coverage_intervals` (same lap window,
-    same inverse of ``s(t)``, same clipping), writing entries (``−c``) and exits (``+c``)
-    straight into one array per chunk.
+    Concatenates every robot's arc ends and trajectory knots (the fixed setup of a run);
+    :meth:`chunk` then makes and scans one time chunk's events point by point.
     """
-    _, cover = _kernels()
-    jobs = []
-    total = 0
-    empty_i = np.zeros(0, dtype=np.int64)
-    empty_f = np.zeros(0)
-    for r, (ar, tr) in enumerate(zip(arcs, trajectories, strict=True)):
-        s_lo, s_hi = lap_window(tr, ta, tb)
-        L = float(ar.length)
-        # Every query of the chunk lies in [s_lo − L, s_hi + L] (an arc is at most one lap, and
-        # the lap window's slack is 1e-9 L): its insertion point is inside [lo, hi].
-        slack = L * (1.0 + 1e-6) + 1.0
-        lo = max(int(np.searchsorted(tr.s, s_lo - slack, side="left")) - 1, 0)
-        hi = min(int(np.searchsorted(tr.s, s_hi + slack, side="right")) + 1, tr.s.size)
-        args = (
-            np.asarray(ar.start, dtype=np.float64), np.asarray(ar.end, dtype=np.float64),
-            np.asarray(points[r], dtype=np.int64), consumption[r], L,
-            tr.t, tr.s, tr.v, tr.a, float(ta), float(tb), s_lo, s_hi, lo, hi,
+
+    def __init__(self, arcs: Any, trajectories: Any, consumption: FloatArray) -> None:
+        self.trajectories = tuple(trajectories)
+        self.indptr = np.stack([np.asarray(a.indptr, dtype=np.int64) for a in arcs])
+        self.a = np.concatenate([np.asarray(a.start, dtype=np.float64) for a in arcs])
+        self.b = np.concatenate([np.asarray(a.end, dtype=np.float64) for a in arcs])
+        sizes = [int(np.asarray(a.start).size) for a in arcs]
+        self.a_off = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.int64)
+        self.L = np.array([float(a.length) for a in arcs])
+        trs = self.trajectories
+        self.t = np.concatenate([tr.t for tr in trs])
+        self.s = np.concatenate([tr.s for tr in trs])
+        self.v = np.concatenate([tr.v for tr in trs])
+        self.acc = np.concatenate([tr.a for tr in trs])
+        self.k_off = np.concatenate(([0], np.cumsum([tr.t.size for tr in trs]))).astype(np.int64)
+        self.cons = np.ascontiguousarray(consumption, dtype=np.float64)
+        self.no_deposits = np.zeros(int(self.indptr.shape[1]), dtype=np.int64)
+        self.most_arcs = np.array([int(np.diff(np.asarray(a.indptr)).max(initial=0))
+                                   for a in arcs])
+
+    def chunk(
+        self, ta: float, tb: float, p: FloatArray, z: FloatArray, peak: FloatArray,
+        peak_time: FloatArray, first_zero: FloatArray, trough: FloatArray, track: bool,
+        ts: FloatArray, js: int, sample_max: FloatArray, snap_rows: IntArray | None,
+        snapshots: FloatArray | None,
+        deposits: tuple[IntArray, FloatArray, FloatArray] | None = None,
+        t_exact: float = -np.inf,
+    ) -> int:
+        """Integrate ``[ta, tb]`` in place; the number of real footprint events in it.
+
+        ``ts`` are the chunk's sample times (global indices ``js..``), ``snap_rows`` the
+        global sample indices of the rows of ``snapshots``; ``deposits`` the chunk's
+        ``(point, time, size)``; ``sample_max`` at samples ``<= t_exact`` is final already
+        (it is no bound for skipping points).
+        """
+        fused = _kernels()
+        R = self.L.size
+        s_lo, s_hi = np.empty(R), np.empty(R)
+        lo, hi = np.empty(R, dtype=np.int64), np.empty(R, dtype=np.int64)
+        for r, tr in enumerate(self.trajectories):
+            s_lo[r], s_hi[r] = lap_window(tr, ta, tb)
+            # Every query of the chunk lies in [s_lo − L, s_hi + L] (an arc is at most one
+            # lap, and the lap window's slack is 1e-9 L): its insertion point is in [lo, hi].
+            slack = self.L[r] * (1.0 + 1e-6) + 1.0
+            k0 = int(self.k_off[r])
+            lo[r] = k0 + max(int(np.searchsorted(tr.s, s_lo[r] - slack, side="left")) - 1, 0)
+            hi[r] = k0 + min(int(np.searchsorted(tr.s, s_hi[r] + slack, side="right")) + 1,
+                             tr.s.size)
+        cols, sel, out = _snap_columns(snap_rows, snapshots, js, ts.size)
+        # A point has at most (its arcs) x (laps in the window + 1) intervals per robot.
+        laps = np.floor((s_hi - s_lo) / self.L) + 2.0
+        width = 2 * int(np.sum(self.most_arcs * laps)) + 2
+        if deposits is None or deposits[0].size == 0:
+            dep_ptr, dep_t, dep_j = self.no_deposits, np.zeros(0), np.zeros(0)
+        else:
+            d_p, d_t, d_s = deposits
+            order = np.argsort(d_p, kind="stable")  # time order kept within a point
+            counts = np.bincount(d_p, minlength=p.size)
+            dep_ptr = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+            dep_t, dep_j = d_t[order], d_s[order]
+            width += int(counts.max())
+        n_ev = fused(
+            self.indptr, self.a, self.b, self.a_off, self.cons, self.L, self.t, self.s, self.v,
+            self.acc, self.k_off, s_lo, s_hi, lo, hi, dep_ptr, dep_t, dep_j, float(ta),
+            float(tb), p, z, peak, peak_time, first_zero, trough, bool(track), ts, int(js),
+            sample_max, cols, sel, out, width, float(t_exact),
         )
-        n_slots, _ = cover(*args, empty_i, empty_f, empty_f, 0)
-        jobs.append(args)
-        total += int(n_slots)
-    P = np.empty(total, dtype=np.int64)
-    Tm = np.empty(total)
-    D = np.empty(total)
-    o = 0
-    n_ev = 0
-    for args in jobs:
-        o, n = cover(*args, P, Tm, D, o)
-        n_ev += int(n)
-    return P[:o], Tm[:o], D[:o], n_ev
+        return int(n_ev)
 
 
-def scan_chunk(
-    P: IntArray, Tm: FloatArray, D: FloatArray, Jm: FloatArray | None, ta: float, tb: float,
-    p: FloatArray, z: FloatArray, peak: FloatArray, peak_time: FloatArray,
-    first_zero: FloatArray, trough: FloatArray, track: bool, ts: FloatArray, js: int,
-    sample_max: FloatArray, snap_rows: IntArray | None, snapshots: FloatArray | None,
-) -> None:
-    """Integrate every point over ``[ta, tb]`` from its events, updating the arrays in place.
-
-    ``P, Tm, D, Jm`` (M,): point, time, rate change and deposit of each event (any order);
-    ``ts`` the chunk's sample times (global indices ``js..``); ``snap_rows`` the rows of
-    ``snapshots`` (global sample indices) to fill. Requires numba (:data:`HAVE_NUMBA`).
-    """
-    scan, _ = _kernels()
-    nS = ts.size
+def _snap_columns(
+    snap_rows: IntArray | None, snapshots: FloatArray | None, js: int, nS: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray]:
+    """Chunk-local sample columns and global snapshot rows of the chunk's snapshots."""
     if snap_rows is not None and snapshots is not None:
-        sel = np.flatnonzero((snap_rows >= js) & (snap_rows < js + nS))
-        cols = (snap_rows[sel] - js).astype(np.int64)
-        out = snapshots
-    else:
-        sel = np.zeros(0, dtype=np.int64)
-        cols = sel
-        out = np.zeros((0, 0))
-    scan(
-        np.asarray(P, dtype=np.int64), Tm, D, np.zeros(0) if Jm is None else Jm, int(p.size),
-        float(ta), float(tb), p, z, peak, peak_time, first_zero, trough, bool(track), ts,
-        int(js), sample_max, cols, sel.astype(np.int64), out,
-    )
+        sel = np.flatnonzero((snap_rows >= js) & (snap_rows < js + nS)).astype(np.int64)
+        return (snap_rows[sel] - js).astype(np.int64), sel, snapshots
+    empty = np.zeros(0, dtype=np.int64)
+    return empty, empty, np.zeros((0, 0))
