@@ -28,11 +28,17 @@ Algorithm of :func:`disk_coverage` (all steps vectorised over flat arrays):
    chunk boundary, where both use the same stored arc length) are merged.
 5. *Wrap-around.* A point whose first arc starts at 0 and last arc ends at ``L`` gets one arc
    ``[a, b + L]``; a point covered for the whole loop keeps ``[0, L]``.
+
+From :data:`COMPILED_MIN_POINTS` points on, with numba installed (the ``fast`` extra), steps
+2-5 run compiled point by point on a grid of the chunks instead
+(:mod:`persimon.geometry._coverage_kernel`): the same arithmetic, the same arcs bit for bit
+(tested), and no (point, chunk) pair arrays.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -282,6 +288,15 @@ def _stable_order(keys: IntArray, n: int) -> IntArray:
     return order
 
 
+#: Points from which :func:`disk_coverage` runs the compiled kernel when numba is installed
+#: (below, importing numba and loading its machine code costs more than it saves).
+COMPILED_MIN_POINTS = 20_000
+
+
+def _compiled(n_points: int) -> bool:
+    return n_points >= COMPILED_MIN_POINTS and importlib.util.find_spec("numba") is not None
+
+
 def _chunks(path: ClosedPath, radius: float) -> tuple[IntArray, FloatArray, FloatArray]:
     """Split segments into chunks of length ≤ 2ρ: (segment, s_start, s_end) per chunk."""
     cum = path.cumulative
@@ -367,6 +382,20 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     # The small relative slack keeps points at exactly the ball radius (rounding) inside;
     # extra candidates are harmless, the quadratic rejects them.
     ball = (rho + 0.5 * (s1 - s0)) * (1.0 + 1e-9)
+    # Rounding scale of arc lengths here: a few hundred ulp of the largest magnitudes
+    # involved (s up to L, coordinates, ρ); gaps and pieces shorter than this are rounding.
+    snap = 1e-13 * (L + rho + float(np.max(np.abs(path.vertices))))
+    # Distances use the segment's own length |d|; the stored arc lengths (a cumulative sum,
+    # off by rounding of L, which matters relative to a very short segment) only place the
+    # piece in s, through the per-chunk scale ℓ_stored / |d| (1 up to rounding).
+    true_len = np.hypot(d[:, 0], d[:, 1])
+    scale = seg_len / true_len
+    if _compiled(N):
+        from persimon.geometry._coverage_kernel import grid_coverage
+
+        indptr, starts, ends = grid_coverage(q, P0, d, true_len, cum0, scale, s0, s1, centre,
+                                             ball, rho, snap, L)
+        return CoverageArcs(L, N, indptr, starts, ends)
     tree = _point_tree(q)
     hits = tree.query_ball_point(centre, ball, return_sorted=False)
     nhit = np.fromiter((len(h) for h in hits), dtype=np.intp, count=len(hits))
@@ -375,16 +404,7 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     pt = np.concatenate([h for h in hits if h]).astype(np.intp, copy=False)
     ch = np.repeat(np.arange(seg.size, dtype=np.intp), nhit)
 
-    # Rounding scale of arc lengths here: a few hundred ulp of the largest magnitudes
-    # involved (s up to L, coordinates, ρ); gaps and pieces shorter than this are rounding.
-    snap = 1e-13 * (L + rho + float(np.max(np.abs(path.vertices))))
-
     # 3. Quadratic per candidate pair, in arc length along the segment.
-    # Distances use the segment's own length |d|; the stored arc lengths (a cumulative sum,
-    # off by rounding of L, which matters relative to a very short segment) only place the
-    # piece in s, through the per-chunk scale ℓ_stored / |d| (1 up to rounding).
-    true_len = np.hypot(d[:, 0], d[:, 1])
-    scale = seg_len / true_len
     dk, lk = d[ch], true_len[ch]
     w = q[pt] - P0[ch]
     along = (w[:, 0] * dk[:, 0] + w[:, 1] * dk[:, 1]) / lk  # metres from P0 to the foot
