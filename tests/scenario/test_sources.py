@@ -357,3 +357,39 @@ def test_heterogeneous_robots(doc: dict[str, Any]) -> None:
     assert (b.basis.kind, b.basis.count, b.basis.degree) == ("bspline", 12, 3)
     assert (c.basis.kind, c.basis.count, c.basis.merge_tolerance) == ("aligned", None, 1e-4)
     assert sc.names == ("r1", "r2", "r3")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "x,y,production\n0,0,0.1\n1.5e-3, -2 ,3\n",
+        "\n\nY,X\n1,2\n\n3,4\n",  # blank lines, upper-case header, other column order
+        "x,y,production,id\n0.1,0.2,0.3,a\n1e300,-1e-300,0.30000000000000004,b\n",
+        "x,y\n1,2,3,4\n5,6\n",  # extra cells are ignored by the reader
+        'x,y\n"1",2\n',  # quotes: only the reader
+        "x,y\n1,\n",  # an empty cell: the reader's error
+        "x,y\n1_0,2\n",  # Python's float accepts digit separators, numpy does not
+    ],
+)
+def test_points_csv_fast_path_reads_what_the_reader_reads(tmp_path: Path, text: str) -> None:
+    # Oracle: the row-by-row csv reader (the fast path switched off), values or error text.
+    from persimon.scenario import _sources
+
+    f = tmp_path / "p.csv"
+    f.write_text(text)
+
+    def read() -> Any:
+        try:
+            xy, p = _sources.read_points_csv(f, "points.csv")
+        except ScenarioError as e:
+            return str(e)
+        return xy.tolist(), None if p is None else p.tolist()
+
+    fast = read()
+    real = _sources._numeric_columns
+    try:
+        _sources._numeric_columns = lambda *a: None  # type: ignore[assignment]
+        slow = read()
+    finally:
+        _sources._numeric_columns = real
+    assert fast == slow

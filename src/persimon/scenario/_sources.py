@@ -43,6 +43,9 @@ def _read_csv(
 ) -> tuple[dict[str, FloatArray], list[str]]:
     """Numeric columns by (lower-cased) header name; the header row is required."""
     text = _read_text(path, where)
+    fast = _numeric_columns(text, required, optional)
+    if fast is not None:
+        return fast
     rows = [r for r in csv.reader(text.splitlines()) if any(c.strip() for c in r)]
     if not rows:
         msg = f"{where}: {path} is empty (expected a header row {','.join(required)})"
@@ -77,6 +80,37 @@ def _read_csv(
         msg = f"{where}: {path} has a header but no data rows"
         raise ScenarioError(msg)
     return {c: np.array(v, dtype=np.float64) for c, v in cols.items()}, wanted
+
+
+def _numeric_columns(
+    text: str, required: tuple[str, ...], optional: tuple[str, ...]
+) -> tuple[dict[str, FloatArray], list[str]] | None:
+    """The columns parsed in C (``numpy.loadtxt``) when the file is plain numbers.
+
+    ``None`` for anything else (quotes, blank or short rows, a cell that is not a finite
+    number, no data): the row-by-row reader then gives the answer or the exact error, so this
+    only speeds up files it reads to the same values (float parsing is correctly rounded in
+    both). A 2,000,000-row file: about 2 s instead of 9 s.
+    """
+    if '"' in text:
+        return None
+    lines = text.splitlines()
+    h = next((k for k, ln in enumerate(lines) if ln.strip(" \t,")), None)
+    if h is None:
+        return None
+    header = [c.strip().lower() for c in lines[h].split(",")]
+    wanted = [c for c in (*required, *optional) if c in header]
+    if any(c not in header for c in required) or h + 1 >= len(lines):
+        return None
+    try:
+        values = np.loadtxt(lines[h + 1:], delimiter=",", comments=None, ndmin=2,
+                            usecols=[header.index(c) for c in wanted], dtype=np.float64)
+    except ValueError:
+        return None
+    # Every data line must be a row (loadtxt skips empty lines; so does the reader).
+    if values.shape[0] == 0 or not np.all(np.isfinite(values)):
+        return None
+    return {c: np.ascontiguousarray(values[:, k]) for k, c in enumerate(wanted)}, wanted
 
 
 def read_points_csv(path: Path, where: str) -> tuple[FloatArray, FloatArray | None]:
