@@ -92,8 +92,12 @@ def test_kernel_equals_the_numpy_path_at_scale(monkeypatch: pytest.MonkeyPatch) 
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
     from bench_solve import RADIUS, make_instance
 
+    import persimon.geometry._coverage_kernel as kernel
+
     paths, xy, _ = make_instance(30_000, 4)
-    for p in paths:
+    for k, p in enumerate(paths):
+        # Robots 2 and 3 split the points between two threads.
+        monkeypatch.setattr(kernel, "_THREAD_MIN_POINTS", 10**9 if k < 2 else 1_000)
         a, b = _both(p, RADIUS, xy, monkeypatch)
         _same(a, b)
         assert a.n_arcs > 5_000

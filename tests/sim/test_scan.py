@@ -154,3 +154,26 @@ def test_simulate_uses_the_compiled_scan_on_large_runs_and_agrees(
                   np.zeros(prod.size), r.times, backend="numpy")
     np.testing.assert_allclose(r.peak_per_point, b.peak, atol=1e-12 * r.peak_field)
     np.testing.assert_allclose(r.max_field, b.sample_max, atol=1e-12 * r.peak_field)
+
+
+def test_threads_give_the_same_field_bit_for_bit(monkeypatch: pytest.MonkeyPatch) -> None:
+    from persimon.sim import _scan
+
+    cov, cons, prod, trs, duration = _field(2000, 13, True)
+    times = np.linspace(0.0, duration, 120)
+    snaps = np.array([3, 60])
+
+    def run() -> _events.Outcome:
+        return integrate(cov, cons, prod, trs, 0.0, duration, np.zeros(prod.size), times,
+                         snapshot_index=snaps, track_zero=True, backend="numba")
+
+    monkeypatch.setattr(_scan, "MAX_THREADS", 1)
+    one = run()
+    monkeypatch.setattr(_scan, "MAX_THREADS", 2)
+    monkeypatch.setattr(_scan, "THREAD_MIN_POINTS", 100)
+    monkeypatch.setattr(_scan.os, "cpu_count", lambda: 2)
+    two = run()
+    for name in ("final", "peak", "peak_time", "sample_max", "snapshots", "trough",
+                 "first_zero"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
+    assert one.n_coverage_events == two.n_coverage_events

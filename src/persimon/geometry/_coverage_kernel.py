@@ -22,6 +22,8 @@ each point's candidate chunks.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from typing import Any
 
@@ -32,6 +34,8 @@ __all__ = ["grid_coverage"]
 
 FloatArray = NDArray[np.float64]
 
+#: Points from which the work is split between two threads.
+_THREAD_MIN_POINTS = 200_000
 #: Largest number of grid cells (a few MB of cell pointers whatever the path's extent).
 _MAX_CELLS = 1 << 22
 
@@ -174,8 +178,19 @@ def grid_coverage(
     ch = np.minimum(np.floor((hi - [x0, y0]) / g).astype(np.int64), [nx - 1, ny - 1])
     cell_ptr, cell_chunks = cells(cl[:, 0].copy(), ch[:, 0].copy(), cl[:, 1].copy(),
                                   ch[:, 1].copy(), nx, ny)
-    return arcs(  # type: ignore[no-any-return]
-        np.ascontiguousarray(q), x0, y0, g, nx, ny, cell_ptr, cell_chunks,
-        np.ascontiguousarray(P0), np.ascontiguousarray(dk), lk, base, sc, s0, s1, float(rho),
-        float(snap), float(L),
-    )
+    rest = (x0, y0, g, nx, ny, cell_ptr, cell_chunks, np.ascontiguousarray(P0),
+            np.ascontiguousarray(dk), lk, base, sc, s0, s1, float(rho), float(snap), float(L))
+    q = np.ascontiguousarray(q)
+    N = q.shape[0]
+    n_threads = 1 if N < _THREAD_MIN_POINTS else min(2, os.cpu_count() or 1)
+    if n_threads == 1:
+        return arcs(q, *rest)  # type: ignore[no-any-return]
+    # The kernel releases the GIL: threads on consecutive point ranges, joined in order.
+    cuts = np.linspace(0, N, n_threads + 1).astype(np.intp)
+    with ThreadPoolExecutor(n_threads) as pool:
+        parts = list(pool.map(lambda k: arcs(q[cuts[k]:cuts[k + 1]], *rest), range(n_threads)))
+    shift = np.cumsum([0] + [int(part[0][-1]) for part in parts[:-1]])
+    indptr = np.concatenate([parts[0][0][:1]] + [part[0][1:] + o for part, o in
+                                                 zip(parts, shift, strict=True)])
+    return (indptr, np.concatenate([part[1] for part in parts]),
+            np.concatenate([part[2] for part in parts]))

@@ -20,6 +20,8 @@ simulator uses the numpy scan.
 from __future__ import annotations
 
 import importlib.util
+import os
+from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from typing import Any
 
@@ -74,7 +76,7 @@ def _fused_chunk(
     dep_t: Any, dep_j: Any, ta: float, tb: float, p: Any, z: Any, peak: Any,
     peak_time: Any, first_zero: Any, trough: Any, track: bool, ts: Any, js: int,
     sample_max: Any, snap_cols: Any, snap_rows: Any, snapshots: Any, width: int,
-    t_exact: float,
+    t_exact: float, i0: int, i1: int,
 ) -> int:  # pragma: no cover - compiled; the numpy twin is coverage_intervals + _block
     """Every point's events of ``[ta, tb]`` made and integrated point by point.
 
@@ -85,10 +87,10 @@ def _fused_chunk(
     deposits) go into a buffer of ``width`` slots, ordered by time as they come (a stable
     insertion), so nothing chunk-sized is built, sorted or gathered. Then the Lindley walk
     over the columns ``ta``, events, ``tb`` and the samples, as in the module docstring.
-    Returns the number of real footprint events.
+    Only points ``i0:i1`` are done (threads take disjoint ranges, each with its own
+    ``sample_max``). Returns the number of real footprint events.
     """
     R = Ls.size
-    N = p.size
     inv_L = 1.0 / Ls
     tt = np.empty(width)
     dd = np.empty(width)
@@ -105,7 +107,7 @@ def _fused_chunk(
     for j in range(j0, nS):
         thresh = min(thresh, sample_max[js + j])
     n_ev = 0
-    for i in range(N):
+    for i in range(i0, i1):
         n = 0
         for r in range(R):
             L = Ls[r]
@@ -333,13 +335,38 @@ class FusedScan:
             dep_ptr = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
             dep_t, dep_j = d_t[order], d_s[order]
             width += int(counts.max())
-        n_ev = fused(
+        args = (
             self.indptr, self.a, self.b, self.a_off, self.cons, self.L, self.t, self.s, self.v,
             self.acc, self.k_off, s_lo, s_hi, lo, hi, dep_ptr, dep_t, dep_j, float(ta),
             float(tb), p, z, peak, peak_time, first_zero, trough, bool(track), ts, int(js),
-            sample_max, cols, sel, out, width, float(t_exact),
         )
-        return int(n_ev)
+        rest = (cols, sel, out, width, float(t_exact))
+        N = p.size
+        n_threads = _threads(N)
+        if n_threads == 1:
+            return int(fused(*args, sample_max, *rest, 0, N))
+        # The kernel releases the GIL: threads on disjoint point ranges, each raising its own
+        # copy of the sample maxima (the maximum of maxima is the same, whatever the order).
+        cuts = np.linspace(0, N, n_threads + 1).astype(np.int64)
+        maxima = [sample_max.copy() for _ in range(n_threads)]
+        with ThreadPoolExecutor(n_threads) as pool:
+            counts = list(pool.map(
+                lambda k: fused(*args, maxima[k], *rest, int(cuts[k]), int(cuts[k + 1])),
+                range(n_threads)))
+        np.max(maxima, axis=0, out=sample_max)
+        return int(sum(counts))
+
+
+#: Points from which a chunk is split between threads (one per CPU, at most
+#: :data:`MAX_THREADS`); below, starting threads costs more than it saves.
+THREAD_MIN_POINTS = 100_000
+MAX_THREADS = 2
+
+
+def _threads(n_points: int) -> int:
+    if n_points < THREAD_MIN_POINTS:
+        return 1
+    return max(1, min(MAX_THREADS, os.cpu_count() or 1, n_points // (THREAD_MIN_POINTS // 2)))
 
 
 def _snap_columns(
