@@ -350,11 +350,11 @@ class FusedScan:
         cuts = np.linspace(0, N, n_threads + 1).astype(np.int64)
         maxima = [sample_max.copy() for _ in range(n_threads)]
         with ThreadPoolExecutor(n_threads) as pool:
-            counts = list(pool.map(
+            n_ev = list(pool.map(
                 lambda k: fused(*args, maxima[k], *rest, int(cuts[k]), int(cuts[k + 1])),
                 range(n_threads)))
         np.max(maxima, axis=0, out=sample_max)
-        return int(sum(counts))
+        return int(sum(n_ev))
 
 
 #: Points from which a chunk is split between threads (one per CPU, at most
