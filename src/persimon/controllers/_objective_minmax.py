@@ -19,6 +19,8 @@ from persimon.controllers._margin import margin_program
 from persimon.controllers._minmax import minmax_program, window_rows
 from persimon.controllers._objective import Optimum, Options, Verdict
 from persimon.controllers._objective_margin import staged_optimum
+from persimon.controllers._prefix import uses_prefix
+from persimon.controllers._prefix_minmax import prefix_minmax_optimum
 from persimon.controllers._problem import ControlProblem, RobotProblem
 from persimon.controllers._stages import Session, StageOutcome, keep_first, refine, solve_stage
 from persimon.controllers._tolerance import (
@@ -65,6 +67,11 @@ def optimise(
     Field-unit rows are divided by ``s = max(p, c)`` (HiGHS's tolerances are absolute). An
     infeasible ``--min-margin`` names the points that miss it.
     """
+    if uses_prefix(bases, problem.n_points):  # prefix-time rows, O(arcs) each (_prefix_minmax)
+        opt = prefix_minmax_optimum(problem, bases, counted, options)
+        if opt.status is not Status.INFEASIBLE:
+            return opt
+        phis = [bases[0].phi(problem.robots[0].arcs)]  # the dense LP names the points
     r0 = problem.robots[0]
     basis = bases[0]
     scale = max(float(np.max(problem.production, initial=0.0)), float(np.max(r0.consumption)))

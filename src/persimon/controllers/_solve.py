@@ -216,7 +216,7 @@ def solve(
     t_build = time.perf_counter()
     # Aligned cells under the margin objective use prefix-time rows (_prefix): Φ, one entry per
     # cell under every arc, is not needed there and would dominate time and memory at scale.
-    skip_phi = objective == "margin" and uses_prefix(bases, problem.n_points)
+    skip_phi = objective in ("margin", "minmax") and uses_prefix(bases, problem.n_points)
     phis = [] if skip_phi else [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
     mask = counted_points(problem)
     t_lp = time.perf_counter()
