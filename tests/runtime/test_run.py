@@ -127,7 +127,7 @@ def test_run_cli_writes_log_and_replay(tmp_path: Path) -> None:
                         str(CHAIN_SOL), "--duration", "60", "--speedup", "30", "--log",
                         str(log), "--replay-out", str(rep), "--no-live"],
                        capture_output=True, text=True, timeout=80)
-    assert p.returncode == 0, p.stderr
+    assert p.returncode == 0, p.stdout + p.stderr
     assert "min separation a-b" in p.stdout
     types = {r["type"] for r in read_log(log)}
     assert types >= {"header", "start", "pose", "field", "event", "summary"}

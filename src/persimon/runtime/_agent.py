@@ -216,6 +216,10 @@ class Agent:
         self._lap_delay0 = self.ref.delay
         self.leg: ZoneLeg | None = None
         self.max_error = 0.0
+        # Largest lag (simulated s) of this agent's clock behind the wall clock when it asked
+        # for a zone: requests are ranked by when they are sent, so a lagging agent's request
+        # can be overtaken by a later one (the waiting bound allows for it).
+        self.request_lag = 0.0
         self.entered = 0
         self.wait_time = 0.0
         self.samples: dict[str, list[float]] = {k: [] for k in ("t", "x", "y", "theta", "s",
@@ -278,6 +282,8 @@ class Agent:
                                               + 2 * self.config.dt)
             if ref.s >= leg.stop - lead:
                 leg.stage = "wanting"
+                if math.isfinite(self._target):
+                    self.request_lag = max(self.request_lag, self._target - self.t)
                 self._outbox += p.want(leg.zone, now)
         if leg.stage == "wanting":
             # Commit at the braking point at the earliest (where the central supervisor's
@@ -581,7 +587,7 @@ class Agent:
                 "laps": self.ref.s / self.L, "entered": self.entered,
                 "wait_time": self.wait_time, "delay": self.ref.delay,
                 "lap_wait": list(self.lap_wait), "lap_lost": list(self.lap_lost),
-                "max_tracking_error": self.max_error,
+                "max_tracking_error": self.max_error, "request_lag": self.request_lag,
                 "tracking_margin": self.config.tracking_margin,
                 "margin_exceeded": self.max_error > self.config.tracking_margin,
                 "duplicates": p.duplicates,

@@ -323,9 +323,13 @@ class Runner:
         return RunResult(self.log_path, summary, agents, dict(self.exit_codes),
                          list(self.monitor.events))
 
-    def lost_bounds(self) -> dict[str, float]:
+    def lost_bounds(self, lag: float = 0.0) -> dict[str, float]:
         """Worst-case time lost per lap (s) of every robot: the run's zone table and the
-        motions its agents drive, with braking and restart at the robots' limits."""
+        motions its agents drive, with braking and restart at the robots' limits.
+
+        ``lag`` (simulated s): the largest lag of an agent's clock behind the wall clock when
+        it asked for a zone (the agents' ``request_lag``), an allowance for the order of
+        requests like the request lead."""
         from persimon.avoidance import braking_of, worst_case_waiting
         from persimon.runtime._setup import request_lead_times, robot_motion
 
@@ -334,7 +338,8 @@ class Runner:
         brk = braking_of(self.scenario)
         lead = self._agent_option("--request-lead", 0.0)
         # Agents ask two 0.01 s steps ahead of their braking point besides the lead.
-        leads = request_lead_times(self.zones, motions, brk, lead * self.speedup + 0.02)
+        leads = request_lead_times(self.zones, motions, brk,
+                                   lead * self.speedup + 0.02 + max(0.0, lag))
         return worst_case_waiting(self.zones, motions, braking=brk, request_leads=leads)
 
     def _agent_option(self, name: str, default: float) -> float:
@@ -351,7 +356,9 @@ class Runner:
         sc = self.scenario
         return robot_report(self.names, {r.name: float(r.start) for r in sc.robots},
                             {r.name: float(r.path.length) for r in sc.robots},
-                            self.lost_bounds(), summary, agents, self.exit_codes)
+                            self.lost_bounds(max((float((a or {}).get("request_lag", 0.0))
+                                                  for a in agents.values()), default=0.0)),
+                            summary, agents, self.exit_codes)
 
     def _agent_summary(self, name: str) -> dict[str, Any] | None:
         outs = self._outputs[name]
