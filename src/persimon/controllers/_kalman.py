@@ -341,12 +341,13 @@ def solve_kalman(
 
 def _synchronised(scenario: Any, problem: ControlProblem, fm: Any) -> Solution:
     """Several robots: the synchronised variance plan with the scenario's zones and gaps."""
-    from persimon.avoidance import find_zones
+    from persimon.avoidance import braking_of, find_zones
     from persimon.controllers._kalman_sync import solve_kalman_synchronised
-    from persimon.controllers._schedule import gaps_of
+    from persimon.controllers._schedule import brake_distances, gaps_of
 
     return solve_kalman_synchronised(
         problem, np.asarray(fm.process_noise), np.asarray(fm.measurement_noise),
         zones=find_zones(scenario), gap=gaps_of(scenario),
         laps=[getattr(r, "laps_per_period", None) for r in scenario.robots],
+        brake=brake_distances(scenario), braking=braking_of(scenario),
     )

@@ -23,6 +23,7 @@ of the current plan, so every accepted plan is conflict-free; the start is the b
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -352,7 +353,8 @@ def solve_kalman_synchronised(
     max_iterations: int = 60,
     time_limit: float = 60.0,
     seeds: int = 4,
-    **zone_options: Any,
+    brake: Mapping[str, float] | None = None,
+    braking: Any = None,
 ) -> Solution:
     """Synchronised speeds and phases minimising the certified steady-state variance peak.
 
@@ -363,9 +365,11 @@ def solve_kalman_synchronised(
     the certified peak at every accepted step (never rising). ``time_limit`` (s) bounds
     each linear start search (``seeds`` start plans each, as in
     :func:`persimon.controllers._synchronised.solve_synchronised`) and, once more, the SLP.
-    ``zone_options`` go to :func:`~persimon.controllers._synchronised.zone_specs` and
-    ``solve_synchronised`` alike (the same occupancies for the start plans and the SLP's zone
-    rows).
+    ``brake`` (m per robot: where a zone occupancy starts before the stop point) goes to
+    :func:`~persimon.controllers._synchronised.zone_specs` and ``solve_synchronised`` alike
+    (the same occupancies for the start plans and the SLP's zone rows); ``braking``
+    (:func:`persimon.avoidance.braking_of`) to the supervisor of the final check. Acceleration
+    limits are not planned for: the plan is a cell profile (as for one robot).
 
     Raises
     ------
@@ -380,9 +384,13 @@ def solve_kalman_synchronised(
     info = 1.0 / V
     from persimon.controllers._synchronised import zone_specs
 
-    specs = zone_specs(problem, zones, gap, **zone_options)
+    # Cell profiles: the variance objective does not plan acceleration ramps (yet).
+    problem = dataclasses.replace(problem, robots=tuple(
+        dataclasses.replace(r, max_accel=None, max_decel=None) for r in problem.robots))
+    specs = zone_specs(problem, zones, gap, brake)
     bases = tuple(build_basis(r) for r in problem.robots)
-    starts_lin = _linear_starts(problem, zones, gap, laps, time_limit, seeds, zone_options)
+    starts_lin = _linear_starts(problem, zones, gap, laps, time_limit, seeds,
+                                {"brake": brake, "braking": braking})
     if not starts_lin:
         msg = ("no conflict-free synchronised plan within the speed limits to start the "
                "variance SLP from (see solve --schedule synchronised)")
@@ -439,7 +447,7 @@ def solve_kalman_synchronised(
             delta /= 2
             rejected += 1
     profiles, s0, per_point = certify_kalman_plan(problem, layout, plan, W, V)
-    return _solution(problem, layout, plan, profiles, s0, per_point, zones, W, V, {
+    return _solution(problem, layout, plan, profiles, s0, per_point, zones, braking, W, V, {
         "field": "kalman", "schedule": "synchronised", "start": first, "start_peaks": scores,
         "peak_history": history, "accepted_steps": accepted, "rejected_steps": rejected,
         "laps_per_period": list(layout.laps), "zones": len(specs),
@@ -449,8 +457,8 @@ def solve_kalman_synchronised(
 
 def _solution(problem: ControlProblem, layout: Layout, plan: Plan,
               profiles: Sequence[SpeedProfile], s0: FloatArray, per_point: FloatArray,
-              zones: Sequence[Any], W: FloatArray, V: FloatArray, stats: dict[str, Any]
-              ) -> Solution:
+              zones: Sequence[Any], braking: Any, W: FloatArray, V: FloatArray,
+              stats: dict[str, Any]) -> Solution:
     slack = point_slack(problem, list(profiles))
     mask = counted_points(problem)
     margin = float(np.min(slack[mask])) if mask.any() else float("inf")
@@ -464,7 +472,7 @@ def _solution(problem: ControlProblem, layout: Layout, plan: Plan,
         coef, knots = (None, None) if b.is_cells else (a, b.knots)
         robots.append(RobotSolution(r.name, r.length, prof, prof.period, info, coef, knots,
                                     start=float(s), laps_per_period=int(mr)))
-    stops = _stops(problem, profiles, s0, plan.period, zones)
+    stops = _stops(problem, profiles, s0, plan.period, zones, braking)
     stats["supervised_stop_seconds"] = stops
     status = Status.OPTIMAL
     message = (f"certified steady-state variance peak {peak:.6g} after "
@@ -486,12 +494,14 @@ def _solution(problem: ControlProblem, layout: Layout, plan: Plan,
 
 
 def _stops(problem: ControlProblem, profiles: Sequence[SpeedProfile], s0: FloatArray,
-           period: float, zones: Sequence[Any]) -> dict[str, float]:
-    """Stop time (s) per robot under the stop-and-go supervisor over two periods (a check)."""
+           period: float, zones: Sequence[Any], braking: Any) -> dict[str, float]:
+    """Stop time (s) per robot under the stop-and-go supervisor over two periods (a check;
+    with ``braking`` it asks at the braking point, as ``supervise`` and the runtime do)."""
     names = [r.name for r in problem.robots]
     if not zones:
         return dict.fromkeys(names, 0.0)
     from persimon.avoidance import Supervisor
 
-    run = Supervisor(zones).run(names, list(profiles), [float(s) for s in s0], 2.0 * period)
+    run = Supervisor(zones, braking=braking).run(names, list(profiles), [float(s) for s in s0],
+                                                 2.0 * period)
     return {n: run.stop_time(n) for n in names}
