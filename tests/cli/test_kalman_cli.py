@@ -132,3 +132,18 @@ def test_simulate_adaptive_warm_start_cli(tmp_path: Path) -> None:
     p = _run("simulate", str(scen), "--duration", "400", "--warm-start", "-o", str(out))
     assert p.returncode == 2
     assert "--warm-start needs --adaptive" in p.stderr
+
+
+def test_acceleration_limits_are_refused_not_ignored(tmp_path: Path) -> None:
+    # The variance plans are cell profiles: with limits the robot could not drive them, so
+    # solve refuses (exit 2, one line naming the robot) rather than plan without the limits.
+    doc = json.loads(json.dumps(DOC))
+    doc["robots"][0]["speed"].update({"max_accel": 0.5, "max_decel": 0.5})
+    scen = tmp_path / "k.yaml"
+    scen.write_text(yaml.safe_dump(doc))
+    p = _run("solve", str(scen), "-o", str(tmp_path / "s.json"))
+    assert p.returncode == 2, p.stdout
+    assert p.stderr.startswith("persimon: error: --objective variance does not plan accel")
+    assert ": r;" in p.stderr
+    assert p.stderr.count("\n") == 1
+    assert not (tmp_path / "s.json").exists()
