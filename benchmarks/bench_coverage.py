@@ -7,6 +7,10 @@ Each robot travels a random smooth loop over a 100 m × 100 m field (a star-shap
 uniform. ``disk_coverage`` is timed for all robots together (best of 3, after a warm-up),
 including one build of the points' KD-tree per run (robots share it, as in a scenario).
 
+``disk_coverage`` runs its compiled kernel (numba, the ``fast`` extra) at this size; the
+numpy path (KD-tree candidates, flat pair arrays) is timed beside it, and the two must give
+the same arcs bit for bit.
+
 Baseline, in the same run: the naive exact method that solves the segment–disk quadratic for
 every (point, segment) pair (numpy, in chunks of points) and merges per point; it is timed on a
 subsample of the points and its time scaled linearly to the full set (its cost is exactly
@@ -17,9 +21,12 @@ on the subsample.
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import time
 
 import numpy as np
+from _machine import machine
 
 from persimon.geometry import ClosedPath, CoverageArcs, _coverage, disk_coverage
 
@@ -74,6 +81,7 @@ def main() -> None:
     ap.add_argument("--radius", type=float, default=2.0)
     ap.add_argument("--subsample", type=int, default=2_000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = ap.parse_args()
 
     rng = np.random.default_rng(args.seed)
@@ -91,6 +99,16 @@ def main() -> None:
         results.extend(disk_coverage(p, rho, q) for p in paths)
 
     t_fast = best_of(run_all)
+    fast = list(results)
+    switch = _coverage.COMPILED_MIN_POINTS
+    _coverage.COMPILED_MIN_POINTS = 10**18  # the numpy path
+    t_numpy = best_of(run_all)
+    _coverage.COMPILED_MIN_POINTS = switch
+    for a, b in zip(fast, results, strict=True):
+        assert np.array_equal(a.indptr, b.indptr)
+        assert np.array_equal(a.start, b.start)
+        assert np.array_equal(a.end, b.end)
+    compiled = _coverage._compiled(args.points)
     n_arcs = sum(r.n_arcs for r in results)
     covered = sum(np.count_nonzero(r.counts()) for r in results)
 
@@ -110,13 +128,25 @@ def main() -> None:
         f"radius {rho} m"
     )
     print(f"  arcs: {n_arcs} (point-robot pairs covered: {covered})")
-    print(f"  disk_coverage, all robots (best of 3): {t_fast:.3f} s")
+    which = "compiled kernel" if compiled else "numpy path (numba not installed)"
+    print(f"  disk_coverage, all robots (best of 3): {t_fast:.3f} s ({which})")
+    print(f"  numpy path (KD-tree, pair arrays), same arcs bit for bit: {t_numpy:.3f} s "
+          f"-> {t_numpy / t_fast:.1f}x; load average {os.getloadavg()[0]:.1f}")
     print(
         f"  naive all-pairs quadratic: {t_naive_sub:.3f} s on {sub.shape[0]} points, "
         f"scaled to {args.points}: {t_naive:.1f} s"
     )
     print(f"  speed-up vs naive: {t_naive / t_fast:.0f}x")
     print(f"  max |covered length difference| vs naive on the subsample: {err:.2e} m")
+    if args.json:
+        m = machine()
+        doc = {"benchmark": "coverage", "machine": m, "date": m["date"],
+               "points": args.points, "robots": args.robots, "vertices": args.vertices,
+               "radius": rho, "arcs": n_arcs, "fast_s": t_fast, "compiled": compiled,
+               "numpy_s": t_numpy, "naive_s": t_naive, "naive_subsample": sub.shape[0],
+               "max_error_m": err}
+        with open(args.json, "w") as f:
+            json.dump(doc, f, indent=1)
 
 
 if __name__ == "__main__":

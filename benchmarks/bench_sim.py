@@ -95,7 +95,7 @@ def main() -> None:
         n = 0
     w = build(n) if n else None
     if w is None:
-        _rate_section(args, n_rate)
+        _rate_section(args, n_rate, {})
         return
     print(f"scenario: {n} points x 3 robots x 20 laps ({w['duration']:.1f} s), "
           f"{w['n_arcs']} arcs, periods {[round(p.period, 2) for p in w['profiles']]} s")
@@ -142,10 +142,19 @@ def main() -> None:
     print(f"(b) every point's peak within 0.1%: exact {t_exact:.3f} s, fixed-step {t_b:.2f} s "
           f"(dt = {dt_b:.5f} s): exact is {t_b / t_exact:.0f}x faster")
 
-    _rate_section(args, n_rate)
+    exact_vs_fixed = {"points": n, "events": exact.n_events, "exact_s": t_exact,
+                      "peak": peak, "a_dt": dt_a, "a_s": t_a, "b_dt": dt_b, "b_s": t_b,
+                      "a_worst_point_error": _worst(w, exact, dt_a)}
+    _rate_section(args, n_rate, {"exact_vs_fixed": exact_vs_fixed})
 
 
-def _rate_section(args: argparse.Namespace, n_rate: int) -> None:
+def _worst(w: dict, exact, dt: float) -> float:  # type: ignore[no-untyped-def]
+    """Worst point-peak error of the fixed-step run at ``dt`` (relative to the peak)."""
+    fs = simulate_fixed_step(w["arcs"], w["cons"], w["prod"], w["trs"], w["duration"], dt)
+    return float(np.max(np.abs(fs.peak_per_point - exact.peak_per_point))) / exact.peak_field
+
+
+def _rate_section(args: argparse.Namespace, n_rate: int, extra: dict) -> None:
     rate = event_rate(n_rate)
     print(f"event rate : {n_rate} points x 3 robots x 20 laps, {rate['events']} point-events "
           f"(coverage cached; best of 3, wall / CPU seconds)")
@@ -161,7 +170,7 @@ def _rate_section(args: argparse.Namespace, n_rate: int) -> None:
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"benchmark": "sim", "machine": machine(), "date": machine()["date"],
-                       "event_rate": rate}, f, indent=1)
+                       "event_rate": rate, **extra}, f, indent=1)
 
 
 def event_rate(n_points: int) -> dict:

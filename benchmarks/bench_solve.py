@@ -20,6 +20,7 @@ ratio to the first stage's seconds, with the speed changes between cells per rob
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -347,17 +348,20 @@ def main() -> None:
     ap.add_argument(
         "--stages-only", action="store_true", help="only the second-stage cost (demo + instance)"
     )
+    ap.add_argument("--table", action="store_true",
+                    help="only the README table's runs (side by side, then persimon alone)")
+    ap.add_argument("--json", default=None, help="write the table's figures to this JSON file")
     args = ap.parse_args()
     if args.accel_only:
         print_accel(args)
         return
     from persimon.demo import demo_scenario
 
-    run_stages("demo scenario", ControlProblem.from_scenario(demo_scenario()))
-    n0, nr0, J0 = (2000, 4, 50) if args.quick or args.stages_only else (10_000, 4, 100)
-    run_stages(
-        f"{n0:,} points x {nr0} robots x {J0} cells", persimon_problem(*make_instance(n0, nr0), J0)
-    )
+    if not args.table:
+        run_stages("demo scenario", ControlProblem.from_scenario(demo_scenario()))
+        n0, nr0, J0 = (2000, 4, 50) if args.quick or args.stages_only else (10_000, 4, 100)
+        run_stages(f"{n0:,} points x {nr0} robots x {J0} cells",
+                   persimon_problem(*make_instance(n0, nr0), J0))
     if args.stages_only:
         return
     if args.quick:
@@ -389,8 +393,19 @@ def main() -> None:
         f"persimon LP: {c['stats'].get('rows_used')} of {c['stats'].get('rows_distinct')} "
         f"distinct rows, {c['stats'].get('rounds')} rounds"
     )
+    doc: dict = {"benchmark": "solve", "samples": args.samples, "repeat": args.repeat,
+                 "compare": {"n": n, "robots": nr, "cells": J,
+                             **{k: v for k, v in c.items() if k != "stats"},
+                             "rows_used": c["stats"].get("rows_used"),
+                             "rows_distinct": c["stats"].get("rows_distinct")},
+                 "alone": []}
     for n, nr, J in big:
         r = run_alone(n, nr, J)
+        doc["alone"].append({"n": n, "robots": nr, "cells": J,
+                             **{k: v for k, v in r.items() if k != "stats"},
+                             "lp_s": r["stats"].get("lp_seconds"),
+                             "rows_used": r["stats"].get("rows_used"),
+                             "rows_distinct": r["stats"].get("rows_distinct")})
         print(f"\n== persimon alone: {n:,} points x {nr} robots x {J} cells ==")
         print(
             f"total {r['persimon_s']:.2f} s (coverage {r['coverage_s']:.2f} s, LP "
@@ -399,7 +414,15 @@ def main() -> None:
             f"{r['stats'].get('rows_used')} of {r['stats'].get('rows_distinct')}, "
             f"{r['stats'].get('rounds')} rounds"
         )
-    print_accel(args)
+    if args.json:
+        from _machine import machine
+
+        m = machine()
+        doc.update(machine=m, date=m["date"])
+        with open(args.json, "w") as f:
+            json.dump(doc, f, indent=1, default=float)
+    if not args.table:
+        print_accel(args)
 
 
 if __name__ == "__main__":
