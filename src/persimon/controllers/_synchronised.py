@@ -176,6 +176,8 @@ def solve_synchronised(
             floor += 2.0 * short
         if any(v > 0 for v in stops.values()):
             extra += 2.0 * dp.drift + 1e-3 * dp.plan.period
+        # Re-plan on the lap vector found (the screening would pick it again).
+        candidates = [best[1].laps]
     else:
         raise NotDrivableError("the drivable motions still meet in a zone")
     stops = _supervised_stops(problem, best[0], zones, braking)
