@@ -2,10 +2,9 @@
 
 Two rounded-rectangle loops crossing in a warehouse (a new-user scenario), 0.5 m/s² limits.
 The supervised trajectories must obey the output contract and the limits, keep the clearance,
-and lose per lap no more than the waiting the plan was made for. Between stops the motion is the
-drivable one (continuous speed); a stop is the supervisor's *equivalent* stop: the speed jumps to
-0 for the exact time a braking-and-restarting robot loses (wait + v/2d + v/2a), which the
-runtime drives physically (tests/runtime).
+and lose per lap no more than the waiting the plan was made for. The motion is physical
+everywhere: between stops the drivable one, at a stop braking at -0.5 m/s² to rest at the stop
+point and re-accelerating at 0.5 m/s² (continuous speed, no jump anywhere).
 """
 
 from __future__ import annotations
@@ -47,9 +46,7 @@ def test_supervised_drivable_motion_obeys_limits_and_bounds() -> None:
         # the knot contract, continuity (limited) and the limits, from the trajectory itself
         np.testing.assert_allclose(tr.s[:-1] + tr.v[:-1] * dt + tr.a[:-1] * dt**2 / 2, tr.s[1:],
                                    atol=1e-7)
-        jump = np.abs(tr.v[:-1] + tr.a[:-1] * dt - tr.v[1:]) > 1e-7
-        at_stop = (tr.v[1:] == 0) | (tr.v[:-1] == 0)  # into or out of an equivalent stop
-        assert not np.any(jump & ~at_stop)
+        np.testing.assert_allclose(tr.v[:-1] + tr.a[:-1] * dt, tr.v[1:], rtol=0, atol=1e-9)
         assert np.max(tr.a) <= 0.5 * (1 + 1e-9)
         assert np.min(tr.a) >= -0.5 * (1 + 1e-9)
         assert np.max(tr.v) <= 0.8 * (1 + 1e-9)

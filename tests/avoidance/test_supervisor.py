@@ -131,25 +131,34 @@ def test_min_distance_is_exact_against_dense_sampling() -> None:
     assert float(p_at) == pytest.approx(exact, abs=1e-9)
 
 
-def test_stops_are_inserted_in_the_exact_trajectory() -> None:
+def test_stops_are_physical_ramps_in_the_exact_trajectory() -> None:
+    # Constant 1 m/s profiles, the default limits d = a = 1 m/s² (braking_deceleration): a
+    # robot that must stop brakes at -1 m/s² to rest exactly at its stop point, waits, and
+    # re-accelerates at +1 m/s² back to 1 m/s; the speed is continuous everywhere.
     sc = two_loops()
     profiles = max_speed_profiles(sc)
     run = supervise(sc, profiles, 200.0)
+    assert sum(len(v) for v in run.stops.values()) > 0
     for r in sc.robots:
         tr = run.trajectories[r.name]
         assert isinstance(tr, Trajectory)
         assert tr.t[0] == 0.0
         assert tr.t[-1] == pytest.approx(200.0)
-        v = tr.speed
-        moving = v > 0
-        # while moving the robot follows its profile exactly (constant speed here)
-        assert v[moving] == pytest.approx(profiles[r.name].speed[0], rel=1e-9)
-        # total stopped time equals the recorded stops
-        stopped = float(np.sum(np.diff(tr.t)[~moving]))
-        assert stopped == pytest.approx(run.stop_time(r.name), abs=1e-9)
+        dt = np.diff(tr.t)
+        np.testing.assert_allclose(tr.v[:-1] + tr.a[:-1] * dt, tr.v[1:], atol=1e-9)
+        assert np.max(np.abs(tr.a)) <= 1.0 * (1 + 1e-9)
+        assert np.max(tr.v) <= profiles[r.name].speed[0] * (1 + 1e-9)
+        # Time lost = elapsed time - distance / speed (the unimpeded robot's time to where
+        # this one got), and the stops account for all of it.
+        lost = 200.0 - (tr.s[-1] - tr.s[0]) / profiles[r.name].speed[0]
+        assert run.stop_time(r.name) == pytest.approx(lost, abs=1e-8)
         for s in run.stops[r.name]:
-            assert float(tr.position(s.at_t)) == pytest.approx(s.where_s)
-            assert float(tr.position(s.at_t + s.duration_s)) == pytest.approx(s.where_s)
+            # each stop begins at its request (braking point) and the robot never passes the
+            # stop point before it is granted: where it rests, it rests at the stop point
+            assert float(tr.position(s.at_t)) <= s.where_s + 1e-9
+        rest = (tr.v[:-1] == 0) & (dt > 0) & (tr.a[:-1] == 0)
+        for k in np.flatnonzero(rest):
+            assert any(abs(tr.s[k] - s.where_s) < 1e-9 for s in run.stops[r.name])
 
 
 def _zone_sc(start_a: float, start_b: float):  # type: ignore[no-untyped-def]
@@ -170,27 +179,70 @@ def _zone_sc(start_a: float, start_b: float):  # type: ignore[no-untyped-def]
 
 
 def test_robot_starting_inside_a_zone_holds_it() -> None:
-    # a starts at s = 10 (centre of the zone), b at 3.9 = its stop point: b must wait until
-    # a leaves at s = 10.5, i.e. 0.5 s at 1 m/s.
+    # a starts at s = 10 (centre of the zone), b at 3.9 = its stop point: b starts at rest
+    # there and waits until a leaves at s = 10.5 (0.5 s at 1 m/s), then re-accelerates at
+    # 1 m/s² to 1 m/s (1 s over 0.5 m, where the unimpeded robot takes 0.5 s): it loses
+    # 0.5 + v/(2a) = 1.0 s.
     sc = _zone_sc(10.0, 3.9)
     run = supervise(sc, max_speed_profiles(sc), 30.0)
     assert run.stops["a"] == ()
     (stop,) = [s for s in run.stops["b"] if s.at_t < 1.0]
     assert stop.at_t == pytest.approx(0.0)
-    assert stop.duration_s == pytest.approx(0.5)
+    assert stop.duration_s == pytest.approx(1.0)
     assert stop.where_s == pytest.approx(3.9)
+    tr = run.trajectories["b"]
+    assert float(tr.speed_at(0.25)) == 0.0
+    assert float(tr.position(0.5)) == pytest.approx(3.9)
+    assert float(tr.speed_at(1.0)) == pytest.approx(0.5)  # half-way up the ramp
     assert run.min_distance["a"]["b"] >= 0.5 - 1e-9
 
 
 def test_robot_starting_in_the_braking_stretch_waits_where_it_starts() -> None:
-    # a inside the zone at 9.6 (leaves after 0.9 s); b at 4.2, between its stop point (3.9)
-    # and its entry (4.5): it requests at t = 0 and waits in place 0.9 s.
+    # a inside the zone at 9.6 (leaves after 0.9 s); b at 4.2, past its stop point (3.9),
+    # before its entry (4.5): it requests at t = 0, starts at rest where it is, waits 0.9 s
+    # and ramps up 1 s over 0.5 m (0.5 s at 1 m/s): 0.9 + 0.5 = 1.4 s lost.
     sc = _zone_sc(9.6, 4.2)
     run = supervise(sc, max_speed_profiles(sc), 30.0)
     first = run.stops["b"][0]
     assert (first.at_t, first.where_s) == (pytest.approx(0.0), pytest.approx(4.2))
-    assert first.duration_s == pytest.approx(0.9)
+    assert first.duration_s == pytest.approx(1.4)
     assert run.min_distance["a"]["b"] >= 0.5 - 1e-9
+
+
+def test_a_full_stop_loses_the_wait_plus_v_over_2d_plus_v_over_2a() -> None:
+    # b starts at its braking point 3.4 = stop 3.9 - v²/(2d) (v = 1 m/s, d = 1 m/s²); a at
+    # 9.0, past its own braking point, asks first (t = 0) and holds the zone until it leaves
+    # at 10.5 (t = 1.5). b brakes 1 s to rest at 3.9 (t = 1), waits 0.5 s, re-accelerates
+    # 1 s over 0.5 m (a = 1 m/s²): at 4.4 at t = 2.5 where the unimpeded robot is at t = 1.
+    # Lost: 0.5 + v/(2d) + v/(2a) = 1.5 s.
+    sc = _zone_sc(9.0, 3.4)
+    run = supervise(sc, max_speed_profiles(sc), 30.0)
+    (stop,) = [s for s in run.stops["b"] if s.at_t < 5.0]
+    assert stop.at_t == pytest.approx(0.0)
+    assert stop.where_s == pytest.approx(3.9)
+    assert stop.duration_s == pytest.approx(1.5)
+    tr = run.trajectories["b"]
+    assert float(tr.position(1.0)) == pytest.approx(3.9)
+    assert float(tr.speed_at(0.5)) == pytest.approx(0.5)  # braking: 1 - 0.5
+    assert float(tr.speed_at(1.25)) == 0.0
+    assert float(tr.speed_at(2.0)) == pytest.approx(0.5)  # restarting: 0 + 0.5
+    assert float(tr.position(2.5)) == pytest.approx(4.4)
+
+
+def test_a_grant_while_braking_restarts_from_the_speed_left() -> None:
+    # As above with a at 9.6 (leaves at t = 0.9): b, braking since t = 0 from 1 m/s, is
+    # granted at 0.9 s at speed 0.1 m/s, s = 3.4 + 0.9 - 0.9²/2 = 3.895, never at rest;
+    # it re-accelerates 0.9 s over (1 - 0.01)/2 = 0.495 m: at 4.39 at t = 1.8, where the
+    # unimpeded robot is at 0.99 s. Lost 0.81 s = Δv²/(2dv) + Δv²/(2av) with Δv = 0.9.
+    sc = _zone_sc(9.6, 3.4)
+    run = supervise(sc, max_speed_profiles(sc), 30.0)
+    (stop,) = [s for s in run.stops["b"] if s.at_t < 5.0]
+    assert stop.duration_s == pytest.approx(0.81)
+    tr = run.trajectories["b"]
+    assert float(tr.speed_at(0.9)) == pytest.approx(0.1)
+    assert float(tr.position(0.9)) == pytest.approx(3.895)
+    assert float(np.min(tr.speed_at(np.linspace(0.0, 5.0, 501)))) == pytest.approx(0.1)
+    assert float(tr.position(1.8)) == pytest.approx(4.39)
 
 
 def test_two_robots_starting_inside_one_zone_is_an_input_error() -> None:
@@ -375,8 +427,12 @@ def test_a_run_ending_during_a_wait_still_spans_the_whole_duration() -> None:
     sc = two_loops()
     profiles = max_speed_profiles(sc)
     first = supervise(sc, profiles, 400.0)
-    stop = next(s for stops in first.stops.values() for s in stops if s.duration_s > 0)
-    duration = stop.at_t + 0.5 * stop.duration_s  # the run ends while this robot waits
+    # the run ends in the middle of a robot's first rest at a stop point
+    name, tr0 = next((n, tr) for n, tr in first.trajectories.items()
+                     if np.any((tr.v[:-1] == 0) & (np.diff(tr.s) == 0)))
+    k = int(np.flatnonzero((tr0.v[:-1] == 0) & (np.diff(tr0.s) == 0))[0])
+    stop = next(s for s in first.stops[name] if s.at_t <= tr0.t[k] and s.where_s == tr0.s[k])
+    duration = 0.5 * (tr0.t[k] + tr0.t[k + 1])
     run = supervise(sc, profiles, duration)
     for r in sc.robots:
         tr = run.trajectories[r.name]
@@ -385,4 +441,5 @@ def test_a_run_ending_during_a_wait_still_spans_the_whole_duration() -> None:
     waiting = [n for n, stops in run.stops.items() if stops and stops[-1].at_t == stop.at_t]
     assert waiting, "the robot waiting at the end keeps its final stop"
     tr = run.trajectories[waiting[0]]
-    assert tr.s[-1] == tr.s[-2]  # and stands still until the end
+    assert tr.s[-1] == tr.s[-2]
+    assert tr.v[-1] == 0.0

@@ -7,14 +7,17 @@ the exit), so it holds ``z`` for at most
 .. math:: H_{r',z} = t_{r'}(\text{stop} \to \text{exit}),
 
 its travel time from stop point to exit at its profile speeds. With braking and restart limits
-(``braking``; the supervisor's model, ``_supervisor.py``) the robot asks at its braking point
-``D' = v²/(2d)`` before the stop point and its holding time grows to
+(``braking``; the supervisor's physical model, ``_supervisor.py``) the robot asks at its
+braking point ``q`` and, granted ``g`` seconds into its braking (``0 ≤ g ≤ T_b``, the
+braking time to rest), re-accelerates from the speed left; it holds the zone for
 
-.. math:: H_{r',z} = t_{r'}(\text{stop} \to \text{exit}) + \max(D'/v, v/(2a)),
+.. math:: H_{r',z} = \max_{0 ≤ g ≤ T_b} h(g), \qquad h(g) = t_{\text{exit}}(g) − g,
 
-the larger of the stretch braking point → stop point (granted on arrival there) and the
-restart loss (granted at rest); the lost-time function of a grant after ``τ`` is convex in
-``τ`` between these ends.
+on the physical motion (:class:`~persimon.motion.Leg`). At a constant speed ``v`` around the
+stop (``D' = v²/(2d)``, exit beyond the ramps) ``h(g) = X/v − g + d g²/(2v) + d² g²/(2 a v)``
+(``X`` the distance ``q`` → exit) is convex, so the ends give the maximum:
+``t(\text{stop} \to \text{exit}) + \max(D'/v, v/(2a))``. On a varying profile the maximum is
+taken over both ends and 15 grant times between them (:func:`stop_terms`).
 
 FCFS. When ``r`` requests ``z`` at ``t_0``, every other member has at most one outstanding
 request (waiting or holding); its next request comes after it has left ``z`` and driven on to
@@ -25,8 +28,12 @@ at most once before ``r``:
           \qquad \Delta_r = \sum_{z \ni r} W_{r,z}
 
 (each zone is requested once per lap). With limits, each zone where ``r`` waits adds its own
-braking and restart loss, ``W_{r,z} += D'/v + v/(2a)``: the time lost to a grant after
-``τ ≤ W`` is at most ``max(τ − D'/v, D'/v) + v/(2a) ≤ W + D'/v + v/(2a)``.
+braking and restart loss ``ℓ_{r,z}``, ``W_{r,z} += ℓ_{r,z}``: ``ℓ`` is the time a full stop
+(brake to rest, restart at once, rejoin the profile) loses against the profile, computed on
+the physical motion; ``v/(2d) + v/(2a)`` at a constant speed ``v``. A grant after ``τ ≤ W``
+loses at most ``max(τ − T_b, 0) + ℓ ≤ W + ℓ``: a later grant leaves the robot behind an
+earlier one at every point, so the loss grows with ``τ``, by exactly the extra wait once the
+robot is at rest.
 
 Tightest margin with ageing. Keys are virtual request times ``t + θ``, so ``r'`` is served
 before ``r`` only for requests made before ``t_0 + X``, ``X = θ_r − θ_{r'}``. Besides its
@@ -55,24 +62,23 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from persimon.avoidance._supervisor import (
     POLICIES,
-    Braking,
     BrakingSpec,
     Supervisor,
     _braking_for,
-    _room,
     braking_of,
+    commit_points,
     stop_speed,
 )
 from persimon.avoidance._zones import Zone, find_zones
 from persimon.errors import InputError, SolverError
-from persimon.motion import SpeedProfile
+from persimon.motion import DrivableProfile, Leg, SpeedProfile, span_time
 
 __all__ = [
     "AvoidancePlan",
@@ -91,39 +97,57 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 
-def _span_time(profile: SpeedProfile, a: float, b: float) -> float:
-    """Travel time (s) from arc length ``a`` forward to ``b`` (unwrapped, ``a <= b``)."""
-    L = profile.length
-    shift = math.floor(a / L) * L
-    return float(profile.time_to(b - shift) - profile.time_to(a - shift))
-
-
 def brake_stretches(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile],
                     braking: BrakingSpec) -> dict[tuple[int, str], tuple[float, float]]:
-    """Per (zone, robot): braking distance ``D'`` (m) before the stop point and the speed
-    ``v`` (m/s) there, exactly as the supervisor places its request points."""
-    spans: dict[str, list[tuple[float, float]]] = {}
-    for z in zones:
-        for m in z.members:
-            spans.setdefault(m.name, []).append((m.entry, m.exit))
+    """Per (zone, robot): distance ``D'`` (m) from the request (braking) point to the stop
+    point and the speed ``v`` (m/s) just before the stop point, exactly as the supervisor
+    places its request points (:func:`~persimon.avoidance._supervisor.commit_points`)."""
+    commits = commit_points(zones, profiles, braking)
+    return {(z.id, m.name): (commits[(z.id, m.name)][0], stop_speed(profiles[m.name], m.stop))
+            for z in zones for m in z.members}
+
+
+#: Grant times sampled along a braking stretch for the holding time (module docstring).
+_GRANT_SAMPLES = 17
+
+
+def stop_terms(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile],
+               braking: BrakingSpec = None) -> dict[tuple[int, str], tuple[float, float]]:
+    """Per (zone, robot): ``(H, ℓ)``, the holding time (s) once granted and the time (s) a
+    full stop costs beyond its wait at rest (braking and restart), on the physical motion.
+
+    ``H`` is the longest time from a grant to the exit over grants at the request point,
+    at rest, and at ``_GRANT_SAMPLES`` times in between (while braking); ``ℓ`` is the time
+    from the request point, braking to rest and restarting at once, until the robot has
+    rejoined its profile, minus the profile's own time over that stretch. Without limits
+    ``H`` is the travel time stop point → exit and ``ℓ = 0``.
+    """
+    commits = commit_points(zones, profiles, braking)
     out = {}
     for z in zones:
         for m in z.members:
             p = profiles[m.name]
-            v = stop_speed(p, m.stop)
+            drv = p if isinstance(p, DrivableProfile) else DrivableProfile(p)
+            L = drv.length
+            stop = m.stop + L
+            exit_u = stop + (m.entry - m.stop) % L + (m.exit - m.entry)
             b = _braking_for(braking, m.name)
-            dist = 0.0 if b is None else b.distance(v)
-            out[(z.id, m.name)] = (min(dist, _room(m.stop, m.entry, spans[m.name], p.length)), v)
+            dist, dec = commits[(z.id, m.name)]
+            if b is None:
+                out[(z.id, m.name)] = (span_time(drv, stop, exit_u), 0.0)
+                continue
+            q = stop - dist
+            acc = b.acceleration
+            brake = Leg.stopping(drv, 0.0, q, float(drv.speed_at(q)), stop=stop, dec=dec,
+                                 acc=acc)
+            held = span_time(drv, q, exit_u)
+            for g in np.linspace(0.0, brake.t_j, _GRANT_SAMPLES):
+                s, v = brake.state(float(g))
+                held = max(held, Leg.going(drv, float(g), s, v, acc=acc).time_at(exit_u)
+                           - float(g))
+            rest = Leg.going(drv, brake.t_j, stop, 0.0, acc=acc)
+            out[(z.id, m.name)] = (held, max(rest.t_j - span_time(drv, q, rest.s_j), 0.0))
     return out
-
-
-def _losses(name: str, dist: float, v: float, braking: BrakingSpec) -> tuple[float, float]:
-    """(extra holding time, own stop loss) in seconds for one robot at one zone."""
-    b: Braking | None = _braking_for(braking, name)
-    if b is None or v <= 0:
-        return 0.0, 0.0
-    up = v / (2.0 * b.acceleration)
-    return max(dist / v, up), dist / v + up
 
 
 def holding_times(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile],
@@ -138,16 +162,7 @@ def holding_times(zones: Sequence[Zone], profiles: Mapping[str, SpeedProfile],
     >>> {k: round(v, 9) for k, v in holding_times([z], p).items()}   # (3 - 1.4)/0.5, 1.6/1
     {(0, 'a'): 3.2, (0, 'b'): 1.6}
     """
-    bs = brake_stretches(zones, profiles, braking)
-    out = {}
-    for z in zones:
-        for m in z.members:
-            p = profiles[m.name]
-            L = p.length
-            lead = (m.entry - m.stop) % L
-            extra = _losses(m.name, *bs[(z.id, m.name)], braking)[0]
-            out[(z.id, m.name)] = _span_time(p, m.entry - lead + L, m.exit + L) + extra
-    return out
+    return {k: h for k, (h, _) in stop_terms(zones, profiles, braking).items()}
 
 
 def zone_waiting_bounds(
@@ -184,8 +199,8 @@ def zone_waiting_bounds(
     if policy not in POLICIES:
         msg = f"policy must be one of {', '.join(POLICIES)} (got {policy!r})"
         raise InputError(msg)
-    H = holding_times(zones, profiles, braking)
-    bs = brake_stretches(zones, profiles, braking)
+    terms = stop_terms(zones, profiles, braking)
+    H = {k: h for k, (h, _) in terms.items()}
     theta = dict(handicaps or {})
     T = dict(periods) if periods is not None else {n: p.period for n, p in profiles.items()}
     out = {}
@@ -208,7 +223,7 @@ def zone_waiting_bounds(
                         n_ahead = max(a, b)
                 w += n_ahead * (h + float((request_leads or {}).get(o.name, 0.0)))
             if len(z.members) > 1:
-                w += _losses(m.name, *bs[(z.id, m.name)], braking)[1]
+                w += terms[(z.id, m.name)][1]
             out[(z.id, m.name)] = w
     return out
 
@@ -431,7 +446,7 @@ def avoidance_plan(
         if sol.status is not Status.OPTIMAL:
             msg = f"the margin LP with waiting {dict(waiting)} failed: {sol.message}"
             raise SolverError(msg)
-        profs = {r.name: r.profile for r in sol.robots}
+        profs = _driven(sol)
         return margin_with_waiting(scenario, profs, waiting), profs, sol
 
     def bound_of(profs: Mapping[str, SpeedProfile]) -> dict[str, float]:
@@ -476,7 +491,7 @@ def avoidance_plan(
 
         plain = solve(scenario, "margin", count=count)
         if plain.status is Status.OPTIMAL:
-            profs = {r.name: r.profile for r in plain.robots}
+            profs = _driven(plain)
             waiting = bound_of(profs)
             consider(float(plain.stability_margin), profs, waiting, plain)
         else:
@@ -496,6 +511,13 @@ def avoidance_plan(
         nominal_margin=best.nominal_margin, policy=policy, bound=bound,
         history=tuple(history), solution=solution,
     )
+
+
+def _driven(sol: Any) -> dict[str, SpeedProfile]:
+    """The motion each robot of a solution drives: its drivable profile where it has
+    acceleration limits (holding times, ramps and margins are those of that motion)."""
+    return {r.name: cast(SpeedProfile, r.motion if getattr(r, "limited", False) else r.profile)
+            for r in sol.robots}
 
 
 def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,

@@ -1,29 +1,30 @@
 r"""The stop-and-go supervisor: an exact discrete-event simulation of who waits.
 
-Every robot follows its speed profile exactly (piecewise-linear ``s(t)``). Along its path it
-meets, per zone, a *request* event at the stop point and a *release* event at the exit.
+Every robot follows its motion exactly (its profile, with the ramps of its drivable profile
+where it has limits). Along its path it meets, per zone, a *request* event at the braking
+point and a *release* event at the exit.
 
-* The request is made at the *braking point* ``q = stop − D'`` with ``D' = v²/(2 d)`` (``v`` the
-  profile speed just before the stop point, ``d`` the robot's braking limit; clamped to the
-  previous exit of the robot, where it would have to brake harder). It is granted at once if
-  the zone is free; otherwise the robot brakes at constant deceleration to rest *at the stop
-  point* and joins the zone's queue. The stop point is one braking distance at the fastest
-  speed plus the reaction latency before the entry, so the robot rests outside the zone.
+* The request is made at the *braking point* ``q``: the first point where the robot's
+  profile speed exceeds the braking curve ``v² = 2 d (stop − s)`` to the stop point (``d``
+  the robot's braking limit; :func:`~persimon.motion.braking_start`), so the engine decides
+  before the robot would have to start braking; but not before the robot's previous exit
+  (it asks only once it has left the previous zone; with less room it brakes harder). It
+  is granted at once if the zone is free; otherwise the robot brakes along ``min(profile,
+  braking curve)`` to rest *exactly at the stop point* and joins the zone's queue. The stop
+  point is one braking distance at the fastest speed plus the reaction latency before the
+  entry, so the robot rests outside the zone.
 * The holder releases the zone at its exit; the zone is then granted to the queued robot
-  the policy ranks first, which re-accelerates at its limit ``a`` back to its profile.
-* Braking and restarting cost time. With ``τ`` the time from the request to the grant and
-  ``T_b = 2 D'/v`` the braking time, the time lost is (constant-acceleration kinematics)
-
-  .. math:: \ell(τ) = \begin{cases} τ − T_b + D'/v + v/(2a) & τ ≥ T_b \text{ (at rest)} \\
-            Δv^2/(2 d' v) + Δv^2/(2 a v),\; Δv = d' τ & τ < T_b \text{ (granted braking)}
-            \end{cases}
-
-  with ``d' = v²/(2D')``. The trajectory records it as an equivalent stop: the robot keeps
-  its profile speed to the stop point and stands there for ``ℓ``, so every event after the
-  restart ramp (the zone's entry and exit, the next stop point) happens at its exact time;
-  only positions inside the ramps are approximated (the real robot is behind the recorded one
-  while braking and ahead of it while re-accelerating). Without limits (``braking=None``)
-  stops are instantaneous and ``ℓ = τ``.
+  the policy ranks first, which re-accelerates at its limit ``a`` from wherever the grant
+  finds it (at rest, or still braking) along ``min(profile, v_g² + 2 a (s − s_g))`` until
+  it rejoins its profile. The motions are :class:`~persimon.motion.Leg` objects, so every
+  event (exits, the next braking points) happens at its exact time on the physical motion
+  and the trajectories are continuous in speed with ``|a|`` within the limits.
+* Braking and restarting cost time. A :class:`Stop` records the time lost against the
+  profile: from the request at ``(t_q, q)`` to the rejoin ``(t_j, s_j)``, ``t_j − t_q −
+  t_profile(q → s_j)``. At constant speed ``v`` a full stop loses its wait at rest plus
+  ``v/(2d) + v/(2a)``; a grant while braking at speed ``v − Δv`` loses ``Δv²/(2dv) +
+  Δv²/(2av)``. Without limits (``braking=None``) stops are instantaneous at the stop point
+  and the time lost is the wait.
 * While a robot waits, its footprint keeps acting (the trajectory has a flat stretch).
 
 Policies (the key is computed once, when the robot requests; smallest key first):
@@ -61,10 +62,26 @@ from numpy.typing import NDArray
 from persimon.avoidance._distance import min_distance_exact
 from persimon.avoidance._zones import Zone, find_zones
 from persimon.errors import DeadlockError, InputError, ScenarioError
-from persimon.motion import DrivableProfile, SpeedProfile, Trajectory
+from persimon.motion import (
+    DrivableProfile,
+    Leg,
+    SpeedProfile,
+    Trajectory,
+    braking_start,
+    span_time,
+)
 
-__all__ = ["POLICIES", "Braking", "Policy", "Stop", "SupervisedRun", "Supervisor",
-           "braking_of", "supervise"]
+__all__ = [
+    "POLICIES",
+    "Braking",
+    "Policy",
+    "Stop",
+    "SupervisedRun",
+    "Supervisor",
+    "braking_of",
+    "commit_points",
+    "supervise",
+]
 
 FloatArray = NDArray[np.float64]
 Policy = Literal["fcfs", "tightest-margin"]
@@ -146,17 +163,38 @@ def stop_speed(profile: SpeedProfile, stop: float) -> float:
     return float(profile.speed_at((stop - 1e-9 * max(1.0, L)) % L))
 
 
-def lost_time(tau: float, v: float, brake_dist: float, braking: Braking | None) -> float:
-    """Time lost (s) by a robot granted ``tau`` s after its request (module docstring)."""
-    if braking is None or brake_dist <= 0.0 or v <= 0.0:
-        return max(tau, 0.0)
-    t_b = 2.0 * brake_dist / v
-    up = v / (2.0 * braking.acceleration)
-    if tau >= t_b:
-        return tau - t_b + brake_dist / v + up
-    d_eff = v * v / (2.0 * brake_dist)
-    dv = d_eff * max(tau, 0.0)
-    return dv * dv / (2.0 * d_eff * v) + dv * dv / (2.0 * braking.acceleration * v)
+def commit_points(zones: Sequence[Zone], motions: Mapping[str, SpeedProfile | DrivableProfile],
+                  braking: BrakingSpec) -> dict[tuple[int, str], tuple[float, float]]:
+    """Per (zone, robot): ``(D', d)``, the distance (m) from the request point to the stop
+    point and the deceleration (m/s²) the robot brakes at if it must stop there.
+
+    The request point is where braking must begin (:func:`~persimon.motion.braking_start`
+    on the robot's motion, at its braking limit), but not before the exit of the robot's
+    previous zone (it asks only once it has left it); with less room the robot brakes harder
+    (``d`` above the limit). Without limits (``braking=None``) ``D' = 0`` and ``d = inf``.
+    """
+    spans: dict[str, list[tuple[float, float]]] = {}
+    for z in zones:
+        for m in z.members:
+            spans.setdefault(m.name, []).append((m.entry, m.exit))
+    out = {}
+    for z in zones:
+        for m in z.members:
+            drv = _drivable(motions[m.name])
+            b = _braking_for(braking, m.name)
+            if b is None:
+                out[(z.id, m.name)] = (0.0, math.inf)
+                continue
+            L = drv.length
+            room = min(_room(m.stop, m.entry, spans[m.name], L), L)
+            stop = m.stop + L
+            q, d = braking_start(drv, stop, b.deceleration, stop - room)
+            out[(z.id, m.name)] = (stop - q, d)
+    return out
+
+
+def _drivable(motion: SpeedProfile | DrivableProfile) -> DrivableProfile:
+    return motion if isinstance(motion, DrivableProfile) else DrivableProfile(motion)
 
 
 @dataclass(frozen=True)
@@ -166,13 +204,15 @@ class Stop:
     Attributes
     ----------
     where_s : float
-        Unwrapped arc length (m) where the robot waits (``where_s mod L`` on the path).
+        Unwrapped arc length (m) of the stop point where the robot comes to rest if it is
+        not granted while braking (``where_s mod L`` on the path; a robot that starts past
+        its stop point rests where it starts).
     at_t : float
-        Time (s) the equivalent stop starts (the robot reaches the stop point at its
-        profile speed).
+        Time (s) of the request the robot was refused: it starts braking then.
     duration_s : float
-        Time lost (s), > 0: the wait plus braking and restart losses (the last one may be
-        cut by the end of the run).
+        Time lost (s), > 0, against its profile: the wait at rest plus braking and restart
+        losses, until it rejoins its profile (the last one may be cut by the end of the
+        run: the loss up to then).
     zone_id : int
         The zone the robot waits for.
     """
@@ -262,34 +302,36 @@ class SupervisedRun:
 class _Robot:
     index: int
     name: str
-    profile: SpeedProfile
+    drv: DrivableProfile
     L: float
     start: float
     events: list[tuple[float, int, int]]  # (position in [0, L), kind, zone id), sorted
+    leg: Leg
+    braking: Braking | None = None
     # state
     ptr: int = 0
     lap: int = 0
-    t_a: float = 0.0  # start of the current moving piece
-    s_a: float = 0.0
-    tau_a: float = 0.0  # profile time_to(s_a)
     waiting_for: int | None = None
     wait_since: float = 0.0
     held: set[int] = field(default_factory=set)
-    pieces: list[tuple[float, float, float, float]] = field(default_factory=list)
+    legs: list[tuple[Leg, float]] = field(default_factory=list)  # driven, with end times
     stops: list[Stop] = field(default_factory=list)
-    braking: Braking | None = None
-    # per zone: (braking distance D' from the request point to the stop point, speed v)
+    # per zone: (D' from the request point to the stop point, braking deceleration)
     brake: dict[int, tuple[float, float]] = field(default_factory=dict)
-    # the blocked robot's approach (t_request, s_request, t_at_stop, s_stop)
-    approach: tuple[float, float, float, float] | None = None
-    dist_now: float = 0.0
+    # the current wait: (t_request, s_request, stop point, zone)
+    pending: tuple[float, float, float, int] | None = None
+    # the last stop while its restart has not rejoined the profile: (index, t_q, s_q)
+    ramping: tuple[int, float, float] | None = None
+
+    @property
+    def acc(self) -> float:
+        return math.inf if self.braking is None else self.braking.acceleration
 
     def next_event(self) -> tuple[float, float, int, int]:
         """(time, unwrapped position, kind, zone) of the next event on the path."""
         pos, kind, z = self.events[self.ptr]
         u = self.lap * self.L + pos
-        t = self.t_a + float(self.profile.time_to(u)) - self.tau_a
-        return t, u, kind, z
+        return self.leg.time_at(u), u, kind, z
 
     def advance(self) -> None:
         self.ptr += 1
@@ -297,9 +339,15 @@ class _Robot:
             self.ptr = 0
             self.lap += 1
 
-    def move_from(self, t: float, s: float) -> None:
-        self.t_a, self.s_a = t, s
-        self.tau_a = float(self.profile.time_to(s))
+    def switch(self, t: float, leg: Leg) -> None:
+        """Drive ``leg`` from ``t`` on (the current one ends there)."""
+        self.legs.append((self.leg, t))
+        self.leg = leg
+
+    def lost(self, t: float, t_q: float, s_q: float) -> float:
+        """Time lost (s) since the request at ``(t_q, s_q)`` up to ``t``, against the profile."""
+        s, _ = self.leg.state(t)
+        return t - t_q - span_time(self.drv, s_q, s)
 
 
 @dataclass
@@ -307,7 +355,6 @@ class _ZoneState:
     holder: int | None = None
     queue: list[tuple[tuple[float, float, int], int]] = field(default_factory=list)
     grants: int = 0
-
 
 class Supervisor:
     """Zone table plus policy: runs the stop-and-go supervision of a team.
@@ -388,9 +435,11 @@ class Supervisor:
             msg = f"duration must be a time > 0 s (got {duration})"
             raise InputError(msg)
         index = {n: i for i, n in enumerate(names)}
+        drvs = [_drivable(p) for p in profiles]
         robots = [
-            _Robot(i, n, p, p.length, float(s0), [], braking=_braking_for(self.braking, n))
-            for i, (n, p, s0) in enumerate(zip(names, profiles, starts, strict=True))
+            _Robot(i, n, d, d.length, float(s0), [], Leg.cruising(d, 0.0, float(s0)),
+                   braking=_braking_for(self.braking, n))
+            for i, (n, d, s0) in enumerate(zip(names, drvs, starts, strict=True))
         ]
         spans: dict[int, list[tuple[float, float]]] = {i: [] for i in range(len(robots))}
         for zn in self.zones:
@@ -401,20 +450,21 @@ class Supervisor:
         zstate = {z.id: _ZoneState() for z in self.zones}
         zone_by_id = {z.id: z for z in self.zones}
         initial_requests: list[tuple[int, int]] = []
-        initial_dist: dict[tuple[int, int], float] = {}
+        initial_stop: dict[tuple[int, int], float] = {}
         for zn in self.zones:
             for m in zn.members:
                 if m.name not in index:
                     msg = (f"zone {zn.id} names robot {m.name!r}, which is not in the team "
                            f"({', '.join(names)})")
                     raise InputError(msg)
+        commits = commit_points(self.zones, dict(zip(names, drvs, strict=True)), self.braking)
+        for zn in self.zones:
+            for m in zn.members:
                 rb = robots[index[m.name]]
                 L = rb.L
-                v = stop_speed(rb.profile, m.stop)
-                dist = 0.0 if rb.braking is None else rb.braking.distance(v)
-                dist = min(dist, _room(m.stop, m.entry, spans[rb.index], L))
+                dist, dec = commits[(zn.id, m.name)]
                 q = (m.stop - dist) % L
-                rb.brake[zn.id] = (dist, v)
+                rb.brake[zn.id] = (dist, dec)
                 rb.events.append((q, _REQUEST, zn.id))
                 rb.events.append((m.exit % L, _RELEASE, zn.id))
                 # Where the start lies in the cycle request -> stop -> entry -> exit.
@@ -433,12 +483,13 @@ class Supervisor:
                     st.holder = rb.index
                     rb.held.add(zn.id)
                 elif 0 < delta < a:
-                    # Past the request point: it asks at once and brakes in what is left.
+                    # Past the request point: it asks at once and stops at its stop point
+                    # (braking harder if it is past the braking point; at once if past the
+                    # stop point).
                     initial_requests.append((rb.index, zn.id))
-                    initial_dist[(rb.index, zn.id)] = max(0.0, dist - delta)
+                    initial_stop[(rb.index, zn.id)] = rb.start + max(0.0, dist - delta)
         for rb in robots:
             rb.events.sort(key=lambda ev: (ev[0], ev[1]))
-            rb.move_from(0.0, rb.start)
             if rb.events:
                 # First event at or after the start (an event exactly at the start fires).
                 rb.lap = math.floor(rb.start / rb.L)
@@ -452,13 +503,12 @@ class Supervisor:
         def key(rb: _Robot, t: float, s: float, z: int) -> tuple[float, float, int]:
             m = zone_by_id[z].member(rb.name)
             # Unimpeded arrival at the entry from where the robot requests (tie-break).
-            d_entry = (m.entry - s) % rb.L
-            ahead = float(rb.profile.time_to(s + d_entry)) - float(rb.profile.time_to(s))
+            ahead = span_time(rb.drv, s, s + (m.entry - s) % rb.L)
             if self.policy == "fcfs":
                 return (t, t + ahead, rb.index)
             return (t + handicap[rb.name], t + ahead, rb.index)
 
-        def request(rb: _Robot, t: float, s: float, z: int, dist: float | None = None) -> None:
+        def request(rb: _Robot, t: float, s: float, z: int, stop: float | None = None) -> None:
             st = zstate[z]
             if st.holder is None or st.holder == rb.index:
                 if st.holder is None:
@@ -466,15 +516,13 @@ class Supervisor:
                 st.holder = rb.index
                 rb.held.add(z)
                 return
-            rb.pieces.append((rb.t_a, rb.s_a, t, s))
+            dist, dec = rb.brake[z]
+            stop_u = s + dist if stop is None else stop
+            _, v = rb.leg.state(t)
+            # Brake along min(profile, restart line, braking line) to rest at the stop point.
+            rb.switch(t, Leg.stopping(rb.drv, t, s, v, stop=stop_u, dec=dec, acc=rb.acc))
             rb.waiting_for, rb.wait_since = z, t
-            # Equivalent stop: on at the profile speed to the stop point, then frozen there.
-            if dist is None:
-                dist = rb.brake.get(z, (0.0, 0.0))[0]
-            rb.dist_now = dist
-            t_stop = t + _span(rb.profile, s, s + dist)
-            rb.approach = (t, s, t_stop, s + dist)
-            rb.t_a, rb.s_a = t_stop, s + dist
+            rb.pending = (t, s, stop_u, z)
             st.queue.append((key(rb, t, s, z), rb.index))
             check_cycle(rb)
 
@@ -516,27 +564,28 @@ class Supervisor:
                 st.holder = w
                 st.grants += 1
                 wr.held.add(z)
-                v = wr.brake.get(z, (0.0, 0.0))[1]
-                lost = lost_time(t - wr.wait_since, v, wr.dist_now, wr.braking)
-                assert wr.approach is not None
-                wr.pieces.append(wr.approach)
-                t_stop = wr.approach[2]
-                wr.approach = None
+                assert wr.pending is not None
+                t_q, s_q, stop_u, _z = wr.pending
+                s, v = wr.leg.state(t)
+                # Re-accelerate from where the grant finds it (at rest, or still braking).
+                wr.switch(t, Leg.going(wr.drv, t, s, v, acc=wr.acc))
+                lost = wr.leg.t_j - t_q - span_time(wr.drv, s_q, wr.leg.s_j)
                 if lost > 0:
-                    wr.stops.append(Stop(wr.s_a, t_stop, lost, z))
+                    wr.stops.append(Stop(stop_u, t_q, lost, z))
+                    wr.ramping = (len(wr.stops) - 1, t_q, s_q)
+                wr.pending = None
                 wr.waiting_for = None
-                wr.move_from(t_stop + lost, wr.s_a)
 
         def initial_key(iz: tuple[int, int]) -> tuple[float, float, int]:
             return key(robots[iz[0]], 0.0, robots[iz[0]].start, iz[1])
 
         for i, zi in sorted(initial_requests, key=initial_key):
-            request(robots[i], 0.0, robots[i].start, zi, initial_dist[(i, zi)])
+            request(robots[i], 0.0, robots[i].start, zi, initial_stop[(i, zi)])
 
         while True:
             best: tuple[float, int, int, float, int] | None = None
             for rb in robots:
-                if rb.waiting_for is not None or not rb.events:
+                if not rb.events:
                     continue
                 t, u, kind, z = rb.next_event()
                 cand = (t, kind, rb.index, u, z)
@@ -556,35 +605,24 @@ class Supervisor:
         stops: dict[str, tuple[Stop, ...]] = {}
         laps: dict[str, int] = {}
         for rb in robots:
-            if rb.waiting_for is not None:
-                assert rb.approach is not None
-                t_q, s_q, t_stop, s_stop = rb.approach
-                if duration >= t_stop:
-                    rb.pieces.append(rb.approach)
-                    if duration > t_stop:
-                        rb.stops.append(Stop(s_stop, t_stop, duration - t_stop,
-                                             rb.waiting_for))
-                    # the wait lasts until the end of the run: a flat final stretch
-                    rb.pieces.append((t_stop, s_stop, duration, s_stop))
-                    s_end = s_stop
-                else:
-                    s_end = float(rb.profile.position_after(duration - t_q, s_q))
-                    rb.pieces.append((t_q, s_q, duration, s_end))
-                t_end = duration
-            elif rb.t_a >= duration:
-                # Granted, but the run ends inside its equivalent stop: cut the stop there.
-                s_end, t_end = rb.s_a, duration
-                last = rb.stops[-1] if rb.stops else None
-                if last is not None and last.at_t + last.duration_s > duration:
-                    rb.stops[-1] = Stop(last.where_s, last.at_t, duration - last.at_t,
-                                        last.zone_id)
-            else:
-                s_end = float(rb.profile.position_after(duration - rb.t_a, rb.s_a))
-                rb.pieces.append((rb.t_a, rb.s_a, duration, s_end))
-                t_end = duration
-            trajectories[rb.name] = _knots(rb, t_end, s_end)
+            if rb.pending is not None:
+                # Still waiting at the end: the time lost so far.
+                t_q, s_q, stop_u, zw = rb.pending
+                lost = rb.lost(duration, t_q, s_q)
+                if lost > 0:
+                    rb.stops.append(Stop(stop_u, t_q, lost, zw))
+            elif rb.ramping is not None and rb.leg.t_j > duration:
+                # The run ends inside the restart ramp: the loss up to the end.
+                k, t_q, s_q = rb.ramping
+                s0 = rb.stops[k]
+                rb.stops[k] = Stop(s0.where_s, s0.at_t, max(rb.lost(duration, t_q, s_q), 0.0),
+                                   s0.zone_id)
+            rb.legs.append((rb.leg, duration))
+            parts = [p for p in (lg.trajectory(t_end) for lg, t_end in rb.legs) if p is not None]
+            traj = Trajectory.concatenate(parts, tol=1e-7)
+            trajectories[rb.name] = traj
             stops[rb.name] = tuple(rb.stops)
-            laps[rb.name] = math.floor((s_end - rb.start) / rb.L + 1e-12)
+            laps[rb.name] = math.floor((float(traj.s[-1]) - rb.start) / rb.L + 1e-12)
         mind: dict[str, dict[str, float]] = {n: {} for n in names}
         if paths is not None:
             for a in range(len(names)):
@@ -600,52 +638,12 @@ class Supervisor:
         )
 
 
-def _span(profile: SpeedProfile, a: float, b: float) -> float:
-    """Profile travel time (s) from unwrapped ``a`` forward to ``b``."""
-    if b <= a:
-        return 0.0
-    shift = math.floor(a / profile.length) * profile.length
-    return float(profile.time_to(b - shift) - profile.time_to(a - shift))
-
-
 def _room(stop: float, entry: float, spans: Sequence[tuple[float, float]], L: float) -> float:
     """Longest braking stretch ending at ``stop`` that starts at or after the exit of the
     robot's previous zone (it asks for a zone only once it has left the previous one)."""
     # Every zone of the robot (its own one too: a zone can cover most of a loop) lies behind
     # the stop point, which is outside all of them; the nearest exit bounds the stretch.
     return min(((stop - e_out) % L for _e_in, e_out in spans), default=math.inf)
-
-
-def _knots(rb: _Robot, t_end: float, s_end: float) -> Trajectory:
-    """The moving pieces, each the profile's own trajectory, and the waits between them.
-
-    A moving piece is :meth:`Trajectory.from_profile` of the robot's profile (exact for a
-    cell profile and for a drivable one with its ramps), so the supervised motion is the one
-    ``simulate`` and the runtime use, delayed by the stops.
-    """
-    p, L = rb.profile, rb.L
-    parts: list[Trajectory] = []
-    t_now: float | None = None
-    s_now = 0.0
-    for t_a, s_a, t_b, s_b in rb.pieces:
-        if t_now is not None and t_a > t_now:
-            # The wait, at the engine's arc length (the moving part's end differs from it by
-            # rounding only; concatenate keeps the later knot).
-            parts.append(Trajectory(np.array([t_now, t_a]), np.array([s_a, s_a]), L))
-        if t_b > t_a:
-            if s_b > s_a:
-                part = Trajectory.from_profile(p, s_a, t_b - t_a, t_a)
-            else:
-                part = Trajectory(np.array([t_a, t_b]), np.array([s_a, s_a]), L)
-            parts.append(part)
-            t_now, s_now = t_b, float(part.s[-1])
-        elif t_now is None:
-            t_now, s_now = t_a, s_a
-    if t_now is not None and t_end > t_now:
-        parts.append(Trajectory(np.array([t_now, t_end]), np.array([s_now, s_now]), L))
-    if not parts:
-        return Trajectory(np.array([0.0, t_end]), np.array([s_end, s_end]), L)
-    return Trajectory.concatenate(parts, tol=1e-7)
 
 
 def supervise(

@@ -412,7 +412,7 @@ class Trajectory:
             end = None if k == len(parts) - 1 else -1
             for col, arr in zip(cols, (p.t, p.s, p.v, p.a), strict=True):
                 col.append(arr[:end])
-        t, s, v, a = (np.concatenate(c) for c in cols)
+        t, s, v, a = merge_tiny_pieces(*(np.concatenate(c) for c in cols))
         return cls(t, np.maximum.accumulate(s), L, v, a)
 
     def to_dict(self) -> dict[str, Any]:
@@ -424,6 +424,28 @@ class Trajectory:
             "a": self.a.tolist(),
             "length": self.length,
         }
+
+
+def merge_tiny_pieces(
+    t: FloatArray, s: FloatArray, v: FloatArray, a: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Knots without pieces a few ulps long (``Δt <= 1e-12 max(1, |t|)``).
+
+    Such a piece appears where a part ends, to rounding, at one of its own knots; its
+    acceleration is noise over ~0 s. Its earlier knot goes (the piece before absorbs it, off
+    by ``v Δt`` ~ 1e-15 m) and the later one carries the motion on; at the first knot the
+    later knot's speed and acceleration move into it.
+    """
+    scale = max(1.0, float(np.max(np.abs(t))))
+    tiny = np.flatnonzero(np.diff(t) <= 1e-12 * scale)
+    if tiny.size == 0 or t.size <= 2:
+        return t, s, v, a
+    v, a = v.copy(), a.copy()
+    if tiny[0] == 0:
+        v[0], a[0] = v[1], a[1]
+    drop = np.where(tiny == 0, 1, tiny)
+    drop = np.unique(drop[drop < t.size - 1])
+    return tuple(np.delete(x, drop) for x in (t, s, v, a))  # type: ignore[return-value]
 
 
 def _limit(value: float | None, name: str) -> float:
