@@ -117,11 +117,46 @@ def _profiles(sc: object, **opts: object) -> np.ndarray:
     return np.concatenate([r.profile.speed for r in sol.robots])
 
 
+def _demo_without_accel_limits():  # type: ignore[no-untyped-def]
+    import yaml
+
+    from persimon.demo import demo_scenario_text
+
+    doc = yaml.safe_load(demo_scenario_text())
+    for r in doc["robots"]:
+        r["speed"].pop("max_accel", None)
+        r["speed"].pop("max_decel", None)
+    return scenario_from_dict(doc)
+
+
 @pytest.mark.parametrize("which", ["demo", "aisle"])
 def test_same_profile_with_threads_and_presolve(which: str) -> None:
-    sc = demo_scenario() if which == "demo" else scenario_from_dict(aisle())
+    # The LP stages (the demo's cells without its acceleration limits; the aisle case).
+    sc = _demo_without_accel_limits() if which == "demo" else scenario_from_dict(aisle())
     ref = _profiles(sc)
     for opts in ({"threads": 2}, {"presolve": "off"}, {"presolve": "on"}):
         got = _profiles(sc, **opts)
         assert got.shape == ref.shape
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9, err_msg=str(opts))
+
+
+def test_same_margin_with_presolve_under_acceleration_limits() -> None:
+    # With the demo's 0.5 m/s² limits the plan comes from the sequential LP, which stops when
+    # the exact margin improved by less than STALL_RTOL (relative) over its window: runs that
+    # differ only in HiGHS's presolve agree on the margin to that tolerance (the profiles of
+    # cells where nothing binds may differ: left for a smoothing stage on the accel plan).
+    from persimon.controllers._accel import STALL_RTOL, STALL_WINDOW
+
+    sc = demo_scenario()
+    ref = solve(sc)
+    with highs_options(presolve="off"):
+        other = solve(sc)
+    assert ref.status is Status.OPTIMAL
+    assert other.status is Status.OPTIMAL
+    assert other.stability_margin == pytest.approx(ref.stability_margin,
+                                                   rel=STALL_RTOL * STALL_WINDOW)
+    assert ref.stability_margin < _demo_unlimited_margin()  # limits cost margin
+
+
+def _demo_unlimited_margin() -> float:
+    return float(solve(_demo_without_accel_limits()).stability_margin)

@@ -4,7 +4,9 @@
 # The region is a 10 m x 8 m rectangle with chamfered corners, sampled every 0.2 m
 # (about 1 900 points). The outer robot's footprint sweeps a 2.8 m band along the border;
 # the circle and the ellipse sweep the two halves of the interior, so every point is covered
-# by at least one robot (checked by the demo test through the solver).
+# by at least one robot (checked by the demo test through the solver). Each robot accelerates
+# and brakes at most 0.5 m/s² (a small indoor robot): solve plans drivable ramps, and
+# stop-and-go brakes to rest and restarts within those limits.
 points:
   grid:
     polygon: [[1.0, 0.0], [9.0, 0.0], [10.0, 1.0], [10.0, 7.0],
@@ -25,7 +27,7 @@ robots:
       tolerance: 0.005
     footprint: {radius: 1.4}
     consumption: 3.0
-    speed: {min: 0.1, max: 1.0}
+    speed: {min: 0.1, max: 1.0, max_accel: 0.5, max_decel: 0.5}
     basis: {kind: rectangular, count: 48}
   - name: circle
     path:
@@ -33,7 +35,7 @@ robots:
       tolerance: 0.005
     footprint: {radius: 1.3}
     consumption: 2.0
-    speed: {min: 0.1, max: 0.6}
+    speed: {min: 0.1, max: 0.6, max_accel: 0.5, max_decel: 0.5}
     basis: {kind: rectangular, count: 32}
   - name: ellipse
     path:
@@ -41,5 +43,5 @@ robots:
       tolerance: 0.005
     footprint: {radius: 1.1}
     consumption: 2.0
-    speed: {min: 0.1, max: 0.6}
+    speed: {min: 0.1, max: 0.6, max_accel: 0.5, max_decel: 0.5}
     basis: {kind: rectangular, count: 32}
