@@ -549,7 +549,9 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
     scale = float(np.max(np.asarray(scenario.points.production), initial=0.0)) + sum(
         float(np.max(np.asarray(r.consumption), initial=0.0)) for r in scenario.robots
     )
-    floor = rounding_floor_of(scale, sum(int(np.size(p.speed)) for p in profs))
+    # (a drivable motion has its cell profile's cells, plus ramps summed in closed form)
+    floor = rounding_floor_of(scale, sum(int(np.size(getattr(p, "profile", p).speed))
+                                         for p in profs))
     binding = np.flatnonzero(mask & (slack <= margin + floor))
     # Constant max speed, guaranteed with ITS OWN worst-case waiting (not this plan's Δ):
     # the comparison a user asks for ("would driving flat out through the zones be better?").
