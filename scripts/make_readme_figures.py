@@ -61,8 +61,10 @@ def main(argv: list[str] | None = None) -> int:
         if size >= LIMIT:
             print(f"error: {dst} is {size} bytes, over {LIMIT}", file=sys.stderr)
             return 1
-    for quantity, optimal, constant in result.summary_rows():
-        print(f"{quantity}: optimal {optimal}, constant max speed {constant}")
+    columns = ("optimal", "constant max speed", "synchronised")
+    for quantity, *values in result.summary_rows():
+        shown = zip(columns, values, strict=False)  # the synchronised column may be absent
+        print(f"{quantity}: " + ", ".join(f"{c} {v}" for c, v in shown))
     return 0
 
 
