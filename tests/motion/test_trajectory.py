@@ -115,3 +115,19 @@ def test_from_profile_matches_the_profile_everywhere(
     np.testing.assert_allclose(
         tr.position(t), prof.position_after(t, start * 2.0), rtol=1e-10, atol=1e-9
     )
+
+
+def test_start_on_a_breakpoint_many_laps_on_leaves_on_the_later_piece() -> None:
+    # Found by the supervisor's hypothesis test: cells (1, 0.5, 1) m/s on a 25.687 m loop and
+    # a restart at s = 10 L + L/3 computed in floating point (265.4348365542223), where
+    # 10 L + knot[1] rounds to the other side of the start than reduce() does. The robot is
+    # at the slow cell's entry: it leaves at 0.5 m/s and reaches 2L/3 after (L/3)/0.5 s.
+    from persimon.motion import DrivableProfile, SpeedProfile, Trajectory
+
+    L = 25.6872422471828
+    d = DrivableProfile(SpeedProfile(np.linspace(0.0, L, 4), [1.0, 0.5, 1.0]))
+    start = 265.4348365542223
+    tr = Trajectory.from_profile(d, start, 33.6, 368.3)
+    assert tr.v[0] == 0.5
+    k = int(np.argmin(np.abs(tr.s - (10 * L + 2 * L / 3))))
+    assert tr.t[k] - 368.3 == pytest.approx((L / 3) / 0.5, rel=1e-12)

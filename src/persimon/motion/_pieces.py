@@ -88,12 +88,19 @@ def periodic_knots(d: DrivableProfile, start: float, duration: float, t0: float 
     arcs = (laps[:, None] * L + knots[None, :N]).ravel()
     pieces = np.tile(np.arange(N), laps.size)
     s_end = float(d.position_after(duration, start))
+    # A boundary at the start to rounding of the unwrapped arc lengths (lap·L + knot against
+    # an unwrapped start many laps on): the motion leaves it on the later piece, whichever
+    # side of it ``reduce`` put the start.
+    tol_s = 8.0 * np.finfo(np.float64).eps * max(L, abs(start))
+    near = np.abs(arcs - start) <= tol_s
     # Boundaries strictly between the two ends, chosen by arc length (exact); their times
     # may round to or past an end, which the merging below absorbs.
-    inside = (arcs > start) & (arcs < s_end)
+    inside = ((arcs > start) & (arcs < s_end)) | near
     times, arcs, pieces = times[inside], arcs[inside], pieces[inside]
+    near = near[inside]
     t_end = float(t0) + duration
     t_in = np.clip(float(t0) + (times - tau0), float(t0), t_end)
+    t_in[near] = float(t0)
     v_start = float(d.speed_at(rest0))
     a_start = float(d.accel[p0])
     at_start = t_in <= float(t0)
