@@ -443,3 +443,25 @@ def test_a_run_ending_during_a_wait_still_spans_the_whole_duration() -> None:
     tr = run.trajectories[waiting[0]]
     assert tr.s[-1] == tr.s[-2]
     assert tr.v[-1] == 0.0
+
+
+def test_request_clamped_to_the_zones_own_exit_fires_after_the_release() -> None:
+    # Found by test_random_polylines_and_profiles: two back-and-forth segments on one line
+    # (loops of 4 m, overlapping over 1 m), one zone covering most of each loop. r1's request
+    # point is clamped to its own exit (stop 1.9 - D' 0.4 = 1.4999999999999996 vs exit 1.5):
+    # fired before the release, r1 granted itself the next passage while r0 was let in.
+    robots = [([(0.0, 0.0), (0.0, 1.0), (0.0, 2.0)], [1.0, 1.0, 1.0]),
+              ([(0.0, 1.0), (0.0, 2.0), (0.0, 3.0)], [1.0, 1.0, 1.0])]
+    docs = [{"name": f"r{i}", "path": {"waypoints": [list(p) for p in pts]},
+             "footprint": {"radius": 0.5}, "consumption": 1.0,
+             "speed": {"min": 0.2, "max": 1.0}, "basis": {"kind": "rectangular", "count": 3},
+             "start": 0.0} for i, (pts, _) in enumerate(robots)]
+    sc = scenario_from_dict({"points": {"xy": [[0.0, 0.0]], "production": 0.01},
+                             "robots": docs})
+    profiles = {r.name: SpeedProfile(np.linspace(0.0, r.path.length, 4), sp)
+                for r, (_, sp) in zip(sc.robots, robots, strict=True)}
+    run = supervise(sc, profiles, 80.0, policy="fcfs")
+    check_run(sc, profiles, run, "fcfs")
+    # r1 must now wait for r0 at its stop point (1.9 m) every lap after the first.
+    assert len(run.stops["r1"]) >= 9
+    assert run.min_distance["r0"]["r1"] > 0.0

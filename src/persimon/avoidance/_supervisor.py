@@ -464,6 +464,13 @@ class Supervisor:
                 L = rb.L
                 dist, dec = commits[(zn.id, m.name)]
                 q = (m.stop - dist) % L
+                gap = m.exit % L - q
+                gap = gap + L if gap < -0.5 * L else gap
+                if 0.0 < gap <= 8.0 * np.finfo(np.float64).eps * max(L, abs(m.exit)):
+                    # Clamped to this zone's own exit (a long zone, little room): the request
+                    # is at the exit, which must fire first (a robot still holding the zone
+                    # would otherwise grant itself the next passage; found by hypothesis).
+                    q = m.exit % L
                 rb.brake[zn.id] = (dist, dec)
                 rb.events.append((q, _REQUEST, zn.id))
                 rb.events.append((m.exit % L, _RELEASE, zn.id))
