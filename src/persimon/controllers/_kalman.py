@@ -50,6 +50,27 @@ def _cover_coeffs(W: Any, info: Any, t: Any) -> tuple[Any, Any]:
     return W * t * g, info * t * g
 
 
+def _cover_step(a: Any, b: Any, c: Any, d: Any, p: Any, q: Any) -> tuple[Any, Any, Any, Any]:
+    """Compose the covered stretch ``P -> (P + p) / (q P + 1)`` after ``(a, b; c, d)``,
+    renormalised by the largest entry (a Möbius map is defined up to a factor)."""
+    a, b, c, d = a + p * c, b + p * d, q * a + c, q * b + d
+    s = np.maximum.reduce([np.abs(a.real), np.abs(b.real), np.abs(c.real), np.abs(d.real)])
+    return a / s, b / s, c / s, d / s
+
+
+def _fixed_point(a: Any, b: Any, c: Any, d: Any) -> Any:
+    """The attracting fixed point of ``P -> (a P + b) / (c P + d)``: the root >= 0 of
+    ``c P² + (d − a) P − b = 0``, in the form without cancellation on either side of d = a
+    (complex inputs carry complex-step derivatives through)."""
+    dm = d - a
+    disc = np.sqrt(dm * dm + 4.0 * b * c)
+    pos = dm.real > 0
+    num = np.where(pos, 2.0 * b, -dm + disc)
+    den = np.where(pos, dm + disc, 2.0 * c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(np.abs(den) > 0, num / np.where(np.abs(den) > 0, den, 1.0), 0.0)
+
+
 def _lap_peak(W: FloatArray, info: FloatArray, G: Any, C: Any) -> Any:
     """Steady-state peak of points with ``m`` arcs: ``G, C`` (..., n, m) gap/cover times.
 
@@ -67,16 +88,8 @@ def _lap_peak(W: FloatArray, info: FloatArray, G: Any, C: Any) -> Any:
         wg = W * G[..., k]
         a, b = a + wg * c, b + wg * d
         p, q = _cover_coeffs(W, info, C[..., k])
-        a, b, c, d = a + p * c, b + p * d, q * a + c, q * b + d
-        s = np.maximum.reduce([np.abs(a.real), np.abs(b.real), np.abs(c.real), np.abs(d.real)])
-        a, b, c, d = a / s, b / s, c / s, d / s
-    dm = d - a
-    disc = np.sqrt(dm * dm + 4.0 * b * c)
-    pos = dm.real > 0
-    num = np.where(pos, 2.0 * b, -dm + disc)
-    den = np.where(pos, dm + disc, 2.0 * c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        P = np.where(np.abs(den) > 0, num / np.where(np.abs(den) > 0, den, 1.0), 0.0)
+        a, b, c, d = _cover_step(a, b, c, d, p, q)
+    P = _fixed_point(a, b, c, d)
     best = np.full(P.shape, -np.inf)
     out = np.zeros_like(P)
     for k in range(m):

@@ -35,7 +35,12 @@ from scipy.optimize import linprog
 
 from persimon.controllers._basis import build_basis
 from persimon.controllers._highs import Status
-from persimon.controllers._kalman import KALMAN_OBJECTIVE, _cover_coeffs
+from persimon.controllers._kalman import (
+    KALMAN_OBJECTIVE,
+    _cover_coeffs,
+    _cover_step,
+    _fixed_point,
+)
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
 from persimon.controllers._sync_lp import Layout, Plan, ZoneSpec, build_rows, event_rows
@@ -66,16 +71,8 @@ def _cycle_peak(W: Any, info: Any, D: Any, level: IntArray) -> Any:
     Ij = [info * level[:, j] for j in range(S)]
     for j in range(S):
         p, q = _cover_coeffs(W, Ij[j], D[..., j])
-        a, b, c, d = a + p * c, b + p * d, q * a + c, q * b + d
-        s = np.maximum.reduce([np.abs(a.real), np.abs(b.real), np.abs(c.real), np.abs(d.real)])
-        a, b, c, d = a / s, b / s, c / s, d / s
-    dm = d - a
-    disc = np.sqrt(dm * dm + 4.0 * b * c)
-    pos = dm.real > 0
-    num = np.where(pos, 2.0 * b, -dm + disc)
-    den = np.where(pos, dm + disc, 2.0 * c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        P = np.where(np.abs(den) > 0, num / np.where(np.abs(den) > 0, den, 1.0), 0.0)
+        a, b, c, d = _cover_step(a, b, c, d, p, q)
+    P = _fixed_point(a, b, c, d)
     best = P.real.copy()
     out = P.copy()
     for j in range(S):
