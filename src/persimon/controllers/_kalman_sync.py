@@ -43,7 +43,13 @@ from persimon.controllers._kalman import (
 )
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
-from persimon.controllers._sync_lp import Layout, Plan, ZoneSpec, build_rows, event_rows
+from persimon.controllers._sync_lp import (
+    Layout,
+    Plan,
+    ZoneSpec,
+    arc_event_rows,
+    build_rows,
+)
 from persimon.controllers._verify import counted_points, point_slack
 from persimon.errors import InfeasibleError
 from persimon.motion import SpeedProfile, Trajectory
@@ -88,18 +94,7 @@ class _Events:
     """Every footprint event of every robot and lap copy, and which points they belong to."""
 
     def __init__(self, problem: ControlProblem, layout: Layout, W: FloatArray):
-        blocks, base = [], []
-        n_ev = 0
-        for r, rp in enumerate(problem.robots):
-            a = np.asarray(rp.arcs.start, dtype=np.float64)
-            e = np.asarray(rp.arcs.end, dtype=np.float64)
-            m = layout.laps[r]
-            cp = np.repeat(np.arange(m), a.size)
-            blocks.append(event_rows(layout, r, np.concatenate((np.tile(a, m), np.tile(e, m))),
-                                     np.concatenate((cp, cp))))
-            base.append(n_ev)
-            n_ev += 2 * a.size * m
-        self.E = sps.csr_array(sps.vstack(blocks, format="csr"))
+        self.E, base, _ = arc_event_rows(problem, layout)
         self.layout = layout
         N = problem.n_points
         ins: list[list[int]] = [[] for _ in range(N)]

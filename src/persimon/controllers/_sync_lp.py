@@ -29,6 +29,7 @@ __all__ = [
     "OrderState",
     "Plan",
     "ZoneSpec",
+    "arc_event_rows",
     "build_rows",
     "event_rows",
     "plan_vector",
@@ -134,6 +135,28 @@ class OrderState:
     zone_rank: dict[int, IntArray]
 
 
+def arc_event_rows(problem: ControlProblem, layout: Layout) -> tuple[sps.csr_array, list[int], int]:
+    """Rows of every arc end of every robot and lap copy: ``[entries; exits]`` per robot.
+
+    Returns ``(E, base, n)``: the stacked expression rows, the first row of each robot's block
+    and the number of rows. Robot ``r``'s block holds, for lap copy ``i`` and arc ``k``, its
+    entry at ``base[r] + i K_r + k`` and its exit ``K_r m_r`` rows further.
+    """
+    base: list[int] = []
+    blocks = []
+    n = 0
+    for r, rp in enumerate(problem.robots):
+        a = np.asarray(rp.arcs.start, dtype=np.float64)
+        e = np.asarray(rp.arcs.end, dtype=np.float64)
+        m = layout.laps[r]
+        cp = np.repeat(np.arange(m), a.size)
+        blocks.append(event_rows(layout, r, np.concatenate((np.tile(a, m), np.tile(e, m))),
+                                 np.concatenate((cp, cp))))
+        base.append(n)
+        n += 2 * a.size * m
+    return sps.csr_array(sps.vstack(blocks, format="csr")), base, n
+
+
 def _ranks(values: FloatArray, period: float, previous: IntArray | None) -> IntArray:
     """Order of reduced event times; near-ties go against the previous order (theory §12)."""
     tol = 1e-7 * period
@@ -216,18 +239,7 @@ def build_rows(
     if with_points:
         # Every arc end of every robot and lap copy, once: [entries; exits] per robot, each
         # reduced into [0, T) by whole periods (the shift goes into its T column).
-        base: list[int] = []
-        ev_blocks = []
-        for r, rp in enumerate(problem.robots):
-            a = np.asarray(rp.arcs.start, dtype=np.float64)
-            e = np.asarray(rp.arcs.end, dtype=np.float64)
-            m = layout.laps[r]
-            cp = np.repeat(np.arange(m), a.size)
-            ev_blocks.append(event_rows(layout, r, np.concatenate((np.tile(a, m), np.tile(e, m))),
-                                        np.concatenate((cp, cp))))
-            base.append(n_ev)
-            n_ev += 2 * a.size * m
-        E_ev = sps.csr_array(sps.vstack(ev_blocks, format="csr"))
+        E_ev, base, n_ev = arc_event_rows(problem, layout)
         vals_all = E_ev @ x
         shift_all = -np.floor(vals_all / T)
         red_all = vals_all + shift_all * T
