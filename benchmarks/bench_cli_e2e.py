@@ -1,0 +1,128 @@
+"""End to end from a YAML file: ``persimon solve`` against the naive baseline PROCESS, one run.
+
+Issue 14 §2: "End to end, ``persimon solve`` on 10,000 points × 4 robots × 100 cells from YAML
+≥ 20× faster than the naive baseline process". Both sides are fresh Python processes timed
+from outside (wall clock, best of ``--repeat``, interleaved), reading the same YAML file:
+
+* baseline: ``yaml.safe_load`` (PyYAML's pure-Python loader, what one writes first), coverage
+  SAMPLED along each circle (``--samples`` per robot, membership by distance), a dense Φ and
+  the margin LP of theory §4.1 through ``scipy.optimize.linprog`` (``bench_solve.baseline``);
+* persimon: ``persimon solve SCEN -o sol.json`` (validate, exact coverage, LP, second stage,
+  verification, writing the file).
+
+The instance is ``bench_solve.make_instance`` (robots on overlapping circles, hot spots).
+
+    .venv/bin/python benchmarks/bench_cli_e2e.py --json benchmarks/results/cli_e2e.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _machine import machine
+from bench_solve import RADIUS, V_MAX, V_MIN, make_instance
+
+BASELINE = r"""
+import sys, json, numpy as np, yaml
+sys.path.insert(0, {bench!r})
+from bench_solve import baseline
+doc = yaml.load(open({scen!r}), Loader=yaml.SafeLoader)  # pure-Python loader
+xy = np.array(doc["points"]["xy"], dtype=float)
+p = np.array(doc["points"]["production"], dtype=float)
+
+class Circle:  # the baseline samples its own circles: no persimon geometry
+    def __init__(self, c, r):
+        self.c, self.r, self.length = np.array(c), r, 2 * np.pi * r
+    def point_at(self, s):
+        a = np.asarray(s) / self.r
+        return self.c + self.r * np.column_stack((np.cos(a), np.sin(a)))
+
+paths = [Circle(r["path"]["circle"]["center"], r["path"]["circle"]["radius"])
+         for r in doc["robots"]]
+speeds, margin = baseline(paths, xy, p, {count}, {samples})
+json.dump({{"margin_lp": margin}}, open({out!r}, "w"))
+"""
+
+
+def write_scenario(path: Path, n_points: int, n_robots: int, count: int) -> None:
+    paths, xy, p = make_instance(n_points, n_robots)
+    ang = 2 * np.pi * np.arange(n_robots) / n_robots
+    centres = 2.0 * np.column_stack((np.cos(ang), np.sin(ang)))
+    doc = {
+        "points": {"xy": xy.round(6).tolist(), "production": p.round(8).tolist()},
+        "robots": [
+            {"name": f"r{r}",
+             "path": {"circle": {"center": [float(c[0]), float(c[1])], "radius": 3.0},
+                      "tolerance": 1e-3},
+             "footprint": {"radius": RADIUS}, "consumption": 1.0,
+             "speed": {"min": V_MIN, "max": V_MAX},
+             "basis": {"kind": "rectangular", "count": count}}
+            for r, c in enumerate(centres)
+        ],
+    }
+    path.write_text(yaml.safe_dump(doc, default_flow_style=None, sort_keys=False))
+    del paths
+
+
+def timed(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--points", type=int, default=10_000)
+    ap.add_argument("--robots", type=int, default=4)
+    ap.add_argument("--cells", type=int, default=100)
+    ap.add_argument("--samples", type=int, default=2000, help="baseline samples per robot")
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        scen = d / "scenario.yaml"
+        write_scenario(scen, args.points, args.robots, args.cells)
+        mb = scen.stat().st_size / 1e6
+        script = d / "baseline.py"
+        script.write_text(BASELINE.format(bench=str(Path(__file__).resolve().parent),
+                                          scen=str(scen), count=args.cells,
+                                          samples=args.samples, out=str(d / "base.json")))
+        ours = [sys.executable, "-m", "persimon", "solve", str(scen), "-o", str(d / "s.json"),
+                "--no-progress"]
+        base_t, ours_t = [], []
+        for _ in range(args.repeat):
+            base_t.append(timed([sys.executable, str(script)]))
+            ours_t.append(timed(ours))
+        sol = json.loads((d / "s.json").read_text())
+        base_lp = json.loads((d / "base.json").read_text())["margin_lp"]
+    b, o = min(base_t), min(ours_t)
+    what = (f"end to end from YAML ({mb:.1f} MB), {args.points:,} points × {args.robots} robots "
+            f"× {args.cells} cells, fresh processes (`bench_cli_e2e.py`); target ≥ 20×")
+    row = {
+        "benchmark": what,
+        "baseline": (f"PyYAML pure-Python load + sampled coverage + dense `linprog`: {b:.2f} s "
+                     f"(its LP's margin {base_lp:.4g} on sampled coverage)"),
+        "persimon": (f"**`persimon solve`: {o:.2f} s** (exact coverage, second stage, "
+                     f"verification, file written), margin {sol['stability_margin']:.4g}"),
+        "ratio": f"{b / o:.1f}×",
+    }
+    print(f"{what}\n  baseline {base_t} s\n  persimon {ours_t} s\n  ratio {b / o:.1f}x")
+    if args.json:
+        Path(args.json).write_text(json.dumps(
+            {"benchmark": "cli_e2e", "machine": machine(), "date": machine()["date"],
+             "rows": [row]}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
