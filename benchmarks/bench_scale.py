@@ -22,6 +22,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from _machine import machine
@@ -61,6 +62,27 @@ def _rss() -> int:
     return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 
 
+def _stage(out: dict, name: str, since: float) -> None:
+    """Record stage ``name``: wall seconds since ``since``, CPU so far, peak RSS so far."""
+    out[f"{name}_s"] = time.perf_counter() - since
+    out[f"{name}_cpu_s"] = time.process_time()
+    out[f"{name}_rss_kb"] = _rss()
+
+
+def _solve_stage(out: dict, problem: object) -> object:
+    """Time ``persimon.controllers.solve(problem)`` and record its outcome."""
+    from persimon.controllers import solve
+
+    t = time.perf_counter()
+    sol = solve(problem)
+    _stage(out, "solve", t)
+    out["status"] = sol.status.value
+    out["margin"] = sol.stability_margin
+    out["lp_s"] = sol.stats.get("lp_seconds")
+    out["rows_used"] = sol.stats.get("rows_used")
+    return sol
+
+
 def child(path: str, stages: list[str], laps: int) -> None:
     """The measured run: every stage timed, figures as one JSON line on stdout."""
     out: dict = {}
@@ -71,37 +93,21 @@ def child(path: str, stages: list[str], laps: int) -> None:
     from persimon.scenario import load_scenario
 
     sc = load_scenario(path)
-    out["load_s"] = time.perf_counter() - t0
-    out["load_cpu_s"] = time.process_time()
-    out["load_rss_kb"] = _rss()
+    _stage(out, "load", t0)
     out["points"] = int(sc.points.production.size)
     t = time.perf_counter()
     arcs = sc.coverage()
-    out["coverage_s"] = time.perf_counter() - t
-    out["coverage_cpu_s"] = time.process_time()
-    out["coverage_rss_kb"] = _rss()
+    _stage(out, "coverage", t)
     out["arcs"] = int(sum(a.n_arcs for a in arcs))
     if "solve" in stages:
-        from persimon.controllers import solve
-
-        t = time.perf_counter()
-        sol = solve(sc)
-        out["solve_s"] = time.perf_counter() - t
-        out["solve_cpu_s"] = time.process_time()
-        out["solve_rss_kb"] = _rss()
-        out["status"] = sol.status.value
-        out["margin"] = sol.stability_margin
-        out["lp_s"] = sol.stats.get("lp_seconds")
-        out["rows_used"] = sol.stats.get("rows_used")
+        sol: Any = _solve_stage(out, sc)
         if "simulate" in stages:
             from persimon.sim import simulate
 
             duration = laps * max(r.period for r in sol.robots)
             t = time.perf_counter()
             res = simulate(sc, sol, duration)
-            out["simulate_s"] = time.perf_counter() - t
-            out["simulate_cpu_s"] = time.process_time()
-            out["simulate_rss_kb"] = _rss()
+            _stage(out, "simulate", t)
             out["events"] = res.n_events
             out["peak_field"] = res.peak_field
     out["total_s"] = time.perf_counter() - t0
@@ -140,29 +146,15 @@ def _arrays_child(n_points: int, stages: list[str], out: dict, t0: float,
     sys.path.insert(0, str(HERE))
     from bench_solve import make_instance
 
-    from persimon.controllers import solve
-
     paths, xy, p = make_instance(n_points, 4)
-    out["load_s"] = time.perf_counter() - t0
-    out["load_cpu_s"] = time.process_time()
-    out["load_rss_kb"] = _rss()
+    _stage(out, "load", t0)
     out["points"] = n_points
     t = time.perf_counter()
     pb = _blocked_problem(paths, xy, p, 200, block)
-    out["coverage_s"] = time.perf_counter() - t
-    out["coverage_cpu_s"] = time.process_time()
-    out["coverage_rss_kb"] = _rss()
+    _stage(out, "coverage", t)
     out["arcs"] = int(sum(r.arcs.n_arcs for r in pb.robots))
     if "solve" in stages:
-        t = time.perf_counter()
-        sol = solve(pb)
-        out["solve_s"] = time.perf_counter() - t
-        out["solve_cpu_s"] = time.process_time()
-        out["solve_rss_kb"] = _rss()
-        out["status"] = sol.status.value
-        out["margin"] = sol.stability_margin
-        out["lp_s"] = sol.stats.get("lp_seconds")
-        out["rows_used"] = sol.stats.get("rows_used")
+        _solve_stage(out, pb)
     out["total_s"] = time.perf_counter() - t0
     print(json.dumps(out))
 
