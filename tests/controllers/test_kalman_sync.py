@@ -12,11 +12,10 @@ from persimon.controllers import Status, solve_kalman, with_solution_starts
 from persimon.controllers._basis import build_basis
 from persimon.controllers._kalman_sync import (
     _Events,
-    _vector,
     certify_kalman_plan,
     solve_kalman_synchronised,
 )
-from persimon.controllers._sync_lp import Layout, Plan
+from persimon.controllers._sync_lp import Layout, Plan, plan_vector
 from persimon.errors import InfeasibleError
 from persimon.scenario import scenario_from_dict
 from persimon.sim import kalman_lap_peaks, simulate
@@ -55,7 +54,7 @@ def test_two_robots_half_a_period_apart_are_one_robot_at_twice_the_rate() -> Non
     np.testing.assert_allclose(starts, [0.0, 10.0], atol=1e-12)
     # The SLP's own lap map (another code path) agrees.
     ev = _Events(pb, lay, np.ones(1))
-    pk, _ = ev.peaks(_vector(lay, plan), np.ones(1))
+    pk, _ = ev.peaks(plan_vector(lay, plan), np.ones(1))
     assert pk[0] == pytest.approx(peak[0], rel=1e-12)
 
 
@@ -132,7 +131,7 @@ def test_gradient_matches_central_differences() -> None:
     alphas = tuple(1 / rng.uniform(0.3, 0.9, b.size) for b in bases)
     T = float(bases[0].Lambda @ alphas[0])
     alphas = (alphas[0], alphas[1] * T / float(bases[1].Lambda @ alphas[1]))
-    x = _vector(lay, Plan(alphas, np.array([0.0, 0.37 * T]), T))
+    x = plan_vector(lay, Plan(alphas, np.array([0.0, 0.37 * T]), T))
     _, J = ev.peaks(x, info, grad=True)
     assert J is not None
     for j in (0, 5, 11, lay.theta + 1, lay.t_col):

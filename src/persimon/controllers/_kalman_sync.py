@@ -49,6 +49,7 @@ from persimon.controllers._sync_lp import (
     ZoneSpec,
     arc_event_rows,
     build_rows,
+    plan_vector,
 )
 from persimon.controllers._verify import counted_points, point_slack
 from persimon.errors import InfeasibleError
@@ -251,15 +252,6 @@ def _plan_from(layout: Layout, sol: Solution) -> Plan | None:
     return Plan(al, th - th[0], T)
 
 
-def _vector(layout: Layout, plan: Plan) -> FloatArray:
-    x = np.zeros(layout.n_cols)
-    for o, a in zip(layout.offsets, plan.alphas, strict=True):
-        x[o : o + a.size] = a
-    x[layout.theta : layout.theta + len(layout.bases)] = plan.thetas
-    x[layout.t_col] = plan.period
-    return x
-
-
 def _period_rows(layout: Layout) -> sps.csr_array:
     """``m_r Λ_r α_r − T = 0`` per robot."""
     rows, cols, vals = [], [], []
@@ -273,7 +265,7 @@ def _period_rows(layout: Layout) -> sps.csr_array:
 def _step(layout: Layout, ev: _Events, info: FloatArray, problem: ControlProblem,
           zones: Sequence[ZoneSpec], plan: Plan, delta: float) -> Plan | None:
     """One trust-region LP on the linearised peaks; ``None`` if HiGHS finds no step."""
-    x0 = _vector(layout, plan)
+    x0 = plan_vector(layout, plan)
     pk, J = ev.peaks(x0, info, grad=True)
     assert J is not None
     Jm = sps.csr_array(J[ev.served])
