@@ -39,18 +39,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-SCENARIO = """
-points:
-  xy: [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0], [2, 0.9], [2, -0.9]]
-  production: 0.1
-robots:
-  - name: r1
-    path: {waypoints: [[-1, -0.5], [5, -0.5], [5, 0.5], [-1, 0.5]]}
-    footprint: {radius: 0.8}
-    consumption: 2.0
-    speed: {min: 0.1, max: 1.0}
-    basis: {kind: rectangular, count: 10}
-"""
+from ._scenarios import ONE_ROBOT_10_CELLS as SCENARIO
 
 EXAMPLES = int(os.environ.get("PERSIMON_FUZZ_EXAMPLES", "25"))
 EXIT_CODES = {0, 2, 3, 4, 5, 6}
