@@ -544,14 +544,9 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
     margin = float(np.min(slack[mask])) if mask.any() else math.inf
     # A recomputation, not an LP optimum: binding are the points at the minimum to within
     # the float64 rounding of the recomputed slack (one term per cell of every robot).
-    from persimon.controllers._tolerance import rounding_floor_of
+    from persimon.controllers._tolerance import scenario_rounding_floor
 
-    scale = float(np.max(np.asarray(scenario.points.production), initial=0.0)) + sum(
-        float(np.max(np.asarray(r.consumption), initial=0.0)) for r in scenario.robots
-    )
-    # (a drivable motion has its cell profile's cells, plus ramps summed in closed form)
-    floor = rounding_floor_of(scale, sum(int(np.size(getattr(p, "profile", p).speed))
-                                         for p in profs))
+    floor = scenario_rounding_floor(scenario, profs)
     binding = np.flatnonzero(mask & (slack <= margin + floor))
     # Constant max speed, guaranteed with ITS OWN worst-case waiting (not this plan's Δ):
     # the comparison a user asks for ("would driving flat out through the zones be better?").

@@ -18,6 +18,9 @@ the largest range of a variable or row activity.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -32,6 +35,7 @@ __all__ = [
     "peak_allowance",
     "rounding_floor",
     "rounding_floor_of",
+    "scenario_rounding_floor",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -54,11 +58,16 @@ def _fastest_period(r: RobotProblem) -> float:
     return float(np.diff(r.limit_breakpoints) @ (1.0 / r.v_max))
 
 
-def _scale(problem: ControlProblem) -> float:
+def _field_scale(production: Any, consumptions: Iterable[Any]) -> float:
     """``Σ_r max c_r + max p`` (field units/s): bounds every point row's activity."""
-    return float(np.max(problem.production, initial=0.0)) + sum(
-        float(np.max(r.consumption, initial=0.0)) for r in problem.robots
+    return float(np.max(np.asarray(production), initial=0.0)) + sum(
+        float(np.max(np.asarray(c), initial=0.0)) for c in consumptions
     )
+
+
+def _scale(problem: ControlProblem) -> float:
+    """:func:`_field_scale` of a control problem."""
+    return _field_scale(problem.production, (r.consumption for r in problem.robots))
 
 
 def margin_allowance(
@@ -128,6 +137,17 @@ def minmax_margin_allowance(
 def rounding_floor(problem: ControlProblem, cells: int) -> float:
     """Rounding error of the recomputed slack (``cells`` summed times, float64)."""
     return rounding_floor_of(_scale(problem), cells)
+
+
+def scenario_rounding_floor(scenario: Any, profiles: Iterable[Any]) -> float:
+    """:func:`rounding_floor_of` for the slack of ``profiles`` recomputed on a Scenario.
+
+    One term per cell of every robot: a drivable motion counts its cell profile's cells (its
+    ramps are summed in closed form within them).
+    """
+    scale = _field_scale(scenario.points.production, (r.consumption for r in scenario.robots))
+    cells = sum(int(np.size(getattr(p, "profile", p).speed)) for p in profiles)
+    return rounding_floor_of(scale, cells)
 
 
 def rounding_floor_of(scale: float, terms: int) -> float:

@@ -102,22 +102,6 @@ def _peak_time(sim: Any) -> float | None:
     return float(np.asarray(pt)[int(np.argmax(np.asarray(ppp)))])
 
 
-def _slack_tolerance(scenario: Any, solution: Any) -> float:
-    """Float64 rounding floor of the recomputed slack (``controllers._tolerance``'s formula).
-
-    The slack ``Σ_r c_r τ_r / T_r − p`` sums one term per cell of every robot, each at most
-    ``Σ_r max c_r + max p``; differences below that are rounding of the recomputation.
-    """
-    from persimon.controllers._tolerance import rounding_floor_of
-
-    p = np.asarray(scenario.points.production, dtype=np.float64)
-    scale = float(np.max(p, initial=0.0)) + sum(
-        float(np.max(r.consumption, initial=0.0)) for r in scenario.robots
-    )
-    cells = sum(int(np.size(getattr(r.profile, "speed", ()))) for r in solution.robots)
-    return rounding_floor_of(scale, cells)
-
-
 @dataclass(frozen=True)
 class SlackArtists:
     """What :func:`plot_slack` drew.
@@ -168,7 +152,9 @@ def plot_slack(
     # The binding points are those the verification found tied with the margin (within the
     # allowance derived from HiGHS's tolerances); they and differences below the float64
     # rounding floor are shown at the margin, so 1e-16 noise is not stretched over the map.
-    tol = _slack_tolerance(scenario, solution)
+    from persimon.controllers._tolerance import scenario_rounding_floor
+
+    tol = scenario_rounding_floor(scenario, [r.profile for r in solution.robots])
     slack = np.where(np.abs(slack - margin) <= tol, margin, slack)
     bind = np.asarray(getattr(solution, "binding", ()), dtype=np.intp)
     bind = bind[(bind >= 0) & (bind < slack.size)]
