@@ -84,6 +84,8 @@ __all__ = [
     "AvoidancePlan",
     "avoidance_plan",
     "brake_stretches",
+    "constant_speed_guarantee",
+    "fastest_profiles",
     "guaranteed_margin",
     "holding_times",
     "margin_with_waiting",
@@ -257,11 +259,30 @@ def slowest_profiles(scenario: Any) -> dict[str, SpeedProfile]:
     }
 
 
-def _fastest_periods(scenario: Any) -> dict[str, float]:
+def fastest_profiles(scenario: Any) -> dict[str, SpeedProfile]:
+    """Every robot at its maximum speed limit ``v_max(s)`` (constant max speed)."""
     return {
-        r.name: SpeedProfile(np.asarray(r.speed.breakpoints), np.asarray(r.speed.v_max)).period
+        r.name: SpeedProfile(np.asarray(r.speed.breakpoints), np.asarray(r.speed.v_max))
         for r in scenario.robots
     }
+
+
+def _fastest_periods(scenario: Any) -> dict[str, float]:
+    return {n: p.period for n, p in fastest_profiles(scenario).items()}
+
+
+def constant_speed_guarantee(scenario: Any, policy: str = "fcfs", *,
+                             zones: Sequence[Zone] | None = None) -> Any:
+    """Constant max speed's ``ConstantSpeedComparison``, guaranteed with ITS OWN worst-case
+    waiting (:func:`guaranteed_margin`), not a plan's: "would driving flat out through the
+    zones be better?"."""
+    from persimon.controllers import ConstantSpeedComparison
+
+    flat = fastest_profiles(scenario)
+    margin, _ = guaranteed_margin(scenario, flat, policy, zones=zones)
+    return ConstantSpeedComparison(
+        float(margin), None, np.array([flat[r.name].period for r in scenario.robots])
+    )
 
 
 def _counted(scenario: Any) -> NDArray[np.bool_]:
@@ -548,16 +569,7 @@ def _as_solution(scenario: Any, plan: AvoidancePlan, policy: str, bound: str,
 
     floor = scenario_rounding_floor(scenario, profs)
     binding = np.flatnonzero(mask & (slack <= margin + floor))
-    # Constant max speed, guaranteed with ITS OWN worst-case waiting (not this plan's Δ):
-    # the comparison a user asks for ("would driving flat out through the zones be better?").
-    from persimon.controllers import ConstantSpeedComparison
-    from persimon.motion import SpeedProfile
-
-    flat = {r.name: SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in scenario.robots}
-    flat_margin, _ = guaranteed_margin(scenario, flat, policy, zones=zones)
-    constant = ConstantSpeedComparison(
-        float(flat_margin), None, np.array([flat[r.name].period for r in scenario.robots])
-    )
+    constant = constant_speed_guarantee(scenario, policy, zones=zones)
     extra = {
         "waiting_per_lap": waiting,
         "nominal_margin": plan.nominal_margin,

@@ -53,7 +53,7 @@ def compare_schedules(scenario: Any, *, periods: float = 20.0) -> dict[str, Supe
     """Synchronised minmax vs independent margin, ``--avoid-collisions`` and constant v_max."""
     import time
 
-    from persimon.avoidance import plan_with_avoidance
+    from persimon.avoidance import fastest_profiles, plan_with_avoidance
     from persimon.controllers._solution import with_solution_starts
     from persimon.controllers._solve import solve
 
@@ -66,7 +66,7 @@ def compare_schedules(scenario: Any, *, periods: float = 20.0) -> dict[str, Supe
     t = time.perf_counter()
     avoid, _ = plan_with_avoidance(scenario)
     t_avoid = time.perf_counter() - t
-    const = {r.name: SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in scenario.robots}
+    const = fastest_profiles(scenario)
     longest = max([sync.period or 0.0] + [r.period for s in (margin, avoid) for r in s.robots])
     D = periods * float(longest)
     by = {r.name: r.profile for r in sync.robots}

@@ -210,9 +210,9 @@ def _robot_extra(
 
 def constant_max_speed_profiles(scenario: Any) -> list[Any]:
     """Each robot at ``v = v_max(s)`` everywhere (its fastest allowed speed profile)."""
-    from persimon.motion import SpeedProfile
+    from persimon.avoidance import fastest_profiles
 
-    return [SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in scenario.robots]
+    return list(fastest_profiles(scenario).values())
 
 
 def _synchronised_column(

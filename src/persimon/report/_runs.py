@@ -93,17 +93,13 @@ def constant_speed_comparison(scenario: Any, *, with_waiting: bool = False) -> A
     worst-case stop-and-go waiting (:func:`persimon.avoidance.guaranteed_margin`, FCFS), as
     ``solve --avoid-collisions`` writes it.
     """
+    from persimon.avoidance import constant_speed_guarantee, fastest_profiles
     from persimon.controllers import ConstantSpeedComparison, stability_margin
-    from persimon.motion import SpeedProfile
 
-    profiles = [SpeedProfile(r.speed.breakpoints, r.speed.v_max) for r in scenario.robots]
     if with_waiting:
-        from persimon.avoidance import guaranteed_margin
-
-        named = {r.name: p for r, p in zip(scenario.robots, profiles, strict=True)}
-        margin = float(guaranteed_margin(scenario, named)[0])
-    else:
-        margin = float(stability_margin(scenario, profiles))
+        return constant_speed_guarantee(scenario)
+    profiles = list(fastest_profiles(scenario).values())
+    margin = float(stability_margin(scenario, profiles))
     return ConstantSpeedComparison(margin, None, np.array([p.period for p in profiles]))
 
 
