@@ -44,7 +44,7 @@ from persimon.controllers._problem import ControlProblem, RobotProblem
 from persimon.controllers._verify import steady_state_peak
 from persimon.motion import DrivableProfile, SpeedProfile
 
-__all__ = ["AccelResult", "accel_limited", "cell_limits", "drivable", "refine"]
+__all__ = ["AccelResult", "accel_limited", "cell_limits", "drivable", "limited_robots", "refine"]
 
 FloatArray = NDArray[np.float64]
 
@@ -72,13 +72,21 @@ class AccelResult:
     feasible: bool = True
 
 
+def limited_robots(problem: ControlProblem) -> list[str]:
+    """Names of the robots with a finite acceleration or braking limit, in order."""
+    return [
+        r.name
+        for r in problem.robots
+        if r.max_accel is not None
+        and r.max_decel is not None
+        and (np.any(np.isfinite(np.asarray(r.max_accel)))
+             or np.any(np.isfinite(np.asarray(r.max_decel))))
+    ]
+
+
 def accel_limited(problem: ControlProblem) -> bool:
     """True if any robot has a finite acceleration or braking limit."""
-    return any(
-        np.any(np.isfinite(np.asarray(r.max_accel))) or np.any(np.isfinite(np.asarray(r.max_decel)))
-        for r in problem.robots
-        if r.max_accel is not None and r.max_decel is not None
-    )
+    return bool(limited_robots(problem))
 
 
 def cell_limits(r: RobotProblem, breakpoints: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -237,14 +237,12 @@ def solve_kalman(
         msg = "the variance objective needs a scenario with field.model: kalman"
         raise InputError(msg)
     problem = ControlProblem.from_scenario(scenario, basis=basis, count=count, degree=degree)
-    from persimon.controllers._accel import accel_limited
+    from persimon.controllers._accel import limited_robots
 
-    if accel_limited(problem):
+    limited = limited_robots(problem)
+    if limited:
         # Its plans are cell profiles: a robot with limits could not drive them, and the
         # certified peak would not be that of the motion it drives. Refuse, never ignore.
-        limited = [r.name for r in problem.robots
-                   if np.any(np.isfinite(np.asarray(r.max_accel, dtype=np.float64)))
-                   or np.any(np.isfinite(np.asarray(r.max_decel, dtype=np.float64)))]
         msg = (
             f"--objective variance does not plan acceleration limits yet (its certified peak "
             f"is that of cell speeds); robots with speed.max_accel / max_decel (a quadrotor "
