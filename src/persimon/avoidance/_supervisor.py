@@ -463,14 +463,7 @@ class Supervisor:
                 rb = robots[index[m.name]]
                 L = rb.L
                 dist, dec = commits[(zn.id, m.name)]
-                q = (m.stop - dist) % L
-                gap = m.exit % L - q
-                gap = gap + L if gap < -0.5 * L else gap
-                if 0.0 < gap <= 8.0 * np.finfo(np.float64).eps * max(L, abs(m.exit)):
-                    # Clamped to this zone's own exit (a long zone, little room): the request
-                    # is at the exit, which must fire first (a robot still holding the zone
-                    # would otherwise grant itself the next passage; found by hypothesis).
-                    q = m.exit % L
+                q = _snap_to_exit((m.stop - dist) % L, spans[rb.index], L)
                 rb.brake[zn.id] = (dist, dec)
                 rb.events.append((q, _REQUEST, zn.id))
                 rb.events.append((m.exit % L, _RELEASE, zn.id))
@@ -643,6 +636,24 @@ class Supervisor:
             trajectories=trajectories, stops=stops, min_distance=mind, laps_completed=laps,
             grants={zid: st.grants for zid, st in zstate.items()},
         )
+
+
+def _snap_to_exit(q: float, spans: Sequence[tuple[float, float]], L: float) -> float:
+    """The request point ``q``, put exactly on a zone exit it lies just before to rounding.
+
+    A request clamped to the robot's previous exit (:func:`_room`; its own zone's, when one
+    zone covers most of the loop) comes back from ``stop - (stop - exit)`` a few ulps early;
+    the exit's release must fire first, or a robot still holding that zone grants itself its
+    next passage (found by the supervisor's hypothesis test) or holds one zone while asking
+    for the next.
+    """
+    tol = 8.0 * np.finfo(np.float64).eps * L
+    for _e_in, e_out in spans:
+        gap = e_out % L - q
+        gap = gap + L if gap < -0.5 * L else gap
+        if 0.0 < gap <= tol * max(1.0, abs(e_out) / L):
+            return e_out % L
+    return q
 
 
 def _room(stop: float, entry: float, spans: Sequence[tuple[float, float]], L: float) -> float:
