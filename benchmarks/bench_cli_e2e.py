@@ -56,13 +56,14 @@ json.dump({{"margin_lp": margin}}, open({out!r}, "w"))
 
 def write_scenario(path: Path, n_points: int, n_robots: int, count: int) -> None:
     paths, xy, p = make_instance(n_points, n_robots)
-    ang = 2 * np.pi * np.arange(n_robots) / n_robots
-    centres = 2.0 * np.column_stack((np.cos(ang), np.sin(ang)))
+    # make_instance's circles (radius 3, polylines within 1 mm): centre = mean of the vertices.
+    centres = [np.asarray(path.vertices).mean(axis=0) for path in paths]
     doc = {
         "points": {"xy": xy.round(6).tolist(), "production": p.round(8).tolist()},
         "robots": [
             {"name": f"r{r}",
-             "path": {"circle": {"center": [float(c[0]), float(c[1])], "radius": 3.0},
+             "path": {"circle": {"center": [round(float(c[0]), 9), round(float(c[1]), 9)],
+                                 "radius": 3.0},
                       "tolerance": 1e-3},
              "footprint": {"radius": RADIUS}, "consumption": 1.0,
              "speed": {"min": V_MIN, "max": V_MAX},
@@ -71,7 +72,6 @@ def write_scenario(path: Path, n_points: int, n_robots: int, count: int) -> None
         ],
     }
     path.write_text(yaml.safe_dump(doc, default_flow_style=None, sort_keys=False))
-    del paths
 
 
 def timed(cmd: list[str]) -> float:
