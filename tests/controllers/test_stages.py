@@ -140,22 +140,18 @@ def test_same_profile_with_threads_and_presolve(which: str) -> None:
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9, err_msg=str(opts))
 
 
-def test_same_margin_with_presolve_under_acceleration_limits() -> None:
-    # With the demo's 0.5 m/s² limits the plan comes from the sequential LP, which stops when
-    # the exact margin improved by less than STALL_RTOL (relative) over its window: runs that
-    # differ only in HiGHS's presolve agree on the margin to that tolerance (the profiles of
-    # cells where nothing binds may differ: left for a smoothing stage on the accel plan).
-    from persimon.controllers._accel import STALL_RTOL, STALL_WINDOW
-
+def test_same_profile_with_threads_and_presolve_under_acceleration_limits() -> None:
+    # With the demo's 0.5 m/s² limits the plan comes from the sequential LP (controllers/
+    # _accel.py), which is path dependent: starts 1e-13 apart ended 1e-8 apart after 40 steps
+    # and then took different steps (31 of 112 cells differed, by up to 0.48 m/s, before the
+    # start was snapped and the step LPs made unique). Now every option gives the same plan.
     sc = demo_scenario()
-    ref = solve(sc)
-    with highs_options(presolve="off"):
-        other = solve(sc)
-    assert ref.status is Status.OPTIMAL
-    assert other.status is Status.OPTIMAL
-    assert other.stability_margin == pytest.approx(ref.stability_margin,
-                                                   rel=STALL_RTOL * STALL_WINDOW)
-    assert ref.stability_margin < _demo_unlimited_margin()  # limits cost margin
+    ref = _profiles(sc)
+    for opts in ({"threads": 2}, {"presolve": "off"}):
+        got = _profiles(sc, **opts)
+        assert got.shape == ref.shape
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9, err_msg=str(opts))
+    assert solve(sc).stability_margin < _demo_unlimited_margin()  # limits cost margin here
 
 
 def _demo_unlimited_margin() -> float:

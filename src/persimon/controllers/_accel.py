@@ -38,9 +38,17 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, Status, new_highs, pass_lp, status_of
+from persimon.controllers._highs import (
+    LinearProgram,
+    Status,
+    add_rows,
+    new_highs,
+    pass_lp,
+    status_of,
+)
 from persimon.controllers._overlap import arc_point_index
 from persimon.controllers._problem import ControlProblem, RobotProblem
+from persimon.controllers._stages import TIE_BREAK_SEED
 from persimon.controllers._verify import steady_state_peak
 from persimon.motion import DrivableProfile, SpeedProfile
 
@@ -157,6 +165,24 @@ class _Evaluator:
         return steady_state_peak(r.arcs, r.consumption, self.problem.production, m)  # type: ignore[arg-type]
 
 
+#: Mantissa bits the start is rounded to (relative grid 2^-SNAP_BITS ≈ 1.5e-5).
+SNAP_BITS = 16
+
+
+def snap(x: FloatArray) -> FloatArray:
+    """``x`` rounded to ``SNAP_BITS`` mantissa bits (a relative grid of ``2^-SNAP_BITS``).
+
+    The sequential LP is path dependent: on the demo, starts that differ by 1e-13 end 1e-8
+    apart after 40 steps and take different steps after that (measured). Its start, the cell
+    LP's optimum, is reproducible only to HiGHS's rounding (1.2e-10 relative between presolve
+    on and off on the demo's cells), so the start is snapped to a grid far coarser than that:
+    two starts ``Δ`` apart snap to the same point unless a grid boundary falls between them,
+    with probability at most ``Δ 2^SNAP_BITS`` per coefficient (about 1e-5 here).
+    """
+    m, e = np.frexp(np.asarray(x, dtype=np.float64))
+    return np.asarray(np.ldexp(np.round(m * 2.0**SNAP_BITS) / 2.0**SNAP_BITS, e), dtype=np.float64)
+
+
 def _steps(x: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
     """Forward steps inside the box (backward where the upper bound is too close)."""
     h = FD_STEP * np.maximum(np.abs(x), 1e-12)
@@ -174,6 +200,66 @@ def _jacobian(
     return np.column_stack(cols)
 
 
+@dataclass(frozen=True)
+class _Ties:
+    """What makes a step LP's answer unique: the cyclic runs of each robot's coefficients,
+    the total-variation weight of each coefficient and the fixed generic cost."""
+
+    runs: tuple[NDArray[np.intp], ...]
+    weight: FloatArray
+    cost: FloatArray
+
+    @classmethod
+    def of(cls, bases: list[Basis]) -> _Ties:
+        sizes = [b.size for b in bases]
+        cuts = np.cumsum([0, *sizes])
+        runs = tuple(np.arange(cuts[k], cuts[k + 1]) for k in range(len(bases)) if sizes[k] > 1)
+        weight = np.concatenate([np.full(b.size, 1.0 / float(np.mean(b.upper))) for b in bases])
+        u = np.random.default_rng(TIE_BREAK_SEED).uniform(0.0, 1.0, weight.size)
+        return cls(runs, weight, 0.1 * (1.0 + u) * weight / weight.size)
+
+
+def _tv_rows(x: FloatArray, ties: _Ties, n_col: int, t0: int) -> tuple[sps.csr_array, FloatArray]:
+    """``t_j >= ±((x+d)_next(j) − (x+d)_j)`` over columns ``(d, ·, t)`` (``t`` from ``t0``)."""
+    r_idx, c_idx, vals, lo = [], [], [], []
+    row = 0
+    for c in ties.runs:
+        nxt = np.roll(c, -1)
+        diff = x[nxt] - x[c]
+        for sign in (1.0, -1.0):
+            k = row + np.arange(c.size)
+            # t_j − sign (d_next − d_j) >= sign · (x_next − x_j)
+            r_idx += [k, k, k]
+            c_idx += [t0 + c, nxt, c]
+            vals += [np.ones(c.size), np.full(c.size, -sign), np.full(c.size, sign)]
+            lo.append(sign * diff)
+            row += c.size
+    if not row:
+        return sps.csr_array((0, n_col)), np.zeros(0)
+    A = sps.csr_array(
+        (np.concatenate(vals), (np.concatenate(r_idx), np.concatenate(c_idx))), shape=(row, n_col)
+    )
+    A.sum_duplicates()
+    return A, np.concatenate(lo)
+
+
+def _binding_candidates(
+    A: FloatArray, rhs: FloatArray, d_lo: FloatArray, d_hi: FloatArray, maximise: bool
+) -> tuple[FloatArray, FloatArray]:
+    """The rows ``A_i d − rhs_i`` that can be the smallest (``maximise``: ``B <= min_i``) or the
+    largest (``P >= max_i``) for some step in the box; the others never bind, so dropping
+    them changes no stage's optimum (every row is dense: this is most of the LP's cost)."""
+    lo = A.clip(min=0) @ d_lo + A.clip(max=0) @ d_hi - rhs
+    hi = A.clip(min=0) @ d_hi + A.clip(max=0) @ d_lo - rhs
+    if maximise:
+        bound = float(np.min(hi))  # B cannot exceed this
+        keep = lo <= bound + 1e-12 * max(1.0, abs(bound))
+    else:
+        bound = float(np.max(lo))  # P cannot be below this
+        keep = hi >= bound - 1e-12 * max(1.0, abs(bound))
+    return A[keep], rhs[keep]
+
+
 def _solve_step(
     A: FloatArray,
     rhs: FloatArray,
@@ -181,39 +267,91 @@ def _solve_step(
     d_hi: FloatArray,
     extra: tuple[FloatArray, FloatArray] | None,
     maximise: bool,
+    x: FloatArray,
+    ties: _Ties,
+    keep: float = 0.0,
 ) -> tuple[Status, FloatArray, float]:
-    """``max B`` s.t. ``A d - B >= rhs`` (maximise) or ``min P`` s.t. ``A d - P <= rhs``.
+    """``max B`` s.t. ``A d - B >= rhs`` (maximise) or ``min P`` s.t. ``A d - P <= rhs``,
+    made unique by two more stages on the same HiGHS instance (docs/controllers.md):
 
-    ``extra = (E, e)`` adds rows ``E d >= e`` (the margin floor of minmax).
+    keep ``B`` (``P``) within ``keep`` of its optimum and minimise the total
+    variation of ``x + d`` (weighted per robot), then keep that and minimise the fixed generic
+    cost ``ties.cost · d``. The step LP is as degenerate as the cell LP (a cell whose points do
+    not bind can take any speed), so without them the vertex HiGHS returns, and with it the
+    whole sequential LP, depends on its pivoting, presolve and threads.
+
+    ``keep``: what the first stage may give up (:func:`refine` passes its own resolution,
+    ``PRED_RTOL`` of the figure: it cannot tell smaller gains apart). ``extra = (E, e)`` adds
+    rows ``E d >= e`` (the margin floor of minmax). Returns the status,
+    the step and the first stage's ``B`` (``P``).
     """
+    A, rhs = _binding_candidates(A, rhs, d_lo, d_hi, maximise)
+    if extra is not None:  # margin-floor rows that hold for every step in the box are dropped
+        E, e = extra
+        low = E.clip(min=0) @ d_lo + E.clip(max=0) @ d_hi
+        extra = (E[low < e], e[low < e])
     m, n = A.shape
+    n_t = n if ties.runs else 0
+    n_col = n + 1 + n_t
     sign = 1.0 if maximise else -1.0
-    rows = [sps.csr_array(np.column_stack((sign * A, -sign * np.ones(m))))]
+    pad = sps.csr_array((m, n_t))
+    rows = [sps.hstack([sps.csr_array(np.column_stack((sign * A, -sign * np.ones(m)))), pad])]
     lo = [sign * rhs]
     hi = [np.full(m, np.inf)]
     if extra is not None:
         E, e = extra
-        rows.append(sps.csr_array(np.column_stack((E, np.zeros(E.shape[0])))))
+        k = E.shape[0]
+        rows.append(sps.hstack([sps.csr_array(E), sps.csr_array((k, 1 + n_t))]))
         lo.append(e)
-        hi.append(np.full(E.shape[0], np.inf))
-    cost = np.zeros(n + 1)
-    cost[-1] = -1.0 if maximise else 1.0
+        hi.append(np.full(k, np.inf))
+    tv, tv_lo = _tv_rows(x, ties, n_col, n + 1)
+    rows.append(tv)
+    lo.append(tv_lo)
+    hi.append(np.full(tv_lo.size, np.inf))
+    cost = np.zeros(n_col)
+    cost[n] = -1.0 if maximise else 1.0
     lp = LinearProgram(
         cost,
-        np.append(d_lo, -np.inf),
-        np.append(d_hi, np.inf),
+        np.concatenate((d_lo, [-np.inf], np.zeros(n_t))),
+        np.concatenate((d_hi, [np.inf], np.full(n_t, np.inf))),
         sps.csr_array(sps.vstack(rows, format="csr")),
         np.concatenate(lo),
         np.concatenate(hi),
     )
-    h = new_highs()
+    h = new_highs(overrides=False)
     pass_lp(h, lp)
     h.run()
     status, _ = status_of(h)
     if status is not Status.OPTIMAL:
         return status, np.zeros(n), float("nan")
     sol = np.asarray(h.getSolution().col_value, dtype=np.float64)
-    return status, sol[:n], float(sol[-1])
+    first = float(sol[n])
+    eps = float(h.getOptionValue("primal_feasibility_tolerance")[1])
+    cols = np.arange(n_col, dtype=np.int32)
+    # Stage 2: B (P) kept within ``keep`` (the SLP's resolution); least variation of x + d.
+    add_rows(h, sps.csr_array(([1.0], ([0], [n])), shape=(1, n_col)),
+             np.array([first - keep if maximise else -np.inf]),
+             np.array([np.inf if maximise else first + keep]))
+    stages = []
+    if n_t:
+        c2 = np.zeros(n_col)
+        c2[n + 1 :] = ties.weight
+        stages.append(c2)
+    c3 = np.zeros(n_col)
+    c3[:n] = ties.cost
+    stages.append(c3)
+    for k, c in enumerate(stages):
+        h.changeColsCost(n_col, cols, c)
+        h.run()
+        st, _ = status_of(h)
+        if st is not Status.OPTIMAL:
+            break
+        sol = np.asarray(h.getSolution().col_value, dtype=np.float64)
+        if k + 1 < len(stages):  # keep this stage's value for the next
+            v = float(c @ sol)
+            add_rows(h, sps.csr_array(c[None, :]), np.array([-np.inf]),
+                     np.array([v + eps * max(1.0, abs(v))]))
+    return status, sol[:n], first
 
 
 def refine(
@@ -233,11 +371,12 @@ def refine(
     """
     t0 = time.perf_counter()
     ev = _Evaluator(problem, bases)
+    ties = _Ties.of(bases)
     idx = np.flatnonzero(counted)
     p = problem.production[idx]
     n = len(problem.robots)
     xs = [
-        np.clip(np.asarray(a, dtype=np.float64), b.lower, b.upper)
+        np.clip(snap(np.asarray(a, dtype=np.float64)), b.lower, b.upper)
         for a, b in zip(coefficients, bases, strict=True)
     ]
     sizes = [x.size for x in xs]
@@ -281,7 +420,8 @@ def refine(
         d_hi = np.minimum(hi_all - x, rho * x)
         lps += 1
         if phase == "margin":
-            status, d, model = _solve_step(G, -g, d_lo, d_hi, None, maximise=True)
+            keep = PRED_RTOL * max(abs(margin), 1e-3 * scale)
+            status, d, model = _solve_step(G, -g, d_lo, d_hi, None, True, x, ties, keep)
             current = margin
             pred = model - current
         else:
@@ -292,7 +432,8 @@ def refine(
 
             H = _jacobian(peak_rows, xs[0], peak_pts[finite], h)
             status, d, model = _solve_step(
-                H, -peak_pts[finite], d_lo, d_hi, (G, min_margin - g), maximise=False
+                H, -peak_pts[finite], d_lo, d_hi, (G, min_margin - g), False, x, ties,
+                PRED_RTOL * max(abs(value), 1e-3 * scale),
             )
             current = value
             pred = current - model

@@ -118,8 +118,12 @@ _banner_lock = threading.Lock()
 _banner_done = False
 
 
-def new_highs() -> highspy.Highs:
+def new_highs(*, overrides: bool = True) -> highspy.Highs:
     """A silent ``Highs`` instance set to dual simplex.
+
+    ``overrides=False`` ignores the options of :func:`highs_options` except ``threads`` (HiGHS
+    fixes its global scheduler's thread count per process): for solves whose answer must be
+    a deterministic function of their data (the acceleration SLP's step LPs, controllers/_accel).
 
     HiGHS prints a copyright banner on stdout when the first instance of a process is built,
     before any option can be set; the file descriptor is redirected for that one construction
@@ -148,7 +152,8 @@ def new_highs() -> highspy.Highs:
     h.setOptionValue("simplex_strategy", 1)  # dual simplex: warm-starts after added rows
     h.setOptionValue("threads", 1)
     for key, value in _overrides.get():
-        h.setOptionValue(key, value)
+        if overrides or key == "threads":
+            h.setOptionValue(key, value)
     return h
 
 
