@@ -264,7 +264,13 @@ def plot_speed_profile(
     x, y = drivable_xy(profile)
     label = f"v(s), period {profile.period:.4g} s"
     if profile.limited:
-        label += f", |a| <= {max(profile.peak_accel, profile.peak_decel):.3g} m/s²"
+        # The largest acceleration/braking the motion uses, against the strictest limits.
+        acc = np.asarray(profile.max_accel, dtype=np.float64)
+        dec = np.asarray(profile.max_decel, dtype=np.float64)
+        a_lim = float(np.min(acc)) if np.isfinite(acc).any() else float("inf")
+        d_lim = float(np.min(dec)) if np.isfinite(dec).any() else float("inf")
+        used = max(profile.peak_accel, profile.peak_decel)
+        label += f", |a| ≤ {used:.2g} m/s² (limit {min(a_lim, d_lim):.2g})"
     (speed_line,) = speed_ax.plot(x, y, color=color, lw=2, label=label)
     lb = np.asarray(limits.breakpoints, dtype=np.float64)
     xl, yl = step_xy(lb, limits.v_min)
