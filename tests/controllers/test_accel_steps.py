@@ -92,3 +92,33 @@ def test_row_filter_drops_only_rows_that_never_bind() -> None:
     dropped = np.array([tuple(r) not in kept_rows for r in A])
     worst = A[dropped].clip(min=0) @ d_lo + A[dropped].clip(max=0) @ d_hi - rhs[dropped]
     assert np.all(worst > -res.fun)
+
+
+def test_then_fastest_under_limits_buys_laps_at_the_same_margin() -> None:
+    # Two robots, 12 points, 8 cells each, limits 0.3 m/s² (the _helpers instance, seed 3).
+    # Measured: the margin is the same (0.3149819) under smooth and fastest, and fastest runs
+    # 494.6 laps per hour against smooth's 356.1: the step LPs' second stage is --then's.
+    import dataclasses
+
+    from persimon.controllers import solve
+
+    from ._helpers import random_instance
+
+    pb = random_instance(3, 12, 2, p_scale=20.0)
+    pb = dataclasses.replace(pb, robots=tuple(
+        dataclasses.replace(r, max_accel=np.array([0.3]), max_decel=np.array([0.3]))
+        for r in pb.robots))
+    smooth, fastest = solve(pb, then="smooth"), solve(pb, then="fastest")
+    assert smooth.status is Status.OPTIMAL
+    assert fastest.status is Status.OPTIMAL
+    assert smooth.stats["acceleration"]["step_stages"] == ["margin", "smooth", "tie-break"]
+    assert fastest.stats["acceleration"]["step_stages"] == ["margin", "fastest", "tie-break"]
+    assert fastest.stability_margin == pytest.approx(smooth.stability_margin, rel=1e-6)
+    laps = [sum(1.0 / r.period for r in s.robots) for s in (smooth, fastest)]
+    assert laps[1] > 1.2 * laps[0]
+    def variation(sol: object) -> float:  # cyclic total variation of the cell speeds
+        return sum(float(np.sum(np.abs(np.diff(np.r_[r.profile.speed, r.profile.speed[0]]))))
+                   for r in sol.robots)  # type: ignore[attr-defined]
+
+    tv = [variation(smooth), variation(fastest)]
+    assert tv[0] < tv[1]  # and smooth is the smoother one

@@ -208,15 +208,19 @@ class _Ties:
     runs: tuple[NDArray[np.intp], ...]
     weight: FloatArray
     cost: FloatArray
+    #: The step's second stage, as ``--then``: ``smooth`` (least total variation of the
+    #: iterate), ``fastest`` (most laps per hour, linearised) or ``none`` (straight to the
+    #: generic cost).
+    then: str = "smooth"
 
     @classmethod
-    def of(cls, bases: list[Basis]) -> _Ties:
+    def of(cls, bases: list[Basis], then: str = "smooth") -> _Ties:
         sizes = [b.size for b in bases]
         cuts = np.cumsum([0, *sizes])
         runs = tuple(np.arange(cuts[k], cuts[k + 1]) for k in range(len(bases)) if sizes[k] > 1)
         weight = np.concatenate([np.full(b.size, 1.0 / float(np.mean(b.upper))) for b in bases])
         u = np.random.default_rng(TIE_BREAK_SEED).uniform(0.0, 1.0, weight.size)
-        return cls(runs, weight, 0.1 * (1.0 + u) * weight / weight.size)
+        return cls(runs, weight, 0.1 * (1.0 + u) * weight / weight.size, then)
 
 
 def _tv_rows(x: FloatArray, ties: _Ties, n_col: int, t0: int) -> tuple[sps.csr_array, FloatArray]:
@@ -270,13 +274,16 @@ def _solve_step(
     x: FloatArray,
     ties: _Ties,
     keep: float = 0.0,
+    rate: FloatArray | None = None,
 ) -> tuple[Status, FloatArray, float]:
     """``max B`` s.t. ``A d - B >= rhs`` (maximise) or ``min P`` s.t. ``A d - P <= rhs``,
     made unique by two more stages on the same HiGHS instance (docs/controllers.md):
 
     keep ``B`` (``P``) within ``keep`` of its optimum and minimise the total
-    variation of ``x + d`` (weighted per robot), then keep that and minimise the fixed generic
-    cost ``ties.cost · d``. The step LP is as degenerate as the cell LP (a cell whose points do
+    variation of ``x + d`` (weighted per robot; ``ties.then == "fastest"``: maximise the
+    linearised laps per hour ``rate · d`` instead, ``rate`` the gradient of ``Σ_r 1/(T_r + Δ_r)``;
+    ``"none"``: no such stage), then keep that and minimise the fixed generic cost
+    ``ties.cost · d``. The step LP is as degenerate as the cell LP (a cell whose points do
     not bind can take any speed), so without them the vertex HiGHS returns, and with it the
     whole sequential LP, depends on its pivoting, presolve and threads.
 
@@ -291,7 +298,7 @@ def _solve_step(
         low = E.clip(min=0) @ d_lo + E.clip(max=0) @ d_hi
         extra = (E[low < e], e[low < e])
     m, n = A.shape
-    n_t = n if ties.runs else 0
+    n_t = n if ties.runs and ties.then == "smooth" else 0
     n_col = n + 1 + n_t
     sign = 1.0 if maximise else -1.0
     pad = sps.csr_array((m, n_t))
@@ -304,10 +311,11 @@ def _solve_step(
         rows.append(sps.hstack([sps.csr_array(E), sps.csr_array((k, 1 + n_t))]))
         lo.append(e)
         hi.append(np.full(k, np.inf))
-    tv, tv_lo = _tv_rows(x, ties, n_col, n + 1)
-    rows.append(tv)
-    lo.append(tv_lo)
-    hi.append(np.full(tv_lo.size, np.inf))
+    if n_t:
+        tv, tv_lo = _tv_rows(x, ties, n_col, n + 1)
+        rows.append(tv)
+        lo.append(tv_lo)
+        hi.append(np.full(tv_lo.size, np.inf))
     cost = np.zeros(n_col)
     cost[n] = -1.0 if maximise else 1.0
     lp = LinearProgram(
@@ -337,6 +345,10 @@ def _solve_step(
         c2 = np.zeros(n_col)
         c2[n + 1 :] = ties.weight
         stages.append(c2)
+    elif ties.then == "fastest" and rate is not None:
+        c2 = np.zeros(n_col)
+        c2[:n] = -rate
+        stages.append(c2)
     c3 = np.zeros(n_col)
     c3[:n] = ties.cost
     stages.append(c3)
@@ -363,6 +375,7 @@ def refine(
     *,
     min_margin: float = 0.0,
     max_iterations: int = MAX_ITERATIONS,
+    then: str = "smooth",
 ) -> AccelResult:
     """Improve the LP optimum ``coefficients`` as a drivable plan (see the module docstring).
 
@@ -371,7 +384,8 @@ def refine(
     """
     t0 = time.perf_counter()
     ev = _Evaluator(problem, bases)
-    ties = _Ties.of(bases)
+    ties = _Ties.of(bases, then)
+    waiting = np.asarray(problem.waiting, dtype=np.float64)
     idx = np.flatnonzero(counted)
     p = problem.production[idx]
     n = len(problem.robots)
@@ -407,21 +421,27 @@ def refine(
         iterations += 1
         x = np.concatenate(xs)
         h = _steps(x, lo_all, hi_all)
-        # The margin rows' Jacobian, robot by robot (a coefficient moves only its robot's share).
-        blocks = []
+        # The margin rows' Jacobian, robot by robot (a coefficient moves only its robot's
+        # share), with the period's gradient as a last row (for ``--then fastest``).
+        blocks, rate_grad = [], []
         for k in range(n):
 
             def share_k(xk: FloatArray, k: int = k) -> FloatArray:
-                return ev.share(k, xk)[0][idx]
+                share, m = ev.share(k, xk)
+                return np.append(share[idx], m.period)
 
-            blocks.append(_jacobian(share_k, xs[k], sh[k], h[cuts[k] : cuts[k + 1]]))
+            J = _jacobian(share_k, xs[k], np.append(sh[k], motions[k].period),
+                          h[cuts[k] : cuts[k + 1]])
+            blocks.append(J[:-1])
+            rate_grad.append(-J[-1] / (motions[k].period + waiting[k]) ** 2)
         G = np.hstack(blocks)
+        rate = np.concatenate(rate_grad)
         d_lo = np.maximum(lo_all - x, -rho * x)
         d_hi = np.minimum(hi_all - x, rho * x)
         lps += 1
         if phase == "margin":
             keep = PRED_RTOL * max(abs(margin), 1e-3 * scale)
-            status, d, model = _solve_step(G, -g, d_lo, d_hi, None, True, x, ties, keep)
+            status, d, model = _solve_step(G, -g, d_lo, d_hi, None, True, x, ties, keep, rate)
             current = margin
             pred = model - current
         else:
@@ -433,7 +453,7 @@ def refine(
             H = _jacobian(peak_rows, xs[0], peak_pts[finite], h)
             status, d, model = _solve_step(
                 H, -peak_pts[finite], d_lo, d_hi, (G, min_margin - g), False, x, ties,
-                PRED_RTOL * max(abs(value), 1e-3 * scale),
+                PRED_RTOL * max(abs(value), 1e-3 * scale), rate,
             )
             current = value
             pred = current - model
@@ -494,5 +514,8 @@ def refine(
         "value": value,
         "peak_accel": max(m.peak_accel for m in motions),
         "peak_decel": max(m.peak_decel for m in motions),
+        "step_stages": ["margin" if objective == "margin" else "minmax",
+                        *(["smooth"] if ties.then == "smooth" and ties.runs else []),
+                        *(["fastest"] if ties.then == "fastest" else []), "tie-break"],
     }
     return AccelResult(tuple(xs), tuple(motions), value, start_value, stats, feasible)

@@ -241,7 +241,8 @@ def solve(
     if accel_limited(problem):
         # Acceleration limits: the LP optimum is the start of the sequential LP on the
         # drivable motion (controllers/_accel.py); its exact figure is what gets verified.
-        acc = refine(problem, bases, optimum.coefficients, mask, objective, min_margin=min_margin)
+        acc = refine(problem, bases, optimum.coefficients, mask, objective,
+                     min_margin=min_margin, then=options.then_name)
         # The cell optimum the ramps started from: ramps can also ADD margin (a ramp is a
         # speed no cell has; docs/controllers.md), which says the basis is coarse.
         cell_optimum = float(optimum.value)
