@@ -107,7 +107,12 @@ class DrivableProfile:
         object.__setattr__(self, "max_decel", frozen(ad))
         knots, e0, e1, cell = _envelope(profile, aa, ad)
         ds = np.diff(knots)
-        accel = (e1 - e0) / (2.0 * ds)
+        # A ramp's slope is its cell's limit by construction; (e1 - e0) / 2 ds only recovers it
+        # to the rounding of e over ds, which on pieces of 1e-7 m (B-spline renderings) is
+        # 1e-9 relative: the slope is clipped to the limits, so |a| never exceeds them (the
+        # speed at the piece's end moves by the same rounding, ~1e-15 m/s).
+        with np.errstate(invalid="ignore"):
+            accel = np.clip((e1 - e0) / (2.0 * ds), -ad[cell], aa[cell])
         v0, v1 = np.sqrt(e0), np.sqrt(e1)
         for name, val in (
             ("knots", knots),
