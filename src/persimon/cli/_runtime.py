@@ -211,6 +211,20 @@ def run_command(
                        "(persimon agent --ros2, docs/ros2.md).")] = False,
     ros_domain: Annotated[int, typer.Option("--ros-domain", help="ROS domain id (--ros2).")
                           ] = 0,
+    adaptive: Annotated[bool, typer.Option(
+        "--adaptive", help="Every agent estimates the production from its own observations "
+                           "and re-plans its own controller (persimon agent --adaptive, "
+                           "docs/fields.md); needs --prior. The loss per lap is then reported "
+                           "against the initial plan's bound, not checked.")] = False,
+    prior: Annotated[str | None, typer.Option(
+        "--prior", help="--adaptive: scale:K (K × the scenario's production) or a file with "
+                        "one rate per point.")] = None,
+    replan_every: Annotated[float, typer.Option(
+        "--replan-every", help="--adaptive: laps between re-plans.")] = 2.0,
+    observation_noise: Annotated[float, typer.Option(
+        "--observation-noise", help="--adaptive: standard deviation of each observed field "
+                                    "increment (field units); each agent seeds its own.")
+    ] = 0.0,
 ) -> None:
     """Run one agent process per robot plus the monitor; log poses, field and separations.
 
@@ -221,7 +235,22 @@ def run_command(
     # The robot count is not known yet; the port range is checked again by the runner.
     check_port("--base-port", base_port, 2)
     check_suffix(log, (".jsonl",), "--log")
-    inputs = {"scenario file": scenario, "--solution": solution}
+    inputs: dict[str, Path | None] = {"scenario file": scenario, "--solution": solution}
+    agent_args: list[str] = ["--ros2", "--ros-domain", str(ros_domain)] if ros2 else []
+    if adaptive or prior is not None:
+        if not adaptive:
+            msg = f"--prior {prior} needs --adaptive (only adaptive agents estimate and re-plan)"
+            raise InputError(msg)
+        if prior is None:
+            msg = "--adaptive needs --prior scale:K or a file with one production rate per point"
+            raise InputError(msg)
+        check_number("--replan-every", replan_every, low=0.0, low_open=True, unit="laps")
+        check_number("--observation-noise", observation_noise, low=0.0, unit="field units")
+        if not prior.startswith("scale:"):
+            inputs["--prior"] = Path(prior)
+            prior = str(Path(prior).resolve())
+        agent_args += ["--adaptive", "--prior", prior, "--replan-every", repr(replan_every),
+                       "--observation-noise", repr(observation_noise)]
     check_inputs(inputs)
     if replay_out is not None:
         # Checked before the (long) run, not after it.
@@ -234,8 +263,7 @@ def run_command(
 
     faults = Faults(drop=drop, delay=delay, duplicate=duplicate)
     res = run(scenario, solution, duration, speedup=speedup, log=log, base_port=base_port,
-              faults=faults, live=live and sys.stdout.isatty(),
-              agent_args=["--ros2", "--ros-domain", str(ros_domain)] if ros2 else ())
+              faults=faults, live=live and sys.stdout.isatty(), agent_args=agent_args)
     s = res.summary
     from rich.console import Console
 
@@ -253,6 +281,12 @@ def run_command(
           ", ".join(f"{k} {'-' if v is None else format(v, '.2f')}" for k, v in laps.items())
           + f"; log {log}")
     out.print(report_table(s, float(s["peak_field"])))
+    for name, a in res.agents.items():
+        ad = (a or {}).get("adaptive")
+        if ad:
+            applied = sum("applied_at" in r for r in ad["replans"])
+            print(f"adaptive {name}: {len(ad['replans'])} re-plans ({applied} applied) from its "
+                  f"{ad['own_points']} own points; estimates in the log's agent summary")
     for b in res.breaches:
         out.print(f"[red]breach: {b}[/red]")
     if replay_out is not None:

@@ -18,7 +18,8 @@ __all__ = ["report_table", "robot_report"]
 def robot_report(names: list[str], starts: Mapping[str, float], lengths: Mapping[str, float],
                  bounds: Mapping[str, float], summary: Mapping[str, Any],
                  agents: Mapping[str, Mapping[str, Any] | None],
-                 exit_codes: Mapping[str, int | None]) -> dict[str, Any]:
+                 exit_codes: Mapping[str, int | None], *,
+                 losses_checked: bool = True) -> dict[str, Any]:
     """Per robot rows and the list of breaches (each a sentence naming robot and figure).
 
     Parameters
@@ -34,6 +35,9 @@ def robot_report(names: list[str], starts: Mapping[str, float], lengths: Mapping
     agents : mapping of str to agent summary or None
         The last incarnation's summary of every agent.
     exit_codes : mapping of str to int or None
+    losses_checked : bool
+        False for adaptive runs: every re-plan changes the motions the bound was computed
+        for, so the loss per lap is reported against the initial plan's bound, not checked.
     """
     sep = summary.get("min_separation", {})
     drift = summary.get("phase_drift") or {}
@@ -54,6 +58,7 @@ def robot_report(names: list[str], starts: Mapping[str, float], lengths: Mapping
                            if "wait_time" in a and math.isfinite(t_run) else None),
             "max_lap_lost": max(lost) if lost else None,
             "lost_bound": float(bounds.get(n, 0.0)),
+            "lost_checked": losses_checked,
             "max_tracking_error": a.get("max_tracking_error"),
             "tracking_margin": a.get("tracking_margin"),
             "min_separation": None if worst is None else worst[1]["distance"],
@@ -65,7 +70,8 @@ def robot_report(names: list[str], starts: Mapping[str, float], lengths: Mapping
             "final_phase_drift": (drift[n]["final"] if n in drift else None),
         }
         rows[n] = row
-        if row["max_lap_lost"] is not None and row["max_lap_lost"] > row["lost_bound"] + 1e-9:
+        if (losses_checked and row["max_lap_lost"] is not None
+                and row["max_lap_lost"] > row["lost_bound"] + 1e-9):
             breaches.append(f"{n}: lost {row['max_lap_lost']:.3f} s in one lap, more than the "
                             f"worst case {row['lost_bound']:.3f} s")
         if (row["max_tracking_error"] is not None and row["tracking_margin"] is not None
@@ -97,7 +103,8 @@ def report_table(report: Mapping[str, Any], peak_field: float) -> Any:
                 *(("phase drift max / final m",) if drift else ())):
         t.add_column(col)
     for n, r in report["robots"].items():
-        lost_bad = r["max_lap_lost"] is not None and r["max_lap_lost"] > r["lost_bound"] + 1e-9
+        lost_bad = (r.get("lost_checked", True) and r["max_lap_lost"] is not None
+                    and r["max_lap_lost"] > r["lost_bound"] + 1e-9)
         err_bad = (r["max_tracking_error"] is not None and r["tracking_margin"] is not None
                    and r["max_tracking_error"] > r["tracking_margin"])
         sep_bad = r["min_separation"] is not None and r["min_separation"] < r["clearance"]
@@ -110,7 +117,8 @@ def report_table(report: Mapping[str, Any], peak_field: float) -> Any:
             mark(n, r["exit_code"] not in (0, None)),
             num(r["laps"], ".2f"),
             num(r["wait_time"], ".2f") + share,
-            mark(f"{num(r['max_lap_lost'], '.3f')} / {r['lost_bound']:.3f}", lost_bad),
+            mark(f"{num(r['max_lap_lost'], '.3f')} / {r['lost_bound']:.3f}"
+                 + ("" if r.get("lost_checked", True) else " (initial plan)"), lost_bad),
             mark(f"{num(r['max_tracking_error'], '.4f')} / {num(r['tracking_margin'], '.3f')}",
                  err_bad),
             mark(f"{num(r['min_separation'], '.3f')} / {num(r['clearance'], '.3f')}", sep_bad),

@@ -358,7 +358,8 @@ class Runner:
                             {r.name: float(r.path.length) for r in sc.robots},
                             self.lost_bounds(max((float((a or {}).get("request_lag", 0.0))
                                                   for a in agents.values()), default=0.0)),
-                            summary, agents, self.exit_codes)
+                            summary, agents, self.exit_codes,
+                            losses_checked="--adaptive" not in self.agent_args)
 
     def _agent_summary(self, name: str) -> dict[str, Any] | None:
         outs = self._outputs[name]
