@@ -109,7 +109,8 @@ def solve_command(
             help="Second stage, keeping the objective within --optimality-gap: smooth (least "
             "total variation of the slowness along each path), fastest (most laps per hour) "
             "or none (the first LP's vertex as the solver returns it). minmax first "
-            "maximises the margin at the optimal peak.",
+            "maximises the margin at the optimal peak. With acceleration limits it is also "
+            "the second stage of every step of the sequential LP on the drivable motion.",
         ),
     ] = "smooth",
     optimality_gap: Annotated[
