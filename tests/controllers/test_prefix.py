@@ -96,12 +96,18 @@ def test_prefix_lp_equals_the_phi_row_lp(seed: int) -> None:
         assert res.margin == pytest.approx(want, abs=1e-9)
         for b, a in zip(bases, res.coefficients, strict=True):
             assert np.all((a >= b.lower) & (a <= b.upper))
-    sol = solve(pb)  # the public path goes through the prefix LP and is verified
+    # The public path goes through the prefix LP and is verified; its first stage alone is
+    # the same optimum, and the default stages give away at most --optimality-gap (1e-6).
+    sol = solve(pb, then="none")
+    smooth = solve(pb)
     if want > 1e-9:
         assert sol.status is Status.OPTIMAL
         assert sol.stability_margin == pytest.approx(want, abs=1e-9)
+        assert smooth.status is Status.OPTIMAL
+        assert want * (1 - 1e-6) - 1e-9 <= smooth.stability_margin <= want + 1e-9
     else:  # refused before or after the LP, never "optimal"
         assert sol.status is Status.INFEASIBLE
+        assert smooth.status is Status.INFEASIBLE
 
 
 def test_limit_breakpoint_inside_a_merged_group_keeps_both_limits() -> None:
@@ -115,12 +121,21 @@ def test_limit_breakpoint_inside_a_merged_group_keeps_both_limits() -> None:
         "a", a, np.array([2.0]), np.array([0.0, 7.0, 10.0]), np.array([0.5, 1.0]),
         np.array([2.0, 1.0]), basis="aligned",
     )
-    sol = solve(ControlProblem(np.array([0.3]), (r,)))
+    pb = ControlProblem(np.array([0.3]), (r,))
+    sol = solve(pb, then="none")  # the first stage alone
     assert sol.status is Status.OPTIMAL
     assert sol.stability_margin == pytest.approx(12 / 11 - 0.3, rel=1e-12)
     prof = sol.robots[0].profile
     assert prof.breakpoints.tolist() == [0.0, 2.0, 5.0, 7.0, 10.0]
     np.testing.assert_allclose(prof.speed, [2.0, 0.5, 2.0, 1.0])
+    # With the default stages (on the full program, every cell its own column) the margin
+    # stays within the 1e-6 gap and the speed on [7, 10) is still exactly its limit 1.
+    smooth = solve(pb)
+    assert smooth.status is Status.OPTIMAL
+    assert (12 / 11 - 0.3) * (1 - 1e-6) - 1e-12 <= smooth.stability_margin
+    sp = smooth.robots[0].profile
+    on_last = (sp.breakpoints[:-1] >= 7.0 - 1e-12)
+    np.testing.assert_allclose(sp.speed[on_last], 1.0, rtol=1e-9)
 
 
 def test_aligned_solve_at_scale_uses_short_rows_and_row_generation() -> None:

@@ -156,3 +156,45 @@ def test_same_profile_with_threads_and_presolve_under_acceleration_limits() -> N
 
 def _demo_unlimited_margin() -> float:
     return float(solve(_demo_without_accel_limits()).stability_margin)
+
+
+def test_aligned_cells_get_the_stages_and_one_profile() -> None:
+    # The demo's cells on the aligned basis (2096 / 977 / 895 cells) go through the prefix-time
+    # LP; its first stage alone returned HiGHS's vertex: speeds 0.9 m/s apart with presolve on
+    # and off (measured before the stages were added). With --then smooth and the tie-break on
+    # the full prefix program every option gives the same profile, to the row-generation
+    # tolerance (rows violated by less than 1e-9 of the scale may stay out: measured 2.2e-9
+    # m/s apart).
+    sc = _demo_without_accel_limits()
+    with highs_options():
+        ref_sol = solve(sc, basis="aligned")
+    assert [s["stage"] for s in ref_sol.stats["stages"]] == ["margin", "smooth", "tie-break"]
+    assert all(s["status"] == "optimal" for s in ref_sol.stats["stages"])
+    ref = np.concatenate([r.profile.speed for r in ref_sol.robots])
+    got = np.concatenate([r.profile.speed
+                          for r in _solve_with(sc, presolve="off", basis="aligned").robots])
+    np.testing.assert_allclose(got, ref, rtol=1e-8, atol=0)
+    # Smooth: the circle robot serves nothing that binds and runs at one speed.
+    circle = ref_sol.robots[1].profile.speed
+    assert np.ptp(circle) <= 1e-9 * np.max(circle)
+    # The margin given away stays within the gap of the first stage's.
+    first = ref_sol.stats["stages"][0]["objective"]
+    assert first * (1 - 1e-6) - 1e-9 <= ref_sol.stability_margin <= first + 1e-9
+
+
+def _solve_with(sc: object, **opts: object):  # type: ignore[no-untyped-def]
+    basis = opts.pop("basis", None)
+    with highs_options(**opts):  # type: ignore[arg-type]
+        return solve(sc, basis=basis)  # type: ignore[arg-type]
+
+
+def test_many_aligned_cells_skip_the_stages_and_say_so(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Above MAX_STAGE_CELLS the stages are not run (they grow faster than the first stage):
+    # the solution says so in its stages record. The demo's 3968 aligned cells are "many" here.
+    import persimon.controllers._prefix_stages as ps
+
+    monkeypatch.setattr(ps, "MAX_STAGE_CELLS", 1000)
+    st = solve(_demo_without_accel_limits(), basis="aligned").stats["stages"]
+    assert [s["status"] for s in st] == ["optimal", "skipped"]
+    assert st[1]["stage"] == "smooth"
+    assert "3968 cells > 1000" in st[1]["message"]

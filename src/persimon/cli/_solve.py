@@ -350,6 +350,9 @@ def solve_command(
                 f"{_fmt(accel['cell_optimum'])} of this basis (a ramp is a speed no cell has); "
                 "a finer basis raises the cell optimum too (docs/controllers.md)"
             )
+    for st in sol.stats.get("stages", []):
+        if st.get("status") == "skipped":
+            console.print(f"note: --then {st['stage']} not run: {st['message']}")
     if sol.schedule == "synchronised":
         console.print(
             f"synchronised: common period {_fmt(sol.period)} s; start / laps per period: "

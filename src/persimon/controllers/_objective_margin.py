@@ -17,7 +17,8 @@ from persimon.controllers._diagnose import name_points
 from persimon.controllers._highs import SolverTolerances, Status
 from persimon.controllers._margin import MarginProgram, margin_program
 from persimon.controllers._objective import Optimum, Options, Verdict
-from persimon.controllers._prefix import prefix_optimum, uses_prefix
+from persimon.controllers._prefix import uses_prefix
+from persimon.controllers._prefix_stages import prefix_staged_optimum
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._stages import Session, StageOutcome, keep_first, refine
 from persimon.controllers._tolerance import margin_allowance, rounding_floor
@@ -79,7 +80,7 @@ def optimise(
     units of the field (HiGHS's tolerances are absolute).
     """
     if uses_prefix(bases, problem.n_points):  # prefix-time rows, O(arcs) per point (_prefix)
-        return prefix_optimum(problem, bases, counted, options)
+        return prefix_staged_optimum(problem, bases, counted, options)
     idx = np.flatnonzero(counted)
     G = point_rows(problem, phis, idx)
     p = problem.production[idx]
