@@ -132,7 +132,7 @@ def test_limit_breakpoint_inside_a_merged_group_keeps_both_limits() -> None:
     # stays within the 1e-6 gap and the speed on [7, 10) is still exactly its limit 1.
     smooth = solve(pb)
     assert smooth.status is Status.OPTIMAL
-    assert (12 / 11 - 0.3) * (1 - 1e-6) - 1e-12 <= smooth.stability_margin
+    assert smooth.stability_margin >= (12 / 11 - 0.3) * (1 - 1e-6) - 1e-12
     sp = smooth.robots[0].profile
     on_last = (sp.breakpoints[:-1] >= 7.0 - 1e-12)
     np.testing.assert_allclose(sp.speed[on_last], 1.0, rtol=1e-9)
