@@ -16,11 +16,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import BSpline
 
 from persimon._arrays import frozen
 from persimon.controllers._overlap import (
@@ -103,7 +103,10 @@ def aligned_cells(
 
 
 @lru_cache(maxsize=16)
-def _cardinal_antiderivative(degree: int) -> BSpline:
+def _cardinal_antiderivative(degree: int) -> Any:
+    # scipy.interpolate costs ~0.1 s to import: only B-spline bases pay for it.
+    from scipy.interpolate import BSpline
+
     element = BSpline.basis_element(np.arange(degree + 2, dtype=np.float64), extrapolate=False)
     return element.antiderivative()
 
@@ -214,6 +217,8 @@ class Basis:
         h = self.length / n
         t = h * np.arange(-d, n + d + 1, dtype=np.float64)
         c = a[np.mod(np.arange(-d, n), n)]
+        from scipy.interpolate import BSpline
+
         return np.asarray(BSpline(t, c, d, extrapolate=False)(sw), dtype=np.float64)
 
     def render(self, coefficients: ArrayLike) -> SpeedProfile:

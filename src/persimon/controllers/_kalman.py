@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
-from scipy.optimize import linprog
 
 from persimon.controllers._basis import Basis, build_basis
 from persimon.controllers._highs import Status
@@ -308,6 +307,8 @@ def solve_kalman(
         rhs = Jm @ alpha - lin_peak[served]
         c = np.zeros(n + 1)
         c[-1] = 1.0
+        from scipy.optimize import linprog  # ~0.1 s to import: only the Kalman SLP needs it
+
         res = linprog(c, A_ub=A, b_ub=rhs, bounds=[*zip(lo, hi, strict=True), (None, None)],
                       method="highs")
         if res.status != 0:

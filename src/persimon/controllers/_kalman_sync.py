@@ -31,7 +31,6 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
-from scipy.optimize import linprog
 
 from persimon.controllers._basis import build_basis
 from persimon.controllers._highs import Status
@@ -293,6 +292,8 @@ def _step(layout: Layout, ev: _Events, info: FloatArray, problem: ControlProblem
     lo[layout.t_col], hi[layout.t_col] = (1 - delta) * T0, (1 + delta) * T0
     cost = np.zeros(layout.n_cols)
     cost[zc] = 1.0
+    from scipy.optimize import linprog  # ~0.1 s to import: only this SLP needs it
+
     res = linprog(cost, A_ub=sps.vstack(blocks, format="csr"), b_ub=np.concatenate(rhs),
                   A_eq=_period_rows(layout), b_eq=np.zeros(n),
                   bounds=list(zip(lo, hi, strict=True)), method="highs")

@@ -42,12 +42,11 @@ import importlib.util
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
-from scipy.spatial import cKDTree
 
 from persimon._arrays import frozen
 from persimon.errors import InputError
@@ -252,10 +251,10 @@ class CoverageArcs:
         return [pairs[ip[i] : ip[i + 1]] for i in range(self.n_points)]
 
 
-_TREE_CACHE: list[tuple[bytes, cKDTree]] = []
+_TREE_CACHE: list[tuple[bytes, Any]] = []
 
 
-def _point_tree(q: FloatArray) -> cKDTree:
+def _point_tree(q: FloatArray) -> Any:
     """KD-tree of the points, cached by content (one entry).
 
     Every robot of a scenario covers the same points; hashing the coordinates (about 1 ms per
@@ -268,6 +267,9 @@ def _point_tree(q: FloatArray) -> cKDTree:
     for k, tree in _TREE_CACHE:
         if k == key:
             return tree
+    # scipy.spatial costs ~0.15 s to import (scipy.linalg, scipy.special under it).
+    from scipy.spatial import cKDTree
+
     tree = cKDTree(qc)
     _TREE_CACHE[:] = [(key, tree)]
     return tree

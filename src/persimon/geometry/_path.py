@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
 
 from persimon._arrays import frozen
 from persimon.errors import ScenarioError
@@ -488,6 +487,10 @@ give the corners of a closed loop (the last one joins the first)
                 "doubles back on itself; give control points that enclose an area"
             )
             raise ScenarioError(msg)
+        # scipy.interpolate (with scipy.optimize under it) costs ~0.1 s to import: only spline
+        # paths pay for it (docs/performance.md, start-up).
+        from scipy.interpolate import CubicSpline
+
         t = np.concatenate(([0.0], np.cumsum(chord)))
         cs = CubicSpline(t, closed, bc_type="periodic")
         period = float(t[-1])

@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import nnls
 
 from persimon.errors import InputError
 from persimon.motion import Trajectory
@@ -258,6 +257,8 @@ class ProductionEstimator:
             Lc = np.linalg.cholesky(G)
         except np.linalg.LinAlgError:
             return self.prior.copy()
+        from scipy.optimize import nnls  # ~0.1 s to import: only adaptive runs need it
+
         theta, _ = nnls(Lc.T, np.linalg.solve(Lc, self._Atb))
         est = np.asarray(self.basis @ theta)
         return np.where(self.observed, est, self.prior)

@@ -1,0 +1,68 @@
+"""Start-up cost: a command imports only the modules its work needs (docs/performance.md).
+
+Each check runs the command in a fresh interpreter (``sys.modules`` of the test process is
+shared with every other test) and lists which heavy modules it left behind.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+MINIMAL = ROOT / "examples" / "minimal.yaml"
+
+#: Modules that `persimon solve` on polylines with rectangular cells never calls into: the
+#: spline interpolants and scipy.optimize under them (~0.1 s to import), plotting, the
+#: compiled kernels (numba is only for >= 20,000 points), shapely (GeoJSON/polygon sources).
+NOT_FOR_A_RECTANGULAR_SOLVE = (
+    "scipy.interpolate", "scipy.optimize", "matplotlib", "numba", "shapely",
+)
+
+
+def _modules_after(argv: list[str], watch: tuple[str, ...]) -> dict[str, bool]:
+    code = (
+        "import json, sys\n"
+        "from persimon.cli import main\n"
+        f"sys.argv = {['persimon', *argv]!r}\n"
+        "try:\n    main()\nexcept SystemExit as e:\n    assert e.code in (0, None), e.code\n"
+        f"print(json.dumps({{m: m in sys.modules for m in {list(watch)!r}}}))"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+    loaded: dict[str, bool] = json.loads(p.stdout.strip().splitlines()[-1])
+    return loaded
+
+
+def test_a_rectangular_solve_imports_no_interpolation_optimiser_or_plotting(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "s.json"
+    loaded = _modules_after(["solve", str(MINIMAL), "-o", str(out)],
+                            (*NOT_FOR_A_RECTANGULAR_SOLVE, "highspy", "scipy.sparse"))
+    assert json.loads(out.read_text())["status"] == "optimal"
+    # The modules the solve does use are there: the check sees the real process.
+    assert loaded.pop("highspy")
+    assert loaded.pop("scipy.sparse")
+    assert not any(loaded.values()), sorted(m for m, v in loaded.items() if v)
+
+
+def test_a_spline_path_and_a_bspline_basis_import_scipy_interpolate_when_they_need_it(
+    tmp_path: Path,
+) -> None:
+    # The lazy imports still happen where the work needs them: a spline path (CubicSpline)
+    # and a B-spline basis (BSpline) solve and verify.
+    scen = tmp_path / "sc.yaml"
+    scen.write_text(MINIMAL.read_text().replace(
+        "path: {waypoints: [[-1, -0.5], [5, -0.5], [5, 0.5], [-1, 0.5]]}",
+        "path: {spline: {control_points: [[-1, 0], [0, -0.4], [2, -0.4], [4, -0.4], [5, 0], "
+        "[4, 0.4], [2, 0.4], [0, 0.4]]}}",
+    ))
+    assert "spline:" in scen.read_text()
+    out = tmp_path / "s.json"
+    loaded = _modules_after(["solve", str(scen), "-o", str(out), "--basis", "bspline"],
+                            ("scipy.interpolate",))
+    assert loaded == {"scipy.interpolate": True}
+    assert json.loads(out.read_text())["status"] == "optimal"
