@@ -90,3 +90,95 @@ def test_aliases_within_the_limit_load_and_a_bomb_does_not() -> None:
     # 9^8 = 4.3e7 nodes from 72 written ones
     with pytest.raises(ScenarioError, match=r"x.yaml: refused YAML: aliases expand"):
         parse_scenario_text("\n".join(lines) + "\n", "yaml", "x.yaml")
+
+
+# ------------------------------------------------- block sequences of flat number lists
+
+
+def _block(pts: list[list[float | int]], indent: str = "  ") -> str:
+    # What yaml.safe_dump(default_flow_style=None) writes: one "- [x, y]" line per entry.
+    return "".join(f"{indent}- {json.dumps(p).replace('e-0', 'e-')}\n" for p in pts)
+
+
+def _same(text: str) -> object:
+    got = parse_scenario_text(text, "yaml", "x.yaml")
+    # repr, not ==: 1 == 1.0 and 0.0 == -0.0, but an int or a sign must not change either.
+    assert repr(got) == repr(_oracle(text))
+    return got
+
+
+def test_a_block_list_of_pairs_gives_the_oracle_values() -> None:
+    pts = _numbers(600)
+    text = "points:\n  xy:\n" + _block(pts) + "  production: 1e3\nrobots: []\n"
+    assert [lead for *_, lead in _yaml._json_spans(text)] == [" "]  # the block path is taken
+    got = _same(text)
+    assert isinstance(got, dict)
+    assert got["points"]["xy"] == pts
+
+
+def test_yaml_safe_dump_output_takes_the_block_path_and_keeps_the_values() -> None:
+    pts = _numbers(300)
+    doc = {"points": {"xy": pts, "production": [0.5] * 300},
+           "robots": [{"name": "r0", "path": {"circle": {"center": [0, 0], "radius": 3.0}}}]}
+    text = yaml.safe_dump(doc, default_flow_style=None, sort_keys=False)
+    assert "  - [" in text
+    assert any(lead == " " for *_, lead in _yaml._json_spans(text))
+    assert _same(text) == doc
+
+
+@pytest.mark.parametrize("indent", ["  ", "    "])
+def test_a_block_list_at_the_top_level_or_indented_deeper_than_its_key(indent: str) -> None:
+    _same("xy:\n" + _block(_numbers(100), indent) + "other: 1\n")
+    _same("a:\n  xy:\n" + _block(_numbers(100), "  " + indent) + "b: 2\n")  # at file end too
+    _same("xy:\n" + _block(_numbers(100), indent).rstrip("\n"))
+
+
+@pytest.mark.parametrize("odd", ["010", ".5", "1_000", "+1", "0x1F", "1e400", "1.", "-0"])
+def test_yaml_only_forms_in_a_block_list_fall_back_to_yaml(odd: str) -> None:
+    text = "xy:\n" + _block([[1.5, 2]] * 100, "") + f"- [{odd}, 1]\n" + _block([[3, 4]] * 100, "")
+    _same(text)
+
+
+@pytest.mark.parametrize("tail", [
+    "- other\n",               # the same sequence goes on with another kind of entry
+    "- [1, [2]]\n",            # a nested list: not flat
+    "  - [1, 2]\n",            # deeper: a YAML error either way
+    "  more: 1\n",             # deeper than the key: a YAML error either way
+    "- [1, 2,]\n",             # trailing comma: YAML's, not JSON's
+    "- [1, 2] # a comment\n",  # YAML comment after an entry
+])
+def test_a_block_list_that_does_not_end_cleanly_is_read_by_yaml(tail: str) -> None:
+    text = "xy:\n" + _block(_numbers(100), "") + tail + "b: 1\n"
+    try:
+        want = repr(_oracle(text))
+    except yaml.YAMLError:
+        with pytest.raises(ScenarioError):
+            parse_scenario_text(text, "yaml", "x.yaml")
+        return
+    assert repr(parse_scenario_text(text, "yaml", "x.yaml")) == want
+
+
+def test_comments_and_blank_lines_after_a_block_list() -> None:
+    _same("a:\n  xy:\n" + _block(_numbers(100)) + "\n      # note\n\n  b: 1\n")
+
+
+def test_a_block_list_inside_a_literal_string_stays_text() -> None:
+    text = "note: |\n  xy:\n" + _block(_numbers(100), "  ") + "other: 1\n"
+    got = _same(text)
+    assert isinstance(got, dict)
+    assert isinstance(got["note"], str)
+
+
+def test_line_numbers_after_a_block_list_are_kept() -> None:
+    text = "points:\n  xy:\n" + _block(_numbers(200)) + "  production: 0.1\n  production: 0.2\n"
+    assert _yaml._json_spans(text)
+    line = text.splitlines().index("  production: 0.2") + 1
+    with pytest.raises(ScenarioError, match=rf"line {line}, column 3: found duplicate key"):
+        parse_scenario_text(text, "yaml", "x.yaml")
+
+
+def test_a_duplicate_block_list_key_is_still_refused() -> None:
+    text = "points:\n  xy:\n" + _block(_numbers(100)) + "  xy:\n" + _block(_numbers(100))
+    line = 2 + 100 + 1
+    with pytest.raises(ScenarioError, match=rf"line {line}, column 3: found duplicate key"):
+        parse_scenario_text(text, "yaml", "x.yaml")

@@ -6,8 +6,10 @@
 * Aliases may add at most :data:`MAX_ALIAS_EXPANSION` nodes when expanded (the "billion
   laughs" is refused before anything is constructed); recursive aliases are refused.
 * Long flow sequences of plain numbers (``xy: [[0.5, 1], ...]``, what tools write for point
-  lists) are read by the JSON parser: for those the two grammars give the same values
-  (:func:`_json_spans`), and composing one YAML node per number is what makes big files slow.
+  lists) and long block sequences of flat number lists (``xy:`` then one ``- [0.5, 1]`` per
+  line, what ``yaml.safe_dump(default_flow_style=None)`` writes) are read by the JSON parser:
+  for those the two grammars give the same values (:func:`_json_spans`), and composing one
+  YAML node per number is what makes big files slow.
 """
 
 from __future__ import annotations
@@ -144,8 +146,54 @@ _BRACKET = re.compile(r"[\[\]]")
 _TAG_PREFIX = "!persimon-json-"
 
 
-def _json_spans(text: str) -> list[tuple[int, int, list[Any]]]:
-    """Flow sequences of plain numbers that JSON can read: ``(start, end, value)``.
+#: Fewest ``- [x, y]`` lines of a block sequence handed to the JSON parser.
+JSON_MIN_LINES = 50
+_FLAT = r"- \[[0-9.,eE+\- ]*\] *(?:\n|\Z)"
+# A plain key alone on its line, then >= JSON_MIN_LINES block entries that are each one flat
+# flow sequence of number characters, all at one indentation (at least the key's).
+_BLOCK_RUN = re.compile(
+    r"^(?P<ki> *)[A-Za-z_][A-Za-z0-9_-]*:(?P<rest> *\n)(?P<di> *)" + _FLAT
+    + r"(?:(?P=di)" + _FLAT + r"){%d,}" % (JSON_MIN_LINES - 1),  # noqa: UP031
+    re.M,
+)
+_CONTENT_LINE = re.compile(r"^( *)[^ \n#]", re.M)
+
+
+def _block_spans(text: str) -> list[tuple[int, int, list[Any], str]]:
+    """Block sequences of flat number lists that JSON can read (see :func:`_json_spans`).
+
+    ``key:`` then lines ``- [numbers]``: the YAML value of ``key`` is the list of those
+    lists. It is replaced from after the colon to the end of the last entry, so the key and
+    every other line keep their place. Only taken when the sequence ends there: the next line
+    with content (not blank, not a comment) is indented no more than the key, or there is
+    none; anything else (a YAML error, more entries of another form) is left to YAML.
+    """
+    spans: list[tuple[int, int, list[Any], str]] = []
+    for m in _BLOCK_RUN.finditer(text):
+        if len(m.group("di")) < len(m.group("ki")):
+            continue
+        nxt = _CONTENT_LINE.search(text, m.end())
+        if nxt is not None and len(nxt.group(1)) > len(m.group("ki")):
+            continue
+        if nxt is not None and len(nxt.group(1)) == len(m.group("di")) and \
+                text.startswith("-", nxt.end(1)):
+            continue  # the same sequence goes on with other entries
+        start, end = m.start("rest"), m.end()
+        body = ",".join(s.strip()[1:] for s in text[m.end("rest"):end].split("\n") if s.strip())
+        try:
+            value = json.loads(f"[{body}]")
+        except ValueError:
+            continue
+        spans.append((start, end, value, " "))
+    return spans
+
+
+def _json_spans(text: str) -> list[tuple[int, int, list[Any], str]]:
+    """Number lists that JSON can read: ``(start, end, value, lead)``.
+
+    Block sequences of flat lists (:func:`_block_spans`, ``lead`` ``" "``: the placeholder
+    follows a colon) and flow sequences of plain numbers (``lead`` ``""``), which do not
+    overlap.
 
     A run of ``[ ] digits . , e E + - whitespace`` that is a balanced sequence and valid JSON
     is a YAML flow sequence of ints and floats with the same values under YAML 1.2's core
@@ -153,10 +201,13 @@ def _json_spans(text: str) -> list[tuple[int, int, list[Any]]]:
     int / float, ``1e400`` is inf in both). Anything JSON refuses (``.5``, ``1_000``, a
     trailing comma) is left to the YAML parser.
     """
-    spans: list[tuple[int, int, list[Any]]] = []
+    blocks = _block_spans(text)
+    spans: list[tuple[int, int, list[Any], str]] = []
     for m in _NUMERIC_RUN.finditer(text):
         start = m.start()
         if spans and start < spans[-1][1]:
+            continue
+        if any(b0 <= start < b1 for b0, b1, _, _ in blocks):
             continue
         line = text[text.rfind("\n", 0, start) + 1:start]
         if any(c in line for c in "\"'#|>"):
@@ -173,8 +224,10 @@ def _json_spans(text: str) -> list[tuple[int, int, list[Any]]]:
             value = json.loads(text[start:end])
         except ValueError:
             continue
-        spans.append((start, end, value))
-    return spans
+        if any(start < b1 and b0 < end for b0, b1, _, _ in blocks):
+            continue
+        spans.append((start, end, value, ""))
+    return sorted(spans + blocks, key=lambda span: span[0])
 
 
 def _json_constructor(loader: Any, suffix: str, node: Any) -> Any:
@@ -211,10 +264,10 @@ def load_yaml(text: str) -> Any:
     if spans:
         token = secrets.token_hex(8)
         parts, values, at = [], [], 0
-        for k, (start, end, value) in enumerate(spans):
+        for k, (start, end, value, lead) in enumerate(spans):
             # Same number of lines, so that later marks (error messages) keep their line.
-            parts += [text[at:start], f"{_TAG_PREFIX}{token} {k}", "\n" * text.count("\n", start,
-                                                                                   end)]
+            parts += [text[at:start], f"{lead}{_TAG_PREFIX}{token} {k}",
+                      "\n" * text.count("\n", start, end)]
             values.append(value)
             at = end
         parts.append(text[at:])
