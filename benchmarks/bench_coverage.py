@@ -5,10 +5,10 @@ Run:  .venv/bin/python benchmarks/bench_coverage.py [--points 100000] [--robots 
 Each robot travels a random smooth loop over a 100 m × 100 m field (a star-shaped curve
 ``r(θ) = r_0 (1 + Σ small harmonics)`` sampled at 2,000 vertices), footprint radius 2 m, points
 uniform. ``disk_coverage`` is timed for all robots together (best of 3, after a warm-up),
-including one build of the points' KD-tree per run (robots share it, as in a scenario).
+including one build of the points' grid per run (robots share it, as in a scenario).
 
 ``disk_coverage`` runs its compiled kernel (numba, the ``fast`` extra) at this size; the
-numpy path (KD-tree candidates, flat pair arrays) is timed beside it, and the two must give
+numpy path (grid candidates, flat pair arrays) is timed beside it, and the two must give
 the same arcs bit for bit.
 
 Baseline, in the same run: the naive exact method that solves the segment–disk quadratic for
@@ -28,7 +28,7 @@ import time
 import numpy as np
 from _machine import machine
 
-from persimon.geometry import ClosedPath, CoverageArcs, _coverage, disk_coverage
+from persimon.geometry import ClosedPath, CoverageArcs, _candidates, _coverage, disk_coverage
 
 
 def random_loop(rng: np.random.Generator, m: int) -> ClosedPath:
@@ -92,9 +92,9 @@ def main() -> None:
     results: list[CoverageArcs] = []
 
     def run_all() -> None:
-        # As in Scenario.coverage(): the point tree is built once (first robot) and shared
+        # As in Scenario.coverage(): the point grid is built once (first robot) and shared
         # through disk_coverage's content-keyed cache; clear it so every run pays for it.
-        _coverage._TREE_CACHE.clear()
+        _candidates._GRID_CACHE.clear()
         results.clear()
         results.extend(disk_coverage(p, rho, q) for p in paths)
 
@@ -130,7 +130,7 @@ def main() -> None:
     print(f"  arcs: {n_arcs} (point-robot pairs covered: {covered})")
     which = "compiled kernel" if compiled else "numpy path (numba not installed)"
     print(f"  disk_coverage, all robots (best of 3): {t_fast:.3f} s ({which})")
-    print(f"  numpy path (KD-tree, pair arrays), same arcs bit for bit: {t_numpy:.3f} s "
+    print(f"  numpy path (grid candidates, pair arrays), same arcs bit for bit: {t_numpy:.3f} s "
           f"-> {t_numpy / t_fast:.1f}x; load average {os.getloadavg()[0]:.1f}")
     print(
         f"  naive all-pairs quadratic: {t_naive_sub:.3f} s on {sub.shape[0]} points, "

@@ -15,10 +15,13 @@ ROOT = Path(__file__).resolve().parents[2]
 MINIMAL = ROOT / "examples" / "minimal.yaml"
 
 #: Modules that `persimon solve` on polylines with rectangular cells never calls into: the
-#: spline interpolants and scipy.optimize under them (~0.1 s to import), plotting, the
-#: compiled kernels (numba is only for >= 20,000 points), shapely (GeoJSON/polygon sources).
+#: spline interpolants and scipy.optimize under them (~0.1 s to import), scipy.spatial (the
+#: coverage grid replaced its KD-tree; ~0.1 s with scipy.linalg and scipy.special), plotting,
+#: the compiled kernels (numba is only for >= 20,000 points), shapely (GeoJSON/polygon
+#: sources).
 NOT_FOR_A_RECTANGULAR_SOLVE = (
-    "scipy.interpolate", "scipy.optimize", "matplotlib", "numba", "shapely",
+    "scipy.interpolate", "scipy.optimize", "scipy.spatial", "scipy.linalg", "scipy.special",
+    "matplotlib", "numba", "shapely",
 )
 
 

@@ -5,9 +5,10 @@ Algorithm of :func:`disk_coverage` (all steps vectorised over flat arrays):
 1. *Chunks.* Each segment is cut into ``ceil(ℓ / 2ρ)`` equal chunks, so a chunk's bounding
    ball (centre at its midpoint, radius ``ρ + chunk length / 2 ≤ 2ρ``) is tight even for long
    user segments.
-2. *Candidates.* A :class:`scipy.spatial.cKDTree` on the points answers one ball query per
-   chunk; every point within ``ρ`` of a chunk lies in its ball, so work grows with the number
-   of (point, chunk) pairs that are near, not with points × segments.
+2. *Candidates.* A uniform grid of the points (:mod:`persimon.geometry._candidates`, sorts
+   and binary searches) answers one ball query per chunk; every point within ``ρ`` of a
+   chunk lies in its ball, so work grows with the number of (point, chunk) pairs that are
+   near, not with points × segments.
 3. *Quadratic.* For a pair, ``|P_0 + u d - q|² = ρ²`` has roots ``u = u_⊥ ± sqrt(ρ² - h²) / ℓ``
    with ``u_⊥`` the foot of the perpendicular and ``h`` the signed distance to the line
    (a cross product, which avoids the cancellation of the textbook discriminant). The piece is
@@ -37,12 +38,11 @@ From :data:`COMPILED_MIN_POINTS` points on, with numba installed (the ``fast`` e
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -50,6 +50,7 @@ from scipy import sparse
 
 from persimon._arrays import frozen
 from persimon.errors import InputError
+from persimon.geometry._candidates import ball_candidates
 from persimon.geometry._path import MAX_COORDINATE
 
 if TYPE_CHECKING:
@@ -251,30 +252,6 @@ class CoverageArcs:
         return [pairs[ip[i] : ip[i + 1]] for i in range(self.n_points)]
 
 
-_TREE_CACHE: list[tuple[bytes, Any]] = []
-
-
-def _point_tree(q: FloatArray) -> Any:
-    """KD-tree of the points, cached by content (one entry).
-
-    Every robot of a scenario covers the same points; hashing the coordinates (about 1 ms per
-    100,000 points) is much cheaper than rebuilding the tree for each robot, and a content key
-    cannot go stale the way an identity key could.
-    """
-    qc = np.ascontiguousarray(q)
-    key = hashlib.blake2b(qc.view(np.uint8).data, digest_size=16).digest()
-    key += repr(qc.shape).encode()
-    for k, tree in _TREE_CACHE:
-        if k == key:
-            return tree
-    # scipy.spatial costs ~0.15 s to import (scipy.linalg, scipy.special under it).
-    from scipy.spatial import cKDTree
-
-    tree = cKDTree(qc)
-    _TREE_CACHE[:] = [(key, tree)]
-    return tree
-
-
 def _stable_order(keys: IntArray, n: int) -> IntArray:
     """Stable argsort of integer keys in ``[0, n)``: LSD radix sort in 16-bit digits.
 
@@ -398,13 +375,9 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
         indptr, starts, ends = grid_coverage(q, P0, d, true_len, cum0, scale, s0, s1, centre,
                                              ball, rho, snap, L)
         return CoverageArcs(L, N, indptr, starts, ends)
-    tree = _point_tree(q)
-    hits = tree.query_ball_point(centre, ball, return_sorted=False)
-    nhit = np.fromiter((len(h) for h in hits), dtype=np.intp, count=len(hits))
-    if nhit.sum() == 0:
+    pt, ch = ball_candidates(q, centre, ball)
+    if pt.size == 0:
         return CoverageArcs(L, N, np.zeros(N + 1, dtype=np.intp), empty, empty)
-    pt = np.concatenate([h for h in hits if h]).astype(np.intp, copy=False)
-    ch = np.repeat(np.arange(seg.size, dtype=np.intp), nhit)
 
     # 3. Quadratic per candidate pair, in arc length along the segment.
     dk, lk = d[ch], true_len[ch]
