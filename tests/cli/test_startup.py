@@ -11,6 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 MINIMAL = ROOT / "examples" / "minimal.yaml"
 
@@ -69,3 +71,46 @@ def test_a_spline_path_and_a_bspline_basis_import_scipy_interpolate_when_they_ne
                             ("scipy.interpolate",))
     assert loaded == {"scipy.interpolate": True}
     assert json.loads(out.read_text())["status"] == "optimal"
+
+
+# ------------------------------------------------------------- one command's parameters
+
+
+ARGVS = [
+    ["solve", "--help"],
+    ["solve"],
+    ["solve", str(MINIMAL)],
+    ["solve", str(MINIMAL), "-o", "x.txt"],
+    ["solve", str(MINIMAL), "-o", "x.json", "--bogus"],
+    ["solve", str(MINIMAL), "-o", "x.json", "--count", "abc"],
+    ["simulate"],
+    ["run", "--help"],
+    ["plan-paths", "--help"],
+    ["coverage", str(MINIMAL), "-o", "{tmp}/c.json"],
+]
+
+
+def test_app_for_builds_only_the_named_command() -> None:
+    import typer.main
+
+    from persimon.cli import app, app_for
+
+    group = typer.main.get_command(app_for(["solve", "x.yaml"]))
+    assert list(group.commands) == ["solve"]  # type: ignore[attr-defined]
+    for argv in ([], ["--help"], ["solv"], ["--version", "solve"]):
+        assert app_for(argv) is app  # help, suggestions and errors of the full application
+
+
+@pytest.mark.parametrize("argv", ARGVS, ids=" ".join)
+def test_one_command_group_answers_like_the_full_application(
+    argv: list[str], tmp_path: Path
+) -> None:
+    from typer.testing import CliRunner
+
+    from persimon.cli import app, app_for
+
+    args = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    one = CliRunner().invoke(app_for(args), args, prog_name="persimon")
+    full = CliRunner().invoke(app, args, prog_name="persimon")
+    assert app_for(args) is not app
+    assert (one.exit_code, one.stdout, one.stderr) == (full.exit_code, full.stdout, full.stderr)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-from persimon.cli._app import app
+from persimon.cli._app import app, app_for
 
 __all__ = ["app", "main"]
 
@@ -38,8 +38,9 @@ def main() -> None:
     # pyproject.toml); its exceptions are what the parser raises.
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
 
+    run = app_for(sys.argv[1:])
     try:
-        code = app(standalone_mode=False)
+        code = run(standalone_mode=False)
     except NoArgsIsHelpError:
         app()  # no arguments at all: the usual help screen
         return

@@ -11,20 +11,43 @@ import typer
 
 from persimon.errors import PersimonError, exit_code_for
 
-__all__ = ["app", "check_suffix", "command", "flow_help"]
+__all__ = ["app", "app_for", "check_suffix", "command", "flow_help"]
 
-app = typer.Typer(
-    name="persimon",
-    help=(
+_SETTINGS: dict[str, Any] = {
+    "name": "persimon",
+    "help": (
         "Optimal speed controllers for persistent robotic tasks: robots on fixed closed paths "
         "that sweep or monitor a changing environment forever.\n\n"
         "Exit status: 0 success, 2 invalid input, 3 no controller can do it, 4 solver failure, "
         "5 deadlock detected, 6 runtime failure."
     ),
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-)
+    "no_args_is_help": True,
+    "add_completion": False,
+    "pretty_exceptions_enable": False,
+}
+
+app = typer.Typer(**_SETTINGS)
+
+
+def _no_options() -> None:
+    """The group of :func:`app_for`'s one command takes no options of its own."""
+
+
+def app_for(argv: list[str]) -> typer.Typer:
+    """The app that runs ``argv``: a group holding only the named command, else :data:`app`.
+
+    typer turns every registered command's signature into click parameters before it looks
+    at the arguments (about 30 ms for the 16 commands); a group of the one command named
+    first on the command line parses, helps and fails the same way (its command path is
+    still ``persimon NAME``), so only that command pays. Anything else (no arguments, an
+    option first, an unknown name) gets the full application, its help and its suggestions.
+    """
+    chosen = [c for c in app.registered_commands if argv and c.name == argv[0]]
+    if len(chosen) != 1:
+        return app
+    one = typer.Typer(**_SETTINGS, callback=_no_options)
+    one.registered_commands = chosen
+    return one
 
 F = TypeVar("F", bound=Callable[..., Any])
 

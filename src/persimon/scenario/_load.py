@@ -145,8 +145,20 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     return scenario_from_dict(data, base_dir=p.parent, source=str(p))
 
 
+#: Exact types that :func:`_plain` passes through unchanged (subclasses take the slow path).
+_SCALARS = frozenset({int, float, str, bool, type(None)})
+
+
 def _plain(obj: Any) -> Any:
     # Accept numpy arrays and scalars from library callers; pydantic's list types do not.
+    # Lists of plain scalars (a point list has 10,000 of them) are copied at C speed:
+    # set(map(type, ...)) looks at each element once without a Python call per element.
+    if type(obj) is list:
+        kinds = set(map(type, obj))
+        if kinds <= _SCALARS:
+            return list(obj)
+        if kinds == {list}:
+            return [list(v) if set(map(type, v)) <= _SCALARS else _plain(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):
