@@ -159,8 +159,22 @@ def read_input_text(path: str | os.PathLike[str], what: str, encoding: str = "ut
         raise InputError(msg) from None
 
 
+#: Exact types that JSON writes as themselves (``to_jsonable`` passes them through).
+_PLAIN = frozenset({int, str, bool, type(None)})
+
+
 def to_jsonable(obj: Any) -> Any:
     """Convert numpy scalars/arrays and tuples to plain JSON types; NaN/inf become ``None``."""
+    # Fast paths, the same result: a finite float or an integer/boolean array is its
+    # tolist(), a list of plain items (or of finite floats) a copy of itself.
+    if type(obj) is np.ndarray:
+        kind = obj.dtype.kind
+        if kind in "iub" or (kind == "f" and bool(np.isfinite(obj).all())):
+            return obj.tolist()
+    elif type(obj) is list:
+        kinds = set(map(type, obj))
+        if kinds <= _PLAIN or (kinds == {float} and all(map(math.isfinite, obj))):
+            return list(obj)
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
