@@ -12,12 +12,24 @@ from outside (wall clock, best of ``--repeat``, interleaved), reading the same Y
 
 The instance is ``bench_solve.make_instance`` (robots on overlapping circles, hot spots).
 
-    .venv/bin/python benchmarks/bench_cli_e2e.py --json benchmarks/results/cli_e2e.json
+Beside them, in the same interleaved loop, the floor no ``persimon solve`` can go below: a
+fresh process that only imports what the solve needs (``numpy, scipy.sparse, highspy, yaml``),
+the same plus the CLI's framework (``pydantic, typer, rich``), and HiGHS's own time in the
+solve (``stats.lp_seconds`` of the written solution). The second row of the table is
+``baseline / floor``, the best ratio those dependencies allow (docs/performance.md).
+
+Before timing, persimon's package and this folder are byte-compiled (``compileall``), as
+``pip install`` does for an installed package: with ``PYTHONDONTWRITEBYTECODE`` set (as on the
+project machine) an editable install would otherwise recompile ~90 modules at every start
+(~0.1 s), on both sides (the baseline imports persimon through ``bench_solve``).
+
+    .venv/bin/python benchmarks/bench_cli_e2e.py --json benchmarks/results/cli_e2e.json --repeat 3
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import subprocess
 import sys
@@ -74,6 +86,19 @@ def write_scenario(path: Path, n_points: int, n_robots: int, count: int) -> None
     path.write_text(yaml.safe_dump(doc, default_flow_style=None, sort_keys=False))
 
 
+#: What a solve cannot do without (the import floor), and the CLI's framework on top.
+FLOOR = "import numpy, scipy.sparse, highspy, yaml"
+FRAMEWORK = FLOOR + ", pydantic, typer, rich.console, rich.table"
+
+
+def byte_compile() -> None:
+    """Write the bytecode caches of persimon and of this folder (what pip does on install)."""
+    spec = importlib.util.find_spec("persimon")
+    dirs = [*(spec.submodule_search_locations or [])] if spec else []
+    subprocess.run([sys.executable, "-m", "compileall", "-q", *dirs,
+                    str(Path(__file__).resolve().parent)], check=False, capture_output=True)
+
+
 def timed(cmd: list[str]) -> float:
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True, text=True)
@@ -100,13 +125,19 @@ def main() -> None:
                                           samples=args.samples, out=str(d / "base.json")))
         ours = [sys.executable, "-m", "persimon", "solve", str(scen), "-o", str(d / "s.json"),
                 "--no-progress"]
-        base_t, ours_t = [], []
+        byte_compile()
+        base_t, ours_t, lp_t, floor_t, frame_t, bare_t = [], [], [], [], [], []
         for _ in range(args.repeat):
             base_t.append(timed([sys.executable, str(script)]))
             ours_t.append(timed(ours))
+            lp_t.append(json.loads((d / "s.json").read_text())["stats"]["lp_seconds"])
+            floor_t.append(timed([sys.executable, "-c", FLOOR]))
+            frame_t.append(timed([sys.executable, "-c", FRAMEWORK]))
+            bare_t.append(timed([sys.executable, "-c", "pass"]))
         sol = json.loads((d / "s.json").read_text())
         base_lp = json.loads((d / "base.json").read_text())["margin_lp"]
     b, o = min(base_t), min(ours_t)
+    floor, frame, lp, bare = min(floor_t), min(frame_t), min(lp_t), min(bare_t)
     what = (f"end to end from YAML ({mb:.1f} MB), {args.points:,} points × {args.robots} robots "
             f"× {args.cells} cells, fresh processes (`bench_cli_e2e.py`); target ≥ 20×")
     row = {
@@ -117,11 +148,26 @@ def main() -> None:
                      f"verification, file written), margin {sol['stability_margin']:.4g}"),
         "ratio": f"{b / o:.1f}×",
     }
-    print(f"{what}\n  baseline {base_t} s\n  persimon {ours_t} s\n  ratio {b / o:.1f}x")
+    bound = {
+        "benchmark": ("same run, the floor: a fresh process importing only what the solve needs "
+                      "(numpy, scipy.sparse, highspy, PyYAML), and HiGHS's own time in the solve "
+                      "(`stats.lp_seconds`)"),
+        "baseline": f"{b:.2f} s (as above)",
+        "persimon": (f"import floor **{floor:.2f} s** (interpreter alone {bare:.3f} s; "
+                     f"+ pydantic, typer, rich: {frame:.2f} s); + HiGHS {lp:.2f} s = "
+                     f"**{floor + lp:.2f} s**"),
+        "ratio": f"≤ {b / (floor + lp):.1f}× (≤ {b / floor:.0f}× if the LP took no time)",
+    }
+    print(f"{what}\n  baseline {base_t} s\n  persimon {ours_t} s\n  ratio {b / o:.1f}x\n"
+          f"  floor ({FLOOR}) {floor_t} s\n  + framework {frame_t} s\n  python -c pass "
+          f"{bare_t} s\n  HiGHS in the solve {lp_t} s\n  best ratio the floor allows: "
+          f"{b / (floor + lp):.1f}x with the LP, {b / floor:.1f}x without")
     if args.json:
         Path(args.json).write_text(json.dumps(
             {"benchmark": "cli_e2e", "machine": machine(), "date": machine()["date"],
-             "rows": [row]}, indent=1) + "\n")
+             "rows": [row, bound],
+             "seconds": {"baseline": base_t, "persimon": ours_t, "floor": floor_t,
+                         "framework": frame_t, "python": bare_t, "lp": lp_t}}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
