@@ -51,7 +51,9 @@ class _PointGrid:
         key = np.searchsorted(self.cols, col) * self.n_rows + np.searchsorted(self.rows, row)
         self.order = np.argsort(key, kind="stable").astype(np.intp)
         self.keys = key[self.order]
-        self.q = q
+        # Coordinates in grid order: a run is a contiguous range of these.
+        self.xs = np.ascontiguousarray(q[self.order, 0])
+        self.ys = np.ascontiguousarray(q[self.order, 1])
 
     def runs(self, centre: FloatArray, radius: FloatArray) -> tuple[IntArray, IntArray, IntArray]:
         """Per ball and column met: ``(ball, first, stop)`` into :attr:`order`, in ball order.
@@ -143,14 +145,12 @@ def ball_candidates(q: FloatArray, centre: FloatArray, radius: FloatArray) -> tu
         upto = max(upto, at + 1)
         b, f, n = ball[at:upto], first[at:upto], length[at:upto]
         total = int(n.sum())
-        offsets = np.repeat(f - (np.cumsum(n) - n), n)
-        idx = grid.order[offsets + np.arange(total, dtype=np.intp)]
-        bb = np.repeat(b, n)
-        d = q[idx] - centre[bb]
-        r = r_keep[bb]
-        near = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= r * r
-        pts.append(idx[near])
-        balls.append(bb[near])
+        pos = np.repeat(f - (np.cumsum(n) - n), n) + np.arange(total, dtype=np.intp)
+        dx = grid.xs[pos] - np.repeat(centre[b, 0], n)
+        dy = grid.ys[pos] - np.repeat(centre[b, 1], n)
+        near = dx * dx + dy * dy <= np.repeat(r_keep[b] * r_keep[b], n)
+        pts.append(grid.order[pos[near]])
+        balls.append(np.repeat(b, n)[near])
         at = upto
     if not pts:
         empty = np.zeros(0, dtype=np.intp)
