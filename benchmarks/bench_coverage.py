@@ -143,7 +143,8 @@ def main() -> None:
         doc = {"benchmark": "coverage", "machine": m, "date": m["date"],
                "points": args.points, "robots": args.robots, "vertices": args.vertices,
                "radius": rho, "arcs": n_arcs, "fast_s": t_fast, "compiled": compiled,
-               "numpy_s": t_numpy, "naive_s": t_naive, "naive_subsample": sub.shape[0],
+               "numpy_s": t_numpy, "candidates": "grid", "naive_s": t_naive,
+               "naive_subsample": sub.shape[0],
                "max_error_m": err}
         with open(args.json, "w") as f:
             json.dump(doc, f, indent=1)

@@ -92,10 +92,12 @@ def _coverage(doc: dict[str, Any]) -> list[Row]:
     what = (f"coverage, {doc['points']:,} points × {doc['robots']} robots × "
             f"{doc['vertices']:,}-vertex paths (`bench_coverage.py`)")
     kind = "compiled kernel" if doc["compiled"] else "numpy path"
+    # Files from before issue 14's grid were measured with the KD-tree candidates.
+    numpy_kind = {"grid": "grid", "KD-tree": "KD-tree"}[doc.get("candidates", "KD-tree")]
     return [
         (what, f"naive all-pairs quadratic: {_s(doc['naive_s'])} (scaled from "
                f"{doc['naive_subsample']:,} points)",
-         f"**{_s(doc['fast_s'])}** ({kind}); numpy KD-tree path {_s(doc['numpy_s'])}, same "
+         f"**{_s(doc['fast_s'])}** ({kind}); numpy {numpy_kind} path {_s(doc['numpy_s'])}, same "
          f"arcs bit for bit", f"{doc['naive_s'] / doc['fast_s']:.0f}×"),
     ]
 
