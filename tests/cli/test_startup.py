@@ -93,7 +93,8 @@ ARGVS = [
 def test_app_for_builds_only_the_named_command() -> None:
     import typer.main
 
-    from persimon.cli import app, app_for
+    from persimon.cli import app
+    from persimon.cli._app import app_for
 
     group = typer.main.get_command(app_for(["solve", "x.yaml"]))
     assert list(group.commands) == ["solve"]  # type: ignore[attr-defined]
@@ -107,7 +108,8 @@ def test_one_command_group_answers_like_the_full_application(
 ) -> None:
     from typer.testing import CliRunner
 
-    from persimon.cli import app, app_for
+    from persimon.cli import app
+    from persimon.cli._app import app_for
 
     args = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     one = CliRunner().invoke(app_for(args), args, prog_name="persimon")

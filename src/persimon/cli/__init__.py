@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-from persimon.cli._app import app, app_for
+from persimon.cli._app import app
 
 __all__ = ["app", "main"]
 
@@ -37,6 +37,8 @@ def main() -> None:
     # typer ships its own copy of click (typer._click, typer >= 0.29 as pinned in
     # pyproject.toml); its exceptions are what the parser raises.
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
+
+    from persimon.cli._app import app_for
 
     run = app_for(sys.argv[1:])
     try:
