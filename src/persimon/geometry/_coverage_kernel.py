@@ -1,14 +1,14 @@
 """Compiled coverage arcs (numba): the arithmetic of :func:`disk_coverage`, point by point.
 
 The numpy path of :mod:`persimon.geometry._coverage` finds candidate (point, chunk) pairs with
-a KD-tree ball query per chunk, evaluates every pair's quadratic on flat arrays, sorts the
-pieces by point and merges them. With numba (the ``fast`` extra) the same steps run point by
-point instead, with no pair arrays at all:
+a ball query per chunk on a grid of the points, evaluates every pair's quadratic on flat
+arrays, sorts the pieces by point and merges them. With numba (the ``fast`` extra) the same
+steps run point by point instead, with no pair arrays at all:
 
 1. *Grid.* A uniform grid over the chunks' balls; each cell lists, in chunk (= ``s``) order,
    the chunks whose ball's bounding box meets the cell. A point's candidates are its cell's
    list: a superset of the chunks whose ball holds it (extra candidates are rejected by the
-   quadratic exactly as the KD-tree's slack ones are).
+   quadratic exactly as the numpy path's slack ones are).
 2. *Quadratic.* Per candidate, the same floating-point operations in the same order as the
    numpy path (no fused multiply-add: numba does not contract without ``fastmath``), with
    the chunk constants computed by numpy, so every piece is the same bit for bit.
