@@ -6,6 +6,7 @@ import json
 import math
 import os
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -142,7 +143,8 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(msg)
     text = _read_bounded_text(p, "scenario file")
     data = parse_scenario_text(text, fmt, str(p))
-    return scenario_from_dict(data, base_dir=p.parent, source=str(p))
+    # A parsed file holds only the parsers' plain types: no numpy to convert, nothing to copy.
+    return _scenario(data, p.parent, str(p), prepare=lambda d: d)
 
 
 #: Exact types that :func:`_plain` passes through unchanged (subclasses take the slow path).
@@ -194,6 +196,13 @@ def scenario_from_dict(
     >>> sc.robots[0].path.length, sc.robots[0].consumption.tolist()
     (10.0, [2.0, 2.0])
     """
+    return _scenario(data, base_dir, source, prepare=_plain)
+
+
+def _scenario(
+    data: Any, base_dir: str | os.PathLike[str] | None, source: str | None, *,
+    prepare: Callable[[Any], Any],
+) -> Scenario:
     prefix = f"{source}: " if source else ""
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     if not isinstance(data, dict):
@@ -201,7 +210,7 @@ def scenario_from_dict(
         msg = f"{prefix}scenario: must be a mapping with keys points, robots (got {what})"
         raise ScenarioError(msg)
     try:
-        schema = ScenarioSchema.model_validate(_plain(data))
+        schema = ScenarioSchema.model_validate(prepare(data))
     except ValidationError as e:
         raise ScenarioError(prefix + validation_message(e, ScenarioSchema)) from None
     try:
