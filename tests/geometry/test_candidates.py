@@ -171,3 +171,19 @@ def test_far_away_long_segments_and_a_tiny_footprint(monkeypatch: pytest.MonkeyP
     a, b = _both(path, 0.05, q, monkeypatch)
     _same(a, b)
     assert a.n_arcs > 100
+
+
+def test_a_millimetre_footprint_a_billion_metres_out(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Cell indices of coordinates near 1e9 m are rounded to ~1e-7 m, a tenth of the footprint;
+    # one point at the opposite corner makes the grid span the whole coordinate range.
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        base = rng.uniform(-1e9 + 10, 1e9 - 10, 2)
+        path = ClosedPath.polyline(base + rng.uniform(0.01, 2) * np.array(
+            [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]))
+        rho = 1e-3
+        q = path.point_at(rng.uniform(0, path.length, 2000))
+        q = np.vstack([q + rng.uniform(-2 * rho, 2 * rho, q.shape), [[-1e9 + 1, -1e9 + 1]]])
+        a, b = _both(path, rho, q, monkeypatch)
+        _same(a, b)
+        assert a.n_arcs > 500

@@ -14,10 +14,11 @@ costs more than the whole coverage of 10,000 points):
   3 runs, concatenated in ball order, then filtered by distance.
 
 The distance filter keeps a point when ``|q - c|² ≤ (r (1 + 1e-9))²`` and the cells searched
-cover a slightly larger square still, so no point the filter keeps is lost to the rounding of
-its cell. The balls of :func:`~persimon.geometry.disk_coverage` already carry a ``1e-9``
-relative slack over the footprint, so a point kept or dropped by rounding at a ball's edge
-lies farther from the chunk than the footprint and has no piece either way.
+cover a slightly larger square still (by a relative ``1e-9`` and 16 ulp of the largest
+coordinate), so no point the filter keeps is lost to the rounding of its cell. The balls of
+:func:`~persimon.geometry.disk_coverage` already carry a ``1e-9`` relative slack over the
+footprint, so a point kept or dropped by rounding at a ball's edge lies farther from the chunk
+than the footprint and has no piece either way.
 """
 
 from __future__ import annotations
@@ -127,7 +128,11 @@ def ball_candidates(q: FloatArray, centre: FloatArray, radius: FloatArray) -> tu
     [(0, 0), (0, 1), (1, 2)]
     """
     r_keep = radius * (1.0 + 1e-9)
-    r_box = r_keep * (1.0 + 1e-9)
+    # The squares searched are larger than the kept disks by more than the rounding of a
+    # cell index (a few ulp of the largest coordinate), so no kept point is in a cell the
+    # search misses, even for a millimetre footprint a billion metres from the origin.
+    extent = float(np.max(np.abs(q))) + float(np.max(np.abs(centre)))
+    r_box = r_keep * (1.0 + 1e-9) + 16 * np.finfo(np.float64).eps * extent
     # A power of two above the largest box radius (by more than rounding, so that a box spans
     # at most 3 cells a side): the same side, and the cached grid, for every robot with the
     # same footprint and similar chunks.
