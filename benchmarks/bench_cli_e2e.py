@@ -15,8 +15,10 @@ The instance is ``bench_solve.make_instance`` (robots on overlapping circles, ho
 Beside them, in the same interleaved loop, the floor no ``persimon solve`` can go below: a
 fresh process that only imports what the solve needs (``numpy, scipy.sparse, highspy, yaml``),
 the same plus the CLI's framework (``pydantic, typer, rich``), and HiGHS's own time in the
-solve (``stats.lp_seconds`` of the written solution). The second row of the table is
-``baseline / floor``, the best ratio those dependencies allow (docs/performance.md).
+solve (``stats.lp_seconds`` of the written solution). The floor is also timed with the exit
+``persimon``'s ``main()`` has (``gc.freeze()`` first: the interpreter's exit then skips its
+final collection, some 40 ms here); the bound of the second row, ``baseline / (that floor +
+HiGHS)``, is the best ratio those dependencies allow (docs/performance.md).
 
 Before timing, persimon's package and this folder are byte-compiled (``compileall``), as
 ``pip install`` does for an installed package: with ``PYTHONDONTWRITEBYTECODE`` set (as on the
@@ -89,6 +91,8 @@ def write_scenario(path: Path, n_points: int, n_robots: int, count: int) -> None
 #: What a solve cannot do without (the import floor), and the CLI's framework on top.
 FLOOR = "import numpy, scipy.sparse, highspy, yaml"
 FRAMEWORK = FLOOR + ", pydantic, typer, rich.console, rich.table"
+#: The floor with the exit persimon's main() has: no final collection (gc.freeze()).
+FLOOR_FROZEN = FLOOR + "; import gc; gc.freeze()"
 
 
 def byte_compile() -> None:
@@ -126,18 +130,20 @@ def main() -> None:
         ours = [sys.executable, "-m", "persimon", "solve", str(scen), "-o", str(d / "s.json"),
                 "--no-progress"]
         byte_compile()
-        base_t, ours_t, lp_t, floor_t, frame_t, bare_t = [], [], [], [], [], []
+        base_t, ours_t, lp_t, floor_t, frame_t, bare_t, frozen_t = [], [], [], [], [], [], []
         for _ in range(args.repeat):
             base_t.append(timed([sys.executable, str(script)]))
             ours_t.append(timed(ours))
             lp_t.append(json.loads((d / "s.json").read_text())["stats"]["lp_seconds"])
             floor_t.append(timed([sys.executable, "-c", FLOOR]))
+            frozen_t.append(timed([sys.executable, "-c", FLOOR_FROZEN]))
             frame_t.append(timed([sys.executable, "-c", FRAMEWORK]))
             bare_t.append(timed([sys.executable, "-c", "pass"]))
         sol = json.loads((d / "s.json").read_text())
         base_lp = json.loads((d / "base.json").read_text())["margin_lp"]
     b, o = min(base_t), min(ours_t)
     floor, frame, lp, bare = min(floor_t), min(frame_t), min(lp_t), min(bare_t)
+    frozen = min(frozen_t)
     what = (f"end to end from YAML ({mb:.1f} MB), {args.points:,} points × {args.robots} robots "
             f"× {args.cells} cells, fresh processes (`bench_cli_e2e.py`); target ≥ 20×")
     row = {
@@ -153,21 +159,23 @@ def main() -> None:
                       "(numpy, scipy.sparse, highspy, PyYAML), and HiGHS's own time in the solve "
                       "(`stats.lp_seconds`)"),
         "baseline": f"{b:.2f} s (as above)",
-        "persimon": (f"import floor **{floor:.2f} s** (interpreter alone {bare:.3f} s; "
-                     f"+ pydantic, typer, rich: {frame:.2f} s); + HiGHS {lp:.2f} s = "
-                     f"**{floor + lp:.2f} s**"),
-        "ratio": f"≤ {b / (floor + lp):.1f}× (≤ {b / floor:.0f}× if the LP took no time)",
+        "persimon": (f"import floor {floor:.2f} s, **{frozen:.2f} s** with persimon's exit "
+                     f"(`gc.freeze()`; interpreter alone {bare:.3f} s; floor + pydantic, typer, "
+                     f"rich: {frame:.2f} s); + HiGHS {lp:.2f} s = **{frozen + lp:.2f} s**"),
+        "ratio": f"≤ {b / (frozen + lp):.1f}× (≤ {b / frozen:.0f}× if the LP took no time)",
     }
     print(f"{what}\n  baseline {base_t} s\n  persimon {ours_t} s\n  ratio {b / o:.1f}x\n"
-          f"  floor ({FLOOR}) {floor_t} s\n  + framework {frame_t} s\n  python -c pass "
-          f"{bare_t} s\n  HiGHS in the solve {lp_t} s\n  best ratio the floor allows: "
-          f"{b / (floor + lp):.1f}x with the LP, {b / floor:.1f}x without")
+          f"  floor ({FLOOR}) {floor_t} s\n  floor, exit after gc.freeze() {frozen_t} s\n"
+          f"  + framework {frame_t} s\n  python -c pass {bare_t} s\n  HiGHS in the solve "
+          f"{lp_t} s\n  best ratio the floor allows: {b / (frozen + lp):.1f}x with the LP, "
+          f"{b / frozen:.1f}x without")
     if args.json:
         Path(args.json).write_text(json.dumps(
             {"benchmark": "cli_e2e", "machine": machine(), "date": machine()["date"],
              "rows": [row, bound],
              "seconds": {"baseline": base_t, "persimon": ours_t, "floor": floor_t,
-                         "framework": frame_t, "python": bare_t, "lp": lp_t}}, indent=1) + "\n")
+                         "floor_frozen": frozen_t, "framework": frame_t, "python": bare_t,
+                         "lp": lp_t}}, indent=1) + "\n")
 
 
 if __name__ == "__main__":

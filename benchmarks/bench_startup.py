@@ -6,7 +6,8 @@ On the scenario of ``bench_cli_e2e.py`` (10,000 points × 4 robots × 100 cells 
 command below runs as a fresh process, interleaved with the others, best of ``--repeat``:
 
 * the floor: ``python -c pass``; a process importing only what a solve needs (numpy,
-  scipy.sparse, highspy, PyYAML); the same plus the CLI's framework (pydantic, typer, rich);
+  scipy.sparse, highspy, PyYAML), also with persimon's exit (``gc.freeze()`` first); the same
+  plus the CLI's framework (pydantic, typer, rich);
 * ``persimon --help``, ``persimon solve missing.yaml`` (refused before any heavy import),
   ``persimon coverage``, ``persimon solve`` and ``persimon solve --then none``.
 
@@ -31,7 +32,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _machine import machine
-from bench_cli_e2e import FLOOR, FRAMEWORK, byte_compile, write_scenario
+from bench_cli_e2e import FLOOR, FLOOR_FROZEN, FRAMEWORK, byte_compile, write_scenario
 
 HEAVY = ("scipy.spatial", "scipy.interpolate", "scipy.optimize", "scipy.linalg", "scipy.special",
          "matplotlib", "numba", "shapely")
@@ -71,6 +72,7 @@ def main() -> None:
         cmds = {
             "python -c pass": [py, "-c", "pass"],
             "import floor (numpy, scipy.sparse, highspy, yaml)": [py, "-c", FLOOR],
+            "import floor, exit after gc.freeze()": [py, "-c", FLOOR_FROZEN],
             "floor + pydantic, typer, rich": [py, "-c", FRAMEWORK],
             "persimon --help": [py, "-m", "persimon", "--help"],
             "persimon solve missing.yaml": [py, "-m", "persimon", "solve", str(d / "no.yaml"),

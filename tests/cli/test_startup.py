@@ -41,6 +41,22 @@ def _modules_after(argv: list[str], watch: tuple[str, ...]) -> dict[str, bool]:
     return loaded
 
 
+def test_the_console_script_prints_and_writes_everything_before_it_exits(tmp_path: Path) -> None:
+    # main() freezes the collector before exiting (the exit skips collecting what the command
+    # allocated): the whole table reaches a pipe and the file is complete, exit status 0.
+    out = tmp_path / "s.json"
+    p = subprocess.run([sys.executable, "-m", "persimon", "solve", str(MINIMAL), "-o", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.rstrip().splitlines()[-1].startswith("binding points: ")
+    assert "│ r2 " in p.stdout
+    assert json.loads(out.read_text())["status"] == "optimal"
+    bad = subprocess.run([sys.executable, "-m", "persimon", "solve", str(MINIMAL), "-o",
+                          str(tmp_path / "s.txt")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2
+    assert bad.stderr.startswith("persimon: error: --output")
+
+
 def test_a_rectangular_solve_imports_no_interpolation_optimiser_or_plotting(
     tmp_path: Path,
 ) -> None:

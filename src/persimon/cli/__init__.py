@@ -30,7 +30,8 @@ def main() -> None:
 
     Usage errors found while parsing (a missing or unknown option, a value of the wrong type)
     are printed like every other error: one line ``persimon: error: ...`` on stderr, exit 2,
-    instead of typer's multi-line box.
+    instead of typer's multi-line box. It ends with ``sys.exit`` after ``gc.freeze()`` (see
+    the end): a caller that catches the ``SystemExit`` keeps a frozen collector.
     """
     import sys
 
@@ -52,4 +53,12 @@ def main() -> None:
         line = " ".join(e.format_message().split())
         print(f"persimon: error: {line}{where}", file=sys.stderr)
         sys.exit(e.exit_code)
+    # The command is done and has closed its outputs. gc.freeze() moves what it allocated out
+    # of the collector's reach, so the interpreter's exit skips the full collection of it all
+    # (75 ms after a 10,000-point solve, docs/performance.md). The cost: finalizers of objects
+    # in reference cycles do not run at exit; no output relies on one (each command closes
+    # its files, transports and processes itself), and stdout/stderr are flushed at exit.
+    import gc
+
+    gc.freeze()
     sys.exit(code if isinstance(code, int) else 0)
