@@ -132,3 +132,22 @@ def test_one_command_group_answers_like_the_full_application(
     full = CliRunner().invoke(app, args, prog_name="persimon")
     assert app_for(args) is not app
     assert (one.exit_code, one.stdout, one.stderr) == (full.exit_code, full.stdout, full.stderr)
+
+
+def test_the_app_called_in_process_leaves_the_garbage_collector_as_it_was(
+    tmp_path: Path,
+) -> None:
+    # Only main() (a `persimon` process that ends with the command) freezes what imports
+    # allocated; a caller of the app in its own process keeps an untouched collector.
+    import gc
+
+    from typer.testing import CliRunner
+
+    from persimon.cli import app
+
+    frozen = gc.get_freeze_count()
+    assert gc.isenabled()
+    r = CliRunner().invoke(app, ["solve", str(MINIMAL), "-o", str(tmp_path / "s.json")])
+    assert r.exit_code == 0, r.output
+    assert gc.isenabled()
+    assert gc.get_freeze_count() == frozen

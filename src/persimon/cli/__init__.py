@@ -39,8 +39,9 @@ def main() -> None:
     # pyproject.toml); its exceptions are what the parser raises.
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
 
-    from persimon.cli._app import app_for
+    from persimon.cli._app import app_for, pause_gc_until_command, resume_gc
 
+    pause_gc_until_command()  # typer builds the command's parameters (and imports pydantic)
     run = app_for(sys.argv[1:])
     try:
         code = run(standalone_mode=False)
@@ -48,6 +49,7 @@ def main() -> None:
         app()  # no arguments at all: the usual help screen
         return
     except ClickException as e:
+        resume_gc()
         ctx = getattr(e, "ctx", None)
         where = f" (see {ctx.command_path} --help)" if ctx is not None else ""
         line = " ".join(e.format_message().split())

@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import gc
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 import typer
 
 from persimon.errors import PersimonError, exit_code_for
 
-__all__ = ["app", "app_for", "check_suffix", "command", "flow_help"]
+__all__ = ["app", "app_for", "check_suffix", "command", "flow_help", "importing",
+           "pause_gc_until_command", "resume_gc"]
 
 _SETTINGS: dict[str, Any] = {
     "name": "persimon",
@@ -50,6 +53,46 @@ def app_for(argv: list[str]) -> typer.Typer:
     return one
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+# Imports allocate some 10^5 long-lived objects (functions, classes, dicts); the cyclic
+# collector's passes over them free nothing and cost ~30 ms over a solve's imports
+# (docs/performance.md). In a `persimon` process (main()), the collector is paused while the
+# CLI builds a command and while a command imports, and what was allocated meanwhile is
+# frozen (gc.freeze(): never traversed again; pausing alone would only postpone the passes)
+# before it runs again, as usual, during the command's work. Elsewhere (the app called
+# in-process, as the tests do) nothing is frozen: the process goes on after the command.
+_in_main = [False]
+_paused = [False]
+
+
+@contextlib.contextmanager
+def importing() -> Iterator[None]:
+    """Import heavy modules inside this block: no collector passes over what they allocate."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if _in_main[0]:
+            gc.freeze()
+        if was:
+            gc.enable()
+
+
+def pause_gc_until_command() -> None:
+    """Pause the collector until a command's body starts; called by :func:`main` only."""
+    _in_main[0] = True
+    if gc.isenabled():
+        gc.disable()
+        _paused[0] = True
+
+
+def resume_gc() -> None:
+    """Undo :func:`pause_gc_until_command` (a no-op when it did not pause)."""
+    if _paused[0]:
+        _paused[0] = False
+        gc.freeze()
+        gc.enable()
 
 
 def check_suffix(path: Any, suffixes: tuple[str, ...], option: str = "--output") -> None:
@@ -101,6 +144,7 @@ def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
 
         @functools.wraps(fn)
         def wrapper(*a: Any, **kw: Any) -> Any:
+            resume_gc()  # the command's work runs with the collector on
             try:
                 return fn(*a, **kw)
             except PersimonError as e:

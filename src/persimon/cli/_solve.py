@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 from persimon._io import check_allocation, check_writable
-from persimon.cli._app import check_suffix, command
+from persimon.cli._app import check_suffix, command, importing
 from persimon.cli._checks import check_inputs, check_number, check_outputs, scenario_fields
 from persimon.cli._progress import Stages
 from persimon.errors import InputError
@@ -163,7 +163,9 @@ def solve_command(
         raise InputError(msg)
     check_outputs({"--output": output}, {"scenario file": scenario})
 
-    from persimon.scenario import check_coverable, load_scenario
+    with importing():
+        import persimon.geometry  # noqa: F401  (what load_scenario builds paths with)
+        from persimon.scenario import check_coverable, load_scenario
 
     # Loading, coverage and the LP take a minute at millions of points: say where it goes.
     stage = Stages(progress)
@@ -197,17 +199,18 @@ def solve_command(
             check_outputs({"--output": output, "--csv": [where / n for n in names]},
                           {"scenario file": scenario})
 
-    from rich.console import Console
-    from rich.table import Table
+    with importing():
+        from rich.console import Console
+        from rich.table import Table
 
-    from persimon.controllers import (
-        Status,
-        solve,
-        write_solution,
-        write_speed_csv,
-        write_trajectory_csv,
-    )
-    from persimon.errors import InfeasibleError, SolverError
+        from persimon.controllers import (
+            Status,
+            solve,
+            write_solution,
+            write_speed_csv,
+            write_trajectory_csv,
+        )
+        from persimon.errors import InfeasibleError, SolverError
 
     if avoid_collisions and schedule == "synchronised":
         msg = (
