@@ -6,7 +6,6 @@ import json
 import math
 import os
 import tomllib
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -143,8 +142,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(msg)
     text = _read_bounded_text(p, "scenario file")
     data = parse_scenario_text(text, fmt, str(p))
-    # A parsed file holds only the parsers' plain types: no numpy to convert, nothing to copy.
-    return _scenario(data, p.parent, str(p), prepare=lambda d: d)
+    return scenario_from_dict(data, base_dir=p.parent, source=str(p))
 
 
 #: Exact types that :func:`_plain` passes through unchanged (subclasses take the slow path).
@@ -196,13 +194,6 @@ def scenario_from_dict(
     >>> sc.robots[0].path.length, sc.robots[0].consumption.tolist()
     (10.0, [2.0, 2.0])
     """
-    return _scenario(data, base_dir, source, prepare=_plain)
-
-
-def _scenario(
-    data: Any, base_dir: str | os.PathLike[str] | None, source: str | None, *,
-    prepare: Callable[[Any], Any],
-) -> Scenario:
     prefix = f"{source}: " if source else ""
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     if not isinstance(data, dict):
@@ -210,7 +201,7 @@ def _scenario(
         msg = f"{prefix}scenario: must be a mapping with keys points, robots (got {what})"
         raise ScenarioError(msg)
     try:
-        schema = ScenarioSchema.model_validate(prepare(data))
+        schema = ScenarioSchema.model_validate(_plain(data))
     except ValidationError as e:
         raise ScenarioError(prefix + validation_message(e, ScenarioSchema)) from None
     try:
