@@ -1,0 +1,153 @@
+"""Start-up cost: a command imports only the modules its work needs (docs/performance.md).
+
+Each check runs the command in a fresh interpreter (``sys.modules`` of the test process is
+shared with every other test) and lists which heavy modules it left behind.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+MINIMAL = ROOT / "examples" / "minimal.yaml"
+
+#: Modules that `persimon solve` on polylines with rectangular cells never calls into: the
+#: spline interpolants and scipy.optimize under them (~0.1 s to import), scipy.spatial (the
+#: coverage grid replaced its KD-tree; ~0.1 s with scipy.linalg and scipy.special), plotting,
+#: the compiled kernels (numba is only for >= 20,000 points), shapely (GeoJSON/polygon
+#: sources).
+NOT_FOR_A_RECTANGULAR_SOLVE = (
+    "scipy.interpolate", "scipy.optimize", "scipy.spatial", "scipy.linalg", "scipy.special",
+    "matplotlib", "numba", "shapely",
+)
+
+
+def _modules_after(argv: list[str], watch: tuple[str, ...]) -> dict[str, bool]:
+    code = (
+        "import json, sys\n"
+        "from persimon.cli import main\n"
+        f"sys.argv = {['persimon', *argv]!r}\n"
+        "try:\n    main()\nexcept SystemExit as e:\n    assert e.code in (0, None), e.code\n"
+        f"print(json.dumps({{m: m in sys.modules for m in {list(watch)!r}}}))"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+    loaded: dict[str, bool] = json.loads(p.stdout.strip().splitlines()[-1])
+    return loaded
+
+
+def test_the_console_script_prints_and_writes_everything_before_it_exits(tmp_path: Path) -> None:
+    # main() freezes the collector before exiting (the exit skips collecting what the command
+    # allocated): the whole table reaches a pipe and the file is complete, exit status 0.
+    out = tmp_path / "s.json"
+    p = subprocess.run([sys.executable, "-m", "persimon", "solve", str(MINIMAL), "-o", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.rstrip().splitlines()[-1].startswith("binding points: ")
+    assert "│ r2 " in p.stdout
+    assert json.loads(out.read_text())["status"] == "optimal"
+    bad = subprocess.run([sys.executable, "-m", "persimon", "solve", str(MINIMAL), "-o",
+                          str(tmp_path / "s.txt")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2
+    assert bad.stderr.startswith("persimon: error: --output")
+
+
+def test_a_rectangular_solve_imports_no_interpolation_optimiser_or_plotting(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "s.json"
+    loaded = _modules_after(["solve", str(MINIMAL), "-o", str(out)],
+                            (*NOT_FOR_A_RECTANGULAR_SOLVE, "highspy", "scipy.sparse"))
+    assert json.loads(out.read_text())["status"] == "optimal"
+    # The modules the solve does use are there: the check sees the real process.
+    assert loaded.pop("highspy")
+    assert loaded.pop("scipy.sparse")
+    assert not any(loaded.values()), sorted(m for m, v in loaded.items() if v)
+
+
+def test_a_spline_path_and_a_bspline_basis_import_scipy_interpolate_when_they_need_it(
+    tmp_path: Path,
+) -> None:
+    # The lazy imports still happen where the work needs them: a spline path (CubicSpline)
+    # and a B-spline basis (BSpline) solve and verify.
+    scen = tmp_path / "sc.yaml"
+    scen.write_text(MINIMAL.read_text().replace(
+        "path: {waypoints: [[-1, -0.5], [5, -0.5], [5, 0.5], [-1, 0.5]]}",
+        "path: {spline: {control_points: [[-1, 0], [0, -0.4], [2, -0.4], [4, -0.4], [5, 0], "
+        "[4, 0.4], [2, 0.4], [0, 0.4]]}}",
+    ))
+    assert "spline:" in scen.read_text()
+    out = tmp_path / "s.json"
+    loaded = _modules_after(["solve", str(scen), "-o", str(out), "--basis", "bspline"],
+                            ("scipy.interpolate",))
+    assert loaded == {"scipy.interpolate": True}
+    assert json.loads(out.read_text())["status"] == "optimal"
+
+
+# ------------------------------------------------------------- one command's parameters
+
+
+ARGVS = [
+    ["solve", "--help"],
+    ["solve"],
+    ["solve", str(MINIMAL)],
+    ["solve", str(MINIMAL), "-o", "x.txt"],
+    ["solve", str(MINIMAL), "-o", "x.json", "--bogus"],
+    ["solve", str(MINIMAL), "-o", "x.json", "--count", "abc"],
+    ["simulate"],
+    ["run", "--help"],
+    ["plan-paths", "--help"],
+    ["coverage", str(MINIMAL), "-o", "{tmp}/c.json"],
+]
+
+
+def test_app_for_builds_only_the_named_command() -> None:
+    import typer.main
+
+    from persimon.cli import app
+    from persimon.cli._app import app_for
+
+    group = typer.main.get_command(app_for(["solve", "x.yaml"]))
+    assert list(group.commands) == ["solve"]  # type: ignore[attr-defined]
+    for argv in ([], ["--help"], ["solv"], ["--version", "solve"]):
+        assert app_for(argv) is app  # help, suggestions and errors of the full application
+
+
+@pytest.mark.parametrize("argv", ARGVS, ids=" ".join)
+def test_one_command_group_answers_like_the_full_application(
+    argv: list[str], tmp_path: Path
+) -> None:
+    from typer.testing import CliRunner
+
+    from persimon.cli import app
+    from persimon.cli._app import app_for
+
+    args = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    one = CliRunner().invoke(app_for(args), args, prog_name="persimon")
+    full = CliRunner().invoke(app, args, prog_name="persimon")
+    assert app_for(args) is not app
+    assert (one.exit_code, one.stdout, one.stderr) == (full.exit_code, full.stdout, full.stderr)
+
+
+def test_the_app_called_in_process_leaves_the_garbage_collector_as_it_was(
+    tmp_path: Path,
+) -> None:
+    # Only main() (a `persimon` process that ends with the command) freezes what imports
+    # allocated; a caller of the app in its own process keeps an untouched collector.
+    import gc
+
+    from typer.testing import CliRunner
+
+    from persimon.cli import app
+
+    frozen = gc.get_freeze_count()
+    assert gc.isenabled()
+    r = CliRunner().invoke(app, ["solve", str(MINIMAL), "-o", str(tmp_path / "s.json")])
+    assert r.exit_code == 0, r.output
+    assert gc.isenabled()
+    assert gc.get_freeze_count() == frozen
