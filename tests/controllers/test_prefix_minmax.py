@@ -42,7 +42,8 @@ def test_prefix_minmax_equals_the_dense_window_lp(
     kw = {"min_margin": 0.01 if seed % 4 == 3 else 0.0,
           "row_generation": bool(seed % 3 == 1)}
     want = _dense(pb, monkeypatch, **kw)
-    got = solve(pb, objective="minmax", **kw)
+    # then="none": the prefix path (with --then, up to MAX_STAGE_CELLS cells, the dense one).
+    got = solve(pb, objective="minmax", then="none", **kw)
     assert got.stats["formulation"] == "prefix"
     assert want.status is got.status
     if want.status is Status.OPTIMAL:
@@ -62,7 +63,7 @@ def test_prefix_minmax_by_hand() -> None:
     a = arcs(10.0, [[(2.0, 5.0)]])
     r = RobotProblem("a", a, np.array([2.0]), np.array([0.0, 10.0]), np.array([0.5]),
                      np.array([2.0]), basis="aligned")
-    sol = solve(ControlProblem(np.array([0.5]), (r,)), objective="minmax")
+    sol = solve(ControlProblem(np.array([0.5]), (r,)), objective="minmax", then="none")
     assert sol.status is Status.OPTIMAL
     assert sol.stats["formulation"] == "prefix"
     assert sol.lp_objective == pytest.approx(1.75, rel=1e-12)
@@ -79,3 +80,40 @@ def test_infeasible_min_margin_names_the_points_as_the_dense_lp_does() -> None:
     assert sol.status is Status.INFEASIBLE
     assert "--min-margin" in sol.message
     assert "0.763158" in sol.message
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_aligned_minmax_gets_the_stages_and_one_profile(seed: int) -> None:
+    # The prefix-time minmax LP has the first stage only; with --then (default smooth) on up
+    # to MAX_STAGE_CELLS cells the dense window rows run instead and carry the margin at the
+    # optimal peak, smooth and the tie-break: one profile whatever HiGHS's presolve (before:
+    # the first stage's vertex, no stages recorded). The peak gives away at most the gap.
+    from persimon.controllers._highs import highs_options
+
+    pb = random_instance(seed, 40, 1, max_arcs=3, p_scale=0.3)
+    pb = dataclasses.replace(
+        pb, robots=tuple(dataclasses.replace(r, basis="aligned") for r in pb.robots))
+    sol = solve(pb, objective="minmax")
+    assert sol.status is Status.OPTIMAL
+    assert [s["stage"] for s in sol.stats["stages"]] == ["minmax", "margin", "smooth",
+                                                        "tie-break"]
+    with highs_options(presolve="off"):
+        other = solve(pb, objective="minmax")
+    np.testing.assert_allclose(other.robots[0].profile.speed, sol.robots[0].profile.speed,
+                               rtol=0, atol=1e-9)
+    first = solve(pb, objective="minmax", then="none").predicted_max_field
+    assert first <= sol.predicted_max_field <= first * (1 + 1e-6) + 1e-9
+
+
+def test_many_aligned_minmax_cells_skip_the_stages_and_say_so(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import persimon.controllers._prefix_stages as ps
+
+    pb = random_instance(0, 40, 1, max_arcs=3, p_scale=0.3)
+    pb = dataclasses.replace(
+        pb, robots=tuple(dataclasses.replace(r, basis="aligned") for r in pb.robots))
+    monkeypatch.setattr(ps, "MAX_STAGE_CELLS", 5)
+    st = solve(pb, objective="minmax").stats["stages"]
+    assert [s["status"] for s in st] == ["optimal", "skipped"]
+    assert "cells > 5" in st[1]["message"]

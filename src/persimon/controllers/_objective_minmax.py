@@ -68,10 +68,28 @@ def optimise(
     infeasible ``--min-margin`` names the points that miss it.
     """
     if uses_prefix(bases, problem.n_points):  # prefix-time rows, O(arcs) each (_prefix_minmax)
-        opt = prefix_minmax_optimum(problem, bases, counted, options)
-        if opt.status is not Status.INFEASIBLE:
-            return opt
-        phis = [bases[0].phi(problem.robots[0].arcs)]  # the dense LP names the points
+        # The prefix LP has the first stage only: with --then on up to MAX_STAGE_CELLS cells
+        # the dense window rows run instead (they carry the later stages, as on the margin
+        # objective's full prefix program); above it the first stage's vertex is returned and
+        # the stages record says why.
+        from persimon.controllers import _prefix_stages
+
+        if options.then is None or bases[0].size > _prefix_stages.MAX_STAGE_CELLS:
+            opt = prefix_minmax_optimum(problem, bases, counted, options)
+            if opt.status is not Status.INFEASIBLE:
+                if options.then is not None:
+                    opt.stats["stages"] = [
+                        {"stage": "minmax", "status": opt.status.value, "message": opt.message,
+                         "objective": float(opt.value),
+                         "seconds": opt.stats.get("lp_seconds", 0.0)},
+                        {"stage": options.then_name, "status": "skipped",
+                         "message": f"{bases[0].size} cells > {_prefix_stages.MAX_STAGE_CELLS}:"
+                                    " the profile is the first LP's vertex (not unique; use "
+                                    "fewer or rectangular cells for --then)",
+                         "objective": None, "seconds": 0.0},
+                    ]
+                return opt
+        phis = [bases[0].phi(problem.robots[0].arcs)]  # dense rows: stages, or name the points
     r0 = problem.robots[0]
     basis = bases[0]
     scale = max(float(np.max(problem.production, initial=0.0)), float(np.max(r0.consumption)))

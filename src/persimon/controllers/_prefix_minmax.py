@@ -24,8 +24,9 @@ same optimum ``Z̄*``. Rows are generated as in the dense LP (the most violated 
 round solves a small LP in which the breakpoints no active row refers to are merged away (as
 in :mod:`persimon.controllers._prefix`; a group's time is then shared among its cells within
 their limits before every candidate row is checked). The first stage only: the later
-stages (margin at the optimal peak, ``then``) are those of the dense formulation; with
-prefix rows the first-stage optimum is returned, as for the margin objective's prefix LP.
+stages (margin at the optimal peak, ``then``) are those of the dense formulation, so
+``_objective_minmax`` uses this LP only with ``--then none`` or above
+``_prefix_stages.MAX_STAGE_CELLS`` cells (where the stages are skipped and recorded so).
 """
 
 from __future__ import annotations
