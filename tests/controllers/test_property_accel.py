@@ -11,7 +11,8 @@ falls no faster than ``2d``, i.e. on one lap of the periodic path
                       v_j² + 2d ((b_j − s) mod L)),
 
 sampled on a grid of 200,000 points per lap; time is the cumulative trapezoid of ``1/v``, and
-``τ(q)`` the time over the exact coverage arcs (linear interpolation of the cumulative time).
+``τ(q)`` the time over the exact coverage arcs (linear interpolation of the cumulative time,
+``test_property_solve.margin_from_times``).
 The grid's error is of order ``(L/200000)²`` in the curvature of ``1/v`` and one grid step at
 each kink, 1e-5 of the margin's scale at most here (tolerance below).
 """
@@ -28,7 +29,7 @@ from hypothesis import strategies as st
 from persimon.controllers import Status, solve, write_solution
 from persimon.scenario import scenario_from_dict
 
-from .test_property_solve import FOOT, _loops, _points
+from .test_property_solve import _loops, _points, margin_from_times, scenario_doc
 
 GRID = 200_000
 
@@ -48,33 +49,17 @@ def _drivable_speed(b: np.ndarray, v: np.ndarray, a: float, d: float, s: np.ndar
 
 def _oracle_margin(scenario: object, written: dict[str, object], a: list[float],
                    d: list[float]) -> float:
-    arcs_all = scenario.coverage()  # type: ignore[attr-defined]
-    prod = np.asarray(scenario.points.production)  # type: ignore[attr-defined]
-    total = np.zeros(prod.size)
-    counted = prod > 0
-    for k, (rob, arcs, ws) in enumerate(zip(scenario.robots, arcs_all, written["robots"],  # type: ignore[attr-defined]
-                                            strict=True)):
+    laps = []
+    for k, ws in enumerate(written["robots"]):  # type: ignore[arg-type]
         b = np.asarray(ws["breakpoints"], dtype=float)  # type: ignore[index]
         v = np.asarray(ws["speed"], dtype=float)  # type: ignore[index]
-        L = float(b[-1])
-        s = np.linspace(0.0, L, GRID + 1)
+        s = np.linspace(0.0, float(b[-1]), GRID + 1)
         w = 1.0 / _drivable_speed(b, v, a[k], d[k], s)
         cum = np.concatenate(([0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(s))))
         T = float(cum[-1])
         assert abs(T - float(ws["period"])) <= 1e-6 * T  # type: ignore[index, arg-type]
-
-        def time_to(x: np.ndarray, cum: np.ndarray = cum, s: np.ndarray = s, T: float = T,
-                    L: float = L) -> np.ndarray:
-            laps = np.floor(x / L)
-            return laps * T + np.interp(x - laps * L, s, cum)
-
-        start, end = np.asarray(arcs.start), np.asarray(arcs.end)
-        owner = np.repeat(np.arange(prod.size), np.diff(np.asarray(arcs.indptr)))
-        tau = np.bincount(owner, weights=time_to(end) - time_to(start), minlength=prod.size)
-        c = np.asarray(rob.consumption)
-        total += c * tau / T
-        counted |= (tau > 0) & (c > 0)
-    return float(np.min((total - prod)[counted]))
+        laps.append((s, cum))
+    return margin_from_times(scenario, laps)
 
 
 @settings(max_examples=30, deadline=None, derandomize=True)
@@ -100,23 +85,8 @@ def test_drivable_margins_reverify_from_the_written_file(
         spec["degree"] = int(rng.integers(1, 4))
     acc = [float(10.0**log_a * rng.uniform(1.0, 2.0)) for _ in loops]
     dec = [float(10.0**log_a * rng.uniform(1.0, 2.0)) for _ in loops]
-    doc = {
-        "points": {"xy": xy.tolist(),
-                   "production": (p_scale * rng.uniform(0.2, 1.0, len(xy))).tolist()},
-        "robots": [
-            {
-                "name": f"r{k}",
-                "path": {"waypoints": w},
-                "footprint": {"radius": FOOT},
-                "consumption": float(p_scale * 10.0**log_ratio * rng.uniform(1.0, 3.0)),
-                "speed": {"min": float(rng.uniform(0.05, 0.3)),
-                          "max": float(rng.uniform(0.5, 1.5)),
-                          "max_accel": acc[k], "max_decel": dec[k]},
-                "basis": spec,
-            }
-            for k, w in enumerate(loops)
-        ],
-    }
+    doc = scenario_doc(rng, loops, xy, p_scale, log_ratio, spec,
+                       [{"max_accel": acc[k], "max_decel": dec[k]} for k in range(len(loops))])
     sc = scenario_from_dict(doc)
     if any(np.all(np.diff(np.asarray(a.indptr)) == 0) for a in sc.coverage()):
         return  # a robot covering nothing: the scenario checker refuses it before solve

@@ -57,24 +57,24 @@ def _points(loops: list[list[list[float]]], m: int, rng: np.random.Generator) ->
     return np.round(np.asarray(pts), 6)
 
 
-def _oracle_margin(scenario: object, written: dict[str, object]) -> float:
-    """``min_q Σ_r c τ_r/T_r − p`` from the written breakpoints/speeds and the exact arcs."""
+def margin_from_times(scenario: object, laps: list[tuple[np.ndarray, np.ndarray]]) -> float:
+    """``min_q Σ_r c τ_r/T_r − p`` over the exact arcs, from each robot's cumulative travel
+    time ``cum`` tabulated at arc lengths ``grid`` over one lap (``grid[-1] = L``,
+    ``cum[-1] = T``), interpolated linearly in between and extended periodically."""
     arcs_all = scenario.coverage()  # type: ignore[attr-defined]
     prod = np.asarray(scenario.points.production)  # type: ignore[attr-defined]
     total = np.zeros(prod.size)
     counted = prod > 0
-    for rob, arcs, ws in zip(scenario.robots, arcs_all, written["robots"], strict=True):  # type: ignore[attr-defined]
-        b = np.asarray(ws["breakpoints"], dtype=float)  # type: ignore[index]
-        v = np.asarray(ws["speed"], dtype=float)  # type: ignore[index]
-        cum = np.concatenate(([0.0], np.cumsum(np.diff(b) / v)))
-        T = cum[-1]
-        L = b[-1]
+    for rob, arcs, (grid, cum) in zip(scenario.robots, arcs_all, laps, strict=True):  # type: ignore[attr-defined]
+        T = float(cum[-1])
+        L = float(grid[-1])
 
         def time_to(
-            s: np.ndarray, cum: np.ndarray = cum, b: np.ndarray = b, T: float = T, L: float = L
+            s: np.ndarray, cum: np.ndarray = cum, g: np.ndarray = grid, T: float = T,
+            L: float = L,
         ) -> np.ndarray:
-            laps = np.floor(s / L)
-            return laps * T + np.interp(s - laps * L, b, cum)
+            n_laps = np.floor(s / L)
+            return n_laps * T + np.interp(s - n_laps * L, g, cum)
 
         start, end = np.asarray(arcs.start), np.asarray(arcs.end)
         owner = np.repeat(np.arange(prod.size), np.diff(np.asarray(arcs.indptr)))
@@ -83,6 +83,47 @@ def _oracle_margin(scenario: object, written: dict[str, object]) -> float:
         total += c * tau / T
         counted |= (tau > 0) & (c > 0)
     return float(np.min((total - prod)[counted]))
+
+
+def _oracle_margin(scenario: object, written: dict[str, object]) -> float:
+    """The margin from the written breakpoints/speeds: time is piecewise linear in arc length,
+    so the cumulative time at the breakpoints interpolates exactly."""
+    laps = []
+    for ws in written["robots"]:  # type: ignore[attr-defined]
+        b = np.asarray(ws["breakpoints"], dtype=float)
+        v = np.asarray(ws["speed"], dtype=float)
+        laps.append((b, np.concatenate(([0.0], np.cumsum(np.diff(b) / v)))))
+    return margin_from_times(scenario, laps)
+
+
+def scenario_doc(
+    rng: np.random.Generator, loops: list[list[list[float]]], xy: np.ndarray, p_scale: float,
+    log_ratio: float, spec: dict[str, object], speed_extra: list[dict[str, float]] | None = None,
+) -> dict[str, object]:
+    """The random scenario both property tests solve: productions, then per robot its
+    consumption and speed limits, drawn from ``rng`` in that order; ``speed_extra[k]`` adds to
+    robot ``k``'s speed block."""
+    return {
+        "points": {
+            "xy": xy.tolist(),
+            "production": (p_scale * rng.uniform(0.2, 1.0, len(xy))).tolist(),
+        },
+        "robots": [
+            {
+                "name": f"r{k}",
+                "path": {"waypoints": w},
+                "footprint": {"radius": FOOT},
+                "consumption": float(p_scale * 10.0**log_ratio * rng.uniform(1.0, 3.0)),
+                "speed": {
+                    "min": float(rng.uniform(0.05, 0.3)),
+                    "max": float(rng.uniform(0.5, 1.5)),
+                    **(speed_extra[k] if speed_extra else {}),
+                },
+                "basis": spec,
+            }
+            for k, w in enumerate(loops)
+        ],
+    }
 
 
 @settings(max_examples=200, deadline=None, derandomize=True)
@@ -114,26 +155,7 @@ def test_solve_never_errs_and_written_margins_reverify(
         spec["count"] = int(rng.integers(6, 20))
     if basis == "bspline":
         spec["degree"] = int(rng.integers(1, 4))
-    doc = {
-        "points": {
-            "xy": xy.tolist(),
-            "production": (p_scale * rng.uniform(0.2, 1.0, len(xy))).tolist(),
-        },
-        "robots": [
-            {
-                "name": f"r{k}",
-                "path": {"waypoints": w},
-                "footprint": {"radius": FOOT},
-                "consumption": float(p_scale * 10.0**log_ratio * rng.uniform(1.0, 3.0)),
-                "speed": {
-                    "min": float(rng.uniform(0.05, 0.3)),
-                    "max": float(rng.uniform(0.5, 1.5)),
-                },
-                "basis": spec,
-            }
-            for k, w in enumerate(loops)
-        ],
-    }
+    doc = scenario_doc(rng, loops, xy, p_scale, log_ratio, spec)
     sc = scenario_from_dict(doc)
     if any(np.all(np.diff(np.asarray(a.indptr)) == 0) for a in sc.coverage()):
         return  # a robot covering nothing: the scenario checker refuses it before solve
