@@ -33,19 +33,15 @@ def run_adaptive(
     warm_start: bool = False,
 ) -> None:
     """Validate the adaptive options, run :func:`persimon.sim.simulate_adaptive`, write."""
+    from persimon.cli._checks import check_adaptive
     from persimon.cli._simulate import parse_per_point, parse_true_production
     from persimon.scenario import load_scenario
     from persimon.sim import simulate_adaptive, write_simulation
     from persimon.sim._adaptive import parse_prior
 
-    if not adaptive:
-        what = (f"--prior {prior}" if prior is not None else
-                "--distributed" if distributed else "--warm-start")
-        msg = f"{what} needs --adaptive (only adaptive robots estimate and re-plan)"
-        raise InputError(msg)
-    if prior is None:
-        msg = "--adaptive needs --prior scale:K or a file with one production rate per point"
-        raise InputError(msg)
+    prior = check_adaptive(adaptive, prior, "only adaptive robots estimate and re-plan",
+                   without=(f"--prior {prior}" if prior is not None else
+                            "--distributed" if distributed else "--warm-start"))
     if solution is not None:
         msg = (
             "--adaptive plans its own controllers from --prior and re-plans them on line; "

@@ -132,6 +132,22 @@ def check_number(
         raise InputError(msg)
 
 
+def check_adaptive(adaptive: bool, prior: str | None, why: str, without: str | None = None
+                   ) -> str:
+    """``--adaptive`` and ``--prior`` come together (simulate, agent, run); returns the prior.
+
+    ``without``: the option named when ``--adaptive`` is missing (default ``--prior PRIOR``);
+    ``why``: the reason, e.g. "only adaptive robots estimate and re-plan".
+    """
+    if not adaptive:
+        msg = f"{without or f'--prior {prior}'} needs --adaptive ({why})"
+        raise InputError(msg)
+    if prior is None:
+        msg = "--adaptive needs --prior scale:K or a file with one production rate per point"
+        raise InputError(msg)
+    return prior
+
+
 def check_port(option: str, port: int | None, count: int = 1) -> None:
     """A TCP port range ``[port, port + count)`` inside 1..65535."""
     if port is None:

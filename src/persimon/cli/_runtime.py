@@ -12,6 +12,7 @@ import typer
 
 from persimon.cli._app import check_suffix, command
 from persimon.cli._checks import (
+    check_adaptive,
     check_endpoints,
     check_inputs,
     check_number,
@@ -20,6 +21,13 @@ from persimon.cli._checks import (
     check_session,
 )
 from persimon.errors import InputError
+
+#: The estimator options ``agent`` and ``run`` share (run passes them to every agent).
+PriorOption = Annotated[str | None, typer.Option(
+    "--prior", help="--adaptive: scale:K (K × the scenario's production) or a file with one "
+                    "rate per point.")]
+ReplanEveryOption = Annotated[float, typer.Option(
+    "--replan-every", help="--adaptive: laps between re-plans.")]
 
 __all__ = ["agent_command", "clear_zone_command", "replay_command", "run_command"]
 
@@ -105,11 +113,8 @@ def agent_command(
         "--adaptive", help="Estimate the production from this robot's own observations and "
                            "re-plan its own controller (docs/fields.md); needs --prior.")
     ] = False,
-    prior: Annotated[str | None, typer.Option(
-        "--prior", help="--adaptive: scale:K (K × the scenario's production) or a file with "
-                        "one rate per point.")] = None,
-    replan_every: Annotated[float, typer.Option(
-        "--replan-every", help="--adaptive: laps between re-plans.")] = 2.0,
+    prior: PriorOption = None,
+    replan_every: ReplanEveryOption = 2.0,
     observation_noise: Annotated[float, typer.Option(
         "--observation-noise", help="--adaptive: standard deviation of each observed field "
                                     "increment (field units); seeded by --seed.")] = 0.0,
@@ -216,14 +221,12 @@ def run_command(
                            "and re-plans its own controller (persimon agent --adaptive, "
                            "docs/fields.md); needs --prior. The loss per lap is then reported "
                            "against the initial plan's bound, not checked.")] = False,
-    prior: Annotated[str | None, typer.Option(
-        "--prior", help="--adaptive: scale:K (K × the scenario's production) or a file with "
-                        "one rate per point.")] = None,
-    replan_every: Annotated[float, typer.Option(
-        "--replan-every", help="--adaptive: laps between re-plans.")] = 2.0,
+    prior: PriorOption = None,
+    replan_every: ReplanEveryOption = 2.0,
     observation_noise: Annotated[float, typer.Option(
         "--observation-noise", help="--adaptive: standard deviation of each observed field "
-                                    "increment (field units); each agent seeds its own.")
+                                    "increment (field units); every agent's sensor uses "
+                                    "seed 0.")
     ] = 0.0,
 ) -> None:
     """Run one agent process per robot plus the monitor; log poses, field and separations.
@@ -238,12 +241,7 @@ def run_command(
     inputs: dict[str, Path | None] = {"scenario file": scenario, "--solution": solution}
     agent_args: list[str] = ["--ros2", "--ros-domain", str(ros_domain)] if ros2 else []
     if adaptive or prior is not None:
-        if not adaptive:
-            msg = f"--prior {prior} needs --adaptive (only adaptive agents estimate and re-plan)"
-            raise InputError(msg)
-        if prior is None:
-            msg = "--adaptive needs --prior scale:K or a file with one production rate per point"
-            raise InputError(msg)
+        prior = check_adaptive(adaptive, prior, "only adaptive agents estimate and re-plan")
         check_number("--replan-every", replan_every, low=0.0, low_open=True, unit="laps")
         check_number("--observation-noise", observation_noise, low=0.0, unit="field units")
         if not prior.startswith("scale:"):

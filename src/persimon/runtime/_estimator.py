@@ -241,17 +241,12 @@ def attach_estimator(agent: Any, scenario_path: str, solution_path: str, *, adap
     """``persimon agent --adaptive --prior ...``: validate and attach an estimator."""
     from pathlib import Path
 
+    from persimon.cli._checks import check_adaptive
     from persimon.controllers import load_solution, with_solution_starts
-    from persimon.errors import InputError
     from persimon.scenario import load_scenario
     from persimon.sim._adaptive import parse_prior
 
-    if not adaptive:
-        msg = f"--prior {prior} needs --adaptive (only an adaptive agent estimates and re-plans)"
-        raise InputError(msg)
-    if prior is None:
-        msg = "--adaptive needs --prior scale:K or a file with one production rate per point"
-        raise InputError(msg)
+    prior = check_adaptive(adaptive, prior, "only an adaptive agent estimates and re-plans")
     sc = load_scenario(scenario_path)
     sol = load_solution(solution_path, sc)
     sc = with_solution_starts(sc, sol)
