@@ -48,7 +48,7 @@ from persimon.controllers._highs import (
 )
 from persimon.controllers._overlap import arc_point_index
 from persimon.controllers._problem import ControlProblem, RobotProblem
-from persimon.controllers._stages import TIE_BREAK_SEED
+from persimon.controllers._stages import TIE_BREAK_SEED, variation_rows
 from persimon.controllers._verify import steady_state_peak
 from persimon.motion import DrivableProfile, SpeedProfile
 
@@ -225,26 +225,11 @@ class _Ties:
 
 def _tv_rows(x: FloatArray, ties: _Ties, n_col: int, t0: int) -> tuple[sps.csr_array, FloatArray]:
     """``t_j >= ±((x+d)_next(j) − (x+d)_j)`` over columns ``(d, ·, t)`` (``t`` from ``t0``)."""
-    r_idx, c_idx, vals, lo = [], [], [], []
-    row = 0
-    for c in ties.runs:
-        nxt = np.roll(c, -1)
-        diff = x[nxt] - x[c]
-        for sign in (1.0, -1.0):
-            k = row + np.arange(c.size)
-            # t_j − sign (d_next − d_j) >= sign · (x_next − x_j)
-            r_idx += [k, k, k]
-            c_idx += [t0 + c, nxt, c]
-            vals += [np.ones(c.size), np.full(c.size, -sign), np.full(c.size, sign)]
-            lo.append(sign * diff)
-            row += c.size
-    if not row:
-        return sps.csr_array((0, n_col)), np.zeros(0)
-    A = sps.csr_array(
-        (np.concatenate(vals), (np.concatenate(r_idx), np.concatenate(c_idx))), shape=(row, n_col)
-    )
-    A.sum_duplicates()
-    return A, np.concatenate(lo)
+    runs = list(ties.runs)
+    A = variation_rows(runs, [t0 + c for c in runs], n_col)
+    # t_j − σ (d_next − d_j) >= σ (x_next − x_j), σ = +1 then −1 per run.
+    lo = [sign * (x[np.roll(c, -1)] - x[c]) for c in runs for sign in (1.0, -1.0)]
+    return A, np.concatenate(lo) if lo else np.zeros(0)
 
 
 def _binding_candidates(

@@ -228,6 +228,14 @@ def margin_program(
 
     fixed = LinearProgram(cost, col_lo, col_hi, A_fix, lo_fix, hi_fix)
     program = Program(fixed, N, rows, violation, n_col, initial, tol, initial_rows)
+    return MarginProgram(program, margin_layout(bases, offsets, n_col), offsets, N)
+
+
+def margin_layout(bases: list[Basis], offsets: IntArray, n_col: int) -> Layout:
+    """The stages' :class:`Layout` of a margin program whose first columns are
+    ``[y_1 .. y_n, t_1 .. t_n]`` (``offsets``: each robot's ``y``) out of ``n_col``."""
+    n = len(bases)
+    n_y = int(offsets[-1])
     rate = np.zeros(n_col)
     rate[n_y : n_y + n] = -1.0  # maximise Σ t_r = Σ 1/(T_r + Δ_r)
     # A-priori scales for the tie-break: Λ y = 1 makes y ~ 1/L, and t ~ 1/T_min.
@@ -236,14 +244,13 @@ def margin_program(
         [np.full(b.size, 1.0 / b.length) for b in bases]
         + [np.array([1.0 / float(b.Lambda @ b.lower) for b in bases])]
     )
-    layout = Layout(
+    return Layout(
         tuple(np.arange(offsets[r], offsets[r + 1]) for r in range(n)),
         rate,
         shape,
         shape_scale,
         float(sum(1.0 / float(b.Lambda @ b.lower) for b in bases)),
     )
-    return MarginProgram(program, layout, offsets, N)
 
 
 def solve_margin_lp(

@@ -31,11 +31,11 @@ from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import LinearProgram, Status
-from persimon.controllers._margin import MarginProgram, _fixed_rows, dedupe_rows
+from persimon.controllers._margin import MarginProgram, _fixed_rows, dedupe_rows, margin_layout
 from persimon.controllers._objective import Optimum, Options
 from persimon.controllers._prefix import _point_rows, prefix_optimum
 from persimon.controllers._problem import ControlProblem
-from persimon.controllers._stages import Layout, Program, Session, StageOutcome, gap_of, refine
+from persimon.controllers._stages import Program, Session, StageOutcome, gap_of, refine
 
 __all__ = ["prefix_staged_optimum"]
 
@@ -101,16 +101,7 @@ def _full_program(
     slack = Gd @ y_start - pd
     initial = np.argsort(slack, kind="stable")[: min(INITIAL_ROWS, N)].astype(np.intp)
     program = Program(lp, N, rows_of, violation, n_col, initial, 1e-9, INITIAL_ROWS)
-    rate = np.zeros(n_col)
-    rate[n_y : n_y + n] = -1.0  # maximise Σ t_r = Σ 1/(T_r + Δ_r)
-    shape = np.arange(n_y + n)
-    shape_scale = np.concatenate(
-        [np.full(b.size, 1.0 / b.length) for b in bases]
-        + [np.array([1.0 / float(b.Lambda @ b.lower) for b in bases])]
-    )
-    layout = Layout(tuple(np.arange(offsets[r], offsets[r + 1]) for r in range(n)), rate, shape,
-                    shape_scale, float(sum(1.0 / float(b.Lambda @ b.lower) for b in bases)))
-    return MarginProgram(program, layout, offsets, N)
+    return MarginProgram(program, margin_layout(bases, offsets, n_col), offsets, N)
 
 
 def prefix_staged_optimum(

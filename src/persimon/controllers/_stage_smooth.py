@@ -13,9 +13,8 @@ linear with one auxiliary column and two rows per coefficient.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sps
 
-from persimon.controllers._stages import Layout, Program
+from persimon.controllers._stages import Layout, Program, variation_rows
 
 __all__ = ["SENSE", "extend"]
 
@@ -30,24 +29,10 @@ def extend(program: Program, layout: Layout) -> Program | None:
         return None
     n0 = program.n_col
     prog = program.with_columns(np.zeros(k), np.full(k, np.inf))
-    rows, cc, vals = [], [], []
-    d0 = n0
-    r0 = 0
-    for c in cols:
-        J = c.size
-        nxt = np.roll(c, -1)
-        d = d0 + np.arange(J)
-        for sign in (1.0, -1.0):
-            # d_j - sign (x_{j+1} - x_j) >= 0
-            idx = r0 + np.arange(J)
-            rows += [idx, idx, idx]
-            cc += [d, nxt, c]
-            vals += [np.ones(J), np.full(J, -sign), np.full(J, sign)]
-            r0 += J
-        d0 += J
-    A = sps.csr_array(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cc))), shape=(r0, prog.n_col)
-    )
+    starts = n0 + np.cumsum([0, *(c.size for c in cols)])
+    aux = [np.arange(a, a + c.size) for a, c in zip(starts, cols, strict=False)]
+    A = variation_rows(cols, aux, prog.n_col)
     cost = np.zeros(prog.n_col)
     cost[n0:] = 1.0
+    r0 = A.shape[0]
     return prog.with_rows(A, np.zeros(r0), np.full(r0, np.inf)).with_objective(cost)

@@ -52,6 +52,7 @@ __all__ = [
     "keep_first",
     "refine",
     "solve_stage",
+    "variation_rows",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -262,6 +263,34 @@ def refine(
     kept2 = second.keep(raw, relative_gap * abs(raw))
     out.append(session.solve("tie-break", kept2.with_objective(tie_cost(layout, kept2.n_col))))
     return out
+
+
+def variation_rows(
+    runs: list[IntArray], aux: list[IntArray], n_col: int
+) -> sps.csr_array:
+    """Rows ``a_j − σ (x_next(j) − x_j)`` for ``σ = +1`` then ``−1``, run by run (cyclic).
+
+    ``runs[k]``: columns of one cyclic sequence ``x``; ``aux[k]``: the columns ``a_j``, one per
+    entry. With each row ``>= 0`` (or ``>=`` a right-hand side) ``a_j >= |Δx_j|``, the auxiliary
+    columns of a total variation; two rows per entry.
+    """
+    rows, cc, vals = [], [], []
+    r0 = 0
+    for c, a in zip(runs, aux, strict=True):
+        nxt = np.roll(c, -1)
+        for sign in (1.0, -1.0):
+            idx = r0 + np.arange(c.size)
+            rows += [idx, idx, idx]
+            cc += [a, nxt, c]
+            vals += [np.ones(c.size), np.full(c.size, -sign), np.full(c.size, sign)]
+            r0 += c.size
+    if not r0:
+        return sps.csr_array((0, n_col))
+    A = sps.csr_array(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cc))), shape=(r0, n_col)
+    )
+    A.sum_duplicates()
+    return A
 
 
 #: Seed of the fixed generic tie-break cost (any fixed value; it must never change between runs).
