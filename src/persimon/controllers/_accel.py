@@ -238,8 +238,10 @@ def _binding_candidates(
     """The rows ``A_i d − rhs_i`` that can be the smallest (``maximise``: ``B <= min_i``) or the
     largest (``P >= max_i``) for some step in the box; the others never bind, so dropping
     them changes no stage's optimum (every row is dense: this is most of the LP's cost)."""
-    lo = A.clip(min=0) @ d_lo + A.clip(max=0) @ d_hi - rhs
-    hi = A.clip(min=0) @ d_hi + A.clip(max=0) @ d_lo - rhs
+    pos = A.clip(min=0)
+    neg = A - pos
+    lo = pos @ d_lo + neg @ d_hi - rhs
+    hi = pos @ d_hi + neg @ d_lo - rhs
     if maximise:
         bound = float(np.min(hi))  # B cannot exceed this
         keep = lo <= bound + 1e-12 * max(1.0, abs(bound))

@@ -78,16 +78,8 @@ def optimise(
             opt = prefix_minmax_optimum(problem, bases, counted, options)
             if opt.status is not Status.INFEASIBLE:
                 if options.then is not None:
-                    opt.stats["stages"] = [
-                        {"stage": "minmax", "status": opt.status.value, "message": opt.message,
-                         "objective": float(opt.value),
-                         "seconds": opt.stats.get("lp_seconds", 0.0)},
-                        {"stage": options.then_name, "status": "skipped",
-                         "message": f"{bases[0].size} cells > {_prefix_stages.MAX_STAGE_CELLS}:"
-                                    " the profile is the first LP's vertex (not unique; use "
-                                    "fewer or rectangular cells for --then)",
-                         "objective": None, "seconds": 0.0},
-                    ]
+                    _prefix_stages.record_skipped(opt, "minmax", options.then_name,
+                                                  bases[0].size)
                 return opt
         phis = [bases[0].phi(problem.robots[0].arcs)]  # dense rows: stages, or name the points
     r0 = problem.robots[0]

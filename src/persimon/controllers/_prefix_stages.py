@@ -37,7 +37,7 @@ from persimon.controllers._prefix import _point_rows, prefix_optimum
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._stages import Program, Session, StageOutcome, gap_of, refine
 
-__all__ = ["prefix_staged_optimum"]
+__all__ = ["MAX_STAGE_CELLS", "prefix_staged_optimum", "record_skipped"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -47,6 +47,18 @@ INITIAL_ROWS = 250
 #: cost 5.5 s at 3,180 cells and 25 s at 12,862 (1,000 / 4,000 points × 4 robots, against 0.08 s
 #: and 0.36 s for the first stage), growing faster than the first stage does.
 MAX_STAGE_CELLS = 5_000
+
+
+def record_skipped(first: Optimum, name: str, then_name: str, cells: int) -> None:
+    """``first.stats["stages"]``: the first stage ``name`` and ``--then`` skipped, with why."""
+    first.stats["stages"] = [
+        {"stage": name, "status": first.status.value, "message": first.message,
+         "objective": float(first.value), "seconds": first.stats.get("lp_seconds", 0.0)},
+        {"stage": then_name, "status": "skipped",
+         "message": f"{cells} cells > {MAX_STAGE_CELLS}: the profile is the first LP's vertex "
+                    "(not unique; use fewer or rectangular cells for --then)",
+         "objective": None, "seconds": 0.0},
+    ]
 
 
 def _full_program(
@@ -113,14 +125,7 @@ def prefix_staged_optimum(
         return first
     cells = sum(b.size for b in bases)
     if cells > MAX_STAGE_CELLS:
-        first.stats["stages"] = [
-            {"stage": "margin", "status": "optimal", "message": first.message,
-             "objective": float(first.value), "seconds": first.stats.get("lp_seconds", 0.0)},
-            {"stage": options.then_name, "status": "skipped",
-             "message": f"{cells} cells > {MAX_STAGE_CELLS}: the profile is the first LP's "
-                        "vertex (not unique; use fewer or rectangular cells for --then)",
-             "objective": None, "seconds": 0.0},
-        ]
+        record_skipped(first, "margin", options.then_name, cells)
         return first
     from persimon.controllers._objective_margin import staged_optimum
 
