@@ -37,6 +37,8 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 INF = float("inf")  # highspy.kHighsInf
+#: HiGHS's ``simplex_strategy`` values.
+DUAL, PRIMAL = 1, 4
 
 
 class Status(enum.Enum):
@@ -149,7 +151,7 @@ def new_highs(*, overrides: bool = True) -> highspy.Highs:
             h = highspy.Highs()  # type: ignore[no-untyped-call]
     h.setOptionValue("output_flag", False)
     h.setOptionValue("solver", "simplex")
-    h.setOptionValue("simplex_strategy", 1)  # dual simplex: warm-starts after added rows
+    h.setOptionValue("simplex_strategy", DUAL)  # warm-starts after added rows
     h.setOptionValue("threads", 1)
     for key, value in _overrides.get():
         if overrides or key == "threads":
@@ -331,12 +333,24 @@ class RowGeneration:
         self.cost = np.asarray(cost, dtype=np.float64)
         self.h.changeColsCost(self.n_col, np.arange(self.n_col, dtype=np.int32), self.cost)
 
-    def run(self) -> RowGenerationResult:
-        """Solve (with row generation) from the current basis."""
+    def run(self, *, primal_first: bool = False) -> RowGenerationResult:
+        """Solve (with row generation) from the current basis.
+
+        ``primal_first``: the current basis is primal feasible for the model as it stands
+        (only the cost changed, and rows were added that hold at the last answer), so the
+        first solve runs the primal simplex, which starts from it in phase 2; the dual simplex
+        would first have to repair the dual feasibility the new cost broke (on the benchmark
+        of ``bench_cli_e2e.py``, the tie-break: 219 iterations against 1,158). Rows added by
+        row generation are violated at the answer, so later rounds go back to the dual simplex.
+        A ``simplex_strategy`` set through :func:`highs_options` is kept throughout.
+        """
         h = self.h
         rounds = iterations = 0
         x = np.zeros(self.n_col)
+        switch = primal_first and not any(k == "simplex_strategy" for k, _ in _overrides.get())
         while True:
+            if switch:
+                h.setOptionValue("simplex_strategy", PRIMAL if rounds == 0 else DUAL)
             h.run()
             rounds += 1
             info = h.getInfo()

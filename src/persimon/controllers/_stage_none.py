@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from persimon.controllers._stages import Layout, Program
 
-__all__ = ["SENSE", "extend"]
+__all__ = ["PRIMAL_FIRST", "SENSE", "extend"]
 
+PRIMAL_FIRST = False
 SENSE = 1.0
 
 

@@ -16,8 +16,9 @@ import numpy as np
 
 from persimon.controllers._stages import Layout, Program, variation_rows
 
-__all__ = ["SENSE", "extend"]
+__all__ = ["PRIMAL_FIRST", "SENSE", "extend"]
 
+PRIMAL_FIRST = False
 SENSE = 1.0
 
 

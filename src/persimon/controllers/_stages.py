@@ -174,8 +174,14 @@ class Session:
         )
         self.program = program
 
-    def solve(self, name: str, program: Program, sense: float = 1.0) -> StageOutcome:
-        """Bring the model up to ``program`` and solve; ``value`` is ``sense × cost·x``."""
+    def solve(
+        self, name: str, program: Program, sense: float = 1.0, *, primal_first: bool = False
+    ) -> StageOutcome:
+        """Bring the model up to ``program`` and solve; ``value`` is ``sense × cost·x``.
+
+        ``primal_first``: ``program`` only changes the cost and adds rows the last answer
+        satisfies (:meth:`Program.keep`), so its basis is primal feasible
+        (:meth:`RowGeneration.run`)."""
         t0 = time.perf_counter()
         old = self.program
         k0, r0 = old.n_col, old.lp.A.shape[0]
@@ -190,7 +196,7 @@ class Session:
             lp.cost,
         )
         self.program = program
-        rg = self.rg.run()
+        rg = self.rg.run(primal_first=primal_first)
         return StageOutcome(
             name,
             rg.status,
@@ -227,10 +233,13 @@ class Then(Protocol):
     """A ``--then`` stage module: the objective to optimise once the first is kept.
 
     ``SENSE``: the sign that turns the minimised ``cost·x`` into the figure recorded in
-    ``stats`` (``-1`` for a maximisation written as a minimisation).
+    ``stats`` (``-1`` for a maximisation written as a minimisation). ``PRIMAL_FIRST``: the
+    stage only replaces the cost, so it starts with the primal simplex from the last basis.
     """
 
     SENSE: float
+    #: The extension only changes the cost (the last answer's basis stays primal feasible).
+    PRIMAL_FIRST: bool
 
     def extend(self, program: Program, layout: Layout) -> Program | None:
         """``program`` with this stage's objective (and any columns/rows it needs); None: stop."""
@@ -255,13 +264,14 @@ def refine(
     second = then.extend(kept, layout)
     if second is None:
         return out
-    o2 = session.solve(name, second, then.SENSE)
+    o2 = session.solve(name, second, then.SENSE, primal_first=then.PRIMAL_FIRST)
     out.append(o2)
     if o2.status is not Status.OPTIMAL:
         return out
     raw = float(second.lp.cost @ o2.x)
     kept2 = second.keep(raw, relative_gap * abs(raw))
-    out.append(session.solve("tie-break", kept2.with_objective(tie_cost(layout, kept2.n_col))))
+    tie = kept2.with_objective(tie_cost(layout, kept2.n_col))
+    out.append(session.solve("tie-break", tie, primal_first=True))
     return out
 
 
