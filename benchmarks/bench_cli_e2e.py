@@ -13,12 +13,16 @@ from outside (wall clock, best of ``--repeat``, interleaved), reading the same Y
 The instance is ``bench_solve.make_instance`` (robots on overlapping circles, hot spots).
 
 Beside them, in the same interleaved loop, the floor no ``persimon solve`` can go below: a
-fresh process that only imports what the solve needs (``numpy, scipy.sparse, highspy, yaml``),
-the same plus the CLI's framework (``pydantic, typer, rich``), and HiGHS's own time in the
-solve (``stats.lp_seconds`` of the written solution). The floor is also timed with the exit
+fresh process that only imports what the solve's own code needs (``numpy, highspy, yaml``:
+since this round the LPs are built without scipy.sparse, ``persimon._sparse``), the same plus
+the CLI's framework and the scenario schema (``pydantic, typer, rich``: typer builds a pydantic
+adapter per option, so every command pays them), and HiGHS's own time in the solve
+(``stats.lp_seconds`` of the written solution). Both floors are also timed with the exit
 ``persimon``'s ``main()`` has (``gc.freeze()`` first: the interpreter's exit then skips its
-final collection, some 40 ms here); the bound of the second row, ``baseline / (that floor +
-HiGHS)``, is the best ratio those dependencies allow (docs/performance.md).
+final collection); the bound of the second row, ``baseline / (framework floor + HiGHS)``, is
+the best ratio the project's dependencies allow (docs/performance.md). The import of
+``scipy.sparse`` the solve no longer pays is timed too (``numpy, scipy.sparse`` against
+``numpy`` alone).
 
 Before timing, persimon's package and this folder are byte-compiled (``compileall``), as
 ``pip install`` does for an installed package: with ``PYTHONDONTWRITEBYTECODE`` set (as on the
@@ -88,11 +92,15 @@ def write_scenario(path: Path, n_points: int, n_robots: int, count: int) -> None
     path.write_text(yaml.safe_dump(doc, default_flow_style=None, sort_keys=False))
 
 
-#: What a solve cannot do without (the import floor), and the CLI's framework on top.
-FLOOR = "import numpy, scipy.sparse, highspy, yaml"
+#: What the solve's own code cannot do without (the import floor), and the CLI's framework
+#: (and scenario schema) on top, which every persimon command imports.
+FLOOR = "import numpy, highspy, yaml"
 FRAMEWORK = FLOOR + ", pydantic, typer, rich.console, rich.table"
-#: The floor with the exit persimon's main() has: no final collection (gc.freeze()).
+#: The floors with the exit persimon's main() has: no final collection (gc.freeze()).
 FLOOR_FROZEN = FLOOR + "; import gc; gc.freeze()"
+FRAMEWORK_FROZEN = FRAMEWORK + "; import gc; gc.freeze()"
+#: scipy.sparse on top of numpy (what the solve imported before it built its LPs itself).
+NUMPY, SCIPY_SPARSE = "import numpy", "import numpy, scipy.sparse"
 
 
 def byte_compile() -> None:
@@ -131,6 +139,7 @@ def main() -> None:
                 "--no-progress"]
         byte_compile()
         base_t, ours_t, lp_t, floor_t, frame_t, bare_t, frozen_t = [], [], [], [], [], [], []
+        frame_frozen_t, numpy_t, sparse_t = [], [], []
         for _ in range(args.repeat):
             base_t.append(timed([sys.executable, str(script)]))
             ours_t.append(timed(ours))
@@ -138,12 +147,16 @@ def main() -> None:
             floor_t.append(timed([sys.executable, "-c", FLOOR]))
             frozen_t.append(timed([sys.executable, "-c", FLOOR_FROZEN]))
             frame_t.append(timed([sys.executable, "-c", FRAMEWORK]))
+            frame_frozen_t.append(timed([sys.executable, "-c", FRAMEWORK_FROZEN]))
+            numpy_t.append(timed([sys.executable, "-c", NUMPY]))
+            sparse_t.append(timed([sys.executable, "-c", SCIPY_SPARSE]))
             bare_t.append(timed([sys.executable, "-c", "pass"]))
         sol = json.loads((d / "s.json").read_text())
         base_lp = json.loads((d / "base.json").read_text())["margin_lp"]
     b, o = min(base_t), min(ours_t)
-    floor, frame, lp, bare = min(floor_t), min(frame_t), min(lp_t), min(bare_t)
-    frozen = min(frozen_t)
+    frame, lp, bare = min(frame_t), min(lp_t), min(bare_t)
+    frozen, frame_frozen = min(frozen_t), min(frame_frozen_t)
+    sparse_cost = min(sparse_t) - min(numpy_t)
     what = (f"end to end from YAML ({mb:.1f} MB), {args.points:,} points × {args.robots} robots "
             f"× {args.cells} cells, fresh processes (`bench_cli_e2e.py`); target ≥ 20×")
     row = {
@@ -155,27 +168,33 @@ def main() -> None:
         "ratio": f"{b / o:.1f}×",
     }
     bound = {
-        "benchmark": ("same run, the floor: a fresh process importing only what the solve needs "
-                      "(numpy, scipy.sparse, highspy, PyYAML), and HiGHS's own time in the solve "
-                      "(`stats.lp_seconds`)"),
+        "benchmark": ("same run, the floor: a fresh process importing what the solve needs "
+                      "(numpy, highspy, PyYAML) and the CLI's framework and schema (pydantic, "
+                      "typer, rich), and HiGHS's own time in the solve (`stats.lp_seconds`)"),
         "baseline": f"{b:.2f} s (as above)",
-        "persimon": (f"import floor {floor:.2f} s, **{frozen:.2f} s** with persimon's exit "
-                     f"(`gc.freeze()`; interpreter alone {bare:.3f} s; floor + pydantic, typer, "
-                     f"rich: {frame:.2f} s); + HiGHS {lp:.2f} s = **{frozen + lp:.2f} s**"),
-        "ratio": f"≤ {b / (frozen + lp):.1f}× (≤ {b / frozen:.0f}× if the LP took no time)",
+        "persimon": (f"imports {frame:.2f} s, **{frame_frozen:.2f} s** with persimon's exit "
+                     f"(`gc.freeze()`; numpy, highspy, PyYAML alone {frozen:.2f} s, interpreter "
+                     f"{bare:.3f} s; scipy.sparse, no longer imported: +{sparse_cost:.2f} s); "
+                     f"+ HiGHS {lp:.2f} s = **{frame_frozen + lp:.2f} s**"),
+        "ratio": (f"≤ {b / (frame_frozen + lp):.1f}× (≤ {b / frame_frozen:.0f}× if the LP took "
+                  f"no time)"),
     }
     print(f"{what}\n  baseline {base_t} s\n  persimon {ours_t} s\n  ratio {b / o:.1f}x\n"
           f"  floor ({FLOOR}) {floor_t} s\n  floor, exit after gc.freeze() {frozen_t} s\n"
-          f"  + framework {frame_t} s\n  python -c pass {bare_t} s\n  HiGHS in the solve "
-          f"{lp_t} s\n  best ratio the floor allows: {b / (frozen + lp):.1f}x with the LP, "
-          f"{b / frozen:.1f}x without")
+          f"  + framework {frame_t} s\n  + framework, exit after gc.freeze() {frame_frozen_t} s"
+          f"\n  numpy {numpy_t} s, numpy + scipy.sparse {sparse_t} s\n"
+          f"  python -c pass {bare_t} s\n  HiGHS in the solve {lp_t} s\n"
+          f"  best ratio the floor allows: {b / (frame_frozen + lp):.1f}x with the LP, "
+          f"{b / frame_frozen:.1f}x without")
     if args.json:
         Path(args.json).write_text(json.dumps(
             {"benchmark": "cli_e2e", "machine": machine(), "date": machine()["date"],
              "rows": [row, bound],
              "seconds": {"baseline": base_t, "persimon": ours_t, "floor": floor_t,
-                         "floor_frozen": frozen_t, "framework": frame_t, "python": bare_t,
-                         "lp": lp_t}}, indent=1) + "\n")
+                         "floor_frozen": frozen_t, "framework": frame_t,
+                         "framework_frozen": frame_frozen_t, "numpy": numpy_t,
+                         "numpy_scipy_sparse": sparse_t, "python": bare_t, "lp": lp_t}},
+            indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -6,14 +6,15 @@ On the scenario of ``bench_cli_e2e.py`` (10,000 points × 4 robots × 100 cells 
 command below runs as a fresh process, interleaved with the others, best of ``--repeat``:
 
 * the floor: ``python -c pass``; a process importing only what a solve needs (numpy,
-  scipy.sparse, highspy, PyYAML), also with persimon's exit (``gc.freeze()`` first); the same
-  plus the CLI's framework (pydantic, typer, rich);
+  highspy, PyYAML: no scipy.sparse since the LPs are built with ``persimon._sparse``), also
+  with persimon's exit (``gc.freeze()`` first); the same plus the CLI's framework (pydantic,
+  typer, rich);
 * ``persimon --help``, ``persimon solve missing.yaml`` (refused before any heavy import),
   ``persimon coverage``, ``persimon solve`` and ``persimon solve --then none``.
 
 Then ``python -X importtime -m persimon solve`` (best of 3 per module): the import time of the
 solve by top-level package, and which of scipy's heavy subpackages it loaded (none of
-scipy.spatial, scipy.interpolate, scipy.optimize, scipy.linalg is needed; see
+scipy.sparse, scipy.spatial, scipy.interpolate, scipy.optimize, scipy.linalg is needed; see
 docs/performance.md). As in ``bench_cli_e2e.py``, persimon is byte-compiled first. Its JSON
 is not a README table row (the end-to-end row and its floor come from ``bench_cli_e2e.py``):
 write it outside ``benchmarks/results/``.
@@ -34,8 +35,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _machine import machine
 from bench_cli_e2e import FLOOR, FLOOR_FROZEN, FRAMEWORK, byte_compile, write_scenario
 
-HEAVY = ("scipy.spatial", "scipy.interpolate", "scipy.optimize", "scipy.linalg", "scipy.special",
-         "matplotlib", "numba", "shapely")
+HEAVY = ("scipy.sparse", "scipy.spatial", "scipy.interpolate", "scipy.optimize", "scipy.linalg",
+         "scipy.special", "matplotlib", "numba", "shapely")
 
 
 def _wall(cmd: list[str]) -> float:
@@ -71,7 +72,7 @@ def main() -> None:
         write_scenario(scen, 10_000, 4, 100)
         cmds = {
             "python -c pass": [py, "-c", "pass"],
-            "import floor (numpy, scipy.sparse, highspy, yaml)": [py, "-c", FLOOR],
+            "import floor (numpy, highspy, yaml)": [py, "-c", FLOOR],
             "import floor, exit after gc.freeze()": [py, "-c", FLOOR_FROZEN],
             "floor + pydantic, typer, rich": [py, "-c", FRAMEWORK],
             "persimon --help": [py, "-m", "persimon", "--help"],

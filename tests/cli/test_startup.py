@@ -23,6 +23,8 @@ MINIMAL = ROOT / "examples" / "minimal.yaml"
 #: sources).
 NOT_FOR_A_RECTANGULAR_SOLVE = (
     "scipy.interpolate", "scipy.optimize", "scipy.spatial", "scipy.linalg", "scipy.special",
+    # The margin LP is built with persimon._sparse: no scipy at all (0.1 s of import).
+    "scipy.sparse", "scipy",
     "matplotlib", "numba", "shapely",
 )
 
@@ -57,16 +59,15 @@ def test_the_console_script_prints_and_writes_everything_before_it_exits(tmp_pat
     assert bad.stderr.startswith("persimon: error: --output")
 
 
-def test_a_rectangular_solve_imports_no_interpolation_optimiser_or_plotting(
+def test_a_rectangular_solve_imports_no_scipy_and_no_plotting(
     tmp_path: Path,
 ) -> None:
     out = tmp_path / "s.json"
     loaded = _modules_after(["solve", str(MINIMAL), "-o", str(out)],
-                            (*NOT_FOR_A_RECTANGULAR_SOLVE, "highspy", "scipy.sparse"))
+                            (*NOT_FOR_A_RECTANGULAR_SOLVE, "highspy"))
     assert json.loads(out.read_text())["status"] == "optimal"
-    # The modules the solve does use are there: the check sees the real process.
+    # The module the solve does use is there: the check sees the real process.
     assert loaded.pop("highspy")
-    assert loaded.pop("scipy.sparse")
     assert not any(loaded.values()), sorted(m for m, v in loaded.items() if v)
 
 

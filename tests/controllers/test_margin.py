@@ -136,7 +136,7 @@ def _system(seed: int, n: int):
     G = sps.csr_array(
         sps.hstack(
             [
-                sps.diags_array(r.consumption) @ b.phi(r.arcs)
+                sps.diags_array(r.consumption) @ b.phi(r.arcs).to_scipy()
                 for r, b in zip(pb.robots, bases, strict=True)
             ]
         )
@@ -182,7 +182,7 @@ def test_dedupe_keeps_the_dominating_production() -> None:
     assert inv[0] == inv[1]
     assert pd[inv[0]] == 0.3
     for i in range(4):  # every point maps to a row identical to its own
-        np.testing.assert_array_equal(Gd[[inv[i]]].toarray(), G[[i]].toarray())
+        np.testing.assert_array_equal(Gd.take_rows([inv[i]]).toarray(), G[[i]].toarray())
     # All rows distinct: the matrix comes back as it is.
     G3 = sps.csr_array(np.eye(3))
     Gd3, _, inv3 = dedupe_rows(G3, np.array([0.1, 0.2, 0.3]))

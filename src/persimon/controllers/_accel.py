@@ -31,10 +31,9 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
@@ -51,6 +50,11 @@ from persimon.controllers._problem import ControlProblem, RobotProblem
 from persimon.controllers._stages import TIE_BREAK_SEED, variation_rows
 from persimon.controllers._verify import steady_state_peak
 from persimon.motion import DrivableProfile, SpeedProfile
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = ["AccelResult", "accel_limited", "cell_limits", "drivable", "limited_robots", "refine"]
 
@@ -226,7 +230,7 @@ class _Ties:
 def _tv_rows(x: FloatArray, ties: _Ties, n_col: int, t0: int) -> tuple[sps.csr_array, FloatArray]:
     """``t_j >= ±((x+d)_next(j) − (x+d)_j)`` over columns ``(d, ·, t)`` (``t`` from ``t0``)."""
     runs = list(ties.runs)
-    A = variation_rows(runs, [t0 + c for c in runs], n_col)
+    A = variation_rows(runs, [t0 + c for c in runs], n_col).to_scipy()
     # t_j − σ (d_next − d_j) >= σ (x_next − x_j), σ = +1 then −1 per run.
     lo = [sign * (x[np.roll(c, -1)] - x[c]) for c in runs for sign in (1.0, -1.0)]
     return A, np.concatenate(lo) if lo else np.zeros(0)

@@ -19,10 +19,10 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
 from persimon._arrays import frozen
+from persimon._sparse import Csr
 from persimon.controllers._overlap import (
     ArcsLike,
     gather_points,
@@ -161,7 +161,7 @@ class Basis:
         """True for piecewise-constant bases (rectangular, aligned)."""
         return self.kind != "bspline"
 
-    def integrate(self, lo: ArrayLike, hi: ArrayLike) -> sps.csr_array:
+    def integrate(self, lo: ArrayLike, hi: ArrayLike) -> Csr:
         """``∫_{[lo_k, hi_k)} β_j ds`` for periodic intervals, shape (K, J), metres."""
         if self.is_cells:
             return interval_overlap(lo, hi, self.knots, self.length)
@@ -188,23 +188,16 @@ class Basis:
             rows.append(owner)
             cols.append(j)
             vals.append(h * v)
-        out = sps.csr_array(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-            shape=(lo_a.size, n),
-        )
-        out.sum_duplicates()
-        out.data[np.abs(out.data) < 1e-15 * h] = 0.0
-        out.eliminate_zeros()
-        return out
+        out = Csr.from_coo(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals),
+                           (lo_a.size, n))
+        data = np.where(np.abs(out.data) < 1e-15 * h, 0.0, out.data)
+        return Csr(data, out.indices, out.indptr, out.shape).eliminate_zeros()
 
-    def phi(self, arcs: ArcsLike) -> sps.csr_array:
+    def phi(self, arcs: ArcsLike) -> Csr:
         """``Φ_j(q) = ∫_{F(q)} β_j ds``, shape (N, J), metres."""
         if self.is_cells:
             return point_overlap(arcs, self.knots)
-        per_arc = self.integrate(arcs.start, arcs.end)
-        out = sps.csr_array(gather_points(arcs) @ per_arc)
-        out.sum_duplicates()
-        return out
+        return gather_points(arcs, self.integrate(arcs.start, arcs.end))
 
     def evaluate(self, coefficients: ArrayLike, s: ArrayLike) -> FloatArray:
         """The slowness ``Σ_j α_j β_j(s)`` (s/m) at arc lengths ``s`` (periodic)."""

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import Csr
 from persimon.controllers._overlap import point_overlap
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._verify import counted_points
@@ -27,13 +27,13 @@ def best_alone(problem: ControlProblem) -> tuple[FloatArray, FloatArray]:
     vmin_on = np.zeros((n, N))
     for k, r in enumerate(problem.robots):
         if r.v_min.size == 1:  # one limit piece: Φ is the covered length
-            Phi = sps.csr_array(
-                np.bincount(
-                    np.repeat(np.arange(N), np.diff(np.asarray(r.arcs.indptr))),
-                    weights=np.asarray(r.arcs.end) - np.asarray(r.arcs.start),
-                    minlength=N,
-                )[:, None]
+            covered = np.bincount(
+                np.repeat(np.arange(N), np.diff(np.asarray(r.arcs.indptr))),
+                weights=np.asarray(r.arcs.end) - np.asarray(r.arcs.start),
+                minlength=N,
             )
+            nz = np.flatnonzero(covered)
+            Phi = Csr.from_coo(nz, np.zeros(nz.size, dtype=np.intp), covered[nz], (N, 1))
         else:
             Phi = point_overlap(r.arcs, r.limit_breakpoints)  # (N, K) metres per limit piece
         lam = np.diff(r.limit_breakpoints)
@@ -50,9 +50,8 @@ def best_alone(problem: ControlProblem) -> tuple[FloatArray, FloatArray]:
             ratio = np.where(tau + rest_t > 0, tau / (tau + rest_t), 0.0)
         ratio = np.where(on_zero, 1.0, ratio)
         best[k] = r.consumption * ratio
-        pat = sps.csr_array(Phi)
-        pat.data = r.v_min[pat.indices]
-        vmin_on[k] = pat.max(axis=1).toarray().ravel() if pat.nnz else 0.0
+        # The largest v_min over the pieces a point's arcs touch (0 where none: v_min >= 0).
+        np.maximum.at(vmin_on[k], Phi.row_ids(), r.v_min[Phi.indices])
     return best, vmin_on
 
 

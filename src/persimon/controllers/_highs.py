@@ -13,13 +13,16 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
+
+from persimon._sparse import Csr, hstack, vstack
 
 if TYPE_CHECKING:
     # Imported where a model is built: commands that only read solution files (simulate,
     # plot, agent) need not load the solver (issue 14, start-up).
     import highspy
+
+    from persimon._sparse import SparseLike
 
 __all__ = [
     "LinearProgram",
@@ -161,12 +164,16 @@ def new_highs(*, overrides: bool = True) -> highspy.Highs:
 
 @dataclass(frozen=True, eq=False)
 class LinearProgram:
-    """``min cost·x`` s.t. ``row_lower <= A x <= row_upper``, ``col_lower <= x <= col_upper``."""
+    """``min cost·x`` s.t. ``row_lower <= A x <= row_upper``, ``col_lower <= x <= col_upper``.
+
+    ``A``: a :class:`~persimon._sparse.Csr` or any scipy.sparse matrix (the other objectives
+    build theirs with scipy).
+    """
 
     cost: FloatArray
     col_lower: FloatArray
     col_upper: FloatArray
-    A: sps.csr_array
+    A: Csr | SparseLike
     row_lower: FloatArray
     row_upper: FloatArray
 
@@ -180,7 +187,8 @@ def pass_lp(h: highspy.Highs, lp: LinearProgram) -> None:
     import highspy
 
     model = highspy.HighsLp()
-    A = sps.csc_array(lp.A)
+    A = Csr.of(lp.A)
+    start, index, value = A.csc()
     model.num_col_ = int(lp.cost.size)
     model.num_row_ = int(A.shape[0])
     model.col_cost_ = np.asarray(lp.cost, dtype=np.float64)
@@ -189,15 +197,17 @@ def pass_lp(h: highspy.Highs, lp: LinearProgram) -> None:
     model.row_lower_ = _inf(lp.row_lower)
     model.row_upper_ = _inf(lp.row_upper)
     model.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    model.a_matrix_.start_ = A.indptr.astype(np.int32)
-    model.a_matrix_.index_ = A.indices.astype(np.int32)
-    model.a_matrix_.value_ = A.data.astype(np.float64)
+    model.a_matrix_.start_ = start
+    model.a_matrix_.index_ = index
+    model.a_matrix_.value_ = value
     h.passModel(model)
 
 
-def add_rows(h: highspy.Highs, A: sps.csr_array, lower: FloatArray, upper: FloatArray) -> None:
+def add_rows(
+    h: highspy.Highs, A: Csr | SparseLike, lower: FloatArray, upper: FloatArray
+) -> None:
     """Append rows (the basis is kept, so dual simplex warm-starts)."""
-    A = sps.csr_array(A)
+    A = Csr.of(A)
     h.addRows(
         int(A.shape[0]),
         _inf(lower),
@@ -247,7 +257,7 @@ class RowGenerationResult:
     active: NDArray[np.intp]
 
 
-RowBlock = tuple[sps.csr_array, FloatArray, FloatArray]
+RowBlock = tuple["Csr | SparseLike", FloatArray, FloatArray]
 
 
 class RowGeneration:
@@ -293,23 +303,23 @@ class RowGeneration:
                 fixed.cost,
                 fixed.col_lower,
                 fixed.col_upper,
-                sps.csr_array(sps.vstack([fixed.A, A0], format="csr")),
+                vstack([Csr.of(fixed.A), Csr.of(A0)]),
                 np.concatenate((fixed.row_lower, lo0)),
                 np.concatenate((fixed.row_upper, hi0)),
             ),
         )
 
-    def _pad(self, A: sps.csr_array) -> sps.csr_array:
+    def _pad(self, A: Csr | SparseLike) -> Csr:
+        A = Csr.of(A)
         if self.n_col == self.n_base:
-            return sps.csr_array(A)
-        extra = sps.csr_array((A.shape[0], self.n_col - self.n_base))
-        return sps.csr_array(sps.hstack([A, extra], format="csr"))
+            return A
+        return hstack([A, Csr.empty(A.shape[0], self.n_col - self.n_base)])
 
     def append(
         self,
         col_lower: FloatArray,
         col_upper: FloatArray,
-        A: sps.csr_array | None,
+        A: Csr | SparseLike | None,
         row_lower: FloatArray,
         row_upper: FloatArray,
         cost: FloatArray,

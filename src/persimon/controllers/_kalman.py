@@ -19,12 +19,12 @@ falls; otherwise the trust region ``Δ`` halves. The certified peak therefore ne
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import as_scipy
 from persimon.controllers._basis import Basis, build_basis
 from persimon.controllers._highs import Status
 from persimon.controllers._problem import ControlProblem
@@ -32,6 +32,11 @@ from persimon.controllers._solution import ConstantSpeedComparison, RobotSolutio
 from persimon.controllers._verify import counted_points, point_slack
 from persimon.errors import InfeasibleError, InputError
 from persimon.motion import SpeedProfile
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = ["KALMAN_OBJECTIVE", "lap_peaks", "solve_kalman"]
 
@@ -117,10 +122,10 @@ class _Geometry:
         zeros = np.zeros(start.size)
         lam = np.asarray(basis.integrate(np.zeros(1), np.array([L])).toarray()).ravel()
         self.lam = lam
-        E = sps.csr_array(basis.integrate(zeros, start))
+        E = as_scipy(basis.integrate(zeros, start))
         wrap = end > L
         self.E = E
-        self.X = sps.csr_array(basis.integrate(zeros, np.where(wrap, end - L, end)))
+        self.X = as_scipy(basis.integrate(zeros, np.where(wrap, end - L, end)))
         self.wrapped = wrap.astype(np.float64)  # exit times past L add one period
         self.groups: dict[int, NDArray[np.intp]] = {}
         for m in np.unique(counts[self.served]):

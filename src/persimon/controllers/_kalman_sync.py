@@ -26,10 +26,9 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import build_basis
@@ -53,6 +52,11 @@ from persimon.controllers._sync_lp import (
 from persimon.controllers._verify import counted_points, point_slack
 from persimon.errors import InfeasibleError
 from persimon.motion import SpeedProfile, Trajectory
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = ["certify_kalman_plan", "solve_kalman_synchronised"]
 

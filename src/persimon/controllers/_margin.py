@@ -21,14 +21,18 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import Csr, hstack
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import LinearProgram, SolverTolerances, Status
 from persimon.controllers._stages import Layout, Program, solve_stage
+
+if TYPE_CHECKING:
+    from persimon._sparse import SparseLike
 
 __all__ = ["MarginProgram", "MarginResult", "dedupe_rows", "margin_program", "solve_margin_lp"]
 
@@ -57,7 +61,7 @@ class MarginResult:
     row_tolerance: float = 0.0
 
 
-def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatArray, IntArray]:
+def dedupe_rows(G: Csr | SparseLike, p: FloatArray) -> tuple[Csr, FloatArray, IntArray]:
     """Merge points whose rows ``c Φ`` are identical, keeping the largest ``p`` (it dominates).
 
     Fully covered and barely touched points often share rows exactly. Rows are grouped by two
@@ -66,9 +70,7 @@ def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatAr
 
     Returns the distinct rows, their ``p``, and the group of every original row.
     """
-    G = sps.csr_array(G)
-    G.sum_duplicates()
-    G.sort_indices()
+    G = Csr.of(G)
     rng = np.random.default_rng(12345)
     w = rng.standard_normal((G.shape[1], 2))
     proj = G @ w
@@ -90,12 +92,12 @@ def dedupe_rows(G: sps.csr_array, p: FloatArray) -> tuple[sps.csr_array, FloatAr
     first = first[perm]
     p_group = np.full(first.size, -np.inf)
     np.maximum.at(p_group, inverse, p)
-    return sps.csr_array(G[first]), p_group, inverse
+    return G.take_rows(first), p_group, inverse
 
 
 def _fixed_rows(
     bases: list[Basis], offsets: list[int], n_y: int, waiting: FloatArray
-) -> tuple[sps.csr_array, FloatArray, FloatArray]:
+) -> tuple[Csr, FloatArray, FloatArray]:
     """``Σ Λ y + Δ t = 1`` per robot and the two box rows per coefficient."""
     n = len(bases)
     n_col = n_y + n + 1
@@ -131,10 +133,8 @@ def _fixed_rows(
         lo.append(np.full(fin.size, -np.inf))
         hi.append(np.zeros(fin.size))
         r0 += fin.size
-    A = sps.csr_array(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r0, n_col)
-    )
-    A.eliminate_zeros()  # a zero waiting time adds no coefficient
+    A = Csr.from_coo(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals),
+                     (r0, n_col)).eliminate_zeros()  # a zero waiting time adds no coefficient
     return (
         A,
         np.concatenate([np.asarray(x, dtype=float) for x in lo]),
@@ -142,12 +142,11 @@ def _fixed_rows(
     )
 
 
-def _point_rows(G: sps.csr_array, n_extra: int) -> sps.csr_array:
+def _point_rows(G: Csr, n_extra: int) -> Csr:
     """Point rows ``G y − B`` padded with the ``t`` columns."""
     k = G.shape[0]
-    minus_b = sps.csr_array((-np.ones(k), (np.arange(k), np.zeros(k, dtype=np.intp))), shape=(k, 1))
-    zeros_t = sps.csr_array((k, n_extra - 1))
-    return sps.csr_array(sps.hstack([G, zeros_t, minus_b], format="csr"))
+    minus_b = Csr.from_coo(np.arange(k), np.zeros(k, dtype=np.intp), -np.ones(k), (k, 1))
+    return hstack([G, Csr.empty(k, n_extra - 1), minus_b])
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,7 +176,7 @@ class MarginProgram:
 
 
 def margin_program(
-    G: sps.csr_array,
+    G: Csr | SparseLike,
     p: FloatArray,
     bases: list[Basis],
     *,
@@ -220,8 +219,8 @@ def margin_program(
         stride = np.linspace(0, N - 1, initial_rows // 2).astype(np.intp)
         initial = np.unique(np.concatenate((worst, stride)))
 
-    def rows(idx: IntArray) -> tuple[sps.csr_array, FloatArray, FloatArray]:
-        return _point_rows(Gd[idx], n + 1), pd[idx], np.full(idx.size, np.inf)
+    def rows(idx: IntArray) -> tuple[Csr, FloatArray, FloatArray]:
+        return _point_rows(Gd.take_rows(idx), n + 1), pd[idx], np.full(idx.size, np.inf)
 
     def violation(x: FloatArray) -> FloatArray:
         return np.asarray(pd + x[n_col - 1] - Gd @ x[:n_y], dtype=np.float64)
@@ -254,7 +253,7 @@ def margin_layout(bases: list[Basis], offsets: IntArray, n_col: int) -> Layout:
 
 
 def solve_margin_lp(
-    G: sps.csr_array,
+    G: Csr | SparseLike,
     p: FloatArray,
     bases: list[Basis],
     *,

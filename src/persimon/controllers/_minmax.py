@@ -31,15 +31,21 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import Csr, as_scipy
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import LinearProgram, SolverTolerances, Status
 from persimon.controllers._problem import RobotProblem
 from persimon.controllers._stages import Layout, Program, solve_stage
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = [
     "MinmaxProgram",
@@ -108,7 +114,7 @@ def window_rows(
     long = (win_hi - win_lo) > 0.5 * L
     lo = np.where(long, win_hi, win_lo)
     hi = np.where(long, win_lo + L, win_hi)
-    stretch = basis.integrate(lo, hi)
+    stretch = as_scipy(basis.integrate(lo, hi))
     sign = np.where(long, -p, p)
     W = sps.csr_array(sps.diags_array(sign) @ stretch)
     t_coef = np.where(long, p, 0.0)
@@ -119,7 +125,7 @@ def window_rows(
     arc_idx = first[row_of] + (s_idx[row_of] + inner) % mm[row_of]
     if arc_idx.size:
         uniq, inv = np.unique(arc_idx, return_inverse=True)
-        arc_int = basis.integrate(a[uniq], e[uniq])
+        arc_int = as_scipy(basis.integrate(a[uniq], e[uniq]))
         S = sps.csr_array((c[row_of], (row_of, inv.ravel())), shape=(q.size, uniq.size))
         W = sps.csr_array(W - S @ arc_int)
     return W, t_coef, q
@@ -137,7 +143,7 @@ class MinmaxProgram:
 def minmax_program(
     robot: RobotProblem,
     basis: Basis,
-    phi: sps.csr_array,
+    phi: Csr | sps.csr_array,
     production: FloatArray,
     counted: NDArray[np.bool_],
     min_margin: float,
@@ -158,7 +164,7 @@ def minmax_program(
     )
     stab_pts = np.flatnonzero(counted & (production + min_margin > 0))
     k = stab_pts.size
-    cphi = sps.csr_array(sps.diags_array(robot.consumption[stab_pts]) @ phi[stab_pts])
+    cphi = sps.csr_array(sps.diags_array(robot.consumption[stab_pts]) @ as_scipy(phi)[stab_pts])
     stab = sps.hstack(
         [cphi, sps.csr_array(-(production[stab_pts] + min_margin)[:, None]), sps.csr_array((k, 1))],
         format="csr",
@@ -210,7 +216,7 @@ def minmax_program(
 def solve_minmax_lp(
     robot: RobotProblem,
     basis: Basis,
-    phi: sps.csr_array,
+    phi: Csr | sps.csr_array,
     production: FloatArray,
     counted: NDArray[np.bool_],
     min_margin: float,

@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import Csr
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import SolverTolerances, Status
 from persimon.controllers._problem import ControlProblem
@@ -86,7 +86,7 @@ class Objective(Protocol):
         self,
         problem: ControlProblem,
         bases: list[Basis],
-        phis: list[sps.csr_array],
+        phis: list[Csr],
         counted: NDArray[np.bool_],
         options: Options,
     ) -> Optimum: ...

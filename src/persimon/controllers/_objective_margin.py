@@ -9,9 +9,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import Csr, hstack
 from persimon.controllers._basis import Basis
 from persimon.controllers._diagnose import name_points
 from persimon.controllers._highs import SolverTolerances, Status
@@ -31,19 +31,14 @@ __all__ = ["check", "optimise", "point_rows", "staged_optimum", "verify"]
 FloatArray = NDArray[np.float64]
 
 
-def point_rows(
-    problem: ControlProblem, phis: list[sps.csr_array], idx: NDArray[np.intp]
-) -> sps.csr_array:
+def point_rows(problem: ControlProblem, phis: list[Csr], idx: NDArray[np.intp]) -> Csr:
     """``[c_1 Φ_1, ..., c_n Φ_n]`` restricted to the points ``idx``."""
     every = idx.size == problem.n_points
     blocks = []
     for r, ph in zip(problem.robots, phis, strict=True):
-        sub = sps.csr_array(ph if every else ph[idx])
-        c = r.consumption if every else r.consumption[idx]
-        # Row scaling in place of a diagonal product: one multiply per non-zero.
-        sub.data = sub.data * np.repeat(c, np.diff(sub.indptr))
-        blocks.append(sub)
-    return sps.csr_array(sps.hstack(blocks, format="csr"))
+        sub = ph if every else ph.take_rows(idx)
+        blocks.append(sub.scale_rows(r.consumption if every else r.consumption[idx]))
+    return hstack(blocks)
 
 
 def check(problem: ControlProblem, options: Options) -> None:
@@ -70,7 +65,7 @@ def check(problem: ControlProblem, options: Options) -> None:
 def optimise(
     problem: ControlProblem,
     bases: list[Basis],
-    phis: list[sps.csr_array],
+    phis: list[Csr],
     counted: NDArray[np.bool_],
     options: Options,
 ) -> Optimum:
@@ -87,7 +82,7 @@ def optimise(
     scale = max(float(np.max(p, initial=0.0)), float(np.max(np.abs(G.data), initial=0.0)))
     scale = scale if scale > 0 else 1.0
     mp = margin_program(
-        sps.csr_array(G / scale),
+        G.divided(scale),
         p / scale,
         bases,
         row_generation=options.row_generation,

@@ -7,11 +7,12 @@ in ``_minmax``.
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import as_scipy
 from persimon.controllers._basis import Basis
 from persimon.controllers._diagnose import best_alone, name_points
 from persimon.controllers._highs import SolverTolerances, Status
@@ -31,6 +32,13 @@ from persimon.controllers._tolerance import (
 from persimon.controllers._verify import counted_points, steady_state_peak
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+
+    from persimon._sparse import Csr
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = ["check", "optimise", "verify"]
 
@@ -58,7 +66,7 @@ def check(problem: ControlProblem, options: Options) -> None:
 def optimise(
     problem: ControlProblem,
     bases: list[Basis],
-    phis: list[sps.csr_array],
+    phis: list[Csr],
     counted: NDArray[np.bool_],
     options: Options,
 ) -> Optimum:
@@ -82,6 +90,7 @@ def optimise(
                                                   bases[0].size)
                 return opt
         phis = [bases[0].phi(problem.robots[0].arcs)]  # dense rows: stages, or name the points
+    phi = as_scipy(phis[0])
     r0 = problem.robots[0]
     basis = bases[0]
     scale = max(float(np.max(problem.production, initial=0.0)), float(np.max(r0.consumption)))
@@ -89,19 +98,19 @@ def optimise(
     r = dataclasses.replace(r0, consumption=np.asarray(r0.consumption) / scale)
     p = problem.production / scale
     delta = options.min_margin / scale
-    mp = minmax_program(r, basis, phis[0], p, counted, delta, row_generation=options.row_generation)
+    mp = minmax_program(r, basis, phi, p, counted, delta, row_generation=options.row_generation)
     session = Session(mp.program)
     first = session.solve("minmax", mp.program)
     outcomes = [first]
     gap = 0.0
     if first.status is Status.OPTIMAL and options.then is not None:
         kept, gap = keep_first(mp.program, first, options.optimality_gap)
-        margin_stage = _margin_at_peak(r, basis, phis[0], p, counted, delta, first, options)
+        margin_stage = _margin_at_peak(r, basis, phi, p, counted, delta, first, options)
         outcomes.append(margin_stage)
         if margin_stage.status is Status.OPTIMAL:
             b2 = margin_stage.value
             floor = max(b2 - options.optimality_gap * abs(b2), delta)
-            cphi = sps.csr_array(sps.diags_array(r.consumption[counted]) @ phis[0][counted])
+            cphi = sps.csr_array(sps.diags_array(r.consumption[counted]) @ phi[counted])
             k = cphi.shape[0]
             extra = kept.n_col - basis.size - 1
             rows = sps.hstack(

@@ -5,8 +5,9 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
+
+from persimon._sparse import Csr
 
 __all__ = [
     "ArcsLike",
@@ -101,7 +102,7 @@ def interval_pieces(
 
 def interval_overlap(
     lo: ArrayLike, hi: ArrayLike, breakpoints: ArrayLike, length: float
-) -> sps.csr_array:
+) -> Csr:
     """Overlap ``|[lo_k, hi_k) ∩ S_j|`` (metres) of periodic intervals with cells.
 
     Parameters
@@ -116,7 +117,7 @@ def interval_overlap(
 
     Returns
     -------
-    scipy.sparse.csr_array, shape (K, J)
+    Csr, shape (K, J)
         Exact overlaps; row ``k`` sums to ``hi_k - lo_k``.
 
     Examples
@@ -128,19 +129,21 @@ def interval_overlap(
     n = np.asarray(lo).size
     J = np.asarray(breakpoints).size - 1
     owner, cols, x, y = interval_pieces(lo, hi, breakpoints, length)
-    out = sps.csr_array((y - x, (owner, cols)), shape=(n, J))
-    out.sum_duplicates()
-    return out
+    return Csr.from_coo(owner, cols, y - x, (n, J))
 
 
-def gather_points(arcs: ArcsLike) -> sps.csr_array:
-    """The 0/1 matrix (N, K) that sums per-arc rows into per-point rows."""
+def gather_points(arcs: ArcsLike, per_arc: Csr) -> Csr:
+    """Per-point rows (N, J): the sum of the rows of ``per_arc`` (K, J) of each point's arcs.
+
+    The product of the 0/1 matrix (N, K) of arcs by point with ``per_arc``, summed in arc
+    order as scipy's sparse product sums it.
+    """
     owner = arc_point_index(arcs)
-    k = owner.size
-    return sps.csr_array((np.ones(k), (owner, np.arange(k))), shape=(int(arcs.n_points), k))
+    return Csr.from_coo(owner[per_arc.row_ids()], per_arc.indices, per_arc.data,
+                        (int(arcs.n_points), per_arc.shape[1]))
 
 
-def point_overlap(arcs: ArcsLike, breakpoints: ArrayLike) -> sps.csr_array:
+def point_overlap(arcs: ArcsLike, breakpoints: ArrayLike) -> Csr:
     """``Φ_j(q) = |F(q) ∩ S_j|`` for every point, shape (N, J), from the arcs alone.
 
     Examples
@@ -155,8 +158,4 @@ def point_overlap(arcs: ArcsLike, breakpoints: ArrayLike) -> sps.csr_array:
     # arcs of one point in one cell) are summed by the COO → CSR conversion.
     owner, cols, x, y = interval_pieces(arcs.start, arcs.end, breakpoints, float(arcs.length))
     J = np.asarray(breakpoints).size - 1
-    out = sps.csr_array(
-        (y - x, (arc_point_index(arcs)[owner], cols)), shape=(int(arcs.n_points), J)
-    )
-    out.sum_duplicates()
-    return out
+    return Csr.from_coo(arc_point_index(arcs)[owner], cols, y - x, (int(arcs.n_points), J))

@@ -34,9 +34,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
 from persimon.controllers._basis import Basis
@@ -53,6 +53,11 @@ from persimon.controllers._margin import MarginResult, dedupe_rows
 from persimon.controllers._objective import Optimum, Options
 from persimon.controllers._overlap import arc_point_index
 from persimon.controllers._problem import ControlProblem
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = [
     "PREFIX_MIN_POINTS",
@@ -308,7 +313,8 @@ def solve_prefix_margin_lp(
     n = len(bases)
     wait = np.asarray(problem.waiting, dtype=np.float64)
     offs = np.concatenate(([0], np.cumsum([b.size for b in bases]))).astype(np.intp)
-    Gd, pd, _ = dedupe_rows(_point_rows(problem, bases, idx), problem.production[idx])
+    Gc, pd, _ = dedupe_rows(_point_rows(problem, bases, idx), problem.production[idx])
+    Gd = Gc.to_scipy()
     N = Gd.shape[0]
     scale = max(
         float(np.max(np.abs(pd), initial=0.0)),

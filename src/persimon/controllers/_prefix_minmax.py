@@ -34,10 +34,9 @@ from __future__ import annotations
 import dataclasses
 import time
 from types import SimpleNamespace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
@@ -53,6 +52,11 @@ from persimon.controllers._minmax import window_rows
 from persimon.controllers._objective import Optimum, Options
 from persimon.controllers._prefix import _point_rows, prefix_map, share_group_time
 from persimon.controllers._problem import ControlProblem
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = ["prefix_minmax_optimum"]
 

@@ -24,9 +24,9 @@ unchanged with the same :class:`~._stages.Layout`. The first stage's optimum ``B
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._basis import Basis
@@ -36,6 +36,11 @@ from persimon.controllers._objective import Optimum, Options
 from persimon.controllers._prefix import _point_rows, prefix_optimum
 from persimon.controllers._problem import ControlProblem
 from persimon.controllers._stages import Program, Session, StageOutcome, gap_of, refine
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = ["MAX_STAGE_CELLS", "prefix_staged_optimum", "record_skipped"]
 
@@ -74,7 +79,7 @@ def _full_program(
     n_col = n_base + n_y  # and Y
     wait = np.asarray(problem.waiting, dtype=np.float64)
     A_fix, lo_fix, hi_fix = _fixed_rows(bases, list(offsets[:-1]), n_y, wait)
-    A_fix = sps.csr_array(sps.hstack([A_fix, sps.csr_array((A_fix.shape[0], n_y))]))
+    A_fix = sps.csr_array(sps.hstack([A_fix.to_scipy(), sps.csr_array((A_fix.shape[0], n_y))]))
     # Y_{r,j} − Y_{r,j−1} − Λ_j y_j = 0.
     r_i, c_i, v_i = [], [], []
     for r, b in enumerate(bases):
@@ -88,8 +93,8 @@ def _full_program(
     link = sps.csr_array((np.concatenate(v_i), (np.concatenate(r_i), np.concatenate(c_i))),
                          shape=(n_y, n_col))
     A = sps.csr_array(sps.vstack([A_fix, link], format="csr"))
-    Gd, pd, _ = dedupe_rows(_point_rows(problem, bases, idx), problem.production[idx])
-    Gd = sps.csr_array(Gd / scale)
+    Gc, pd, _ = dedupe_rows(_point_rows(problem, bases, idx), problem.production[idx])
+    Gd = Gc.divided(scale).to_scipy()
     pd = pd / scale
     N = Gd.shape[0]
     cost = np.zeros(n_col)

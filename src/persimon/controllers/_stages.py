@@ -28,12 +28,12 @@ import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import Csr, hstack, vstack
 from persimon.controllers._highs import (
     LinearProgram,
     RowBlock,
@@ -41,6 +41,9 @@ from persimon.controllers._highs import (
     SolverTolerances,
     Status,
 )
+
+if TYPE_CHECKING:
+    from persimon._sparse import SparseLike
 
 __all__ = [
     "Layout",
@@ -90,20 +93,20 @@ class Program:
                 np.concatenate((lp.cost, np.zeros(k))),
                 np.concatenate((lp.col_lower, lower)),
                 np.concatenate((lp.col_upper, upper)),
-                sps.csr_array(sps.hstack([lp.A, sps.csr_array((lp.A.shape[0], k))], format="csr")),
+                hstack([Csr.of(lp.A), Csr.empty(lp.A.shape[0], k)]),
                 lp.row_lower,
                 lp.row_upper,
             ),
         )
 
-    def with_rows(self, A: sps.csr_array, lower: FloatArray, upper: FloatArray) -> Program:
+    def with_rows(self, A: Csr | SparseLike, lower: FloatArray, upper: FloatArray) -> Program:
         """Append fixed rows (``A`` over every current column)."""
         lp = self.lp
         return dataclasses.replace(
             self,
             lp=dataclasses.replace(
                 lp,
-                A=sps.csr_array(sps.vstack([lp.A, sps.csr_array(A)], format="csr")),
+                A=vstack([Csr.of(lp.A), Csr.of(A)]),
                 row_lower=np.concatenate((lp.row_lower, lower)),
                 row_upper=np.concatenate((lp.row_upper, upper)),
             ),
@@ -115,7 +118,9 @@ class Program:
 
     def keep(self, value: float, gap: float) -> Program:
         """Add the row ``cost·x <= value + gap`` for the current (linear) objective."""
-        row = sps.csr_array(self.lp.cost[None, :])
+        c = self.lp.cost
+        nz = np.flatnonzero(c)
+        row = Csr.from_coo(np.zeros(nz.size, dtype=np.intp), nz, c[nz], (1, c.size))
         return self.with_rows(row, np.array([-np.inf]), np.array([value + gap]))
 
 
@@ -186,7 +191,7 @@ class Session:
         old = self.program
         k0, r0 = old.n_col, old.lp.A.shape[0]
         lp = program.lp
-        A_new = sps.csr_array(lp.A[r0:]) if lp.A.shape[0] > r0 else None
+        A_new = Csr.of(lp.A).row_slice(r0) if lp.A.shape[0] > r0 else None
         self.rg.append(
             lp.col_lower[k0:],
             lp.col_upper[k0:],
@@ -277,7 +282,7 @@ def refine(
 
 def variation_rows(
     runs: list[IntArray], aux: list[IntArray], n_col: int
-) -> sps.csr_array:
+) -> Csr:
     """Rows ``a_j − σ (x_next(j) − x_j)`` for ``σ = +1`` then ``−1``, run by run (cyclic).
 
     ``runs[k]``: columns of one cyclic sequence ``x``; ``aux[k]``: the columns ``a_j``, one per
@@ -295,12 +300,9 @@ def variation_rows(
             vals += [np.ones(c.size), np.full(c.size, -sign), np.full(c.size, sign)]
             r0 += c.size
     if not r0:
-        return sps.csr_array((0, n_col))
-    A = sps.csr_array(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cc))), shape=(r0, n_col)
-    )
-    A.sum_duplicates()
-    return A
+        return Csr.empty(0, n_col)
+    return Csr.from_coo(np.concatenate(rows), np.concatenate(cc), np.concatenate(vals),
+                        (r0, n_col))
 
 
 #: Seed of the fixed generic tie-break cost (any fixed value; it must never change between runs).

@@ -15,13 +15,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from persimon._sparse import as_scipy
 from persimon.controllers._basis import Basis
 from persimon.controllers._problem import ControlProblem
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = [
     "ZONE_GUARD",
@@ -116,8 +122,7 @@ def event_rows(layout: Layout, robot: int, s: FloatArray, copy: IntArray) -> sps
     back = sw > 0.5 * L
     lo = np.where(back, sw, 0.0)
     hi = np.where(back, L, sw)
-    A = b.integrate(lo, hi)
-    A = sps.csr_array(sps.diags_array(np.where(back, -1.0, 1.0)) @ A)
+    A = sps.csr_array(sps.diags_array(np.where(back, -1.0, 1.0)) @ as_scipy(b.integrate(lo, hi)))
     t_coef = (laps + np.asarray(copy) + back) / m
     o = layout.offsets[robot]
     rows = sps.coo_array(A)

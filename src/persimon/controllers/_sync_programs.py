@@ -8,9 +8,9 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._highs import LinearProgram, Status, solve_with_rows
@@ -18,6 +18,11 @@ from persimon.controllers._problem import ControlProblem
 from persimon.controllers._sync_lp import Layout, OrderState, Plan, ZoneSpec, build_rows
 from persimon.controllers._verify import counted_points
 from persimon.motion import DrivableProfile, SpeedProfile, Trajectory
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = [
     "certify",

@@ -12,10 +12,9 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from persimon.controllers._problem import ControlProblem
@@ -31,6 +30,11 @@ from persimon.controllers._sync_programs import (
 )
 from persimon.errors import InfeasibleError
 from persimon.motion import DrivableProfile, SpeedProfile
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
+else:
+    from persimon._lazy import scipy_sparse as sps
 
 __all__ = ["LAP_CANDIDATES", "LAP_SCREEN", "SyncOutcome", "margin_search", "minmax_search"]
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._sparse import as_scipy
 from persimon.controllers._accel import accel_limited, cell_limits
 from persimon.controllers._basis import build_basis
 from persimon.controllers._highs import Status
@@ -130,7 +131,7 @@ def solve_synchronised(
     deadline = t0 + float(time_limit)
     candidates = lap_candidates(problem, laps, LAP_SCREEN)
     bases = tuple(build_basis(r) for r in problem.robots)
-    phis = [b.phi(r.arcs) for b, r in zip(bases, problem.robots, strict=True)]
+    phis = [as_scipy(b.phi(r.arcs)) for b, r in zip(bases, problem.robots, strict=True)]
     history: list[dict[str, Any]] = []
     limited = accel_limited(problem)
     extra = 0.0

@@ -46,7 +46,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import sparse
 
 from persimon._arrays import frozen
 from persimon.errors import InputError
@@ -54,6 +53,8 @@ from persimon.geometry._candidates import ball_candidates
 from persimon.geometry._path import MAX_COORDINATE
 
 if TYPE_CHECKING:
+    from scipy import sparse
+
     from persimon.geometry._path import ClosedPath
     from persimon.motion import SpeedProfile
 
@@ -202,6 +203,8 @@ class CoverageArcs:
         >>> arcs.cell_overlap([0.0, 2.5, 5.0, 10.0]).toarray().tolist()
         [[2.5, 0.5, 2.0]]
         """
+        from scipy import sparse  # ~0.1 s to import: the solve path does not need it
+
         b = self._check_breakpoints(breakpoints)
         J = b.size - 1
         pt, a, e = self._flat_pieces()

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -102,6 +101,8 @@ def parse_scenario_text(text: str, fmt: str, source: str) -> Any:
             msg = f"{source}: malformed YAML: {' '.join(str(e).split())}"
             raise ScenarioError(msg) from None
     if fmt == "toml":
+        import tomllib  # only TOML scenarios need it
+
         try:
             return tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:

@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
 from persimon.motion import SpeedProfile
@@ -64,18 +63,19 @@ class MarginReplanner:
         G = point_rows(problem, phis, np.arange(N))
         # Rows of order one (HiGHS's tolerances are absolute): one fixed scale, from c Φ.
         self.scale = max(float(np.max(np.abs(G.data), initial=0.0)), 1e-300)
-        Gs = sps.csr_array(G / self.scale)
+        Gs = G.divided(self.scale)
         _, _, self.group = dedupe_rows(Gs, np.zeros(N))
         self.mp = margin_program(Gs, np.zeros(N), self.bases, row_generation=False,
                                  waiting=np.asarray(problem.waiting))
         n_rows = self.mp.n_distinct
         A_pt, _, _ = self.mp.program.rows(np.arange(n_rows))
         lp = self.mp.program.lp
+        from persimon._sparse import Csr, vstack
         from persimon.controllers._highs import LinearProgram
 
         self.lp = LinearProgram(
             lp.cost, lp.col_lower, lp.col_upper,
-            sps.csr_array(sps.vstack([lp.A, A_pt], format="csr")),
+            vstack([Csr.of(lp.A), Csr.of(A_pt)]),
             np.concatenate((lp.row_lower, np.zeros(n_rows))),
             np.concatenate((lp.row_upper, np.full(n_rows, np.inf))),
         )
