@@ -3,37 +3,64 @@ r"""``--then smooth``: minimise the cyclic total variation of the slowness, summ
 With ``x_{r,0..J-1}`` the slowness columns of robot ``r`` (``Layout.slowness``: ``y = w/T`` in
 the Charnes–Cooper variables of the margin LP, the slowness ``w`` itself in the minmax LP),
 
-.. math::  \min \sum_r \sum_j d_{rj}, \qquad
-           d_{rj} \ge x_{r,j+1} - x_{r,j}, \quad d_{rj} \ge x_{r,j} - x_{r,j+1}
+.. math::  \min \sum_r \sum_j (p_{rj} + n_{rj}), \qquad
+           x_{r,j+1} - x_{r,j} = p_{rj} - n_{rj}, \quad p, n \ge 0
            \quad (x_{r,J} = x_{r,0}),
 
-linear with one auxiliary column and two rows per coefficient.
+linear with two auxiliary columns and one equality row per coefficient. At an optimum
+``p_{rj} n_{rj} = 0`` (lowering both by their minimum keeps the row and lowers the cost), so
+``p + n = |Δx|`` and the objective is the total variation; the set of ``x`` within a kept
+bound ``Σ (p + n) <= K`` is ``{x : TV(x) <= K}``, as with the textbook form ``d >= ±Δx``
+(one column, two inequality rows per coefficient). The split form is the one kept because the
+simplex needs fewer pivots on it: on the scenario of ``bench_cli_e2e.py`` 573 against 762
+iterations for this stage, 109 against 219 for the tie-break after it (docs/controllers.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from persimon.controllers._stages import Layout, Program, variation_rows
+from persimon._sparse import Csr
+from persimon.controllers._stages import Layout, Program
 
-__all__ = ["PRIMAL_FIRST", "SENSE", "extend"]
+__all__ = ["PRIMAL_FIRST", "SENSE", "difference_rows", "extend"]
 
 PRIMAL_FIRST = False
 SENSE = 1.0
 
 
+def difference_rows(runs: list[np.ndarray], first_aux: int, n_col: int) -> Csr:
+    """Rows ``x_next(j) − x_j − p_j + n_j`` for every entry of every cyclic run.
+
+    ``runs[k]``: the columns of one cyclic sequence ``x``; ``p`` takes the columns
+    ``first_aux + (0 .. k − 1)`` in run order and ``n`` the ``k`` after them (``k`` entries in
+    all). With each row ``= 0``, ``p − n = Δx``.
+    """
+    k = sum(c.size for c in runs)
+    rows, cols, vals = [], [], []
+    r0 = 0
+    for c in runs:
+        idx = r0 + np.arange(c.size)
+        p = first_aux + idx
+        rows += [idx, idx, idx, idx]
+        cols += [np.roll(c, -1), c, p, p + k]
+        vals += [np.ones(c.size), -np.ones(c.size), -np.ones(c.size), np.ones(c.size)]
+        r0 += c.size
+    if not r0:
+        return Csr.empty(0, n_col)
+    return Csr.from_coo(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals),
+                        (r0, n_col))
+
+
 def extend(program: Program, layout: Layout) -> Program | None:
-    """Add ``d ≥ |Δx|`` per coefficient and minimise ``Σ d``."""
+    """Add ``p − n = Δx``, ``p, n >= 0`` per coefficient and minimise ``Σ (p + n)``."""
     cols = [np.asarray(c, dtype=np.intp) for c in layout.slowness if np.size(c) > 1]
     k = sum(c.size for c in cols)
     if k == 0:
         return None
     n0 = program.n_col
-    prog = program.with_columns(np.zeros(k), np.full(k, np.inf))
-    starts = n0 + np.cumsum([0, *(c.size for c in cols)])
-    aux = [np.arange(a, a + c.size) for a, c in zip(starts, cols, strict=False)]
-    A = variation_rows(cols, aux, prog.n_col)
+    prog = program.with_columns(np.zeros(2 * k), np.full(2 * k, np.inf))
+    A = difference_rows(cols, n0, prog.n_col)
     cost = np.zeros(prog.n_col)
     cost[n0:] = 1.0
-    r0 = A.shape[0]
-    return prog.with_rows(A, np.zeros(r0), np.full(r0, np.inf)).with_objective(cost)
+    return prog.with_rows(A, np.zeros(k), np.zeros(k)).with_objective(cost)

@@ -287,7 +287,8 @@ def variation_rows(
 
     ``runs[k]``: columns of one cyclic sequence ``x``; ``aux[k]``: the columns ``a_j``, one per
     entry. With each row ``>= 0`` (or ``>=`` a right-hand side) ``a_j >= |Δx_j|``, the auxiliary
-    columns of a total variation; two rows per entry.
+    columns of a total variation; two rows per entry. Used by the acceleration SLP's step LPs
+    (``_accel``); the smooth stage writes ``p − n = Δx`` instead (``_stage_smooth``).
     """
     rows, cc, vals = [], [], []
     r0 = 0
