@@ -190,6 +190,30 @@ def test_dedupe_keeps_the_dominating_production() -> None:
     assert inv3.tolist() == [0, 1, 2]
 
 
+def test_dedupe_never_merges_distinct_rows_whose_projections_coincide(monkeypatch) -> None:
+    # With all-ones directions every row projects onto its sum: [1, 2, 0], [2, 1, 0] and
+    # [0, 1, 2] collide on the key (3, 3, nnz 2) but are different constraints; only exact
+    # copies may merge (merging distinct rows would drop a constraint).
+    import persimon.controllers._margin as margin
+
+    monkeypatch.setattr(margin, "_projection_weights", lambda n: np.ones((n, 2)))
+    G = sps.csr_array(np.array([[1.0, 2.0, 0.0], [1.0, 2.0, 0.0], [2.0, 1.0, 0.0],
+                                [0.0, 1.0, 2.0]]))
+    Gd, pd, inv = dedupe_rows(G, np.array([0.1, 0.3, 0.2, 0.4]))
+    assert Gd.shape[0] == 3
+    assert inv[0] == inv[1]
+    assert len({inv[0], inv[2], inv[3]}) == 3
+    assert pd[inv[0]] == 0.3
+    for i in range(4):
+        np.testing.assert_array_equal(Gd.take_rows([inv[i]]).toarray(), G[[i]].toarray())
+    # A copy that the sort leaves behind a colliding row is kept apart rather than merged
+    # wrongly: every point still maps to its own row.
+    H = sps.csr_array(np.array([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [1.0, 2.0, 0.0]]))
+    Hd, _, inv_h = dedupe_rows(H, np.array([0.1, 0.2, 0.3]))
+    for i in range(3):
+        np.testing.assert_array_equal(Hd.take_rows([inv_h[i]]).toarray(), H[[i]].toarray())
+
+
 def test_waiting_per_lap_hand_derived() -> None:
     # Same instance as the single-arc test, with a worst-case stop of Δ = 0.5 s per lap
     # (theory §5): τ/(T + Δ) is still increasing in α_in and decreasing in α_out, so the

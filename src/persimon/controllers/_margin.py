@@ -61,24 +61,38 @@ class MarginResult:
     row_tolerance: float = 0.0
 
 
+def _projection_weights(n_cols: int) -> FloatArray:
+    """Two fixed random directions for :func:`dedupe_rows` (any would do: equal rows project
+    equally, and neighbours are compared exactly)."""
+    w: FloatArray = np.random.default_rng(12345).standard_normal((n_cols, 2))
+    return w
+
+
 def dedupe_rows(G: Csr | SparseLike, p: FloatArray) -> tuple[Csr, FloatArray, IntArray]:
     """Merge points whose rows ``c Φ`` are identical, keeping the largest ``p`` (it dominates).
 
-    Fully covered and barely touched points often share rows exactly. Rows are grouped by two
+    Fully covered and barely touched points often share rows exactly. Rows are sorted by two
     random projections and the number of non-zeros; identical rows give bitwise-identical
-    projections (same indices, same data, same summation order).
+    projections (same indices, same data, same summation order), so they end up next to each
+    other. Neighbours with the same key are then compared entry by entry, and only rows that
+    are exactly equal are merged: distinct rows whose projections happen to coincide stay
+    apart (a merge of distinct rows would drop a constraint).
 
     Returns the distinct rows, their ``p``, and the group of every original row.
     """
     G = Csr.of(G)
-    rng = np.random.default_rng(12345)
-    w = rng.standard_normal((G.shape[1], 2))
-    proj = G @ w
+    proj = G @ _projection_weights(G.shape[1])
     nnz = np.diff(G.indptr).astype(np.float64)
     order = np.lexsort((nnz, proj[:, 1], proj[:, 0]))
     key = np.column_stack((proj, nnz))[order]
     new = np.ones(order.size, dtype=bool)
     new[1:] = np.any(key[1:] != key[:-1], axis=1)
+    same = np.flatnonzero(~new)  # row order[i] has the key of order[i - 1]
+    if same.size:
+        a, b = G.take_rows(order[same]), G.take_rows(order[same - 1])
+        # Equal non-zero counts (part of the key): the entries of each pair line up.
+        differs = (a.indices != b.indices) | (a.data != b.data)
+        new[same[np.bincount(a.row_ids()[differs], minlength=same.size) > 0]] = True
     inverse = np.empty(order.size, dtype=np.intp)
     inverse[order] = np.cumsum(new) - 1
     first = order[new]
