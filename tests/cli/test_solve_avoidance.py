@@ -109,3 +109,50 @@ def test_simulate_and_zones_refuse_a_policy_that_would_be_ignored(tmp_path: Path
     res = CliRunner().invoke(app, ["zones", str(sc), "--solution", str(sol), "--policy",
                                    "tightest-margin", "-o", str(zones)])
     assert res.exit_code == 0, res.output
+
+
+# Two perpendicular loops through one crossing, whose worst-case waiting (14.5 s and 40.6 s per
+# lap) leaves no controller a positive margin: the re-planning LP is infeasible. That is what
+# the layout allows, not a solver failure: the best plan found (the plain optimum) is written
+# with its (negative) guaranteed margin and said to be no guarantee. Exit 4 before.
+NO_GUARANTEE = """
+points:
+  xy: [[0, 0], [2, 0], [4, 0], [0, 2], [0, 4], [0.3, 2], [-2, 0], [0, -2], [1.2, 1.2]]
+  production: [0.05, 0.05, 0.05, 0.05, 0.05, 0.2, 0.05, 0.05, 0.01]
+robots:
+  - name: east
+    path: {waypoints: [[-3, -0.5], [5, -0.5], [5, 0.5], [-3, 0.5]]}
+    footprint: {radius: 0.8}
+    consumption: 1.0
+    speed: {min: 0.1, max: 1.0}
+    basis: {kind: rectangular, count: 30}
+  - name: north
+    path: {waypoints: [[-0.5, -3], [0.5, -3], [0.5, 5], [-0.5, 5]]}
+    footprint: {radius: 0.8}
+    consumption: 1.0
+    speed: {min: 0.1, max: 1.0}
+    basis: {kind: rectangular, count: 30}
+"""
+
+
+def test_an_infeasible_replan_keeps_the_best_plan_and_says_there_is_no_guarantee(
+    tmp_path: Path,
+) -> None:
+    from persimon.avoidance import avoidance_plan
+    from persimon.controllers import Status, solve
+
+    sc_path = tmp_path / "cross.yaml"
+    sc_path.write_text(NO_GUARANTEE)
+    sc = load_scenario(sc_path)
+    plan = avoidance_plan(sc)
+    # The planner's own check: with the plan's waiting, the margin LP has no solution at all.
+    replan = solve(sc, "margin", waiting_per_lap=dict(plan.waiting))
+    assert replan.status is Status.INFEASIBLE
+    assert plan.guaranteed_margin < 0 < plan.nominal_margin
+    out = tmp_path / "sol.json"
+    res = CliRunner().invoke(app, ["solve", str(sc_path), "-o", str(out), "--avoid-collisions"])
+    assert res.exit_code == 0, res.output
+    assert "no guarantee" in res.output
+    doc = json.loads(out.read_text())
+    assert doc["stability_margin"] == plan.guaranteed_margin
+    assert doc["stats"]["nominal_margin"] == plan.nominal_margin

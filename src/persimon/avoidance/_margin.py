@@ -77,7 +77,7 @@ from persimon.avoidance._supervisor import (
     stop_speed,
 )
 from persimon.avoidance._zones import Zone, find_zones
-from persimon.errors import InputError, SolverError
+from persimon.errors import InfeasibleError, InputError, SolverError
 from persimon.motion import DrivableProfile, Leg, SpeedProfile, span_time
 
 __all__ = [
@@ -464,6 +464,13 @@ def avoidance_plan(
         from persimon.controllers import Status, solve
 
         sol = solve(scenario, "margin", count=count, waiting_per_lap=dict(waiting))
+        if sol.status is Status.INFEASIBLE:
+            # No controller keeps a positive margin when every lap may last Δ_r longer: not a
+            # solver failure (exit 4) but what the layout allows (the caller decides).
+            per_lap = ", ".join(f"{n} {w:.4g} s" for n, w in waiting.items())
+            msg = (f"with the worst-case stop-and-go waiting per lap of collision avoidance "
+                   f"({policy}; {per_lap}): {sol.message}")
+            raise InfeasibleError(msg, tuple(sol.infeasible_points))
         if sol.status is not Status.OPTIMAL:
             msg = f"the margin LP with waiting {dict(waiting)} failed: {sol.message}"
             raise SolverError(msg)
@@ -518,7 +525,14 @@ def avoidance_plan(
         else:
             waiting = dict.fromkeys(names, 0.0)
         for _ in range(iterations):
-            planned, profs, sol = solve_with(waiting)
+            try:
+                planned, profs, sol = solve_with(waiting)
+            except InfeasibleError:
+                if best is None:
+                    raise
+                # No controller does better against this Δ: the best plan so far stands (the
+                # plain optimum at least, whose own Δ may leave it no guarantee).
+                break
             actual = bound_of(profs)
             consider(planned, profs, actual, sol)
             if all(abs(actual[n] - waiting[n]) <= 1e-9 * max(1.0, waiting[n]) for n in names):

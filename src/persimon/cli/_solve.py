@@ -331,6 +331,15 @@ def solve_command(
         f"{'guaranteed ' if waiting else ''}stability margin: {_fmt(sol.stability_margin)} "
         f"field units/s (constant max speed: {_fmt(cs.stability_margin if cs else None)})"
     )
+    if waiting and not sol.stability_margin > 0:
+        # Written all the same (the worst case assumes every other robot arrives just ahead
+        # at every zone on every lap), but the reader must not take it for a guarantee.
+        console.print(
+            "no guarantee: with the worst-case waiting these controllers may let the field "
+            "grow at the binding points, and no controller the planner tried does better; "
+            "give the paths fewer crossings, lower the minimum speeds, or try --policy "
+            "tightest-margin"
+        )
     if sol.predicted_max_field is not None:
         console.print(
             f"predicted max field: {_fmt(sol.predicted_max_field)} "
