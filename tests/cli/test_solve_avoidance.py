@@ -152,7 +152,15 @@ def test_an_infeasible_replan_keeps_the_best_plan_and_says_there_is_no_guarantee
     out = tmp_path / "sol.json"
     res = CliRunner().invoke(app, ["solve", str(sc_path), "-o", str(out), "--avoid-collisions"])
     assert res.exit_code == 0, res.output
-    assert "no guarantee" in res.output
+    text = " ".join(res.output.split())  # rich wraps lines at the terminal width
+    assert "no guarantee" in text
+    assert "try --policy tightest-margin" in text
+    res2 = CliRunner().invoke(app, ["solve", str(sc_path), "-o", str(tmp_path / "s2.json"),
+                                    "--avoid-collisions", "--policy", "tightest-margin"])
+    assert res2.exit_code == 0, res2.output
+    text2 = " ".join(res2.output.split())
+    assert "no guarantee" in text2
+    assert "try --policy" not in text2  # not the policy it already planned for
     doc = json.loads(out.read_text())
     assert doc["stability_margin"] == plan.guaranteed_margin
     assert doc["stats"]["nominal_margin"] == plan.nominal_margin

@@ -334,11 +334,11 @@ def solve_command(
     if waiting and not sol.stability_margin > 0:
         # Written all the same (the worst case assumes every other robot arrives just ahead
         # at every zone on every lap), but the reader must not take it for a guarantee.
+        other = "" if policy == "tightest-margin" else ", or try --policy tightest-margin"
         console.print(
             "no guarantee: with the worst-case waiting these controllers may let the field "
             "grow at the binding points, and no controller the planner tried does better; "
-            "give the paths fewer crossings, lower the minimum speeds, or try --policy "
-            "tightest-margin"
+            f"give the paths fewer crossings or lower the minimum speeds{other}"
         )
     if sol.predicted_max_field is not None:
         console.print(
