@@ -117,3 +117,18 @@ def test_bad_triplets_refused() -> None:
         Csr.from_coo([0, 2], [0, 0], [1.0, 2.0], (2, 2))
     with pytest.raises(ValueError, match="rows each"):
         hstack([Csr.empty(2, 1), Csr.empty(3, 1)])
+
+
+def test_large_products_go_through_scipy_with_the_same_sums(monkeypatch) -> None:
+    import persimon._sparse as sparse
+
+    r, c, v = _triplets(5, 40, 30, 600)
+    x = np.random.default_rng(6).standard_normal(30)
+    w = np.random.default_rng(7).standard_normal((30, 2))
+    small = Csr.from_coo(r, c, v, (40, 30))
+    by_numpy, by_numpy_2d = small @ x, small @ w
+    monkeypatch.setattr(sparse, "SCIPY_PRODUCT_NNZ", 1)
+    big = Csr.from_coo(r, c, v, (40, 30))
+    np.testing.assert_array_equal(big @ x, by_numpy)  # exact: the switch changes no result
+    np.testing.assert_array_equal(big @ w, by_numpy_2d)
+    assert "_scipy" in big.__dict__  # it did take scipy's path

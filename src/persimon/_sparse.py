@@ -24,6 +24,7 @@ handed to HiGHS are the same to the last bit:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -43,6 +44,16 @@ __all__ = ["Csr", "as_scipy", "hstack", "vstack"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
+
+
+#: From this many stored entries a product ``A @ x`` goes through scipy.sparse's C loop (imported
+#: then, once, about 0.13 s). numpy's gather, multiply and ``bincount`` take about 4.4 ns per
+#: entry against scipy's 0.7 ns (measured on this machine at 540,000 entries); a solve makes
+#: some 10–25 products of its point rows, so scipy's import pays for itself from about 1.5
+#: million entries (90,000 points × 4 robots × 200 cells: 3.6 million, and 23 products took
+#: 0.6 s in numpy against 0.04 s in scipy). Both give the same sums bit for bit (each row left
+#: to right from zero), so the switch changes no result.
+SCIPY_PRODUCT_NNZ = 1_000_000
 
 
 def _sums(group: IntArray, weights: FloatArray, n: int) -> FloatArray:
@@ -140,8 +151,16 @@ class Csr:
         return int(self.indptr[-1])
 
     def row_ids(self) -> IntArray:
-        """The row of every stored entry."""
+        """The row of every stored entry (computed once; do not write to it)."""
+        return self._row_ids
+
+    @functools.cached_property
+    def _row_ids(self) -> IntArray:
         return np.repeat(np.arange(self.shape[0]), np.diff(self.indptr))
+
+    @functools.cached_property
+    def _scipy(self) -> sps.csr_array:
+        return self.to_scipy()  # shares the arrays (no copy)
 
     def toarray(self) -> FloatArray:
         """The dense matrix."""
@@ -158,8 +177,14 @@ class Csr:
     # -- arithmetic -------------------------------------------------------------------
 
     def __matmul__(self, x: ArrayLike) -> FloatArray:
-        """``A @ x`` for a dense ``x`` of shape ``(n_cols,)`` or ``(n_cols, k)``."""
+        """``A @ x`` for a dense ``x`` of shape ``(n_cols,)`` or ``(n_cols, k)``.
+
+        Large matrices (:data:`SCIPY_PRODUCT_NNZ`) use scipy.sparse's product: the same sums.
+        """
         xa = np.asarray(x, dtype=np.float64)
+        if self.nnz >= SCIPY_PRODUCT_NNZ:
+            out: FloatArray = np.asarray(self._scipy @ xa, dtype=np.float64)
+            return out
         rid = self.row_ids()
         if xa.ndim == 1:
             return _sums(rid, self.data * xa[self.indices], self.shape[0])
