@@ -28,6 +28,7 @@ __all__ = [
     "figure_to_png",
     "grid_marker_area",
     "new_axes",
+    "point_marker_areas",
     "robot_color",
     "set_equal_limits",
 ]
@@ -121,12 +122,35 @@ def grid_marker_area(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> flo
     Call it after the limits are set and everything else is on the figure (it runs the
     layout engine once).
     """
-    from scipy.spatial import cKDTree
-
     if xy.shape[0] < 2:
         return 36.0
+    spacing = float(np.median(_nearest_distances(xy)))
+    return float(np.clip((fill * spacing * _points_per_metre(ax)) ** 2, 1.0, 400.0))
+
+
+def point_marker_areas(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> NDArray[np.float64]:
+    """Per-point marker areas (pt²): :func:`grid_marker_area`, but no larger for a point than
+    its own nearest-neighbour distance allows, so points much closer together than the
+    typical spacing (an irregular layout) do not hide each other. On a grid every point gets
+    the same area as :func:`grid_marker_area`.
+    """
+    n = xy.shape[0]
+    if n < 2:
+        return np.full(n, 36.0)
+    d = _nearest_distances(xy)
+    side = np.minimum(d, float(np.median(d)))
+    return np.asarray(np.clip((fill * side * _points_per_metre(ax)) ** 2, 1.0, 400.0),
+                      dtype=np.float64)
+
+
+def _nearest_distances(xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    from scipy.spatial import cKDTree
+
     d, _ = cKDTree(xy).query(xy, k=2)
-    spacing = float(np.median(d[:, 1]))
+    return np.asarray(d[:, 1], dtype=np.float64)
+
+
+def _points_per_metre(ax: Any) -> float:
     # Run the layout engine (constrained layout moves the axes for labels and colour bars)
     # so that the axes box below is the one that will be drawn.
     ax.figure.draw_without_rendering()
@@ -135,8 +159,8 @@ def grid_marker_area(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> flo
     x0, x1 = ax.get_xlim()
     y0, y1 = ax.get_ylim()
     # Equal aspect: the tighter of the two directions sets the scale (points per metre).
-    ppm = min(box.width * fig_w * 72 / abs(x1 - x0), box.height * fig_h * 72 / abs(y1 - y0))
-    return float(np.clip((fill * spacing * ppm) ** 2, 1.0, 400.0))
+    return float(min(box.width * fig_w * 72 / abs(x1 - x0),
+                     box.height * fig_h * 72 / abs(y1 - y0)))
 
 
 def axes_colorbar(ax: Any, mappable: Any, label: str) -> Any:

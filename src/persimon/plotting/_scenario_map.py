@@ -10,9 +10,9 @@ import numpy as np
 from persimon.plotting._common import (
     PRODUCTION_CMAP,
     axes_colorbar,
-    grid_marker_area,
     legend_below,
     new_axes,
+    point_marker_areas,
     robot_color,
     set_equal_limits,
 )
@@ -184,7 +184,7 @@ def plot_scenario(
                         label=f"{label} ({k.size})", **style)
         marks.append(mk)
     set_equal_limits(ax, np.vstack(extent), pad=0.05 * float(np.ptp(np.vstack(extent))) + 1e-9)
-    points.set_sizes([point_size if point_size is not None else grid_marker_area(ax, xy)])
+    points.set_sizes([point_size] if point_size is not None else point_marker_areas(ax, xy))
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title("Scenario: production, paths and footprints")

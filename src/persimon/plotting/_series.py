@@ -9,9 +9,9 @@ import numpy as np
 
 from persimon.plotting._common import (
     as_points,
-    grid_marker_area,
     legend_below,
     new_axes,
+    point_marker_areas,
     set_equal_limits,
 )
 
@@ -181,15 +181,15 @@ def plot_slack(
         ax.plot(v[:, 0], v[:, 1], color="white", lw=1.0, alpha=0.8, zorder=2)
     all_xy = np.vstack(extent)
     set_equal_limits(ax, all_xy, pad=0.05 * float(np.ptp(all_xy)) + 1e-9)
-    size = grid_marker_area(ax, xy)
-    pts.set_sizes([size])
+    areas = point_marker_areas(ax, xy)
+    pts.set_sizes(areas)
     binding_idx = np.asarray(getattr(solution, "binding", ()), dtype=np.intp).ravel()
     ring = None
     if binding_idx.size:
         ring = ax.scatter(
             xy[binding_idx, 0],
             xy[binding_idx, 1],
-            s=2.2 * size,
+            s=2.2 * areas[binding_idx],
             facecolor="none",
             edgecolor="#d62728",
             linewidths=1.2,
