@@ -19,17 +19,11 @@ each kink, 1e-5 of the margin's scale at most here (tolerance below).
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
-from hypothesis import event, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from persimon.controllers import Status, solve, write_solution
-from persimon.scenario import scenario_from_dict
-
-from .test_property_solve import _loops, _points, margin_from_times, scenario_doc
+from .test_property_solve import _loops, _points, margin_from_times, scenario_doc, solved_file
 
 GRID = 200_000
 
@@ -87,18 +81,10 @@ def test_drivable_margins_reverify_from_the_written_file(
     dec = [float(10.0**log_a * rng.uniform(1.0, 2.0)) for _ in loops]
     doc = scenario_doc(rng, loops, xy, p_scale, log_ratio, spec,
                        [{"max_accel": acc[k], "max_decel": dec[k]} for k in range(len(loops))])
-    sc = scenario_from_dict(doc)
-    if any(np.all(np.diff(np.asarray(a.indptr)) == 0) for a in sc.coverage()):
-        return  # a robot covering nothing: the scenario checker refuses it before solve
-    sol = solve(sc)
-    event(f"margin {sol.status.value}")
-    assert sol.status is not Status.ERROR, sol.message
-    if sol.status is not Status.OPTIMAL:
-        assert sol.status is Status.INFEASIBLE
+    solved = solved_file(doc, "margin", tmp_path_factory)
+    if solved is None:
         return
-    out = Path(str(tmp_path_factory.mktemp("s"))) / "sol.json"  # type: ignore[attr-defined]
-    write_solution(sol, out)
-    written = json.loads(out.read_text())
+    sc, written = solved
     for rs in written["robots"]:  # the limits reach the file
         assert rs["peak_accel"] <= max(acc) * (1 + 1e-9)
         assert rs["peak_decel"] <= max(dec) * (1 + 1e-9)

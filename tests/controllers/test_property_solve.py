@@ -96,6 +96,29 @@ def _oracle_margin(scenario: object, written: dict[str, object]) -> float:
     return margin_from_times(scenario, laps)
 
 
+def solved_file(
+    doc: dict[str, object], objective: str, tmp_path_factory: object
+) -> tuple[object, dict[str, object]] | None:
+    """Solve the scenario ``doc`` and read back the solution file it writes.
+
+    None where there is nothing to check: a robot covering nothing (the scenario checker
+    refuses that before solve) or an infeasible instance (the only status allowed besides
+    optimal). Returns the scenario and the file's JSON.
+    """
+    sc = scenario_from_dict(doc)
+    if any(np.all(np.diff(np.asarray(a.indptr)) == 0) for a in sc.coverage()):
+        return None
+    sol = solve(sc, objective)
+    event(f"{objective} {sol.status.value}")
+    assert sol.status is not Status.ERROR, sol.message
+    if sol.status is not Status.OPTIMAL:
+        assert sol.status is Status.INFEASIBLE
+        return None
+    out = Path(str(tmp_path_factory.mktemp("s"))) / "sol.json"  # type: ignore[attr-defined]
+    write_solution(sol, out)
+    return sc, json.loads(out.read_text())
+
+
 def scenario_doc(
     rng: np.random.Generator, loops: list[list[list[float]]], xy: np.ndarray, p_scale: float,
     log_ratio: float, spec: dict[str, object], speed_extra: list[dict[str, float]] | None = None,
@@ -156,19 +179,11 @@ def test_solve_never_errs_and_written_margins_reverify(
     if basis == "bspline":
         spec["degree"] = int(rng.integers(1, 4))
     doc = scenario_doc(rng, loops, xy, p_scale, log_ratio, spec)
-    sc = scenario_from_dict(doc)
-    if any(np.all(np.diff(np.asarray(a.indptr)) == 0) for a in sc.coverage()):
-        return  # a robot covering nothing: the scenario checker refuses it before solve
     obj = objective if n == 1 else "margin"
-    sol = solve(sc, obj)
-    event(f"{obj} {sol.status.value}")
-    assert sol.status is not Status.ERROR, sol.message
-    if sol.status is not Status.OPTIMAL:
-        assert sol.status is Status.INFEASIBLE
+    solved = solved_file(doc, obj, tmp_path_factory)
+    if solved is None:
         return
-    out = Path(str(tmp_path_factory.mktemp("s"))) / "sol.json"  # type: ignore[attr-defined]
-    write_solution(sol, out)
-    written = json.loads(out.read_text())
+    sc, written = solved
     oracle = _oracle_margin(sc, written)
     scale = p_scale * (1.0 + n * 10.0**log_ratio * 3.0)
     assert abs(written["stability_margin"] - oracle) <= 1e-9 * scale

@@ -16,6 +16,8 @@ import persimon.geometry._coverage as cov
 from persimon.geometry import ClosedPath, CoverageArcs, disk_coverage
 from persimon.geometry._candidates import _GRID_CACHE, ball_candidates
 
+from ._arcs_cases import case_path, hard_points, polylines, same_arcs
+
 
 def _check_against_brute_force(q: np.ndarray, c: np.ndarray, r: np.ndarray) -> None:
     _GRID_CACHE.clear()
@@ -108,19 +110,6 @@ def _both(path: ClosedPath, rho: float, q: np.ndarray,
     return grid, tree
 
 
-def _same(a: CoverageArcs, b: CoverageArcs) -> None:
-    assert a.length == b.length
-    np.testing.assert_array_equal(a.indptr, b.indptr)
-    np.testing.assert_array_equal(a.start, b.start)  # bit for bit: equal floats
-    np.testing.assert_array_equal(a.end, b.end)
-
-
-coords = st.floats(0.0, 10.0, allow_nan=False, width=32)
-polylines = st.lists(st.tuples(coords, coords), min_size=3, max_size=12).filter(
-    lambda v: len({(round(x, 3), round(y, 3)) for x, y in v}) == len(v)
-)
-
-
 @settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.function_scoped_fixture])
 @given(verts=polylines, rho=st.floats(0.05, 6.0), seed=st.integers(0, 2**32 - 1),
@@ -129,21 +118,9 @@ def test_grid_and_kdtree_candidates_give_the_same_arcs(
     verts: list[tuple[float, float]], rho: float, seed: int, smooth: bool,
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    path = ClosedPath.polyline(np.asarray(verts, dtype=np.float64))
-    if smooth:
-        path = ClosedPath.circle([5.0, 5.0], 1.0 + rho, tolerance=1e-3)
-    rng = np.random.default_rng(seed)
-    q = rng.uniform(-3, 13, size=(300, 2))
-    # Points on vertices, on the path, at exactly rho from a vertex, and tangent to a segment.
-    v = path.vertices
-    k = min(20, v.shape[0])
-    q[:k] = v[:k]
-    q[k:2 * k] = path.point_at(rng.uniform(0, path.length, k))
-    q[2 * k:3 * k] = v[:k] + rho * np.array([1.0, 0.0])
-    d = np.roll(v, -1, axis=0)[:k] - v[:k]
-    nrm = np.column_stack((-d[:, 1], d[:, 0])) / np.hypot(d[:, 0], d[:, 1])[:, None]
-    q[3 * k:4 * k] = 0.5 * (v[:k] + np.roll(v, -1, axis=0)[:k]) + rho * nrm
-    _same(*_both(path, rho, q, monkeypatch))
+    path = case_path(verts, rho, smooth)
+    q = hard_points(path, rho, seed)
+    same_arcs(*_both(path, rho, q, monkeypatch))
 
 
 def test_grid_and_kdtree_agree_on_the_benchmark_layout(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -157,7 +134,7 @@ def test_grid_and_kdtree_agree_on_the_benchmark_layout(monkeypatch: pytest.Monke
     paths, xy, _ = make_instance(10_000, 4)
     for p in paths:
         a, b = _both(p, RADIUS, xy, monkeypatch)
-        _same(a, b)
+        same_arcs(a, b)
         assert a.n_arcs > 1_000
 
 
@@ -169,7 +146,7 @@ def test_far_away_long_segments_and_a_tiny_footprint(monkeypatch: pytest.MonkeyP
     rng = np.random.default_rng(1)
     q = base + np.column_stack((rng.uniform(-1, 101, 3000), rng.uniform(-0.2, 3.2, 3000)))
     a, b = _both(path, 0.05, q, monkeypatch)
-    _same(a, b)
+    same_arcs(a, b)
     assert a.n_arcs > 100
 
 
@@ -185,5 +162,5 @@ def test_a_millimetre_footprint_a_billion_metres_out(monkeypatch: pytest.MonkeyP
         q = path.point_at(rng.uniform(0, path.length, 2000))
         q = np.vstack([q + rng.uniform(-2 * rho, 2 * rho, q.shape), [[-1e9 + 1, -1e9 + 1]]])
         a, b = _both(path, rho, q, monkeypatch)
-        _same(a, b)
+        same_arcs(a, b)
         assert a.n_arcs > 500
