@@ -60,7 +60,6 @@ def test_from_coo_matvec_rows_match_scipy(seed: int, n: int, m: int, k: int) -> 
     _same(ours.row_slice(int(a), int(b)), ref[a:b])
     cs = rng.standard_normal(n)
     _same(ours.scale_rows(cs), sps.csr_array(sps.diags_array(cs) @ ref))
-    _same(ours.scaled(0.3), ref * 0.3)
     _same(ours.divided(0.3), ref / 0.3)
     np.testing.assert_array_equal(ours.toarray(), ref.toarray())
     start, index, value = ours.csc()

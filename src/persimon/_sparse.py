@@ -63,6 +63,14 @@ def _sums(group: IntArray, weights: FloatArray, n: int) -> FloatArray:
     return out
 
 
+def _positions(a_start: IntArray, b_start: IntArray, count: IntArray) -> IntArray:
+    """Where the entries of runs laid out from ``b_start`` (consecutively, ``count`` each)
+    lie in an array whose runs start at ``a_start``: each entry's run offset plus its
+    position. The same map reads selected rows (:meth:`Csr.take_rows`) and places a block's
+    rows among the others (:func:`hstack`)."""
+    return np.repeat(a_start - b_start, count) + np.arange(int(np.sum(count)))
+
+
 def _index_dtype(n: int) -> type[np.signedinteger[Any]]:
     """scipy's choice: 32-bit indices while they fit."""
     return np.int32 if n <= np.iinfo(np.int32).max else np.int64
@@ -123,8 +131,7 @@ class Csr:
         idx = _index_dtype(max(n, m, uniq.size))
         indptr = np.zeros(n + 1, dtype=idx)
         np.cumsum(np.bincount(uniq // m if m else uniq, minlength=n), out=indptr[1:])
-        return Csr(data.astype(np.float64), (uniq % m if m else uniq).astype(idx), indptr,
-                   (n, m))
+        return Csr(data, (uniq % m if m else uniq).astype(idx), indptr, (n, m))
 
     @staticmethod
     def empty(n_rows: int, n_cols: int) -> Csr:
@@ -138,9 +145,10 @@ class Csr:
         if isinstance(A, Csr):
             return A
         B = A.tocsr()
-        if B is A:
-            B = B.copy()
-        B.sum_duplicates()
+        if not B.has_canonical_format:  # canonical already: share its arrays, no copy
+            if B is A:
+                B = B.copy()
+            B.sum_duplicates()
         return Csr(np.asarray(B.data, dtype=np.float64), B.indices, B.indptr,
                    (int(B.shape[0]), int(B.shape[1])))
 
@@ -193,10 +201,6 @@ class Csr:
             [_sums(rid, prod[:, k], self.shape[0]) for k in range(xa.shape[1])]
         ) if xa.shape[1] else np.zeros((self.shape[0], 0))
 
-    def scaled(self, factor: float) -> Csr:
-        """``factor · A``."""
-        return Csr(self.data * factor, self.indices, self.indptr, self.shape)
-
     def divided(self, divisor: float) -> Csr:
         """``A / divisor`` as scipy.sparse computes it: ``A · (1/divisor)``."""
         return Csr(self.data * (1.0 / divisor), self.indices, self.indptr, self.shape)
@@ -226,8 +230,7 @@ class Csr:
         count = (self.indptr[1:][ia] - self.indptr[:-1][ia]).astype(np.intp)
         indptr = np.zeros(ia.size + 1, dtype=self.indptr.dtype)
         np.cumsum(count, out=indptr[1:])
-        # Position of every kept entry: its row's start plus its rank within the row.
-        pos = np.repeat(start - indptr[:-1].astype(np.intp), count) + np.arange(int(indptr[-1]))
+        pos = _positions(start, indptr[:-1].astype(np.intp), count)
         return Csr(self.data[pos], self.indices[pos], indptr, (ia.size, self.shape[1]))
 
     def row_slice(self, start: int, stop: int | None = None) -> Csr:
@@ -265,7 +268,7 @@ def hstack(blocks: Sequence[Csr]) -> Csr:
     done = indptr[:-1].astype(np.int64)
     for b, off in zip(blocks, offsets[:-1], strict=False):
         k = np.diff(b.indptr).astype(np.int64)
-        pos = np.repeat(done - b.indptr[:-1].astype(np.int64), k) + np.arange(b.nnz)
+        pos = _positions(done, b.indptr[:-1].astype(np.int64), k)
         data[pos] = b.data
         indices[pos] = b.indices + off
         done = done + k
