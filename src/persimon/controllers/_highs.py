@@ -42,6 +42,9 @@ FloatArray = NDArray[np.float64]
 INF = float("inf")  # highspy.kHighsInf
 #: HiGHS's ``simplex_strategy`` values.
 DUAL, PRIMAL = 1, 4
+#: HiGHS's ``simplex_dual_edge_weight_strategy`` value for Devex pricing (its default, -1,
+#: chooses dual steepest edge).
+DEVEX = 1
 
 
 class Status(enum.Enum):
@@ -118,6 +121,8 @@ class SolverTolerances:
             max(self.columns, other.columns),
         )
 
+
+_EDGE_WEIGHTS = "simplex_dual_edge_weight_strategy"
 
 _banner_lock = threading.Lock()
 _banner_done = False
@@ -272,6 +277,17 @@ class RowGeneration:
     the dual simplex warm-starts — until no row is violated by more than ``tolerance``.
     :meth:`append` adds columns, fixed rows and a new cost and keeps the basis, so a later
     stage starts from the previous stage's optimal basis.
+
+    ``devex``: price the dual simplex with Devex weights instead of HiGHS's default dual
+    steepest edge. Every ``addRows``/``addCols`` and every new cost discards the steepest-edge
+    weights, and HiGHS recomputes them from scratch (one BTRAN per row) before its next
+    iteration; a lineage re-solved after each round and each stage pays that every time,
+    while Devex weights restart at 1 for free. On the scenario of ``bench_cli_e2e.py`` the
+    three stages take 48 against 75 ms of HiGHS, 1.1-1.8x less from 2,000 to 100,000 points
+    (docs/performance.md). Only for programs whose answer is unique (the stage lineages,
+    which end in the tie-break): the pricing rule changes the path, so on a degenerate LP
+    it may change the vertex returned. A ``simplex_dual_edge_weight_strategy`` set through
+    :func:`highs_options` is kept.
     """
 
     def __init__(
@@ -285,6 +301,7 @@ class RowGeneration:
         tolerance: float,
         batch: int,
         max_rounds: int = 200,
+        devex: bool = False,
     ) -> None:
         self.rows, self.violation = rows, violation
         self.generate = initial is not None
@@ -297,6 +314,8 @@ class RowGeneration:
         self.cost = np.asarray(fixed.cost, dtype=np.float64)
         A0, lo0, hi0 = rows(active)
         self.h = new_highs()
+        if devex and not any(k == _EDGE_WEIGHTS for k, _ in _overrides.get()):
+            self.h.setOptionValue(_EDGE_WEIGHTS, DEVEX)
         pass_lp(
             self.h,
             LinearProgram(

@@ -176,6 +176,7 @@ class Session:
             program.initial,
             tolerance=program.tolerance,
             batch=program.batch,
+            devex=True,  # the lineage ends in the tie-break: a unique answer (RowGeneration)
         )
         self.program = program
 
