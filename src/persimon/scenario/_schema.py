@@ -64,6 +64,13 @@ Rate = Annotated[float, Strict(), Field(ge=0, json_schema_extra=_unit("field uni
 XY = tuple[Real, Real]
 
 
+def _no_items() -> list[Any]:
+    """An empty list (a Python function: pydantic inspects a ``default_factory``'s signature,
+    and ``inspect.signature(list)`` parses its text signature with ``tokenize``, whose
+    first use compiles its regexes: 6 ms of every start)."""
+    return []
+
+
 class _Model(BaseModel):
     model_config = ConfigDict(
         extra="forbid",
@@ -97,7 +104,7 @@ class ProductionFieldSchema(_Model):
     """Production as a function of position: ``base`` plus a sum of Gaussian bumps."""
 
     base: Rate = 0.0
-    bumps: list[BumpSchema] = Field(default_factory=list)
+    bumps: list[BumpSchema] = Field(default_factory=_no_items)
 
 
 ProductionSpec = Annotated[
@@ -257,7 +264,7 @@ class OverrideSchema(_Model):
 class SpeedSchema(_Model):
     min: MinSpeed
     max: Speed
-    overrides: list[OverrideSchema] = Field(default_factory=list)
+    overrides: list[OverrideSchema] = Field(default_factory=_no_items)
     lateral_acceleration: (
         Annotated[float, Strict(), Field(gt=0, json_schema_extra=_unit("m/s²"))] | None
     ) = None
