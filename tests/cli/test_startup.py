@@ -26,6 +26,9 @@ NOT_FOR_A_RECTANGULAR_SOLVE = (
     # The margin LP is built with persimon._sparse: no scipy at all (0.1 s of import).
     "scipy.sparse", "scipy",
     "matplotlib", "numba", "shapely",
+    # stdout is a pipe: the summary table is drawn without rich (persimon.cli._table);
+    # np.unique's first call imports numpy.ma (persimon._arrays.unique does not).
+    "rich", "numpy.ma",
 )
 
 

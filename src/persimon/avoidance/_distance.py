@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
 from persimon.avoidance._polyline import as_vertices, cumulative, point_at
 
 __all__ = ["min_distance_exact"]
@@ -118,7 +119,7 @@ def min_distance_exact(
     lo = max(A[0][0], B_[0][0]) if t0 is None else float(t0)
     hi = min(A[0][-1], B_[0][-1]) if t1 is None else float(t1)
     T = np.concatenate((A[0], B_[0], _vertex_times(ca, *A), _vertex_times(cb, *B_), [lo, hi]))
-    T = np.unique(T[(lo <= T) & (hi >= T)])
+    T = unique(T[(lo <= T) & (hi >= T)])
     sa, spa, aa = _state(*A, T)
     sb, spb, ab = _state(*B_, T)
     pa = point_at(va, ca, sa)

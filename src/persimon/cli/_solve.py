@@ -12,6 +12,7 @@ from persimon._io import check_allocation, check_writable
 from persimon.cli._app import check_suffix, command, importing
 from persimon.cli._checks import check_inputs, check_number, check_outputs, scenario_fields
 from persimon.cli._progress import Stages
+from persimon.cli._table import Out
 from persimon.errors import InputError
 
 __all__ = ["check_count", "solve_command"]
@@ -200,9 +201,6 @@ def solve_command(
                           {"scenario file": scenario})
 
     with importing():
-        from rich.console import Console
-        from rich.table import Table
-
         from persimon.controllers import (
             Status,
             solve,
@@ -292,33 +290,34 @@ def solve_command(
             sol, [r.path for r in sc.robots], [r.start for r in sc.robots], trajectory_rate, where
         )
 
-    table = Table(title=f"persimon solve ({sol.objective}) → {output}")
-    table.add_column("robot")
-    table.add_column("period (s)", justify="right")
-    table.add_column("min speed (m/s)", justify="right")
-    table.add_column("max speed (m/s)", justify="right")
-    table.add_column("period at v_max (s)", justify="right")
     cs = sol.constant_speed
-    for k, r in enumerate(sol.robots):
-        table.add_row(
+    rows = [
+        [
             r.name,
             _fmt(r.period),
             _fmt(float(r.profile.speed.min())),
             _fmt(float(r.profile.speed.max())),
             _fmt(float(cs.periods[k])) if cs is not None else "-",
-        )
-    console = Console()
-    console.print(table)
+        ]
+        for k, r in enumerate(sol.robots)
+    ]
+    out = Out()
+    out.table(
+        f"persimon solve ({sol.objective}) → {output}",
+        [("robot", "left"), ("period (s)", "right"), ("min speed (m/s)", "right"),
+         ("max speed (m/s)", "right"), ("period at v_max (s)", "right")],
+        rows,
+    )
     waiting = sol.stats.get("waiting_per_lap")
     if waiting:
-        console.print(
+        out.line(
             "worst-case waiting per lap: "
             + ", ".join(f"{n} {w:.3g} s" for n, w in waiting.items())
             + f"; nominal margin without waiting {_fmt(sol.stats.get('nominal_margin'))}"
         )
     if kalman:
         st = sol.stats
-        console.print(
+        out.line(
             f"certified steady-state variance peak: {_fmt(sol.predicted_max_field)} "
             f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)}; "
             + "; ".join(f"the linear field's {k.removeprefix('linear_').replace('_', ' ')}: "
@@ -327,7 +326,7 @@ def solve_command(
             + f"); {st['accepted_steps']} accepted SLP steps"
         )
         return
-    console.print(
+    out.line(
         f"{'guaranteed ' if waiting else ''}stability margin: {_fmt(sol.stability_margin)} "
         f"field units/s (constant max speed: {_fmt(cs.stability_margin if cs else None)})"
     )
@@ -335,20 +334,20 @@ def solve_command(
         # Written all the same (the worst case assumes every other robot arrives just ahead
         # at every zone on every lap), but the reader must not take it for a guarantee.
         other = "" if policy == "tightest-margin" else ", or try --policy tightest-margin"
-        console.print(
+        out.line(
             "no guarantee: with the worst-case waiting these controllers may let the field "
             "grow at the binding points, and no controller the planner tried does better; "
             f"give the paths fewer crossings or lower the minimum speeds{other}"
         )
     if sol.predicted_max_field is not None:
-        console.print(
+        out.line(
             f"predicted max field: {_fmt(sol.predicted_max_field)} "
             f"(constant max speed: {_fmt(cs.predicted_max_field if cs else None)})"
         )
     accel = sol.stats.get("acceleration")
     if accel:
         # The plan is drivable: report the largest acceleration and braking it really uses.
-        console.print(
+        out.line(
             f"drivable: largest acceleration used {_fmt(accel['peak_accel'])} m/s², braking "
             f"{_fmt(accel['peak_decel'])} m/s² ({accel['iterations']} sequential-LP iterations; "
             f"margin {_fmt(accel['start_value'])} with ramps added to the LP optimum)"
@@ -357,19 +356,19 @@ def solve_command(
             f"{_fmt(accel['peak_decel'])} m/s² ({accel['iterations']} sequential-LP iterations)"
         )
         if accel.get("above_cell_optimum"):
-            console.print(
+            out.line(
                 f"note: the ramps add margin: drivable {_fmt(accel['value'])} > cell optimum "
                 f"{_fmt(accel['cell_optimum'])} of this basis (a ramp is a speed no cell has); "
                 "a finer basis raises the cell optimum too (docs/controllers.md)"
             )
     for st in sol.stats.get("stages", []):
         if st.get("status") == "skipped":
-            console.print(f"note: --then {st['stage']} not run: {st['message']}")
+            out.line(f"note: --then {st['stage']} not run: {st['message']}")
     if sol.schedule == "synchronised":
-        console.print(
+        out.line(
             f"synchronised: common period {_fmt(sol.period)} s; start / laps per period: "
             + ", ".join(f"{r.name} {_fmt(r.start)} m / {r.laps_per_period}" for r in sol.robots)
             + f"; {sol.stats.get('iterations', 0)} LP iterations, certified peaks "
             + ", ".join(_fmt(p, 4) for p in sol.stats.get("peaks", []))
         )
-    console.print(f"binding points: {len(sol.binding)}; status {sol.status.value} (verified)")
+    out.line(f"binding points: {len(sol.binding)}; status {sol.status.value} (verified)")

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from persimon._arrays import frozen
+from persimon._arrays import frozen, unique
 from persimon._sparse import Csr
 from persimon.controllers._overlap import (
     ArcsLike,
@@ -82,7 +82,7 @@ def aligned_cells(
     [0.0, 0.5, 1.0, 2.0, 3.5, 4.0]
     """
     L = float(length)
-    must = np.unique(np.asarray(mandatory, dtype=np.float64))
+    must = unique(np.asarray(mandatory, dtype=np.float64))
     ends = [np.asarray(a.start, dtype=np.float64) for a in arcs_list]
     ends += [np.asarray(a.end, dtype=np.float64) for a in arcs_list]
     cand = np.mod(np.concatenate(ends) if ends else np.zeros(0), L)
@@ -97,7 +97,7 @@ def aligned_cells(
     has_must = np.zeros(int(cluster[-1]) + 1, dtype=bool)
     np.logical_or.at(has_must, cluster, is_must)
     keep = np.where(has_must[cluster], is_must, new_cluster)
-    out = np.unique(cuts[keep])
+    out = unique(cuts[keep])
     out[-1] = L
     return out
 
@@ -289,7 +289,7 @@ def build_basis(robot: RobotProblem) -> Basis:
             ),
             L,
         )
-        render = np.unique(np.concatenate((fine, robot.limit_breakpoints, ends)))
+        render = unique(np.concatenate((fine, robot.limit_breakpoints, ends)))
         render = render[np.concatenate(([True], np.diff(render) > 1e-12 * L))]
         render[-1] = L
         return Basis(

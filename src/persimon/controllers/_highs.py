@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
 from persimon._sparse import Csr, hstack, vstack
 
 if TYPE_CHECKING:
@@ -306,7 +307,7 @@ class RowGeneration:
         self.rows, self.violation = rows, violation
         self.generate = initial is not None
         self.tolerance, self.batch, self.max_rounds = tolerance, batch, max_rounds
-        active = np.arange(n_candidates) if initial is None else np.unique(initial)
+        active = np.arange(n_candidates) if initial is None else unique(initial)
         self.in_active = np.zeros(n_candidates, dtype=bool)
         self.in_active[active] = True
         self.n_base = int(fixed.cost.size)

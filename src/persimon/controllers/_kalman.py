@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
 from persimon._sparse import as_scipy
 from persimon.controllers._basis import Basis, build_basis
 from persimon.controllers._highs import Status
@@ -128,7 +129,7 @@ class _Geometry:
         self.X = as_scipy(basis.integrate(zeros, np.where(wrap, end - L, end)))
         self.wrapped = wrap.astype(np.float64)  # exit times past L add one period
         self.groups: dict[int, NDArray[np.intp]] = {}
-        for m in np.unique(counts[self.served]):
+        for m in unique(counts[self.served]):
             self.groups[int(m)] = self.served[counts[self.served] == m]
         self.indptr = indptr
         self.W = W

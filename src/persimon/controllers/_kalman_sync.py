@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
 from persimon.controllers._basis import build_basis
 from persimon.controllers._highs import Status
 from persimon.controllers._kalman import (
@@ -115,7 +116,7 @@ class _Events:
         self.never = np.flatnonzero((K == 0) & (W > 0))
         self.served = np.flatnonzero((K > 0) & (W > 0))
         self.groups = []
-        for k in np.unique(K[self.served]):
+        for k in unique(K[self.served]):
             pts = self.served[K[self.served] == k]
             self.groups.append((pts, np.array([ins[q] for q in pts], dtype=np.intp),
                                 np.array([outs[q] for q in pts], dtype=np.intp)))

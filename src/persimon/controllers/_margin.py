@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
 from persimon._sparse import Csr, hstack
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import LinearProgram, SolverTolerances, Status
@@ -62,9 +63,13 @@ class MarginResult:
 
 
 def _projection_weights(n_cols: int) -> FloatArray:
-    """Two fixed random directions for :func:`dedupe_rows` (any would do: equal rows project
-    equally, and neighbours are compared exactly)."""
-    w: FloatArray = np.random.default_rng(12345).standard_normal((n_cols, 2))
+    """Two fixed generic directions for :func:`dedupe_rows`: Weyl sequences ``frac(j α)`` of
+    two irrationals, centred. Any directions would do (equal rows project equally, and
+    neighbours with equal keys are compared exactly); these need no random generator (whose
+    first use imports ``numpy.random``, ~14 ms of a process's start)."""
+    j = np.arange(1, n_cols + 1, dtype=np.float64)
+    w: FloatArray = np.column_stack((np.mod(j * 0.6180339887498949, 1.0),
+                                     np.mod(j * 0.41421356237309503, 1.0))) - 0.5
     return w
 
 
@@ -72,7 +77,7 @@ def dedupe_rows(G: Csr | SparseLike, p: FloatArray) -> tuple[Csr, FloatArray, In
     """Merge points whose rows ``c Φ`` are identical, keeping the largest ``p`` (it dominates).
 
     Fully covered and barely touched points often share rows exactly. Rows are sorted by two
-    random projections and the number of non-zeros; identical rows give bitwise-identical
+    fixed generic projections and the number of non-zeros; identical rows give bitwise-identical
     projections (same indices, same data, same summation order), so they end up next to each
     other. Neighbours with the same key are then compared entry by entry, and only rows that
     are exactly equal are merged: distinct rows whose projections happen to coincide stay
@@ -231,7 +236,7 @@ def margin_program(
         ref_slack = Gd @ y_ref - pd
         worst = np.argpartition(ref_slack, initial_rows // 2)[: initial_rows // 2]
         stride = np.linspace(0, N - 1, initial_rows // 2).astype(np.intp)
-        initial = np.unique(np.concatenate((worst, stride)))
+        initial = unique(np.concatenate((worst, stride)))
 
     def rows(idx: IntArray) -> tuple[Csr, FloatArray, FloatArray]:
         return _point_rows(Gd.take_rows(idx), n + 1), pd[idx], np.full(idx.size, np.inf)

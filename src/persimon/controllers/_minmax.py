@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
 from persimon._sparse import Csr, as_scipy
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import LinearProgram, SolverTolerances, Status
@@ -188,7 +189,7 @@ def minmax_program(
         v_ref = _violation(C, lo, hi, x_ref)
         worst = np.argpartition(-v_ref, initial_rows // 2)[: initial_rows // 2]
         stride = np.linspace(0, n_cand - 1, initial_rows // 2).astype(np.intp)
-        initial = np.unique(np.concatenate((worst, stride)))
+        initial = unique(np.concatenate((worst, stride)))
     scale = max(float(np.max(production, initial=0.0)), float(np.max(robot.consumption)))
     program = Program(
         fixed,

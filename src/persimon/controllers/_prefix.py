@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon._arrays import unique
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import (
     LinearProgram,
@@ -332,7 +333,7 @@ def solve_prefix_margin_lp(
         ref_slack = Gd @ y_ref - pd
         worst = np.argpartition(ref_slack, initial_rows // 2)[: initial_rows // 2]
         stride = np.linspace(0, N - 1, initial_rows // 2).astype(np.intp)
-        active = np.unique(np.concatenate((worst, stride)))
+        active = unique(np.concatenate((worst, stride)))
     else:
         active = np.arange(N)
     in_active = np.zeros(N, dtype=bool)

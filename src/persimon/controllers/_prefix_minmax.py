@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import (
     LinearProgram,
@@ -120,7 +121,7 @@ def prefix_minmax_optimum(
         v_ref = _violation(C, lo, hi, x_ref)
         worst = np.argpartition(-v_ref, initial_rows // 2)[: initial_rows // 2]
         stride = np.linspace(0, n_cand - 1, initial_rows // 2).astype(np.intp)
-        active = np.unique(np.concatenate((worst, stride)))
+        active = unique(np.concatenate((worst, stride)))
     else:
         active = np.arange(n_cand)
     in_active = np.zeros(n_cand, dtype=bool)

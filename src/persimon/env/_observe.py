@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
+
 __all__ = ["PAD", "FieldMap", "Footprint"]
 
 FloatArray = NDArray[np.float64]
@@ -42,7 +44,7 @@ class Footprint:
         L = self.length
         inside = ((self.start <= s) & (s <= self.end)) | (
             (self.start <= s + L) & (s + L <= self.end))
-        return np.unique(self.point[inside])
+        return unique(self.point[inside])
 
     def values(self, z: FloatArray, s: float) -> FloatArray:
         """Field at the covered points then :data:`PAD`, shape (size,)."""

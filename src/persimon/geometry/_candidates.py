@@ -29,6 +29,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
+
 __all__ = ["ball_candidates"]
 
 FloatArray = NDArray[np.float64]
@@ -46,8 +48,8 @@ class _PointGrid:
         self.x0, self.y0 = float(q[:, 0].min()), float(q[:, 1].min())
         col = np.floor((q[:, 0] - self.x0) / g).astype(np.int64)
         row = np.floor((q[:, 1] - self.y0) / g).astype(np.int64)
-        self.cols = np.unique(col)
-        self.rows = np.unique(row)
+        self.cols = unique(col)
+        self.rows = unique(row)
         self.n_rows = self.rows.size
         key = np.searchsorted(self.cols, col) * self.n_rows + np.searchsorted(self.rows, row)
         self.order = np.argsort(key, kind="stable").astype(np.intp)

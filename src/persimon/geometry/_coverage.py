@@ -47,7 +47,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from persimon._arrays import frozen
+from persimon._arrays import frozen, unique
 from persimon.errors import InputError
 from persimon.geometry._candidates import ball_candidates
 from persimon.geometry._path import MAX_COORDINATE
@@ -493,7 +493,7 @@ def aligned_breakpoints(
     c = np.concatenate(cuts)
     # Arc ends in (L, 2L) are wrap-around ends; L itself stays L (it is the last cut).
     c = np.where((c < 0) | (c > L), np.mod(c, L), c)
-    c = np.unique(np.clip(c, 0.0, L))
+    c = unique(np.clip(c, 0.0, L))
     if tol > 0:
         # A cut starts a new cluster when its gap to the previous cut is at least tol.
         new = np.ones(c.size, dtype=bool)

@@ -13,6 +13,7 @@ import itertools
 import numpy as np
 from numpy.typing import NDArray
 
+from persimon._arrays import unique
 from persimon.errors import InputError
 from persimon.motion._drivable import DrivableProfile
 
@@ -49,7 +50,7 @@ def insert_knots(
     t: FloatArray, s: FloatArray, v: FloatArray, a: FloatArray, times: FloatArray
 ) -> Knots:
     """The same motion with extra knots at ``times`` (inside ``[t0, t_end]``; existing kept)."""
-    new = np.unique(np.asarray(times, dtype=np.float64))
+    new = unique(np.asarray(times, dtype=np.float64))
     new = new[(new > t[0]) & (new < t[-1]) & ~np.isin(new, t)]
     if new.size == 0:
         return t, s, v, a

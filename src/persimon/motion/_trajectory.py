@@ -9,7 +9,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from persimon._arrays import frozen
+from persimon._arrays import frozen, unique
 from persimon.errors import InputError
 from persimon.motion import _pieces
 from persimon.motion._drivable import DrivableProfile
@@ -444,7 +444,7 @@ def merge_tiny_pieces(
     if tiny[0] == 0:
         v[0], a[0] = v[1], a[1]
     drop = np.where(tiny == 0, 1, tiny)
-    drop = np.unique(drop[drop < t.size - 1])
+    drop = unique(drop[drop < t.size - 1])
     return tuple(np.delete(x, drop) for x in (t, s, v, a))  # type: ignore[return-value]
 
 

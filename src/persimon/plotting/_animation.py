@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon._arrays import unique
 from persimon._io import atomic_write
 from persimon.errors import InputError
 
@@ -78,7 +79,7 @@ class Frames:
         """
         from PIL import Image
 
-        picks = np.unique(np.round(np.linspace(0, len(self) - 1, min(len(self), 8))).astype(int))
+        picks = unique(np.round(np.linspace(0, len(self) - 1, min(len(self), 8))).astype(int))
         montage = np.concatenate([self.images[k] for k in picks], axis=0)
         palette = Image.fromarray(montage).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
         return [
@@ -117,7 +118,7 @@ def frame_times(simulation: Any, n_frames: int | None = None) -> FloatArray:
     if n_frames < 1:
         msg = f"n_frames must be >= 1 (got {n_frames})"
         raise InputError(msg)
-    idx = np.unique(np.round(np.linspace(0, st.size - 1, n_frames)).astype(np.intp))
+    idx = unique(np.round(np.linspace(0, st.size - 1, n_frames)).astype(np.intp))
     return st[idx]
 
 

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from persimon._arrays import unique
 from persimon.errors import InputError
 from persimon.motion import DrivableProfile
 from persimon.plotting._common import (
@@ -130,7 +131,7 @@ def speed_segments(
     L = float(path.length)
     cum = np.asarray(getattr(path, "cumulative", [0.0, L]), dtype=np.float64)
     step = L / 400 if max_step is None else float(max_step)
-    knots = np.unique(
+    knots = unique(
         np.concatenate(
             [
                 cum,

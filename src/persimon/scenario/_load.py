@@ -13,6 +13,7 @@ import yaml
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
+from persimon._arrays import distinct_rows
 from persimon._io import read_input_bytes
 from persimon.errors import InputError, ScenarioError
 from persimon.scenario._messages import show, validation_message
@@ -353,7 +354,7 @@ def _build_path(ps: PathSchema, where: str, base: Path) -> Any:
             else:
                 wp = np.array(ps.waypoints, dtype=np.float64).reshape(-1, 2)
                 key = f"{where}.waypoints"
-            distinct = np.unique(wp, axis=0).shape[0] if wp.size else 0
+            distinct = distinct_rows(wp) if wp.size else 0
             if distinct < 3:
                 msg = f"{key}: a closed path needs at least 3 distinct waypoints (got {distinct})"
                 raise ScenarioError(msg)
@@ -371,7 +372,7 @@ def _build_path(ps: PathSchema, where: str, base: Path) -> Any:
             )
         assert ps.spline is not None
         cp = np.array(ps.spline.control_points, dtype=np.float64)
-        distinct = np.unique(cp, axis=0).shape[0]
+        distinct = distinct_rows(cp)
         if distinct < 3:
             msg = (
                 f"{where}.spline.control_points: a closed spline needs at least 3 distinct "

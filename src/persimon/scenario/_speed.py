@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from persimon._arrays import frozen
+from persimon._arrays import frozen, unique
 from persimon.errors import ScenarioError
 
 __all__ = ["SpeedLimits"]
@@ -265,7 +265,7 @@ def build_speed_limits(
                 )
                 raise ScenarioError(msg)
         cuts += [start, stop]
-    b = np.unique(np.clip(np.array(cuts), 0.0, length))
+    b = unique(np.clip(np.array(cuts), 0.0, length))
     lo_s, hi_s = b[:-1], b[1:]
     vmin = np.full(lo_s.size, v_min)
     vmax = np.full(lo_s.size, v_max)

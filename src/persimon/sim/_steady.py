@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from persimon._arrays import frozen
+from persimon._arrays import frozen, unique
 from persimon.errors import InputError
 from persimon.motion import SpeedProfile, Trajectory
 from persimon.sim._events import ArcsLike, integrate
@@ -142,7 +142,7 @@ def steady_state_peak(
     tau = np.bincount(owner, weights=x - e, minlength=N)
     stable = c * tau > p * T
     peak = np.where(p > 0, np.inf, 0.0)
-    for m in np.unique(counts[counts > 0]):
+    for m in unique(counts[counts > 0]):
         rows = np.flatnonzero(counts == m)
         idx = np.asarray(arcs.indptr)[rows][:, None] + np.arange(m)[None, :]
         ee, xx = e[idx], x[idx]
@@ -301,7 +301,7 @@ def multi_robot_peak_bound(
             f"{w_max:.4g} s); the stability margin is too small for it to be useful"
         )
         raise InputError(msg)
-    w = np.unique(np.concatenate([np.arange(1, n + 1) * T[r] for r, n in enumerate(n_bp)]))
+    w = unique(np.concatenate([np.arange(1, n + 1) * T[r] for r, n in enumerate(n_bp)]))
     cols = np.flatnonzero(ok)
     best = np.zeros(cols.size)
     step = max(1, _MAX_BREAKPOINTS // 4 // max(cols.size, 1))
