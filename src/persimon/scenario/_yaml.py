@@ -179,7 +179,10 @@ def _block_spans(text: str) -> list[tuple[int, int, list[Any], str]]:
                 text.startswith("-", nxt.end(1)):
             continue  # the same sequence goes on with other entries
         start, end = m.start("rest"), m.end()
-        body = ",".join(s.strip()[1:] for s in text[m.end("rest"):end].split("\n") if s.strip())
+        # Every entry is `di` + "- [...]" on its own line (the pattern): drop each entry's
+        # dash and join the lists with commas; the rest is whitespace JSON skips.
+        di = m.group("di")
+        body = text[m.end("rest") + len(di) + 2:end].replace(f"\n{di}- ", f",\n{di}")
         try:
             value = json.loads(f"[{body}]")
         except ValueError:
