@@ -5,6 +5,8 @@ everywhere (dust, uncertainty) and shrinks under the robots' footprints stays bo
 largest margin or the lowest peak. See ``docs/theory.md`` for the mathematics.
 """
 
+from typing import TYPE_CHECKING, Any
+
 from persimon.errors import (
     DeadlockError,
     InfeasibleError,
@@ -15,7 +17,9 @@ from persimon.errors import (
     SolutionFileError,
     SolverError,
 )
-from persimon.motion import SpeedProfile
+
+if TYPE_CHECKING:
+    from persimon.motion import SpeedProfile
 
 __version__ = "0.1.0"
 
@@ -31,3 +35,14 @@ __all__ = [
     "SpeedProfile",
     "__version__",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # SpeedProfile on first use: `import persimon` (every `persimon` command, before its
+    # main() can pause the collector) does not import numpy (docs/performance.md).
+    if name == "SpeedProfile":
+        from persimon.motion import SpeedProfile
+
+        return SpeedProfile
+    msg = f"module 'persimon' has no attribute {name!r}"
+    raise AttributeError(msg)

@@ -28,6 +28,7 @@ __all__ = [
     "check_allocation",
     "check_input_file",
     "check_writable",
+    "dumps_indented",
     "max_input_bytes",
     "max_memory_bytes",
     "read_input_bytes",
@@ -265,9 +266,69 @@ def _write_error(target: Path, what: str, e: OSError) -> InputError:
     return InputError(f"cannot write the {what} {target}: {reason}; choose a writable location")
 
 
+_NUMBER_TYPES = frozenset({int, float, bool, type(None)})
+
+
+def dumps_indented(data: Any, indent: int = 1) -> str:
+    """``json.dumps(data, indent=indent, allow_nan=False)``, with every list of numbers on one
+    line.
+
+    Objects and lists of objects are indented as usual; a list whose items are all numbers
+    (or null) is written by the C encoder in one piece. The bulk of an output file is such
+    lists (speeds, breakpoints, per-point slack); with ``indent`` set, the json module writes
+    everything with its pure-Python encoder, one number per line: 8.5 against 4.8 ms for a
+    10,000-point solution (docs/performance.md). The same values: float text is ``repr`` in
+    both encoders.
+
+    Examples
+    --------
+    >>> print(dumps_indented({"a": [1, 2.5], "b": [{"c": None}], "d": {}}))
+    {
+     "a": [1, 2.5],
+     "b": [
+      {
+       "c": null
+      }
+     ],
+     "d": {}
+    }
+    """
+    parts: list[str] = []
+    dumps = json.dumps
+
+    def put(v: Any, depth: int) -> None:
+        if isinstance(v, dict):
+            if not v:
+                parts.append("{}")
+                return
+            inner = "\n" + " " * (indent * (depth + 1))
+            parts.append("{")
+            for k, (key, item) in enumerate(v.items()):
+                parts.append(("," if k else "") + inner + dumps(str(key)) + ": ")
+                put(item, depth + 1)
+            parts.append("\n" + " " * (indent * depth) + "}")
+        elif isinstance(v, list) and v and not set(map(type, v)) <= _NUMBER_TYPES:
+            inner = "\n" + " " * (indent * (depth + 1))
+            parts.append("[")
+            for k, item in enumerate(v):
+                parts.append(("," if k else "") + inner)
+                put(item, depth + 1)
+            parts.append("\n" + " " * (indent * depth) + "]")
+        else:
+            parts.append(dumps(v, allow_nan=False))
+
+    put(data, 0)
+    return "".join(parts)
+
+
 def write_json(
     path: str | os.PathLike[str], obj: Any, *, indent: int | None = 1, what: str = "file"
 ) -> Path:
-    """Write ``obj`` as strict JSON (no NaN) atomically (errors as in :func:`atomic_write`)."""
-    text = json.dumps(to_jsonable(obj), indent=indent, allow_nan=False)
+    """Write ``obj`` as strict JSON (no NaN) atomically (errors as in :func:`atomic_write`).
+
+    ``indent``: the document's structure indented (:func:`dumps_indented`), None: one line.
+    """
+    data = to_jsonable(obj)
+    text = (json.dumps(data, allow_nan=False) if indent is None
+            else dumps_indented(data, indent))
     return atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"), what=what)

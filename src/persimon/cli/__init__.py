@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import importlib
+from typing import TYPE_CHECKING, Any
 
-from persimon.cli._app import app
+if TYPE_CHECKING:
+    import typer
 
 __all__ = ["app", "main"]
 
@@ -21,8 +22,26 @@ _COMMAND_MODULES = (
     "_check",
     "_plan_paths",
 )
-for _name in _COMMAND_MODULES:
-    importlib.import_module(f"persimon.cli.{_name}")
+
+
+def _load_app() -> typer.Typer:
+    """The typer application with every command registered (imports typer and the commands)."""
+    import importlib
+
+    from persimon.cli._app import app
+
+    for name in _COMMAND_MODULES:
+        importlib.import_module(f"persimon.cli.{name}")
+    return app
+
+
+def __getattr__(name: str) -> Any:
+    # `app` on first use: the console script imports this package for main(), which pauses
+    # the cyclic collector before the imports (typer, numpy, the commands) happen.
+    if name == "app":
+        return _load_app()
+    msg = f"module 'persimon.cli' has no attribute {name!r}"
+    raise AttributeError(msg)
 
 
 def main() -> None:
@@ -33,15 +52,23 @@ def main() -> None:
     instead of typer's multi-line box. It ends with ``sys.exit`` after ``gc.freeze()`` (see
     the end): a caller that catches the ``SystemExit`` keeps a frozen collector.
     """
+    import gc
     import sys
 
+    # The collector is paused from here until a command's body starts: the imports (typer,
+    # numpy, the command modules) and typer building the command's parameters allocate
+    # some 10^5 long-lived objects that its passes would traverse for nothing (8 ms over the
+    # imports alone before main() paused them; docs/performance.md).
+    enabled = gc.isenabled()
+    gc.disable()
+    app = _load_app()
     # typer ships its own copy of click (typer._click, typer >= 0.29 as pinned in
     # pyproject.toml); its exceptions are what the parser raises.
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
 
     from persimon.cli._app import app_for, pause_gc_until_command, resume_gc
 
-    pause_gc_until_command()  # typer builds the command's parameters (and imports pydantic)
+    pause_gc_until_command(enabled)
     run = app_for(sys.argv[1:])
     try:
         code = run(standalone_mode=False)

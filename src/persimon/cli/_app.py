@@ -79,12 +79,16 @@ def importing() -> Iterator[None]:
             gc.enable()
 
 
-def pause_gc_until_command() -> None:
-    """Pause the collector until a command's body starts; called by :func:`main` only."""
+def pause_gc_until_command(enabled: bool | None = None) -> None:
+    """Pause the collector until a command's body starts; called by :func:`main` only.
+
+    ``enabled``: whether the collector was on before the caller disabled it for its own
+    imports (None: as it is now); :func:`resume_gc` turns it back on only then.
+    """
     _in_main[0] = True
-    if gc.isenabled():
-        gc.disable()
-        _paused[0] = True
+    on = gc.isenabled() if enabled is None else enabled
+    gc.disable()
+    _paused[0] = on
 
 
 def resume_gc() -> None:
