@@ -61,6 +61,14 @@ def main() -> None:
     # imports alone before main() paused them; docs/performance.md).
     enabled = gc.isenabled()
     gc.disable()
+    # numpy's OpenBLAS starts a thread pool at import (one thread per core) whose threads
+    # spin between calls: the CLI's work is sparse products, vector operations and HiGHS
+    # (single-threaded), so the pool only burns CPU (0.1 s of a 0.5 s `persimon solve` on
+    # 2 cores, docs/performance.md). One thread unless the user chose otherwise; child
+    # processes (agents, sweep workers) inherit it, which also avoids oversubscription.
+    import os
+
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     app = _load_app()
     # typer ships its own copy of click (typer._click, typer >= 0.29 as pinned in
     # pyproject.toml); its exceptions are what the parser raises.

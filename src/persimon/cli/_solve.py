@@ -291,7 +291,7 @@ def solve_command(
         )
 
     cs = sol.constant_speed
-    rows = [
+    cells = [
         [
             r.name,
             _fmt(r.period),
@@ -306,7 +306,7 @@ def solve_command(
         f"persimon solve ({sol.objective}) → {output}",
         [("robot", "left"), ("period (s)", "right"), ("min speed (m/s)", "right"),
          ("max speed (m/s)", "right"), ("period at v_max (s)", "right")],
-        rows,
+        cells,
     )
     waiting = sol.stats.get("waiting_per_lap")
     if waiting:

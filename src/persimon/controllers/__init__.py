@@ -8,9 +8,10 @@
 ('optimal', 0.3)
 """
 
+from typing import TYPE_CHECKING, Any
+
 from persimon.controllers._basis import Basis, build_basis
 from persimon.controllers._highs import Status
-from persimon.controllers._kalman import solve_kalman
 from persimon.controllers._problem import ControlProblem, RobotProblem
 from persimon.controllers._solution import (
     ConstantSpeedComparison,
@@ -29,6 +30,9 @@ from persimon.controllers._verify import (
     stability_margin,
     steady_state_peak,
 )
+
+if TYPE_CHECKING:
+    from persimon.controllers._kalman import solve_kalman
 
 __all__ = [
     "Basis",
@@ -51,3 +55,13 @@ __all__ = [
     "write_speed_csv",
     "write_trajectory_csv",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # The variance objective's solver on first use (a margin solve does not load it).
+    if name == "solve_kalman":
+        from persimon.controllers._kalman import solve_kalman
+
+        return solve_kalman
+    msg = f"module 'persimon.controllers' has no attribute {name!r}"
+    raise AttributeError(msg)

@@ -46,7 +46,12 @@ from persimon.controllers._highs import (
     status_of,
 )
 from persimon.controllers._overlap import arc_point_index
-from persimon.controllers._problem import ControlProblem, RobotProblem
+from persimon.controllers._problem import (
+    ControlProblem,
+    RobotProblem,
+    accel_limited,
+    limited_robots,
+)
 from persimon.controllers._stages import TIE_BREAK_SEED, variation_rows
 from persimon.controllers._verify import steady_state_peak
 from persimon.motion import DrivableProfile, SpeedProfile
@@ -82,23 +87,6 @@ class AccelResult:
     start_value: float
     stats: dict[str, Any] = field(default_factory=dict)
     feasible: bool = True
-
-
-def limited_robots(problem: ControlProblem) -> list[str]:
-    """Names of the robots with a finite acceleration or braking limit, in order."""
-    return [
-        r.name
-        for r in problem.robots
-        if r.max_accel is not None
-        and r.max_decel is not None
-        and (np.any(np.isfinite(np.asarray(r.max_accel)))
-             or np.any(np.isfinite(np.asarray(r.max_decel))))
-    ]
-
-
-def accel_limited(problem: ControlProblem) -> bool:
-    """True if any robot has a finite acceleration or braking limit."""
-    return bool(limited_robots(problem))
 
 
 def cell_limits(r: RobotProblem, breakpoints: FloatArray) -> tuple[FloatArray, FloatArray]:

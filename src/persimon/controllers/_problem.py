@@ -12,7 +12,7 @@ from persimon._arrays import frozen
 from persimon.controllers._overlap import ArcsLike
 from persimon.errors import InputError
 
-__all__ = ["BASIS_KINDS", "ControlProblem", "RobotProblem"]
+__all__ = ["BASIS_KINDS", "ControlProblem", "RobotProblem", "accel_limited", "limited_robots"]
 
 FloatArray = NDArray[np.float64]
 
@@ -288,3 +288,21 @@ class ControlProblem:
             tuple(robots),
             np.asarray(scenario.points.xy, dtype=np.float64),
         )
+
+
+def limited_robots(problem: ControlProblem) -> list[str]:
+    """Names of the robots with a finite acceleration or braking limit, in order."""
+    return [
+        r.name
+        for r in problem.robots
+        if r.max_accel is not None
+        and r.max_decel is not None
+        and (np.any(np.isfinite(np.asarray(r.max_accel)))
+             or np.any(np.isfinite(np.asarray(r.max_decel))))
+    ]
+
+
+def accel_limited(problem: ControlProblem) -> bool:
+    """True if any robot has a finite acceleration or braking limit (the drivable SLP of
+    ``_accel`` then refines the plan)."""
+    return bool(limited_robots(problem))

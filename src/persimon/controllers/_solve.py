@@ -3,26 +3,26 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import time
-from typing import Any
+from collections.abc import Iterator, Mapping
+from typing import Any, ClassVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from persimon.controllers import (
     _objective_margin,
-    _objective_minmax,
     _stage_fastest,
     _stage_none,
     _stage_smooth,
 )
-from persimon.controllers._accel import accel_limited, refine
 from persimon.controllers._basis import Basis, build_basis, quadrature_cell_times
 from persimon.controllers._diagnose import diagnose_alone, name_points
 from persimon.controllers._highs import Status
 from persimon.controllers._objective import Objective, Optimum, Options
 from persimon.controllers._prefix import uses_prefix
-from persimon.controllers._problem import ControlProblem, RobotProblem
+from persimon.controllers._problem import ControlProblem, RobotProblem, accel_limited
 from persimon.controllers._schedule import resolve_schedule, solve_scheduled
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
 from persimon.controllers._stages import Then
@@ -40,11 +40,27 @@ __all__ = ["OBJECTIVES", "THEN", "solve"]
 
 FloatArray = NDArray[np.float64]
 
+class _Objectives(Mapping[str, Objective]):
+    """Objective modules by name; ``minmax`` is imported when it is first looked up (a margin
+    solve does not load the minmax LPs)."""
+
+    _MODULES: ClassVar[dict[str, str]] = {"margin": "persimon.controllers._objective_margin",
+                                          "minmax": "persimon.controllers._objective_minmax"}
+
+    def __getitem__(self, name: str) -> Objective:
+        if name == "margin":
+            return _objective_margin
+        return cast(Objective, importlib.import_module(self._MODULES[name]))
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._MODULES)
+
+    def __len__(self) -> int:
+        return len(self._MODULES)
+
+
 #: The objectives, by the name ``solve(objective=...)`` and ``--objective`` take.
-OBJECTIVES: dict[str, Objective] = {
-    "margin": _objective_margin,
-    "minmax": _objective_minmax,
-}
+OBJECTIVES: Mapping[str, Objective] = _Objectives()
 
 #: The stages after the first, by the name ``solve(then=...)`` and ``--then`` take.
 THEN: dict[str, Then] = {
@@ -241,6 +257,8 @@ def solve(
     if accel_limited(problem):
         # Acceleration limits: the LP optimum is the start of the sequential LP on the
         # drivable motion (controllers/_accel.py); its exact figure is what gets verified.
+        from persimon.controllers._accel import refine
+
         acc = refine(problem, bases, optimum.coefficients, mask, objective,
                      min_margin=min_margin, then=options.then_name)
         # The cell optimum the ramps started from: ramps can also ADD margin (a ramp is a

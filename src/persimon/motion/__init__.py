@@ -1,10 +1,21 @@
-"""Motion along a path: speed profiles, drivable profiles and trajectories ``s(t)``."""
+"""Motion along a path: speed profiles, drivable profiles and trajectories ``s(t)``.
+
+``SpeedProfile`` and ``DrivableProfile`` (what a solve builds) are imported with the package;
+the rest on first use, so a solve does not pay for the trajectory and stop-and-go modules.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from persimon.motion._drivable import DrivableProfile, per_cell
 from persimon.motion._profile import SpeedProfile
-from persimon.motion._projection import project_onto_path
-from persimon.motion._stopgo import Leg, braking_start, span_time
-from persimon.motion._trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from persimon.motion._projection import project_onto_path
+    from persimon.motion._stopgo import Leg, braking_start, span_time
+    from persimon.motion._trajectory import Trajectory
 
 __all__ = [
     "DrivableProfile",
@@ -16,3 +27,20 @@ __all__ = [
     "project_onto_path",
     "span_time",
 ]
+
+_LAZY = {
+    "Leg": "_stopgo",
+    "braking_start": "_stopgo",
+    "span_time": "_stopgo",
+    "Trajectory": "_trajectory",
+    "project_onto_path": "_projection",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f"persimon.motion.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
+    msg = f"module 'persimon.motion' has no attribute {name!r}"
+    raise AttributeError(msg)

@@ -119,7 +119,8 @@ def frame_times(simulation: Any, n_frames: int | None = None) -> FloatArray:
         msg = f"n_frames must be >= 1 (got {n_frames})"
         raise InputError(msg)
     idx = unique(np.round(np.linspace(0, st.size - 1, n_frames)).astype(np.intp))
-    return st[idx]
+    out: FloatArray = st[idx]
+    return out
 
 
 def ensure_snapshots(

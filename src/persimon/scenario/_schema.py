@@ -77,6 +77,10 @@ class _Model(BaseModel):
         frozen=True,
         allow_inf_nan=False,
         populate_by_name=False,
+        # Validators are built when a model first validates, not at import: validating a
+        # scenario builds the root's schema (and the nested models' within it) once,
+        # instead of every model building its own validator up front (~2.5 ms of a start).
+        defer_build=True,
     )
 
 
