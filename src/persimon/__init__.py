@@ -5,7 +5,8 @@ everywhere (dust, uncertainty) and shrinks under the robots' footprints stays bo
 largest margin or the lowest peak. See ``docs/theory.md`` for the mathematics.
 """
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import Any as _Any
 
 from persimon.errors import (
     DeadlockError,
@@ -18,7 +19,7 @@ from persimon.errors import (
     SolverError,
 )
 
-if TYPE_CHECKING:
+if _TYPE_CHECKING:
     from persimon.motion import SpeedProfile
 
 __version__ = "0.1.0"
@@ -37,7 +38,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> _Any:
     # SpeedProfile on first use: `import persimon` (every `persimon` command, before its
     # main() can pause the collector) does not import numpy (docs/performance.md).
     if name == "SpeedProfile":

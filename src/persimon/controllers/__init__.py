@@ -8,7 +8,8 @@
 ('optimal', 0.3)
 """
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import Any as _Any
 
 from persimon.controllers._basis import Basis, build_basis
 from persimon.controllers._highs import Status
@@ -31,7 +32,7 @@ from persimon.controllers._verify import (
     steady_state_peak,
 )
 
-if TYPE_CHECKING:
+if _TYPE_CHECKING:
     from persimon.controllers._kalman import solve_kalman
 
 __all__ = [
@@ -57,7 +58,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> _Any:
     # The variance objective's solver on first use (a margin solve does not load it).
     if name == "solve_kalman":
         from persimon.controllers._kalman import solve_kalman

@@ -6,13 +6,14 @@ the rest on first use, so a solve does not pay for the trajectory and stop-and-g
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+import importlib as _importlib
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import Any as _Any
 
 from persimon.motion._drivable import DrivableProfile, per_cell
 from persimon.motion._profile import SpeedProfile
 
-if TYPE_CHECKING:
+if _TYPE_CHECKING:
     from persimon.motion._projection import project_onto_path
     from persimon.motion._stopgo import Leg, braking_start, span_time
     from persimon.motion._trajectory import Trajectory
@@ -37,9 +38,9 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> _Any:
     if name in _LAZY:
-        value = getattr(importlib.import_module(f"persimon.motion.{_LAZY[name]}"), name)
+        value = getattr(_importlib.import_module(f"persimon.motion.{_LAZY[name]}"), name)
         globals()[name] = value
         return value
     msg = f"module 'persimon.motion' has no attribute {name!r}"
