@@ -1,6 +1,6 @@
 """``python -m persimon`` runs the command-line interface."""
 
-from persimon.cli import main
+from persimon.cli import entry
 
 if __name__ == "__main__":
-    main()
+    entry()

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import typer
 
-__all__ = ["app", "main"]
+__all__ = ["app", "entry", "main"]
 
 # Each command lives in its own module and registers itself on ``app`` when imported.
 _COMMAND_MODULES = (
@@ -99,3 +99,44 @@ def main() -> None:
 
     gc.freeze()
     sys.exit(code if isinstance(code, int) else 0)
+
+
+def entry() -> None:
+    """The ``persimon`` console script and ``python -m persimon``: :func:`main`, then the exit.
+
+    When :func:`main` has returned, the command has written and closed its outputs, and the
+    interpreter's own exit would deallocate every module's objects one by one (~7 ms after a
+    solve, docs/performance.md) in a process that is about to end. Instead this runs the
+    ``atexit`` handlers (logging's flush, thread-pool joins, ``weakref.finalize`` callbacks),
+    flushes stdout and stderr, and ends the process with that status (``os._exit``), as the
+    exit would have. It keeps the ordinary exit whenever that could do more: another thread
+    is alive (the exit would join it), or a flush fails (a closed pipe: Python's own report).
+    In-process callers (the tests) use :func:`main`, which ends with ``sys.exit``.
+    """
+    import atexit
+    import os
+    import sys
+    import threading
+
+    try:
+        main()
+        code: int | str | None = 0
+    except SystemExit as e:
+        code = e.code
+    run_exitfuncs = getattr(atexit, "_run_exitfuncs", None)
+    if run_exitfuncs is None or threading.active_count() > 1:
+        sys.exit(code)
+    if code is None:
+        status = 0
+    elif isinstance(code, int):
+        status = code
+    else:  # sys.exit("message"): printed to stderr, status 1
+        print(code, file=sys.stderr)
+        status = 1
+    run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        sys.exit(status)
+    os._exit(status)

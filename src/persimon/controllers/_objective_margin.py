@@ -20,7 +20,13 @@ from persimon.controllers._objective import Optimum, Options, Verdict
 from persimon.controllers._prefix import uses_prefix
 from persimon.controllers._prefix_stages import prefix_staged_optimum
 from persimon.controllers._problem import ControlProblem
-from persimon.controllers._stages import Session, StageOutcome, keep_first, refine
+from persimon.controllers._stages import (
+    Session,
+    StageOutcome,
+    keep_first,
+    prefetch_tie_cost,
+    refine,
+)
 from persimon.controllers._tolerance import margin_allowance, rounding_floor
 from persimon.controllers._verify import counted_points
 from persimon.errors import InputError
@@ -89,6 +95,8 @@ def optimise(
         waiting=np.asarray(problem.waiting),
     )
     session = Session(mp.program)
+    if options.then is not None:
+        prefetch_tie_cost()  # overlaps the first stage's HiGHS run
     first = session.solve("margin", mp.program, sense=-1.0)
     outcomes = [first]
     gap = 0.0

@@ -25,6 +25,9 @@ columns fix the profile), then calls :func:`solve_stage` and :func:`refine`.
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -53,6 +56,7 @@ __all__ = [
     "Then",
     "gap_of",
     "keep_first",
+    "prefetch_tie_cost",
     "refine",
     "solve_stage",
     "variation_rows",
@@ -309,6 +313,19 @@ def variation_rows(
 
 #: Seed of the fixed generic tie-break cost (any fixed value; it must never change between runs).
 TIE_BREAK_SEED = 20_261_216
+
+
+def prefetch_tie_cost() -> None:
+    """Import ``numpy.random`` (what :func:`tie_cost` draws from) in a background thread.
+
+    Called just before a first stage whose lineage ends in the tie-break: the import (~6 ms
+    of a process's start, docs/performance.md) then runs while HiGHS solves the first stage,
+    which releases the GIL; :func:`tie_cost` later finds the module loaded (or waits on the
+    import lock for the rest). Nothing but timing depends on it.
+    """
+    if "numpy.random" not in sys.modules:
+        threading.Thread(target=importlib.import_module, args=("numpy.random",),
+                         name="persimon-prefetch", daemon=True).start()
 
 
 def tie_cost(layout: Layout, n_col: int) -> FloatArray:
