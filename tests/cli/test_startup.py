@@ -155,3 +155,58 @@ def test_the_app_called_in_process_leaves_the_garbage_collector_as_it_was(
     assert r.exit_code == 0, r.output
     assert gc.isenabled()
     assert gc.get_freeze_count() == frozen
+
+
+# ------------------------------------------------------------- the console script's process
+
+
+def _entry(code_before: str, argv: list[str], env: dict[str, str] | None = None
+           ) -> subprocess.CompletedProcess[str]:
+    import os
+
+    code = (f"import sys\n{code_before}\nsys.argv = {['persimon', *argv]!r}\n"
+            "from persimon.cli import entry\nentry()\n")
+    e = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    e.update(env or {})
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, env=e)
+
+
+def test_the_console_scripts_exit_runs_atexit_handlers_and_keeps_the_status(
+    tmp_path: Path,
+) -> None:
+    # entry() ends the process itself (no interpreter teardown) but runs what the exit would:
+    # atexit handlers, here one registered before the command, after the command's output.
+    out = tmp_path / "s.json"
+    before = "import atexit\natexit.register(lambda: print('atexit ran', flush=True))"
+    ok = _entry(before, ["solve", str(MINIMAL), "-o", str(out)])
+    assert ok.returncode == 0, ok.stderr
+    lines = ok.stdout.rstrip().splitlines()
+    assert lines[-1] == "atexit ran"
+    assert lines[-2].startswith("binding points: ")
+    assert json.loads(out.read_text())["status"] == "optimal"
+    bad = _entry(before, ["solve", str(MINIMAL), "-o", str(tmp_path / "s.txt")])
+    assert bad.returncode == 2
+    assert bad.stderr.startswith("persimon: error: --output")
+    assert bad.stdout.rstrip().splitlines()[-1] == "atexit ran"
+
+
+def test_the_console_script_waits_for_a_live_thread_as_the_ordinary_exit_does(
+    tmp_path: Path,
+) -> None:
+    # Another thread alive at the end: the ordinary exit (it joins non-daemon threads), so a
+    # thread's last output is not cut off.
+    before = ("import threading, time\n"
+              "threading.Thread(target=lambda: (time.sleep(1.0), print('thread done', "
+              "flush=True))).start()")
+    p = _entry(before, ["solve", str(MINIMAL), "-o", str(tmp_path / "s.json")])
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.rstrip().splitlines()[-1] == "thread done"
+
+
+def test_the_cli_runs_openblas_on_one_thread_unless_the_user_chose(tmp_path: Path) -> None:
+    show = "import atexit, os\natexit.register(lambda: print(os.environ['OPENBLAS_NUM_THREADS']))"
+    argv = ["solve", str(MINIMAL), "-o", str(tmp_path / "s.json")]
+    assert _entry(show, argv).stdout.rstrip().splitlines()[-1] == "1"
+    chosen = _entry(show, argv, {"OPENBLAS_NUM_THREADS": "2"})
+    assert chosen.stdout.rstrip().splitlines()[-1] == "2"
