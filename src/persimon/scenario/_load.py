@@ -144,7 +144,9 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(msg)
     text = _read_bounded_text(p, "scenario file")
     data = parse_scenario_text(text, fmt, str(p))
-    return scenario_from_dict(data, base_dir=p.parent, source=str(p))
+    # Parsed text holds only built-in types: nothing for _plain to convert (it would only
+    # copy every list, ~5 ms at 10,000 points).
+    return _scenario(data, p.parent, str(p))
 
 
 #: Exact types that :func:`_plain` passes through unchanged (subclasses take the slow path).
@@ -196,14 +198,19 @@ def scenario_from_dict(
     >>> sc.robots[0].path.length, sc.robots[0].consumption.tolist()
     (10.0, [2.0, 2.0])
     """
+    return _scenario(_plain(data), Path(base_dir) if base_dir is not None else Path.cwd(),
+                     source)
+
+
+def _scenario(data: Any, base: Path, source: str | None) -> Scenario:
+    """:func:`scenario_from_dict` of a document of built-in types only."""
     prefix = f"{source}: " if source else ""
-    base = Path(base_dir) if base_dir is not None else Path.cwd()
     if not isinstance(data, dict):
         what = "an empty document" if data is None else show(data)
         msg = f"{prefix}scenario: must be a mapping with keys points, robots (got {what})"
         raise ScenarioError(msg)
     try:
-        schema = ScenarioSchema.model_validate(_plain(data))
+        schema = ScenarioSchema.model_validate(data)
     except ValidationError as e:
         raise ScenarioError(prefix + validation_message(e, ScenarioSchema)) from None
     try:
