@@ -10,8 +10,9 @@ translation (``_messages.py``) drops such tags from locations so that a user see
 ``points.production[3]`` rather than pydantic's internal union member names.
 """
 
-from __future__ import annotations
-
+# No `from __future__ import annotations` here: pydantic would evaluate every field's
+# annotation string when each model is created (75 evaluations, ~3 ms of a start); the
+# methods that return their own model name it in quotes.
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -127,7 +128,7 @@ class GridSchema(_Model):
     spacing: PositiveMetres
 
     @model_validator(mode="after")
-    def _one_region(self) -> GridSchema:
+    def _one_region(self) -> "GridSchema":
         given = [k for k in ("rectangle", "polygon") if getattr(self, k) is not None]
         if len(given) != 1:
             got = "neither" if not given else "both"
@@ -153,7 +154,7 @@ class PointsSchema(_Model):
     production: ProductionSpec | None = None
 
     @model_validator(mode="after")
-    def _one_source(self) -> PointsSchema:
+    def _one_source(self) -> "PointsSchema":
         given = [k for k in ("xy", "csv", "grid") if getattr(self, k) is not None]
         if len(given) != 1:
             got = "none" if not given else " and ".join(repr(g) for g in given)
@@ -191,7 +192,7 @@ class RoundedRectangleSchema(_Model):
     angle: Annotated[float, Strict(), Field(json_schema_extra=_unit("rad"))] = 0.0
 
     @model_validator(mode="after")
-    def _corner_fits(self) -> RoundedRectangleSchema:
+    def _corner_fits(self) -> "RoundedRectangleSchema":
         half = min(self.width, self.height) / 2
         if self.corner_radius > half:
             msg = (
@@ -222,7 +223,7 @@ class PathSchema(_Model):
     tolerance: Annotated[float, Strict(), Field(ge=1e-6, json_schema_extra=_unit("m"))] = 1e-3
 
     @model_validator(mode="after")
-    def _one_kind(self) -> PathSchema:
+    def _one_kind(self) -> "PathSchema":
         given = [k for k in PATH_KINDS if getattr(self, k) is not None]
         if len(given) != 1:
             got = "none" if not given else " and ".join(repr(g) for g in given)
@@ -255,7 +256,7 @@ class OverrideSchema(_Model):
     max_decel: Accel | None = None
 
     @model_validator(mode="after")
-    def _something(self) -> OverrideSchema:
+    def _something(self) -> "OverrideSchema":
         if all(x is None for x in (self.min, self.max, self.max_accel, self.max_decel)):
             msg = "an override needs 'min', 'max', 'max_accel' or 'max_decel' (got none)"
             raise ValueError(msg)
@@ -285,7 +286,7 @@ class BasisSchema(_Model):
     ) = None
 
     @model_validator(mode="after")
-    def _keys_fit_kind(self) -> BasisSchema:
+    def _keys_fit_kind(self) -> "BasisSchema":
         allowed = {
             "rectangular": {"count"},
             "aligned": {"merge_tolerance"},
