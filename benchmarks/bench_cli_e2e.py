@@ -14,15 +14,15 @@ The instance is ``bench_solve.make_instance`` (robots on overlapping circles, ho
 
 Beside them, in the same interleaved loop, the floor no ``persimon solve`` can go below: a
 fresh process that only imports what the solve's own code needs (``numpy, highspy, yaml``:
-since this round the LPs are built without scipy.sparse, ``persimon._sparse``), the same plus
-the CLI's framework and the scenario schema (``pydantic, typer, rich``: typer builds a pydantic
-adapter per option, so every command pays them), and HiGHS's own time in the solve
+the LPs are built without scipy.sparse, ``persimon._sparse``), the same plus the CLI's
+framework (typer, and one of the pydantic adapters typer builds per option before any
+command runs: that loads pydantic's model machinery), and HiGHS's own time in the solve
 (``stats.lp_seconds`` of the written solution). Both floors are also timed with the exit
-``persimon``'s ``main()`` has (``gc.freeze()`` first: the interpreter's exit then skips its
-final collection); the bound of the second row, ``baseline / (framework floor + HiGHS)``, is
-the best ratio the project's dependencies allow (docs/performance.md). The import of
-``scipy.sparse`` the solve no longer pays is timed too (``numpy, scipy.sparse`` against
-``numpy`` alone).
+the ``persimon`` process has (``persimon.cli.entry``: the atexit handlers, then
+``os._exit``, no interpreter teardown); the bound of the second row,
+``baseline / (framework floor + HiGHS)``, is the best ratio the project's dependencies
+allow (docs/performance.md). The import of ``scipy.sparse`` the solve no longer pays is
+timed too (``numpy, scipy.sparse`` against ``numpy`` alone).
 
 Before timing, persimon's package and this folder are byte-compiled (``compileall``), as
 ``pip install`` does for an installed package: with ``PYTHONDONTWRITEBYTECODE`` set (as on the
@@ -93,12 +93,18 @@ def write_scenario(path: Path, n_points: int, n_robots: int, count: int) -> None
 
 
 #: What the solve's own code cannot do without (the import floor), and the CLI's framework
-#: (and scenario schema) on top, which every persimon command imports.
+#: on top, which every persimon command pays: typer, and the pydantic TypeAdapter it builds
+#: for each option before the command runs (typer._adapters.try_build_adapter, which loads
+#: pydantic's model machinery and its plugin loader). rich is not in it: typer draws with it
+#: only for help and its own errors, and `solve` prints its table without it off a terminal.
 FLOOR = "import numpy, highspy, yaml"
-FRAMEWORK = FLOOR + ", pydantic, typer, rich.console, rich.table"
-#: The floors with the exit persimon's main() has: no final collection (gc.freeze()).
-FLOOR_FROZEN = FLOOR + "; import gc; gc.freeze()"
-FRAMEWORK_FROZEN = FRAMEWORK + "; import gc; gc.freeze()"
+FRAMEWORK = (FLOOR + ", typer, typer._adapters, typer.models; "
+             "typer._adapters.try_build_adapter(int, typer.models.OptionInfo())")
+#: The floors with the exit the `persimon` process has (persimon.cli.entry): the atexit
+#: handlers, then os._exit (no interpreter teardown, no final collection).
+_EXIT = "; import atexit, os; atexit._run_exitfuncs(); os._exit(0)"
+FLOOR_FROZEN = FLOOR + _EXIT
+FRAMEWORK_FROZEN = FRAMEWORK + _EXIT
 #: scipy.sparse on top of numpy (what the solve imported before it built its LPs itself).
 NUMPY, SCIPY_SPARSE = "import numpy", "import numpy, scipy.sparse"
 
@@ -169,19 +175,21 @@ def main() -> None:
     }
     bound = {
         "benchmark": ("same run, the floor: a fresh process importing what the solve needs "
-                      "(numpy, highspy, PyYAML) and the CLI's framework and schema (pydantic, "
-                      "typer, rich), and HiGHS's own time in the solve (`stats.lp_seconds`)"),
+                      "(numpy, highspy, PyYAML) and the CLI's framework (typer and the pydantic "
+                      "adapter it builds per option), and HiGHS's own time in the solve "
+                      "(`stats.lp_seconds`)"),
         "baseline": f"{b:.2f} s (as above)",
         "persimon": (f"imports {frame:.2f} s, **{frame_frozen:.2f} s** with persimon's exit "
-                     f"(`gc.freeze()`; numpy, highspy, PyYAML alone {frozen:.2f} s, interpreter "
+                     f"(atexit handlers, then `os._exit`; numpy, highspy, PyYAML alone "
+                     f"{frozen:.2f} s, interpreter "
                      f"{bare:.3f} s; scipy.sparse, no longer imported: +{sparse_cost:.2f} s); "
                      f"+ HiGHS {lp:.2f} s = **{frame_frozen + lp:.2f} s**"),
         "ratio": (f"≤ {b / (frame_frozen + lp):.1f}× (≤ {b / frame_frozen:.0f}× if the LP took "
                   f"no time)"),
     }
     print(f"{what}\n  baseline {base_t} s\n  persimon {ours_t} s\n  ratio {b / o:.1f}x\n"
-          f"  floor ({FLOOR}) {floor_t} s\n  floor, exit after gc.freeze() {frozen_t} s\n"
-          f"  + framework {frame_t} s\n  + framework, exit after gc.freeze() {frame_frozen_t} s"
+          f"  floor ({FLOOR}) {floor_t} s\n  floor, persimon's exit {frozen_t} s\n"
+          f"  + framework {frame_t} s\n  + framework, persimon's exit {frame_frozen_t} s"
           f"\n  numpy {numpy_t} s, numpy + scipy.sparse {sparse_t} s\n"
           f"  python -c pass {bare_t} s\n  HiGHS in the solve {lp_t} s\n"
           f"  best ratio the floor allows: {b / (frame_frozen + lp):.1f}x with the LP, "
