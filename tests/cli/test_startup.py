@@ -210,3 +210,22 @@ def test_the_cli_runs_openblas_on_one_thread_unless_the_user_chose(tmp_path: Pat
     assert _entry(show, argv).stdout.rstrip().splitlines()[-1] == "1"
     chosen = _entry(show, argv, {"OPENBLAS_NUM_THREADS": "2"})
     assert chosen.stdout.rstrip().splitlines()[-1] == "2"
+
+
+def test_the_command_table_names_the_module_of_every_command() -> None:
+    # main() imports only the named command's module (cli.COMMANDS): the table must list
+    # every registered command, each with the module that registers it.
+    from persimon.cli import COMMANDS, app
+
+    registered = {c.name: c.callback.__module__ for c in app.registered_commands}
+    assert registered == {name: f"persimon.cli.{mod}" for name, mod in COMMANDS.items()}
+
+
+def test_a_solve_process_imports_only_the_solve_commands_module(tmp_path: Path) -> None:
+    others = tuple(f"persimon.cli.{m}" for m in
+                   ("_coverage", "_simulate", "_zones", "_visual", "_demo", "_runtime",
+                    "_sweep", "_check", "_plan_paths"))
+    loaded = _modules_after(["solve", str(MINIMAL), "-o", str(tmp_path / "s.json")],
+                            (*others, "persimon.cli._solve"))
+    assert loaded.pop("persimon.cli._solve")
+    assert not any(loaded.values()), sorted(m for m, v in loaded.items() if v)

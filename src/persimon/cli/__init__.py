@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import typer
 
-__all__ = ["app", "entry", "main"]
+__all__ = ["COMMANDS", "app", "entry", "main"]
 
 # Each command lives in its own module and registers itself on ``app`` when imported.
 _COMMAND_MODULES = (
@@ -24,13 +24,41 @@ _COMMAND_MODULES = (
 )
 
 
-def _load_app() -> typer.Typer:
-    """The typer application with every command registered (imports typer and the commands)."""
+#: The module that registers each command (tests/cli/test_startup.py checks it against the
+#: registered commands): a `persimon NAME ...` process imports only NAME's module.
+COMMANDS = {
+    "coverage": "_coverage",
+    "solve": "_solve",
+    "simulate": "_simulate",
+    "zones": "_zones",
+    "plot": "_visual",
+    "animate": "_visual",
+    "report": "_visual",
+    "demo": "_demo",
+    "agent": "_runtime",
+    "run": "_runtime",
+    "replay": "_runtime",
+    "clear-zone": "_runtime",
+    "sweep": "_sweep",
+    "plot-sweep": "_sweep",
+    "check": "_check",
+    "plan-paths": "_plan_paths",
+}
+
+
+def _load_app(command: str | None = None) -> typer.Typer:
+    """The typer application with every command registered (imports typer and the commands).
+
+    ``command``: a command name of :data:`COMMANDS`: only its module is imported (the others
+    cost ~7 ms of a start); the app then holds that module's commands (and any imported
+    before), which is all :func:`persimon.cli._app.app_for` needs to run it.
+    """
     import importlib
 
     from persimon.cli._app import app
 
-    for name in _COMMAND_MODULES:
+    names = (COMMANDS[command],) if command in COMMANDS else _COMMAND_MODULES
+    for name in names:
         importlib.import_module(f"persimon.cli.{name}")
     return app
 
@@ -69,7 +97,7 @@ def main() -> None:
     import os
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    app = _load_app()
+    app = _load_app(sys.argv[1] if len(sys.argv) > 1 else None)
     # typer ships its own copy of click (typer._click, typer >= 0.29 as pinned in
     # pyproject.toml); its exceptions are what the parser raises.
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
@@ -81,7 +109,7 @@ def main() -> None:
     try:
         code = run(standalone_mode=False)
     except NoArgsIsHelpError:
-        app()  # no arguments at all: the usual help screen
+        app()  # no arguments at all (every command loaded): the usual help screen
         return
     except ClickException as e:
         resume_gc()
