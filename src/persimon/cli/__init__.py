@@ -9,21 +9,6 @@ if TYPE_CHECKING:
 
 __all__ = ["COMMANDS", "app", "entry", "main"]
 
-# Each command lives in its own module and registers itself on ``app`` when imported.
-_COMMAND_MODULES = (
-    "_coverage",
-    "_solve",
-    "_simulate",
-    "_zones",
-    "_visual",
-    "_demo",
-    "_runtime",
-    "_sweep",
-    "_check",
-    "_plan_paths",
-)
-
-
 #: The module that registers each command (tests/cli/test_startup.py checks it against the
 #: registered commands): a `persimon NAME ...` process imports only NAME's module.
 COMMANDS = {
@@ -44,6 +29,9 @@ COMMANDS = {
     "check": "_check",
     "plan-paths": "_plan_paths",
 }
+#: Each command lives in its own module and registers itself on ``app`` when imported (in
+#: this order: the order of ``persimon --help``).
+_COMMAND_MODULES = tuple(dict.fromkeys(COMMANDS.values()))
 
 
 def _load_app(command: str | None = None) -> typer.Typer:
@@ -80,15 +68,15 @@ def main() -> None:
     instead of typer's multi-line box. It ends with ``sys.exit`` after ``gc.freeze()`` (see
     the end): a caller that catches the ``SystemExit`` keeps a frozen collector.
     """
-    import gc
     import sys
+
+    from persimon.cli._gc import pause_gc_until_command, resume_gc
 
     # The collector is paused from here until a command's body starts: the imports (typer,
     # numpy, the command modules) and typer building the command's parameters allocate
     # some 10^5 long-lived objects that its passes would traverse for nothing (8 ms over the
     # imports alone before main() paused them; docs/performance.md).
-    enabled = gc.isenabled()
-    gc.disable()
+    pause_gc_until_command()
     # numpy's OpenBLAS starts a thread pool at import (one thread per core) whose threads
     # spin between calls: the CLI's work is sparse products, vector operations and HiGHS
     # (single-threaded), so the pool only burns CPU (0.1 s of a 0.5 s `persimon solve` on
@@ -102,9 +90,8 @@ def main() -> None:
     # pyproject.toml); its exceptions are what the parser raises.
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
 
-    from persimon.cli._app import app_for, pause_gc_until_command, resume_gc
+    from persimon.cli._app import app_for
 
-    pause_gc_until_command(enabled)
     run = app_for(sys.argv[1:])
     try:
         code = run(standalone_mode=False)

@@ -2,19 +2,17 @@
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import gc
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any, TypeVar
 
 import typer
 
+from persimon.cli._gc import resume_gc
 from persimon.errors import PersimonError, exit_code_for
 
-__all__ = ["app", "app_for", "check_suffix", "command", "flow_help", "importing",
-           "pause_gc_until_command", "resume_gc"]
+__all__ = ["app", "app_for", "check_suffix", "command", "flow_help"]
 
 _SETTINGS: dict[str, Any] = {
     "name": "persimon",
@@ -53,51 +51,6 @@ def app_for(argv: list[str]) -> typer.Typer:
     return one
 
 F = TypeVar("F", bound=Callable[..., Any])
-
-# Imports allocate some 10^5 long-lived objects (functions, classes, dicts); the cyclic
-# collector's passes over them free nothing and cost ~30 ms over a solve's imports
-# (docs/performance.md). In a `persimon` process (main()), the collector is paused while the
-# CLI builds a command and while a command imports, and what was allocated meanwhile is
-# frozen (gc.freeze(): never traversed again; pausing alone would only postpone the passes)
-# before it runs again, as usual, during the command's work. Elsewhere (the app called
-# in-process, as the tests do) nothing is frozen: the process goes on after the command.
-_in_main = [False]
-_paused = [False]
-
-
-@contextlib.contextmanager
-def importing() -> Iterator[None]:
-    """Import heavy modules inside this block: no collector passes over what they allocate."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if _in_main[0]:
-            gc.freeze()
-        if was:
-            gc.enable()
-
-
-def pause_gc_until_command(enabled: bool | None = None) -> None:
-    """Pause the collector until a command's body starts; called by :func:`main` only.
-
-    ``enabled``: whether the collector was on before the caller disabled it for its own
-    imports (None: as it is now); :func:`resume_gc` turns it back on only then.
-    """
-    _in_main[0] = True
-    on = gc.isenabled() if enabled is None else enabled
-    gc.disable()
-    _paused[0] = on
-
-
-def resume_gc() -> None:
-    """Undo :func:`pause_gc_until_command` (a no-op when it did not pause)."""
-    if _paused[0]:
-        _paused[0] = False
-        gc.freeze()
-        gc.enable()
-
 
 def check_suffix(path: Any, suffixes: tuple[str, ...], option: str = "--output") -> None:
     """Refuse an output name whose suffix does not say what is written (before any work).

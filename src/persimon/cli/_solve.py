@@ -9,8 +9,9 @@ import numpy as np
 import typer
 
 from persimon._io import check_allocation, check_writable
-from persimon.cli._app import check_suffix, command, importing
+from persimon.cli._app import check_suffix, command
 from persimon.cli._checks import check_inputs, check_number, check_outputs, scenario_fields
+from persimon.cli._gc import importing
 from persimon.cli._progress import Stages
 from persimon.cli._table import Out
 from persimon.errors import InputError
