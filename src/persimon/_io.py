@@ -297,25 +297,19 @@ def dumps_indented(data: Any, indent: int = 1) -> str:
     dumps = json.dumps
 
     def put(v: Any, depth: int) -> None:
-        if isinstance(v, dict):
-            if not v:
-                parts.append("{}")
-                return
-            inner = "\n" + " " * (indent * (depth + 1))
-            parts.append("{")
-            for k, (key, item) in enumerate(v.items()):
-                parts.append(("," if k else "") + inner + dumps(str(key)) + ": ")
-                put(item, depth + 1)
-            parts.append("\n" + " " * (indent * depth) + "}")
+        if isinstance(v, dict) and v:
+            brackets, items = "{}", [(dumps(str(k)) + ": ", x) for k, x in v.items()]
         elif isinstance(v, list) and v and not set(map(type, v)) <= _NUMBER_TYPES:
-            inner = "\n" + " " * (indent * (depth + 1))
-            parts.append("[")
-            for k, item in enumerate(v):
-                parts.append(("," if k else "") + inner)
-                put(item, depth + 1)
-            parts.append("\n" + " " * (indent * depth) + "]")
-        else:
+            brackets, items = "[]", [("", x) for x in v]
+        else:  # a scalar, an empty container or a list of numbers: one piece
             parts.append(dumps(v, allow_nan=False))
+            return
+        inner = "\n" + " " * (indent * (depth + 1))
+        parts.append(brackets[0])
+        for k, (key, item) in enumerate(items):
+            parts.append(("," if k else "") + inner + key)
+            put(item, depth + 1)
+        parts.append("\n" + " " * (indent * depth) + brackets[1])
 
     put(data, 0)
     return "".join(parts)

@@ -46,12 +46,7 @@ from persimon.controllers._highs import (
     status_of,
 )
 from persimon.controllers._overlap import arc_point_index
-from persimon.controllers._problem import (
-    ControlProblem,
-    RobotProblem,
-    accel_limited,
-    limited_robots,
-)
+from persimon.controllers._problem import ControlProblem, RobotProblem
 from persimon.controllers._stages import TIE_BREAK_SEED, variation_rows
 from persimon.controllers._verify import steady_state_peak
 from persimon.motion import DrivableProfile, SpeedProfile
@@ -61,7 +56,7 @@ if TYPE_CHECKING:
 else:
     from persimon._lazy import scipy_sparse as sps
 
-__all__ = ["AccelResult", "accel_limited", "cell_limits", "drivable", "limited_robots", "refine"]
+__all__ = ["AccelResult", "cell_limits", "drivable", "refine"]
 
 FloatArray = NDArray[np.float64]
 

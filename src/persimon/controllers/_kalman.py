@@ -242,7 +242,7 @@ def solve_kalman(
         msg = "the variance objective needs a scenario with field.model: kalman"
         raise InputError(msg)
     problem = ControlProblem.from_scenario(scenario, basis=basis, count=count, degree=degree)
-    from persimon.controllers._accel import limited_robots
+    from persimon.controllers._problem import limited_robots
 
     limited = limited_robots(problem)
     if limited:

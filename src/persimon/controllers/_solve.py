@@ -12,7 +12,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from persimon.controllers import (
-    _objective_margin,
     _stage_fastest,
     _stage_none,
     _stage_smooth,
@@ -41,15 +40,13 @@ __all__ = ["OBJECTIVES", "THEN", "solve"]
 FloatArray = NDArray[np.float64]
 
 class _Objectives(Mapping[str, Objective]):
-    """Objective modules by name; ``minmax`` is imported when it is first looked up (a margin
-    solve does not load the minmax LPs)."""
+    """Objective modules by name, each imported when it is first looked up (a margin solve
+    does not load the minmax LPs)."""
 
     _MODULES: ClassVar[dict[str, str]] = {"margin": "persimon.controllers._objective_margin",
                                           "minmax": "persimon.controllers._objective_minmax"}
 
     def __getitem__(self, name: str) -> Objective:
-        if name == "margin":
-            return _objective_margin
         return cast(Objective, importlib.import_module(self._MODULES[name]))
 
     def __iter__(self) -> Iterator[str]:

@@ -18,11 +18,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from persimon._sparse import as_scipy
-from persimon.controllers._accel import accel_limited, cell_limits
+from persimon.controllers._accel import cell_limits
 from persimon.controllers._basis import build_basis
 from persimon.controllers._highs import Status
 from persimon.controllers._laps import lap_candidates
-from persimon.controllers._problem import ControlProblem
+from persimon.controllers._problem import ControlProblem, accel_limited
 from persimon.controllers._solution import ConstantSpeedComparison, RobotSolution, Solution
 from persimon.controllers._sync_drivable import make_drivable
 from persimon.controllers._sync_lp import Layout, ZoneSpec
