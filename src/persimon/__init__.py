@@ -6,8 +6,8 @@ largest margin or the lowest peak. See ``docs/theory.md`` for the mathematics.
 """
 
 from typing import TYPE_CHECKING as _TYPE_CHECKING
-from typing import Any as _Any
 
+from persimon._lazy import lazy_exports as _lazy_exports
 from persimon.errors import (
     DeadlockError,
     InfeasibleError,
@@ -38,12 +38,6 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> _Any:
-    # SpeedProfile on first use: `import persimon` (every `persimon` command, before its
-    # main() can pause the collector) does not import numpy (docs/performance.md).
-    if name == "SpeedProfile":
-        from persimon.motion import SpeedProfile
-
-        return SpeedProfile
-    msg = f"module 'persimon' has no attribute {name!r}"
-    raise AttributeError(msg)
+# SpeedProfile on first use: `import persimon` (every `persimon` command, before its main()
+# can pause the collector) does not import numpy (docs/performance.md).
+__getattr__ = _lazy_exports(__name__, {"SpeedProfile": "persimon.motion"})

@@ -15,10 +15,12 @@ call, never at import); type checkers see the real module::
 from __future__ import annotations
 
 import importlib
+import sys
+from collections.abc import Callable
 from types import ModuleType
 from typing import Any
 
-__all__ = ["LazyModule", "scipy_sparse"]
+__all__ = ["LazyModule", "lazy_exports", "scipy_sparse"]
 
 
 class LazyModule:
@@ -45,3 +47,30 @@ class LazyModule:
 
 
 scipy_sparse = LazyModule("scipy.sparse")
+
+
+def lazy_exports(package: str, sources: dict[str, str]) -> Callable[[str], Any]:
+    """A package's module ``__getattr__`` that imports ``sources[name]`` at first use.
+
+    ``sources`` maps each exported name to the module that defines it; the first lookup
+    imports that module and keeps the value in the package (later lookups are plain). Any
+    other name raises the usual ``AttributeError``. Used where a package's import must stay
+    light (``import persimon`` before a command's ``main()`` pauses the collector; a margin
+    solve that never runs the variance objective or a trajectory).
+
+    Examples
+    --------
+    >>> get = lazy_exports("json", {"JSONDecodeError": "json.decoder"})
+    >>> get("JSONDecodeError").__name__
+    'JSONDecodeError'
+    """
+
+    def lookup(name: str) -> Any:
+        if name not in sources:
+            msg = f"module {package!r} has no attribute {name!r}"
+            raise AttributeError(msg)
+        value = getattr(importlib.import_module(sources[name]), name)
+        setattr(sys.modules[package], name, value)
+        return value
+
+    return lookup

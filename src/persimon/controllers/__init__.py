@@ -9,8 +9,8 @@
 """
 
 from typing import TYPE_CHECKING as _TYPE_CHECKING
-from typing import Any as _Any
 
+from persimon._lazy import lazy_exports as _lazy_exports
 from persimon.controllers._basis import Basis, build_basis
 from persimon.controllers._highs import Status
 from persimon.controllers._problem import ControlProblem, RobotProblem
@@ -58,11 +58,5 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> _Any:
-    # The variance objective's solver on first use (a margin solve does not load it).
-    if name == "solve_kalman":
-        from persimon.controllers._kalman import solve_kalman
-
-        return solve_kalman
-    msg = f"module 'persimon.controllers' has no attribute {name!r}"
-    raise AttributeError(msg)
+# The variance objective's solver on first use (a margin solve does not load it).
+__getattr__ = _lazy_exports(__name__, {"solve_kalman": "persimon.controllers._kalman"})

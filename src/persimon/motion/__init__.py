@@ -6,10 +6,9 @@ the rest on first use, so a solve does not pay for the trajectory and stop-and-g
 
 from __future__ import annotations
 
-import importlib as _importlib
 from typing import TYPE_CHECKING as _TYPE_CHECKING
-from typing import Any as _Any
 
+from persimon._lazy import lazy_exports as _lazy_exports
 from persimon.motion._drivable import DrivableProfile, per_cell
 from persimon.motion._profile import SpeedProfile
 
@@ -29,19 +28,10 @@ __all__ = [
     "span_time",
 ]
 
-_LAZY = {
-    "Leg": "_stopgo",
-    "braking_start": "_stopgo",
-    "span_time": "_stopgo",
-    "Trajectory": "_trajectory",
-    "project_onto_path": "_projection",
-}
-
-
-def __getattr__(name: str) -> _Any:
-    if name in _LAZY:
-        value = getattr(_importlib.import_module(f"persimon.motion.{_LAZY[name]}"), name)
-        globals()[name] = value
-        return value
-    msg = f"module 'persimon.motion' has no attribute {name!r}"
-    raise AttributeError(msg)
+__getattr__ = _lazy_exports(__name__, {
+    "Leg": "persimon.motion._stopgo",
+    "braking_start": "persimon.motion._stopgo",
+    "span_time": "persimon.motion._stopgo",
+    "Trajectory": "persimon.motion._trajectory",
+    "project_onto_path": "persimon.motion._projection",
+})
