@@ -29,6 +29,8 @@ NOT_FOR_A_RECTANGULAR_SOLVE = (
     # stdout is a pipe: the summary table is drawn without rich (persimon.cli._table);
     # np.unique's first call imports numpy.ma (persimon._arrays.unique does not).
     "rich", "numpy.ma",
+    # Gauss-Legendre nodes for smooth paths only (geometry._smooth computes them on first use).
+    "numpy.polynomial",
 )
 
 
@@ -88,8 +90,8 @@ def test_a_spline_path_and_a_bspline_basis_import_scipy_interpolate_when_they_ne
     assert "spline:" in scen.read_text()
     out = tmp_path / "s.json"
     loaded = _modules_after(["solve", str(scen), "-o", str(out), "--basis", "bspline"],
-                            ("scipy.interpolate",))
-    assert loaded == {"scipy.interpolate": True}
+                            ("scipy.interpolate", "numpy.polynomial"))
+    assert loaded == {"scipy.interpolate": True, "numpy.polynomial": True}
     assert json.loads(out.read_text())["status"] == "optimal"
 
 

@@ -16,6 +16,7 @@ always knots).  The largest ``κ̂ h² / 8`` is reported as the polyline's ``sou
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -28,11 +29,18 @@ __all__ = ["MAX_VERTICES", "MIN_RADIUS", "sample_curve"]
 FloatArray = NDArray[np.float64]
 Curve = Callable[[FloatArray, int], FloatArray]
 
-# 5-point Gauss–Legendre nodes/weights on [0, 1]: exact for polynomials of degree 9, far
-# more than enough for the speed |c'(t)| of a cubic or an ellipse over a fine-grid cell.
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
-_GL_X = 0.5 * (_GL_X + 1.0)
-_GL_W = 0.5 * _GL_W
+
+
+@functools.cache
+def _gauss_legendre() -> tuple[FloatArray, FloatArray]:
+    """5-point Gauss–Legendre nodes and weights on [0, 1]: exact for polynomials of degree 9,
+    far more than enough for the speed |c'(t)| of a cubic or an ellipse over a fine-grid cell.
+
+    Computed on first use: ``numpy.polynomial`` takes ~3 ms to import, and only smooth paths
+    (ellipses, splines) need it, not every process that imports the geometry.
+    """
+    x, w = np.polynomial.legendre.leggauss(5)
+    return 0.5 * (x + 1.0), 0.5 * w
 
 _GRID_PER_KNOT = 32  # fine grid for the arc-length table
 _SUBSAMPLES = 16  # curvature samples per piece (17 points with both ends)
@@ -99,15 +107,16 @@ def sample_curve(
     tg = (knots[:-1, None] + frac[None, :] * np.diff(knots)[:, None]).ravel()
     tg = np.append(tg, knots[-1])
     dt = np.diff(tg)
-    nodes = tg[:-1, None] + _GL_X[None, :] * dt[:, None]
-    cell_len = (_speed(curve, nodes) @ _GL_W) * dt
+    gl_x, gl_w = _gauss_legendre()
+    nodes = tg[:-1, None] + gl_x[None, :] * dt[:, None]
+    cell_len = (_speed(curve, nodes) @ gl_w) * dt
     Sg = np.concatenate(([0.0], np.cumsum(cell_len)))
 
     def arclen(t: FloatArray) -> FloatArray:
         i = np.clip(np.searchsorted(tg, t, side="right") - 1, 0, tg.size - 2)
         step = t - tg[i]
-        pts = tg[i][:, None] + _GL_X[None, :] * step[:, None]
-        return np.asarray(Sg[i] + (_speed(curve, pts) @ _GL_W) * step)
+        pts = tg[i][:, None] + gl_x[None, :] * step[:, None]
+        return np.asarray(Sg[i] + (_speed(curve, pts) @ gl_w) * step)
 
     # Fail fast when the tolerance is out of reach: the fewest pieces any sampling can use is
     # about ∫ sqrt(|κ| / (8 tol)) ds; estimated from below with the smaller curvature at the
