@@ -47,6 +47,29 @@ def test_defaults(doc: dict[str, Any]) -> None:
     assert (a.safety_distance, a.braking_deceleration, a.reaction_latency) == (0.1, 1.0, 0.1)
 
 
+def test_default_sub_models_are_valid() -> None:
+    # The schema builds its default sub-models without validation (_schema._default): each
+    # must be what validating the same values gives, field for field and in what was set.
+    from pydantic import BaseModel
+
+    from persimon.scenario import _schema
+
+    found = 0
+    for model in vars(_schema).values():
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            continue
+        for name, field in model.model_fields.items():
+            if field.default_factory is None:
+                continue
+            value = field.default_factory()  # type: ignore[call-arg]
+            if not isinstance(value, BaseModel):
+                continue
+            found += 1
+            checked = type(value).model_validate(value.model_dump(exclude_unset=True))
+            assert value == checked, (model.__name__, name)
+            assert value.model_fields_set == checked.model_fields_set, (model.__name__, name)
+    assert found == 4  # robots[].basis, robots[].model, avoidance, field
+
 def test_model_is_frozen_and_arrays_read_only(doc: dict[str, Any]) -> None:
     sc = scenario_from_dict(doc)
     with pytest.raises(ValueError, match="read-only"):

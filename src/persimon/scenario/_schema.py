@@ -72,6 +72,17 @@ def _no_items() -> list[Any]:
     return []
 
 
+def _default(model: Any, **values: Any) -> Any:
+    """A default sub-model, built without validation (``model_construct``).
+
+    The values are valid by construction (the tests validate each default); a default
+    *instance* in the class body would build that model's validator at import, before
+    ``defer_build`` could defer it (four validators and pydantic's plugin scan, ~5 ms of
+    every start), and a validating factory would build it at first use.
+    """
+    return model.model_construct(**values)
+
+
 class _Model(BaseModel):
     model_config = ConfigDict(
         extra="forbid",
@@ -338,11 +349,13 @@ class RobotSchema(_Model):
     footprint: FootprintSchema
     consumption: ConsumptionSpec
     speed: SpeedSchema
-    basis: BasisSchema = BasisSchema(kind="rectangular", count=40)
+    basis: BasisSchema = Field(default_factory=lambda: _default(BasisSchema, kind="rectangular",
+                                                               count=40))
     start: NonNegMetres = 0.0
     body_radius: PositiveMetres = 0.2
     laps_per_period: Annotated[int, Strict(), Field(ge=1)] | None = None
-    model: RobotModelSchema = UnicycleModelSchema(kind="unicycle")
+    model: RobotModelSchema = Field(default_factory=lambda: _default(UnicycleModelSchema,
+                                                                     kind="unicycle"))
 
 
 class AvoidanceSchema(_Model):
@@ -369,5 +382,5 @@ class FieldSchema(_Model):
 class ScenarioSchema(_Model):
     points: PointsSchema
     robots: Annotated[list[RobotSchema], Field(min_length=1)]
-    avoidance: AvoidanceSchema = AvoidanceSchema()
-    field: FieldSchema = FieldSchema()
+    avoidance: AvoidanceSchema = Field(default_factory=lambda: _default(AvoidanceSchema))
+    field: FieldSchema = Field(default_factory=lambda: _default(FieldSchema))
