@@ -86,3 +86,65 @@ def test_draws_into_given_axes_and_returns_it(scenario: Any) -> None:
     ax = fig.add_subplot()
     art = plot_scenario(scenario, ax)
     assert art.ax is ax
+
+
+@pytest.mark.parametrize(("spacing", "width"), [(0.5, 4.4), (0.5, 5.0), (0.5, 5.6), (0.5, 6.0),
+                                               (0.5, 6.4), (0.5, 7.2), (1.0, 6.4), (1.5, 5.0),
+                                               (2.0, 6.4)])
+def test_a_grid_map_tiles_or_shows_plain_gaps_never_hairline_seams(spacing: float,
+                                                                   width: float) -> None:
+    # Square markers are snapped to whole pixels. A user's 13 x 9 grid at the default size
+    # (spacing just above the largest square) drew squares a hair narrower than the spacing:
+    # one-pixel white lines across the map, boundaries that are not in the data. Now squares
+    # either tile (no background pixel between the outermost centres) or, for sparser
+    # points, leave gaps of a fifth of the spacing (several pixels), never hairlines.
+    import matplotlib.pyplot as plt
+
+    from persimon.plotting._common import (
+        MAX_SIDE_PT,
+        SPARSE_FILL,
+        TILE_OVERLAP_PT,
+        _points_per_metre,
+    )
+
+    data = {**SCENARIO, "points": {"grid": {"rectangle": [-3.0, -2.0, 3.0, 2.0],
+                                            "spacing": spacing}, "production": 0.02}}
+    data["robots"] = [{**SCENARIO["robots"][0], "path": {"circle": {"center": [0.0, 0.0],
+                                                                    "radius": 2.6}}}]
+    sc = build_scenario(data)
+    fig, ax = plt.subplots(figsize=(width, 0.75 * width), layout="constrained")
+    try:
+        art = plot_scenario(sc, ax)
+        art.points.set_array(np.zeros(sc.n_points))  # one colour: any gap is white on it
+        for artist in [*ax.lines, *ax.patches]:  # paths, footprints, start dots
+            artist.set_visible(False)
+        spacing_pt = spacing * _points_per_metre(ax)
+        side_pt = float(np.sqrt(art.points.get_sizes()[0]))
+        # The squares were sized for this layout: as wide as the spacing (plus the overlap),
+        # or a fraction of it.
+        assert side_pt == pytest.approx(spacing_pt + TILE_OVERLAP_PT if spacing_pt <= MAX_SIDE_PT
+                                        else min(MAX_SIDE_PT, SPARSE_FILL * spacing_pt))
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+        xy = np.asarray(sc.points.xy)
+        (x0, y0), (x1, y1) = ax.transData.transform([xy.min(axis=0), xy.max(axis=0)])
+        h = img.shape[0]
+        top = int(h - y1) + 2
+        box = img[top : int(h - y0) - 2, int(x0) + 2 : int(x1) - 2]
+        # The pixel row through the middle row of square centres.
+        ys = np.unique(xy[:, 1])
+        mid = int(h - ax.transData.transform([[0.0, ys[ys.size // 2]]])[0, 1]) - top
+        white = box.min(axis=2) >= 250
+        assert box.size
+        if spacing_pt <= MAX_SIDE_PT:
+            assert not white.any(), f"{int(white.sum())} white pixels inside a tiled map"
+        else:
+            row = white[mid]
+            edges = np.flatnonzero(np.diff(np.concatenate(([0], row.astype(int), [0]))))
+            runs = edges[1::2] - edges[::2]
+            px_per_pt = fig.dpi / 72.0
+            gap_px = (1.0 - SPARSE_FILL) * spacing_pt * px_per_pt
+            assert runs.size, "no gap between sparse squares"
+            assert runs.min() >= gap_px - 2, (runs.tolist(), gap_px)
+    finally:
+        plt.close(fig)

@@ -61,7 +61,12 @@ def test_slack_map_is_the_solution_slack_and_rings_the_binding_points(
 def test_square_markers_of_close_points_do_not_hide_each_other() -> None:
     import matplotlib.pyplot as plt
 
-    from persimon.plotting._common import _points_per_metre, grid_marker_area, point_marker_areas
+    from persimon.plotting._common import (
+        TILE_OVERLAP_PT,
+        _points_per_metre,
+        grid_marker_area,
+        point_marker_areas,
+    )
 
     fig, ax = plt.subplots()
     try:
@@ -72,13 +77,15 @@ def test_square_markers_of_close_points_do_not_hide_each_other() -> None:
         # On a grid every point gets the tiling area, as before.
         np.testing.assert_allclose(point_marker_areas(ax, grid), grid_marker_area(ax, grid))
         # Two points 0.3 m apart among points 2 m apart (the crossing layout of the user trial):
-        # their squares (side = sqrt(area) pt) are no wider than their distance, so the one
-        # in front does not cover the other; the others keep the typical size (here the
-        # largest marker, 20 pt).
+        # their squares (side = sqrt(area) pt) are no wider than their distance (plus the
+        # one-point overlap that closes pixel seams), so the one in front does not cover the
+        # other; the others keep the typical size (here the largest marker, 20 pt).
         xy = np.array([[0, 0], [2, 0], [4, 0], [0, 2], [0.3, 2], [0, 4]], dtype=float)
-        side_m = np.sqrt(point_marker_areas(ax, xy)) / _points_per_metre(ax)
-        assert side_m[3] <= 0.3 + 1e-9
-        assert side_m[4] <= 0.3 + 1e-9
+        ppm = _points_per_metre(ax)
+        side_m = np.sqrt(point_marker_areas(ax, xy)) / ppm
+        assert side_m[3] <= 0.3 + TILE_OVERLAP_PT / ppm + 1e-9
+        assert side_m[4] <= 0.3 + TILE_OVERLAP_PT / ppm + 1e-9
+        assert TILE_OVERLAP_PT / ppm < 0.05  # the overlap hides no point: under 5 cm here
         assert side_m[0] == pytest.approx(side_m[1])
         assert side_m[0] > 0.4
     finally:

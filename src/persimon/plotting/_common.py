@@ -114,6 +114,26 @@ def set_equal_limits(ax: Any, xy: NDArray[np.float64], pad: float) -> None:
     ax.set_aspect("equal")
 
 
+#: Largest side (pt) of a point's square (a few millimetres): sparse points stay dots.
+MAX_SIDE_PT = 40.0
+#: Squares that tile (spacing up to ``MAX_SIDE_PT``) are drawn this much (pt) wider than the
+#: spacing: the renderer snaps every marker to whole pixels, and squares exactly as wide as
+#: the spacing could leave a one-pixel white seam where the rounding falls short.
+TILE_OVERLAP_PT = 1.0
+#: Sparser points are squares of at most this fraction of their spacing, so the gaps
+#: between them are plainly gaps (a square just under the spacing draws hairline seams,
+#: boundaries in the map that are not in the data).
+SPARSE_FILL = 0.8
+
+
+def _square_side(spacing_pt: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Side (pt) of the square of a point ``spacing_pt`` from its neighbours (see above)."""
+    tile = spacing_pt <= MAX_SIDE_PT
+    side = np.where(tile, spacing_pt + TILE_OVERLAP_PT,
+                    np.minimum(MAX_SIDE_PT, SPARSE_FILL * spacing_pt))
+    return np.asarray(np.maximum(side, 1.0), dtype=np.float64)
+
+
 def grid_marker_area(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> float:
     """Marker area (pt²) at which square markers at ``xy`` (N, 2) about tile the axes.
 
@@ -125,7 +145,8 @@ def grid_marker_area(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> flo
     if xy.shape[0] < 2:
         return 36.0
     spacing = float(np.median(_nearest_distances(xy)))
-    return float(np.clip((fill * spacing * _points_per_metre(ax)) ** 2, 1.0, 400.0))
+    side = _square_side(np.array([fill * spacing * _points_per_metre(ax)]))
+    return float(side[0] ** 2)
 
 
 def point_marker_areas(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> NDArray[np.float64]:
@@ -138,9 +159,8 @@ def point_marker_areas(ax: Any, xy: NDArray[np.float64], fill: float = 1.0) -> N
     if n < 2:
         return np.full(n, 36.0)
     d = _nearest_distances(xy)
-    side = np.minimum(d, float(np.median(d)))
-    return np.asarray(np.clip((fill * side * _points_per_metre(ax)) ** 2, 1.0, 400.0),
-                      dtype=np.float64)
+    side = _square_side(fill * np.minimum(d, float(np.median(d))) * _points_per_metre(ax))
+    return np.asarray(side**2, dtype=np.float64)
 
 
 def _nearest_distances(xy: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -170,10 +170,15 @@ def plot_scenario(
                 (sm,) = ax.plot(*sp, marker="X", color="black", ms=8, zorder=6, ls="none")
                 zone_lines.append(sm)
 
+    from matplotlib import patheffects
+
     marks: list[Line2D] = []
     styles: list[tuple[Any, dict[str, Any], str]] = [
         (uncovered, {"marker": "x", "color": "#d62728", "ms": 9, "mew": 2.2}, "uncovered"),
-        (binding, {"marker": "o", "mfc": "none", "mec": "white", "ms": 8, "mew": 1.5},
+        # A white ring with a dark rim: visible on dark and light production alike, and in
+        # the legend (on white), where a white ring alone would show nothing.
+        (binding, {"marker": "o", "mfc": "none", "mec": "white", "ms": 8, "mew": 1.5,
+                   "path_effects": [patheffects.withStroke(linewidth=2.6, foreground="0.15")]},
          "binding"),
     ]
     for idx, style, label in styles:
@@ -184,12 +189,13 @@ def plot_scenario(
                         label=f"{label} ({k.size})", **style)
         marks.append(mk)
     set_equal_limits(ax, np.vstack(extent), pad=0.05 * float(np.ptp(np.vstack(extent))) + 1e-9)
-    points.set_sizes([point_size] if point_size is not None else point_marker_areas(ax, xy))
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title("Scenario: production, paths and footprints")
     # Below the map, never over the points and paths it explains.
     legend_below(ax, ncols=4)
+    # Last: the squares are sized for the axes box the labels and legend leave.
+    points.set_sizes([point_size] if point_size is not None else point_marker_areas(ax, xy))
     return ScenarioMapArtists(
         ax, points, tuple(paths), tuple(footprints), tuple(zone_lines), cbar, tuple(marks)
     )

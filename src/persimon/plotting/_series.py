@@ -181,6 +181,11 @@ def plot_slack(
         ax.plot(v[:, 0], v[:, 1], color="white", lw=1.0, alpha=0.8, zorder=2)
     all_xy = np.vstack(extent)
     set_equal_limits(ax, all_xy, pad=0.05 * float(np.ptp(all_xy)) + 1e-9)
+    ax.set_title(f"Slack per point (margin B = {margin:.4g} field units/s)")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    # After the labels: the squares are sized for the axes box they leave (the legend
+    # below, added last, shrinks it a little: squares then overlap slightly, never gap).
     areas = point_marker_areas(ax, xy)
     pts.set_sizes(areas)
     binding_idx = np.asarray(getattr(solution, "binding", ()), dtype=np.intp).ravel()
@@ -196,9 +201,6 @@ def plot_slack(
             zorder=3,
             label=f"binding points ({binding_idx.size})",
         )
-    ax.set_title(f"Slack per point (margin B = {margin:.4g} field units/s)")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
     if ring is not None:
         # Below the map: inside it the legend would hide binding points at the edge.
         legend_below(ax)
