@@ -30,7 +30,6 @@ FloatArray = NDArray[np.float64]
 Curve = Callable[[FloatArray, int], FloatArray]
 
 
-
 @functools.cache
 def _gauss_legendre() -> tuple[FloatArray, FloatArray]:
     """5-point Gauss–Legendre nodes and weights on [0, 1]: exact for polynomials of degree 9,
@@ -41,6 +40,7 @@ def _gauss_legendre() -> tuple[FloatArray, FloatArray]:
     """
     x, w = np.polynomial.legendre.leggauss(5)
     return 0.5 * (x + 1.0), 0.5 * w
+
 
 _GRID_PER_KNOT = 32  # fine grid for the arc-length table
 _SUBSAMPLES = 16  # curvature samples per piece (17 points with both ends)

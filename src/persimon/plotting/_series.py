@@ -184,8 +184,9 @@ def plot_slack(
     ax.set_title(f"Slack per point (margin B = {margin:.4g} field units/s)")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    # After the labels: the squares are sized for the axes box they leave (the legend
-    # below, added last, shrinks it a little: squares then overlap slightly, never gap).
+    # After the labels: the squares are sized for the axes box they leave. The legend below
+    # comes last (it shows the rings, sized from the squares) and shrinks the box a little:
+    # tiled squares then overlap slightly more, so no seam opens.
     areas = point_marker_areas(ax, xy)
     pts.set_sizes(areas)
     binding_idx = np.asarray(getattr(solution, "binding", ()), dtype=np.intp).ravel()
