@@ -79,10 +79,11 @@ def _sim(doc: dict[str, Any]) -> list[Row]:
          f"{_s(a['cpu_s'])} CPU), max difference {r['max_diff']:.0e}",
          f"{r['speedup_wall']:.0f}×"),
     ]
+    # first_s is the whole first call of the process (an empty horizon, where numba loads).
+    first = f"{_s(a['first_s'])} for the first call in the process, where numba loads"
     setup = (f"**{_s(a['outside_kernel_s'])}** outside the compiled chunks; empty horizon "
-             f"{_s(a['setup_s'])} (+{_s(a['first_s'])} on the first call: numba loads)"
-             if a.get("outside_kernel_s") is not None else
-             f"**{_s(a['setup_s'])}** (+{_s(a['first_s'])} on the first call: numba loads)")
+             f"{_s(a['setup_s'])} ({first})"
+             if a.get("outside_kernel_s") is not None else f"**{_s(a['setup_s'])}** ({first})")
     rows.append(("simulation fixed setup, same run", f"numpy, empty horizon: {_s(b['setup_s'])}",
                  setup, "–"))
     return rows
