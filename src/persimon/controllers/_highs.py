@@ -289,6 +289,11 @@ class RowGeneration:
     which end in the tie-break): the pricing rule changes the path, so on a degenerate LP
     it may change the vertex returned. A ``simplex_dual_edge_weight_strategy`` set through
     :func:`highs_options` is kept.
+
+    ``shift``: hand HiGHS the model with its variable lower bound rows ``y_j − l x_k ≥ 0`` as
+    column bounds (:class:`~persimon.controllers._shift.BoundShift`, the same LP under a change
+    of variables); rows, costs and answers go through the map, so callers see the model they
+    built. On the stage lineages: 43 against 33 ms of HiGHS on ``bench_cli_e2e.py``.
     """
 
     def __init__(
@@ -303,7 +308,10 @@ class RowGeneration:
         batch: int,
         max_rounds: int = 200,
         devex: bool = False,
+        shift: bool = False,
     ) -> None:
+        from persimon.controllers._shift import BoundShift
+
         self.rows, self.violation = rows, violation
         self.generate = initial is not None
         self.tolerance, self.batch, self.max_rounds = tolerance, batch, max_rounds
@@ -317,15 +325,22 @@ class RowGeneration:
         self.h = new_highs()
         if devex and not any(k == _EDGE_WEIGHTS for k, _ in _overrides.get()):
             self.h.setOptionValue(_EDGE_WEIGHTS, DEVEX)
+        self.shift = BoundShift.find(fixed) if shift else None
+        if self.shift is None:
+            A_fix, lo_fix, hi_fix = Csr.of(fixed.A), fixed.row_lower, fixed.row_upper
+            cost0 = fixed.cost
+        else:
+            A_fix, lo_fix, hi_fix, cost0 = self.shift.model(fixed)
+            A0 = self.shift.rows(Csr.of(A0))
         pass_lp(
             self.h,
             LinearProgram(
-                fixed.cost,
+                cost0,
                 fixed.col_lower,
                 fixed.col_upper,
-                vstack([Csr.of(fixed.A), Csr.of(A0)]),
-                np.concatenate((fixed.row_lower, lo0)),
-                np.concatenate((fixed.row_upper, hi0)),
+                vstack([A_fix, Csr.of(A0)]),
+                np.concatenate((lo_fix, lo0)),
+                np.concatenate((hi_fix, hi0)),
             ),
         )
 
@@ -359,9 +374,11 @@ class RowGeneration:
             )
             self.n_col += k
         if A is not None and A.shape[0]:
-            add_rows(self.h, A, row_lower, row_upper)
+            add_rows(self.h, A if self.shift is None else self.shift.rows(Csr.of(A)),
+                     row_lower, row_upper)
         self.cost = np.asarray(cost, dtype=np.float64)
-        self.h.changeColsCost(self.n_col, np.arange(self.n_col, dtype=np.int32), self.cost)
+        model_cost = self.cost if self.shift is None else self.shift.cost(self.cost)
+        self.h.changeColsCost(self.n_col, np.arange(self.n_col, dtype=np.int32), model_cost)
 
     def run(self, *, primal_first: bool = False) -> RowGenerationResult:
         """Solve (with row generation) from the current basis.
@@ -389,6 +406,8 @@ class RowGeneration:
             if status is not Status.OPTIMAL:
                 break
             x = np.asarray(h.getSolution().col_value, dtype=np.float64)
+            if self.shift is not None:
+                x = self.shift.solution(x)
             if not self.generate:
                 break
             v = self.violation(x[: self.n_base])
@@ -403,6 +422,8 @@ class RowGeneration:
                 new = new[np.argpartition(-v[new], k)[:k]]
             self.in_active[new] = True
             A, lo, hi = self.rows(new)
+            if self.shift is not None:
+                A = self.shift.rows(Csr.of(A))
             add_rows(h, self._pad(A), lo, hi)
         return RowGenerationResult(
             status,

@@ -181,6 +181,7 @@ class Session:
             tolerance=program.tolerance,
             batch=program.batch,
             devex=True,  # the lineage ends in the tie-break: a unique answer (RowGeneration)
+            shift=True,  # the slowness boxes' lower rows as column bounds (_shift)
         )
         self.program = program
 
