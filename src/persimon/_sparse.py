@@ -47,12 +47,13 @@ IntArray = NDArray[np.intp]
 
 
 #: From this many stored entries a product ``A @ x`` goes through scipy.sparse's C loop (imported
-#: then, once, about 0.13 s). numpy's gather, multiply and ``bincount`` take about 4.4 ns per
-#: entry against scipy's 0.7 ns (measured on this machine at 540,000 entries); a solve makes
-#: some 10–25 products of its point rows, so scipy's import pays for itself from about 1.5
-#: million entries (90,000 points × 4 robots × 200 cells: 3.6 million, and 23 products took
-#: 0.6 s in numpy against 0.04 s in scipy). Both give the same sums bit for bit (each row left
-#: to right from zero), so the switch changes no result.
+#: then, once, about 0.13 s). numpy's gather, multiply and ``bincount`` take about 3.5 ns per
+#: entry (4.4 before the gather used intp indices) against scipy's 0.7 ns (measured on this
+#: machine at 540,000 entries); a solve makes some 10–25 products of its point rows, so scipy's
+#: import pays for itself from about 1.5–2 million entries (90,000 points × 4 robots × 200
+#: cells: 3.6 million, and 23 products took 0.6 s in numpy against 0.04 s in scipy). Both
+#: give the same sums bit for bit (each row left to right from zero), so the switch changes
+#: no result.
 SCIPY_PRODUCT_NNZ = 1_000_000
 
 
@@ -167,6 +168,13 @@ class Csr:
         return np.repeat(np.arange(self.shape[0]), np.diff(self.indptr))
 
     @functools.cached_property
+    def _gather(self) -> IntArray:
+        # numpy gathers with intp indices about 3x faster than with int32 ones (converted at
+        # every call): 0.09 against 0.29 ms for x[indices] at 130,000 entries, two thirds of a
+        # product's time. Kept once per matrix (products of a solve reuse their matrices).
+        return self.indices.astype(np.intp, copy=False)
+
+    @functools.cached_property
     def _scipy(self) -> sps.csr_array:
         return self.to_scipy()  # shares the arrays (no copy)
 
@@ -195,8 +203,8 @@ class Csr:
             return out
         rid = self.row_ids()
         if xa.ndim == 1:
-            return _sums(rid, self.data * xa[self.indices], self.shape[0])
-        prod = self.data[:, None] * xa[self.indices]
+            return _sums(rid, self.data * xa[self._gather], self.shape[0])
+        prod = self.data[:, None] * xa[self._gather]
         return np.column_stack(
             [_sums(rid, prod[:, k], self.shape[0]) for k in range(xa.shape[1])]
         ) if xa.shape[1] else np.zeros((self.shape[0], 0))
