@@ -151,7 +151,14 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
     f = _demo_spec(tmp_path, 4)
     out = tmp_path / "r.csv"
     cmd = [sys.executable, "-m", "persimon", "sweep", str(f), "-o", str(out), "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # A shell's background job starts with SIGINT ignored, and a child keeps an ignored
+    # signal across exec (then Python installs no KeyboardInterrupt handler): with a handler
+    # set here the child starts with the default disposition, as from a terminal.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     deadline = time.monotonic() + 120
     while len(read_rows(out)) < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
