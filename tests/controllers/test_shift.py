@@ -158,3 +158,32 @@ def test_shifted_model_solves_to_the_same_optimum(seed: int, generate: bool) -> 
     assert np.all(shifted.x >= fixed.col_lower - eps)
     all_rows, p, _ = rows(np.arange(n))
     assert np.all(all_rows @ shifted.x - p >= -max(eps, 1e-9) - 1e-12)
+
+
+def test_the_margin_lineage_hands_highs_no_lower_box_rows() -> None:
+    # Every cell's y_j >= t/v_max row is a bound in the model HiGHS holds; the answer is the
+    # caller's y (its lower boxes hold).
+    from persimon.controllers._basis import build_basis
+    from persimon.controllers._margin import margin_program
+    from persimon.controllers._objective_margin import point_rows
+    from persimon.controllers._stages import Session
+
+    from ._helpers import random_instance
+
+    pb = random_instance(5, 60, 2)
+    bases = [build_basis(r) for r in pb.robots]
+    phis = [b.phi(r.arcs) for b, r in zip(bases, pb.robots, strict=True)]
+    idx = np.arange(pb.n_points)
+    mp = margin_program(point_rows(pb, phis, idx), pb.production[idx], bases)
+    session = Session(mp.program)
+    sh = session.rg.shift
+    n_y = sum(b.size for b in bases)
+    assert sh is not None
+    assert sh.cols.tolist() == list(range(n_y))  # every slowness column, by its robot's t
+    fixed_rows = Csr.of(mp.program.lp.A).shape[0]
+    assert session.rg.h.getNumRow() == fixed_rows - n_y + mp.n_distinct
+    out = session.solve("margin", mp.program, sense=-1.0)
+    assert out.status is Status.OPTIMAL
+    t = out.x[n_y:n_y + len(bases)]
+    lower = np.concatenate([b.lower * t[r] for r, b in enumerate(bases)])
+    assert np.all(out.x[:n_y] - lower >= -out.tolerances.primal)
