@@ -29,7 +29,7 @@ Before timing, persimon's package and this folder are byte-compiled (``compileal
 project machine) an editable install would otherwise recompile ~90 modules at every start
 (~0.1 s), on both sides (the baseline imports persimon through ``bench_solve``).
 
-    .venv/bin/python benchmarks/bench_cli_e2e.py --json benchmarks/results/cli_e2e.json --repeat 3
+    .venv/bin/python benchmarks/bench_cli_e2e.py --json benchmarks/results/cli_e2e.json --repeat 10
 """
 
 from __future__ import annotations
