@@ -68,7 +68,7 @@ def test_rows_cost_and_solution_are_the_change_of_variables() -> None:
     rng = np.random.default_rng(3)
     n = 9
     sh = BoundShift(np.array([1, 4, 5]), np.array([0, 0, 8]), np.array([0.25, 1.5, 3.0]),
-                    np.zeros(0, dtype=np.intp), n)
+                    np.zeros(0, dtype=np.intp))
     M = np.eye(n)
     M[sh.cols, sh.by] = sh.coef
     A = rng.normal(size=(6, n)) * (rng.random((6, n)) < 0.5)
@@ -83,7 +83,7 @@ def test_rows_cost_and_solution_are_the_change_of_variables() -> None:
 def test_rows_drop_coefficients_that_cancel_exactly() -> None:
     # y1 - y0 with both shifted by t at the same coef: the t entries cancel to 0 (dropped).
     sh = BoundShift(np.array([0, 1]), np.array([2, 2]), np.array([0.2, 0.2]),
-                    np.zeros(0, dtype=np.intp), 3)
+                    np.zeros(0, dtype=np.intp))
     out = sh.rows(Csr.from_coo([0, 0], [0, 1], [-1.0, 1.0], (1, 3)))
     assert out.indices.tolist() == [0, 1]
 

@@ -331,7 +331,7 @@ class RowGeneration:
             cost0 = fixed.cost
         else:
             A_fix, lo_fix, hi_fix, cost0 = self.shift.model(fixed)
-            A0 = self.shift.rows(Csr.of(A0))
+            A0 = self.shift.rows(A0)
         pass_lp(
             self.h,
             LinearProgram(
@@ -374,8 +374,8 @@ class RowGeneration:
             )
             self.n_col += k
         if A is not None and A.shape[0]:
-            add_rows(self.h, A if self.shift is None else self.shift.rows(Csr.of(A)),
-                     row_lower, row_upper)
+            add_rows(self.h, A if self.shift is None else self.shift.rows(A), row_lower,
+                     row_upper)
         self.cost = np.asarray(cost, dtype=np.float64)
         model_cost = self.cost if self.shift is None else self.shift.cost(self.cost)
         self.h.changeColsCost(self.n_col, np.arange(self.n_col, dtype=np.int32), model_cost)
@@ -423,7 +423,7 @@ class RowGeneration:
             self.in_active[new] = True
             A, lo, hi = self.rows(new)
             if self.shift is not None:
-                A = self.shift.rows(Csr.of(A))
+                A = self.shift.rows(A)
             add_rows(h, self._pad(A), lo, hi)
         return RowGenerationResult(
             status,

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from persimon._sparse import Csr
 
 if TYPE_CHECKING:
+    from persimon._sparse import SparseLike
     from persimon.controllers._highs import LinearProgram
 
 __all__ = ["BoundShift"]
@@ -46,8 +47,6 @@ class BoundShift:
     by: IntArray
     coef: FloatArray
     dropped: IntArray
-    #: Number of columns of the model the shift was found in (the columns it may touch).
-    n_col: int
 
     @staticmethod
     def find(lp: LinearProgram) -> BoundShift | None:
@@ -60,8 +59,7 @@ class BoundShift:
         and so does one whose ``y_j`` shifts another column.
         """
         A = Csr.of(lp.A)
-        n_row, n_col = A.shape
-        if n_row == 0:
+        if A.shape[0] == 0:
             return None
         counts = np.diff(A.indptr)
         lower = np.asarray(lp.row_lower, dtype=np.float64)
@@ -84,8 +82,11 @@ class BoundShift:
         cand, j, k, coef = cand[ok], j[ok], k[ok], -a_k[ok]
         if cand.size == 0:
             return None
-        # The first row per column j.
-        _, pick = np.unique(j, return_index=True)
+        # The first row per column j (rows are in order; a stable sort keeps it per column).
+        by_col = np.argsort(j, kind="stable")
+        first_of_col = np.ones(by_col.size, dtype=bool)
+        first_of_col[1:] = j[by_col[1:]] != j[by_col[:-1]]
+        pick = by_col[first_of_col]
         cand, j, k, coef = cand[pick], j[pick], k[pick], coef[pick]
         # No chains: a column that shifts another stays as it is.
         keep = ~np.isin(k, j)
@@ -93,10 +94,9 @@ class BoundShift:
         if not keep.any():
             return None
         order = np.argsort(cand[keep], kind="stable")
-        return BoundShift(j[keep][order], k[keep][order], coef[keep][order],
-                          cand[keep][order], int(n_col))
+        return BoundShift(j[keep][order], k[keep][order], coef[keep][order], cand[keep][order])
 
-    def rows(self, A: Csr) -> Csr:
+    def rows(self, A: Csr | SparseLike) -> Csr:
         """``A`` over ``y`` as rows over ``z``: ``a·y = a·z + Σ_j a_j coef_j x_{by_j}``."""
         A = Csr.of(A)
         if A.nnz == 0:
