@@ -32,6 +32,7 @@ __all__ = [
     "SolverTolerances",
     "Status",
     "add_rows",
+    "first_rows",
     "highs_options",
     "new_highs",
     "pass_lp",
@@ -264,6 +265,16 @@ class RowGenerationResult:
 
 
 RowBlock = tuple["Csr | SparseLike", FloatArray, FloatArray]
+
+
+def first_rows(score: FloatArray, count: int) -> NDArray[np.intp]:
+    """Row generation's first rows: the ``count // 2`` lowest ``score`` (the worst rows at a
+    reference answer, e.g. every cell at ``v_max``) and ``count // 2`` spread evenly over
+    all candidates, sorted and distinct."""
+    half = count // 2
+    worst = np.argpartition(score, half)[:half]
+    stride = np.linspace(0, score.size - 1, half).astype(np.intp)
+    return unique(np.concatenate((worst, stride)))
 
 
 class RowGeneration:

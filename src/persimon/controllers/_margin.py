@@ -26,10 +26,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from persimon._arrays import unique
 from persimon._sparse import Csr, hstack
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, SolverTolerances, Status
+from persimon.controllers._highs import LinearProgram, SolverTolerances, Status, first_rows
 from persimon.controllers._stages import Layout, Program, solve_stage
 
 if TYPE_CHECKING:
@@ -234,9 +233,7 @@ def margin_program(
         # Start from a stratified sample plus the worst points at v = v_max everywhere.
         y_ref = np.concatenate([b.lower / float(b.Lambda @ b.lower) for b in bases])
         ref_slack = Gd @ y_ref - pd
-        worst = np.argpartition(ref_slack, initial_rows // 2)[: initial_rows // 2]
-        stride = np.linspace(0, N - 1, initial_rows // 2).astype(np.intp)
-        initial = unique(np.concatenate((worst, stride)))
+        initial = first_rows(ref_slack, initial_rows)
 
     def rows(idx: IntArray) -> tuple[Csr, FloatArray, FloatArray]:
         return _point_rows(Gd.take_rows(idx), n + 1), pd[idx], np.full(idx.size, np.inf)

@@ -36,10 +36,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from persimon._arrays import unique
 from persimon._sparse import Csr, as_scipy
 from persimon.controllers._basis import Basis
-from persimon.controllers._highs import LinearProgram, SolverTolerances, Status
+from persimon.controllers._highs import LinearProgram, SolverTolerances, Status, first_rows
 from persimon.controllers._problem import RobotProblem
 from persimon.controllers._stages import Layout, Program, solve_stage
 
@@ -187,9 +186,7 @@ def minmax_program(
         # Start from the rows that bind hardest at v = v_max everywhere, plus a sample.
         x_ref = np.concatenate((basis.lower, [float(basis.Lambda @ basis.lower), 0.0]))
         v_ref = _violation(C, lo, hi, x_ref)
-        worst = np.argpartition(-v_ref, initial_rows // 2)[: initial_rows // 2]
-        stride = np.linspace(0, n_cand - 1, initial_rows // 2).astype(np.intp)
-        initial = unique(np.concatenate((worst, stride)))
+        initial = first_rows(-v_ref, initial_rows)
     scale = max(float(np.max(production, initial=0.0)), float(np.max(robot.consumption)))
     program = Program(
         fixed,

@@ -39,13 +39,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from persimon._arrays import unique
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import (
     LinearProgram,
     SolverTolerances,
     Status,
     add_rows,
+    first_rows,
     new_highs,
     pass_lp,
     status_of,
@@ -331,9 +331,7 @@ def solve_prefix_margin_lp(
             [np.cumsum(b.Lambda * b.lower) / float(b.Lambda @ b.lower) for b in bases]
         )
         ref_slack = Gd @ y_ref - pd
-        worst = np.argpartition(ref_slack, initial_rows // 2)[: initial_rows // 2]
-        stride = np.linspace(0, N - 1, initial_rows // 2).astype(np.intp)
-        active = unique(np.concatenate((worst, stride)))
+        active = first_rows(ref_slack, initial_rows)
     else:
         active = np.arange(N)
     in_active = np.zeros(N, dtype=bool)

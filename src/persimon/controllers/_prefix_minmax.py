@@ -39,12 +39,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from persimon._arrays import unique
 from persimon.controllers._basis import Basis
 from persimon.controllers._highs import (
     LinearProgram,
     SolverTolerances,
     Status,
+    first_rows,
     new_highs,
     pass_lp,
     status_of,
@@ -119,9 +119,7 @@ def prefix_minmax_optimum(
         # As the dense LP: the rows that bind hardest at v = v_max everywhere, plus a sample.
         x_ref = np.append(np.cumsum(lam * basis.lower), 0.0)
         v_ref = _violation(C, lo, hi, x_ref)
-        worst = np.argpartition(-v_ref, initial_rows // 2)[: initial_rows // 2]
-        stride = np.linspace(0, n_cand - 1, initial_rows // 2).astype(np.intp)
-        active = unique(np.concatenate((worst, stride)))
+        active = first_rows(-v_ref, initial_rows)
     else:
         active = np.arange(n_cand)
     in_active = np.zeros(n_cand, dtype=bool)
