@@ -138,3 +138,37 @@ def test_plot_returns_artists_without_showing() -> None:
     assert len(artists) == 1
     assert ax.get_xlabel() == "arc length s (m)"
     plt.close(fig)
+
+
+@pytest.mark.parametrize("which", ["report", "demo", "demo_limited"])
+def test_loading_with_the_scenario_gives_back_the_written_margin_exactly(
+    which: str, tmp_path: Path
+) -> None:
+    # load_solution(f, scenario) recomputes the margin and slack as `solve` verified them
+    # (cell speeds without acceleration limits, the drivable motion with them), so a report
+    # or a comparison shows the file's number to the last digit. With the drivable motion for
+    # unlimited robots too, the report scenario's margin came back 3e-16 lower.
+    import sys
+
+    import yaml
+
+    from persimon.demo import demo_scenario_text
+    from persimon.scenario import scenario_from_dict
+
+    if which == "report":
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+        from report.conftest import SCENARIO
+
+        doc = SCENARIO
+    else:
+        doc = yaml.safe_load(demo_scenario_text())
+        if which == "demo":
+            for r in doc["robots"]:
+                r["speed"].pop("max_accel", None)
+                r["speed"].pop("max_decel", None)
+    sc = scenario_from_dict(doc)
+    f = write_solution(solve(sc), tmp_path / "s.json")
+    written = json.loads(f.read_text())
+    back = load_solution(f, sc)
+    assert back.stability_margin == written["stability_margin"]
+    assert back.slack.tolist() == written["slack"]

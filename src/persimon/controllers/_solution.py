@@ -451,8 +451,14 @@ def load_solution(path: str | os.PathLike[str], scenario: Any = None) -> Solutio
         robots = fixed
         if waiting is not None and set(waiting) - set(names):
             raise _fail(path, "waiting_per_lap", f"keys among {names}", sorted(waiting))
-        slack = point_slack(problem, [r.motion for r in robots], waiting)
-        margin = stability_margin(problem, [r.motion for r in robots], waiting)
+        # Recomputed as `solve` verifies: the cell speeds when no robot has an acceleration
+        # limit, every robot's drivable motion otherwise (DrivableProfile's times agree with
+        # SpeedProfile's to rounding, not bit for bit: so the file's margin comes back to the
+        # last digit).
+        limited = any(r.limited for r in robots)
+        drives = [r.motion if limited else r.profile for r in robots]
+        slack = point_slack(problem, drives, waiting)
+        margin = stability_margin(problem, drives, waiting)
         n_pts = slack.size
     try:
         status = Status(doc.get("status", "optimal"))
