@@ -131,13 +131,18 @@ def _demo_without_accel_limits():  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("which", ["demo", "aisle"])
 def test_same_profile_with_threads_and_presolve(which: str) -> None:
-    # The LP stages (the demo's cells without its acceleration limits; the aisle case).
+    # The LP stages (the demo's cells without its acceleration limits; the aisle case). The
+    # tie-break's vertex is unique, but the rows that keep the earlier optima get their
+    # right-hand sides from those optima, which HiGHS finds to its tolerances (1e-7): runs
+    # that take different paths (presolve off changes the first stage's vertex) end a little
+    # apart. Measured on the demo: 7.8e-10 m/s with the smooth stage's dual start (round 7),
+    # 1.9e-9 with its primal start (round 8, docs/controllers.md "Solver"); the aisle 0.
     sc = _demo_without_accel_limits() if which == "demo" else scenario_from_dict(aisle())
     ref = _profiles(sc)
     for opts in ({"threads": 2}, {"presolve": "off"}, {"presolve": "on"}):
         got = _profiles(sc, **opts)
         assert got.shape == ref.shape
-        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9, err_msg=str(opts))
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8, err_msg=str(opts))
 
 
 def test_same_profile_with_threads_and_presolve_under_acceleration_limits() -> None:

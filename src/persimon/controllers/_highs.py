@@ -391,6 +391,31 @@ class RowGeneration:
         model_cost = self.cost if self.shift is None else self.shift.cost(self.cost)
         self.h.changeColsCost(self.n_col, np.arange(self.n_col, dtype=np.int32), model_cost)
 
+    def exchange(self, rows: NDArray[np.intp], cols: NDArray[np.intp]) -> bool:
+        """Basis exchange before a run: model rows ``rows`` leave the basis, columns ``cols`` enter.
+
+        For rows just appended (HiGHS adds them basic) that are equalities, each paired with a
+        column just added (nonbasic at its bound 0) that appears in no other row but its own:
+        the basis stays nonsingular (block triangular, one such entry per new row) and its
+        basic solution keeps every other value. Anything else (an invalid basis, a row not
+        basic, a column basic already) leaves the basis as HiGHS extended it: returns False.
+        """
+        import highspy
+
+        basis = self.h.getBasis()
+        if not basis.valid or rows.size != cols.size:
+            return False
+        basic, lower = highspy.HighsBasisStatus.kBasic, highspy.HighsBasisStatus.kLower
+        col_status, row_status = list(basis.col_status), list(basis.row_status)
+        if any(row_status[i] != basic for i in rows) or any(col_status[j] == basic for j in cols):
+            return False
+        for i in rows.tolist():
+            row_status[i] = lower
+        for j in cols.tolist():
+            col_status[j] = basic
+        basis.col_status, basis.row_status = col_status, row_status
+        return self.h.setBasis(basis) == highspy.HighsStatus.kOk
+
     def run(self, *, primal_first: bool = False) -> RowGenerationResult:
         """Solve (with row generation) from the current basis.
 

@@ -102,9 +102,8 @@ def optimise(
     gap = 0.0
     if first.status is Status.OPTIMAL and options.then is not None:
         kept, gap = keep_first(mp.program, first, options.optimality_gap)
-        outcomes += refine(
-            session, kept, mp.layout, options.then, options.then_name, options.optimality_gap
-        )
+        outcomes += refine(session, kept, mp.layout, options.then, options.then_name,
+                           options.optimality_gap, exchange=True)
     return staged_optimum(outcomes, first.value * scale, gap * scale, scale, mp, bases, None)
 
 

@@ -50,6 +50,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "Layout",
+    "Pivots",
     "Program",
     "Session",
     "StageOutcome",
@@ -64,6 +65,8 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
+#: A basis exchange ``(rows, cols)``: program rows that leave the basis, columns that enter.
+Pivots = tuple[IntArray, IntArray]
 
 
 @dataclass(frozen=True, eq=False)
@@ -184,15 +187,26 @@ class Session:
             shift=True,  # the slowness boxes' lower rows as column bounds (_shift)
         )
         self.program = program
+        #: The last stage's answer (in ``program``'s columns); None before the first solve.
+        self.x: FloatArray | None = None
 
     def solve(
-        self, name: str, program: Program, sense: float = 1.0, *, primal_first: bool = False
+        self,
+        name: str,
+        program: Program,
+        sense: float = 1.0,
+        *,
+        primal_first: bool = False,
+        pivots: Pivots | None = None,
     ) -> StageOutcome:
         """Bring the model up to ``program`` and solve; ``value`` is ``sense × cost·x``.
 
         ``primal_first``: ``program`` only changes the cost and adds rows the last answer
         satisfies (:meth:`Program.keep`), so its basis is primal feasible
-        (:meth:`RowGeneration.run`)."""
+        (:meth:`RowGeneration.run`). ``pivots`` ``(rows, cols)``: rows of ``program`` appended
+        now leave the basis and columns appended now enter it, which makes the last answer a
+        primal feasible basic solution (:meth:`RowGeneration.exchange`; for instance
+        ``_stage_smooth.start``); when HiGHS takes the exchange, the run starts primal too."""
         t0 = time.perf_counter()
         old = self.program
         k0, r0 = old.n_col, old.lp.A.shape[0]
@@ -207,7 +221,14 @@ class Session:
             lp.cost,
         )
         self.program = program
+        if pivots is not None:
+            rows, cols = (np.asarray(v, dtype=np.intp) for v in pivots)
+            n_row = lp.A.shape[0]
+            if rows.size and rows.min() >= r0 and cols.min() >= k0:
+                # Appended rows are the model's last (the shift drops only first-model rows).
+                primal_first |= self.rg.exchange(self.rg.h.getNumRow() - n_row + rows, cols)
         rg = self.rg.run(primal_first=primal_first)
+        self.x = rg.x
         return StageOutcome(
             name,
             rg.status,
@@ -256,6 +277,12 @@ class Then(Protocol):
         """``program`` with this stage's objective (and any columns/rows it needs); None: stop."""
         ...
 
+    def start(self, program: Program, layout: Layout, x: FloatArray) -> Pivots | None:
+        """For ``extend(program, layout)``: the rows that leave the basis and the columns that
+        enter so that ``x`` (the answer on ``program``) extended is a primal feasible basic
+        solution; None: HiGHS's own extension of the basis."""
+        ...
+
 
 def refine(
     session: Session,
@@ -264,18 +291,23 @@ def refine(
     then: Then,
     name: str,
     relative_gap: float,
+    *,
+    exchange: bool = False,
 ) -> list[StageOutcome]:
     """``then`` on ``kept`` (every earlier objective already kept), then the tie-break QP.
 
     Returns the outcomes (empty for ``none``). A stage that does not reach OPTIMAL ends the
     sequence; its outcome is returned for the record and the caller keeps the last optimal
-    ``x``.
+    ``x``. ``exchange``: start ``then`` from the basis exchange of ``then.start`` at the
+    session's last answer (the margin LP on cells, where it was measured to pay,
+    docs/controllers.md "Solver"); otherwise from HiGHS's own extension of the basis.
     """
     out: list[StageOutcome] = []
     second = then.extend(kept, layout)
     if second is None:
         return out
-    o2 = session.solve(name, second, then.SENSE, primal_first=then.PRIMAL_FIRST)
+    pivots = then.start(kept, layout, session.x) if exchange and session.x is not None else None
+    o2 = session.solve(name, second, then.SENSE, primal_first=then.PRIMAL_FIRST, pivots=pivots)
     out.append(o2)
     if o2.status is not Status.OPTIMAL:
         return out
