@@ -191,12 +191,12 @@ def test_dedupe_keeps_the_dominating_production() -> None:
 
 
 def test_dedupe_never_merges_distinct_rows_whose_projections_coincide(monkeypatch) -> None:
-    # With all-ones directions every row projects onto its sum: [1, 2, 0], [2, 1, 0] and
-    # [0, 1, 2] collide on the key (3, 3, nnz 2) but are different constraints; only exact
+    # With the all-ones direction every row projects onto its sum: [1, 2, 0], [2, 1, 0] and
+    # [0, 1, 2] collide on the key (3, nnz 2) but are different constraints; only exact
     # copies may merge (merging distinct rows would drop a constraint).
     import persimon.controllers._margin as margin
 
-    monkeypatch.setattr(margin, "_projection_weights", lambda n: np.ones((n, 2)))
+    monkeypatch.setattr(margin, "_projection_weights", lambda n: np.ones(n))
     G = sps.csr_array(np.array([[1.0, 2.0, 0.0], [1.0, 2.0, 0.0], [2.0, 1.0, 0.0],
                                 [0.0, 1.0, 2.0]]))
     Gd, pd, inv = dedupe_rows(G, np.array([0.1, 0.3, 0.2, 0.4]))
@@ -299,3 +299,28 @@ def test_zero_consumption_at_a_point_is_a_robot_that_does_not_serve_it() -> None
     assert b.status is Status.OPTIMAL
     assert a.stability_margin == pytest.approx(b.stability_margin, rel=1e-9)
     assert a.stability_margin > 0
+
+
+def test_dedupe_merges_every_copy_of_translated_difference_rows() -> None:
+    # Prefix-time rows are differences of prefix columns, `c (e_b − e_a)`, the same shape
+    # shifted along the loop. A direction linear in the column index (a Weyl sequence) gives
+    # such rows projections equal up to rounding, so distinct rows collided and sorted between
+    # copies, which then stayed apart (round 7 kept 399 rows of the hall scenario's 394
+    # distinct ones). Every copy must merge: the distinct rows come back exactly once each.
+    rng = np.random.default_rng(3)
+    n_col, rows, cols, vals = 600, [], [], []
+    shapes = [(a, a + k, c) for a in range(0, 560, 3) for k, c in ((1, 1.0), (7, 2.5))]
+    picks = rng.integers(0, len(shapes), 3 * len(shapes))
+    for r, s in enumerate(picks):
+        a, b, c = shapes[s]
+        rows += [r, r]
+        cols += [a, b]
+        vals += [-c, c]
+    G = sps.csr_array((vals, (rows, cols)), shape=(len(picks), n_col))
+    p = rng.uniform(0.0, 1.0, len(picks))
+    Gd, pd, inv = dedupe_rows(G, p)
+    assert Gd.shape[0] == len(set(picks.tolist()))
+    for g in range(Gd.shape[0]):  # each group keeps the largest production of its copies
+        assert pd[g] == p[inv == g].max()
+    for i in range(len(picks)):
+        np.testing.assert_array_equal(Gd.take_rows([inv[i]]).toarray(), G[[i]].toarray())
