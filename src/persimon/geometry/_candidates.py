@@ -145,6 +145,7 @@ def ball_candidates(q: FloatArray, centre: FloatArray, radius: FloatArray) -> tu
     pts: list[IntArray] = []
     balls: list[IntArray] = []
     ends = np.cumsum(length)
+    cx, cy = np.ascontiguousarray(centre[:, 0]), np.ascontiguousarray(centre[:, 1])
     at = 0
     while at < ball.size:
         # Runs of whole balls whose pairs fit the batch (at least one run).
@@ -153,9 +154,9 @@ def ball_candidates(q: FloatArray, centre: FloatArray, radius: FloatArray) -> tu
         b, f, n = ball[at:upto], first[at:upto], length[at:upto]
         total = int(n.sum())
         pos = np.repeat(f - (np.cumsum(n) - n), n) + np.arange(total, dtype=np.intp)
-        dx = grid.xs[pos] - np.repeat(centre[b, 0], n)
-        dy = grid.ys[pos] - np.repeat(centre[b, 1], n)
-        near = dx * dx + dy * dy <= np.repeat(r_keep[b] * r_keep[b], n)
+        dx = grid.xs[pos] - np.repeat(cx[b], n)
+        dy = grid.ys[pos] - np.repeat(cy[b], n)
+        near = np.flatnonzero(dx * dx + dy * dy <= np.repeat(r_keep[b] * r_keep[b], n))
         pts.append(grid.order[pos[near]])
         balls.append(np.repeat(b, n)[near])
         at = upto

@@ -382,24 +382,28 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     if pt.size == 0:
         return CoverageArcs(L, N, np.zeros(N + 1, dtype=np.intp), empty, empty)
 
-    # 3. Quadratic per candidate pair, in arc length along the segment.
-    dk, lk = d[ch], true_len[ch]
-    w = q[pt] - P0[ch]
-    along = (w[:, 0] * dk[:, 0] + w[:, 1] * dk[:, 1]) / lk  # metres from P0 to the foot
-    h = np.abs(w[:, 0] * dk[:, 1] - w[:, 1] * dk[:, 0]) / lk  # distance to the line
+    # 3. Quadratic per candidate pair, in arc length along the segment. Coordinates are
+    # gathered as separate x and y arrays: contiguous 1-D gathers and products take a third
+    # of the time of the same arithmetic on columns of (K, 2) arrays (the same values).
+    dkx, dky, lk = np.ascontiguousarray(d[:, 0])[ch], np.ascontiguousarray(d[:, 1])[ch], \
+        true_len[ch]
+    wx = np.ascontiguousarray(q[:, 0])[pt] - np.ascontiguousarray(P0[:, 0])[ch]
+    wy = np.ascontiguousarray(q[:, 1])[pt] - np.ascontiguousarray(P0[:, 1])[ch]
+    along = (wx * dkx + wy * dky) / lk  # metres from P0 to the foot
+    h = np.abs(wx * dky - wy * dkx) / lk  # distance to the line
     # Tangency is ill-conditioned (a rounding error δ in h makes a piece of length
     # 2 sqrt(2ρδ)), so distances within `snap` of ρ count as tangent: no piece.
     inside = h < rho - snap
     pt, ch, along, h = pt[inside], ch[inside], along[inside], h[inside]
     half = np.sqrt((rho - h) * (rho + h))
-    base, sc = cum0[ch], scale[ch]
-    a = np.maximum(base + (along - half) * sc, s0[ch])
-    b = np.minimum(base + (along + half) * sc, s1[ch])
+    base, sc, lo, hi = cum0[ch], scale[ch], s0[ch], s1[ch]
+    a = np.maximum(base + (along - half) * sc, lo)
+    b = np.minimum(base + (along + half) * sc, hi)
     # Snap ends within rounding of a chunk bound onto the stored bound *exactly*, so that
     # pieces meeting at a vertex compare equal (and merge) even when the disk boundary passes
     # through the vertex, where the roots land a few ulp either side of it.
-    a = np.where(a - s0[ch] <= snap, s0[ch], a)
-    b = np.where(s1[ch] - b <= snap, s1[ch], b)
+    a = np.where(a - lo <= snap, lo, a)
+    b = np.where(hi - b <= snap, hi, b)
     pos = b - a > snap  # zero-length pieces (tangency, touching a chunk end) are dropped
     pt, a, b = pt[pos], a[pos], b[pos]
     if pt.size == 0:
