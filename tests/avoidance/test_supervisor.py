@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from persimon.avoidance import (
@@ -352,10 +352,22 @@ polygon = st.lists(st.tuples(st.floats(-10.0, 10.0), st.floats(-10.0, 10.0)), mi
                    max_size=6)
 
 
+# Found by this test (round 8): r2's request point fell a rounding error before its start at
+# s = 0, where `%` returned L itself, so the request fired a lap late and r2 drove into the
+# zone r1 had been granted.
+_LATE_REQUEST = [
+    ([(0.0, 0.0), (0.0, 1.0), (1.0, 0.0)], [1.0, 1.0, 1.0], 0.0),
+    ([(0.0, -1.0), (0.0, 0.0), (1.0, 0.0)], [1.0, 1.0, 1.0], 0.0),
+    ([(2.0, 1.0), (0.0, 0.0), (1.0, 0.0)], [1.0, 1.0, 0.5], 0.0),
+]
+
+
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.tuples(polygon, st.lists(st.floats(0.3, 1.0), min_size=3, max_size=3),
                           st.floats(0.0, 1.0)), min_size=2, max_size=3),
        st.sampled_from(POLICIES))
+@example(_LATE_REQUEST, "fcfs")
+@example(_LATE_REQUEST, "tightest-margin")
 def test_random_polylines_and_profiles(robots, policy) -> None:  # type: ignore[no-untyped-def]
     # Random (possibly self-crossing) polygons and random 3-cell speed profiles.
     from persimon.geometry import ClosedPath

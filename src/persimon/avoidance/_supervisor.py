@@ -463,7 +463,7 @@ class Supervisor:
                 rb = robots[index[m.name]]
                 L = rb.L
                 dist, dec = commits[(zn.id, m.name)]
-                q = _snap_to_exit((m.stop - dist) % L, spans[rb.index], L)
+                q = _snap_to_exit(_wrap(m.stop - dist, L), spans[rb.index], L)
                 rb.brake[zn.id] = (dist, dec)
                 rb.events.append((q, _REQUEST, zn.id))
                 rb.events.append((m.exit % L, _RELEASE, zn.id))
@@ -636,6 +636,15 @@ class Supervisor:
             trajectories=trajectories, stops=stops, min_distance=mind, laps_completed=laps,
             grants={zid: st.grants for zid, st in zstate.items()},
         )
+
+
+def _wrap(s: float, L: float) -> float:
+    """``s`` modulo ``L`` in ``[0, L)``. Python's ``%`` gives ``L`` itself for a tiny negative
+    ``s`` (``L - 1e-17`` rounds to ``L``): an event there would fire a whole lap late — a
+    request point a rounding error before a start at ``s = 0`` let the robot drive into a
+    zone another robot held (found by the supervisor's hypothesis test)."""
+    r = s % L
+    return 0.0 if r >= L else r
 
 
 def _snap_to_exit(q: float, spans: Sequence[tuple[float, float]], L: float) -> float:
