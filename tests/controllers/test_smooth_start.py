@@ -145,10 +145,12 @@ def test_same_answer_with_and_without_the_start(
     assert with_start.stability_margin == pytest.approx(without.stability_margin, abs=1e-9)
 
 
-def test_prefix_and_minmax_lineages_keep_highs_own_start(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_prefix_minmax_and_spline_lineages_keep_highs_own_start(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     # Aligned cells (the prefix formulation) start their later stages on a fresh model with
-    # no answer yet; the minmax stages gain nothing from the start (docs/controllers.md). Both
-    # keep HiGHS's extension of the basis and the dual simplex for the smooth stage.
+    # no answer yet; the minmax stages and B-splines gain nothing from the start
+    # (docs/controllers.md). All keep HiGHS's extension of the basis and the dual simplex.
     calls: list[object] = []
     monkeypatch.setattr(RowGeneration, "exchange", lambda self, r, c: calls.append(r) or False)
     aligned = solve(random_instance(8, 40, 2), "margin", basis="aligned")
@@ -158,4 +160,8 @@ def test_prefix_and_minmax_lineages_keep_highs_own_start(monkeypatch: pytest.Mon
     assert minmax.status is Status.OPTIMAL
     assert [s["stage"] for s in minmax.stats["stages"]] == ["minmax", "margin", "smooth",
                                                            "tie-break"]
+    # B-splines: the margin LP on the same model, but no gain measured there.
+    spline = solve(random_instance(10, 60, 2), "margin", basis="bspline", count=8)
+    assert spline.status is Status.OPTIMAL
+    assert [s["stage"] for s in spline.stats["stages"]] == ["margin", "smooth", "tie-break"]
     assert calls == []

@@ -102,8 +102,11 @@ def optimise(
     gap = 0.0
     if first.status is Status.OPTIMAL and options.then is not None:
         kept, gap = keep_first(mp.program, first, options.optimality_gap)
+        # The smoothing stage's primal start pays on cells (docs/controllers.md "Solver");
+        # on B-splines it was even, so they keep HiGHS's own start and its path.
+        cells = all(b.is_cells for b in bases)
         outcomes += refine(session, kept, mp.layout, options.then, options.then_name,
-                           options.optimality_gap, exchange=True)
+                           options.optimality_gap, exchange=cells)
     return staged_optimum(outcomes, first.value * scale, gap * scale, scale, mp, bases, None)
 
 
