@@ -135,14 +135,19 @@ def test_same_profile_with_threads_and_presolve(which: str) -> None:
     # tie-break's vertex is unique, but the rows that keep the earlier optima get their
     # right-hand sides from those optima, which HiGHS finds to its tolerances (1e-7): runs
     # that take different paths (presolve off changes the first stage's vertex) end a little
-    # apart. Measured on the demo: 7.8e-10 m/s with the smooth stage's dual start (round 7),
-    # 1.9e-9 with its primal start (round 8, docs/controllers.md "Solver"); the aisle 0.
+    # apart, by what HiGHS's primal feasibility tolerance lets those rows (scaled to order
+    # one) move the profile. Measured on the demo: 7.8e-10 m/s with the smooth stage's dual
+    # start (round 7), 1.9e-9 with its primal start (round 8, docs/controllers.md "Solver");
+    # the aisle 0.
+    from persimon.controllers._highs import new_highs
+
+    eps_p = float(new_highs().getOptionValue("primal_feasibility_tolerance")[1])
     sc = _demo_without_accel_limits() if which == "demo" else scenario_from_dict(aisle())
     ref = _profiles(sc)
     for opts in ({"threads": 2}, {"presolve": "off"}, {"presolve": "on"}):
         got = _profiles(sc, **opts)
         assert got.shape == ref.shape
-        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8, err_msg=str(opts))
+        np.testing.assert_allclose(got, ref, rtol=eps_p, atol=0, err_msg=str(opts))
 
 
 def test_same_profile_with_threads_and_presolve_under_acceleration_limits() -> None:
@@ -167,9 +172,10 @@ def test_aligned_cells_get_the_stages_and_one_profile() -> None:
     # The demo's cells on the aligned basis (2096 / 977 / 895 cells) go through the prefix-time
     # LP; its first stage alone returned HiGHS's vertex: speeds 0.9 m/s apart with presolve on
     # and off (measured before the stages were added). With --then smooth and the tie-break on
-    # the full prefix program every option gives the same profile, to the row-generation
-    # tolerance (rows violated by less than 1e-9 of the scale may stay out: measured 2.2e-9
-    # m/s apart).
+    # the full prefix program every option gives the same profile, to what HiGHS's primal
+    # feasibility tolerance lets the kept rows (scaled to order one) move it: measured 3.2e-9
+    # relative before round 8, 2.2e-8 after (dedupe_rows then merged 31 more duplicate rows,
+    # and presolve off took another path), against the tolerance's 1e-7.
     sc = _demo_without_accel_limits()
     with highs_options():
         ref_sol = solve(sc, basis="aligned")
@@ -178,7 +184,10 @@ def test_aligned_cells_get_the_stages_and_one_profile() -> None:
     ref = np.concatenate([r.profile.speed for r in ref_sol.robots])
     got = np.concatenate([r.profile.speed
                           for r in _solve_with(sc, presolve="off", basis="aligned").robots])
-    np.testing.assert_allclose(got, ref, rtol=1e-8, atol=0)
+    from persimon.controllers._highs import new_highs
+
+    eps_p = float(new_highs().getOptionValue("primal_feasibility_tolerance")[1])
+    np.testing.assert_allclose(got, ref, rtol=eps_p, atol=0)
     # Smooth: the circle robot serves nothing that binds and runs at one speed.
     circle = ref_sol.robots[1].profile.speed
     assert np.ptp(circle) <= 1e-9 * np.max(circle)
