@@ -62,12 +62,15 @@ class MarginResult:
 
 
 def _projection_weights(n_cols: int) -> FloatArray:
-    """A fixed generic direction for :func:`dedupe_rows`: the Weyl sequence ``frac(j φ)``,
-    centred. Any direction would do (equal rows project equally, and neighbours with equal
-    keys are compared exactly); this one needs no random generator (whose first use imports
-    ``numpy.random``, ~14 ms of a process's start). One direction, not two: a product with a
-    vector costs half of one with two columns (1.2 against 2.3 ms on 130,000 entries), and a
-    second projection only spared exact comparisons of rows that collide on the first."""
+    """A fixed generic direction for :func:`dedupe_rows`: ``w_j = (frac(j φ) − ½)(frac(j (√2 −
+    1)) + ½)``, the product of two Weyl sequences. Equal rows project equally whatever the
+    direction (and neighbours with equal keys are compared exactly), but a direction linear
+    in ``j`` (one Weyl sequence) gives every row of one shape shifted along the columns — the
+    prefix-time rows, ``c (e_b − e_a)`` — the same projection up to rounding: such rows
+    collided and sorted between copies, which then stayed apart. The product is not
+    translation-invariant. One direction, not two: a product with a vector costs half of one
+    with two columns (1.2 against 2.3 ms on 130,000 entries). No random generator (whose
+    first use imports ``numpy.random``, ~14 ms of a process's start)."""
     j = np.arange(1, n_cols + 1, dtype=np.float64)
     w: FloatArray = (np.mod(j * 0.6180339887498949, 1.0) - 0.5) * (
         np.mod(j * 0.41421356237309503, 1.0) + 0.5)
