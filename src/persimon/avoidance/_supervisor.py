@@ -62,6 +62,7 @@ from numpy.typing import NDArray
 from persimon.avoidance._distance import min_distance_exact
 from persimon.avoidance._zones import Zone, find_zones
 from persimon.errors import DeadlockError, InputError, ScenarioError
+from persimon.geometry._polyline import wrap
 from persimon.motion import (
     DrivableProfile,
     Leg,
@@ -463,7 +464,10 @@ class Supervisor:
                 rb = robots[index[m.name]]
                 L = rb.L
                 dist, dec = commits[(zn.id, m.name)]
-                q = _snap_to_exit(_wrap(m.stop - dist, L), spans[rb.index], L)
+                # In [0, L): `%` gives L itself for a request point a rounding error before
+                # 0, and an event there fires a lap late (the robot then drove into a zone
+                # another robot held: found by the supervisor's hypothesis test).
+                q = _snap_to_exit(float(wrap(m.stop - dist, L)), spans[rb.index], L)
                 rb.brake[zn.id] = (dist, dec)
                 rb.events.append((q, _REQUEST, zn.id))
                 rb.events.append((m.exit % L, _RELEASE, zn.id))
@@ -636,15 +640,6 @@ class Supervisor:
             trajectories=trajectories, stops=stops, min_distance=mind, laps_completed=laps,
             grants={zid: st.grants for zid, st in zstate.items()},
         )
-
-
-def _wrap(s: float, L: float) -> float:
-    """``s`` modulo ``L`` in ``[0, L)``. Python's ``%`` gives ``L`` itself for a tiny negative
-    ``s`` (``L - 1e-17`` rounds to ``L``): an event there would fire a whole lap late — a
-    request point a rounding error before a start at ``s = 0`` let the robot drive into a
-    zone another robot held (found by the supervisor's hypothesis test)."""
-    r = s % L
-    return 0.0 if r >= L else r
 
 
 def _snap_to_exit(q: float, spans: Sequence[tuple[float, float]], L: float) -> float:
