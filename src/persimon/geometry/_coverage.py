@@ -385,8 +385,9 @@ def disk_coverage(path: ClosedPath, radius: float, xy: ArrayLike) -> CoverageArc
     # 3. Quadratic per candidate pair, in arc length along the segment. Coordinates are
     # gathered as separate x and y arrays: contiguous 1-D gathers and products take a third
     # of the time of the same arithmetic on columns of (K, 2) arrays (the same values).
-    dkx, dky, lk = np.ascontiguousarray(d[:, 0])[ch], np.ascontiguousarray(d[:, 1])[ch], \
-        true_len[ch]
+    dkx = np.ascontiguousarray(d[:, 0])[ch]
+    dky = np.ascontiguousarray(d[:, 1])[ch]
+    lk = true_len[ch]
     wx = np.ascontiguousarray(q[:, 0])[pt] - np.ascontiguousarray(P0[:, 0])[ch]
     wy = np.ascontiguousarray(q[:, 1])[pt] - np.ascontiguousarray(P0[:, 1])[ch]
     along = (wx * dkx + wy * dky) / lk  # metres from P0 to the foot
