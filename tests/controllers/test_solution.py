@@ -148,16 +148,13 @@ def test_loading_with_the_scenario_gives_back_the_written_margin_exactly(
     # (cell speeds without acceleration limits, the drivable motion with them), so a report
     # or a comparison shows the file's number to the last digit. With the drivable motion for
     # unlimited robots too, the report scenario's margin came back 3e-16 lower.
-    import sys
-
     import yaml
 
     from persimon.demo import demo_scenario_text
     from persimon.scenario import scenario_from_dict
 
     if which == "report":
-        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-        from report.conftest import SCENARIO
+        from report.conftest import SCENARIO  # as tests/cli/test_visual.py imports it
 
         doc = SCENARIO
     else:
